@@ -1,0 +1,41 @@
+# locoman: the two README commands are `make run` (main job) and `make test` (tests).
+VENV ?= .venv
+PYTHON ?= python3
+BIN := $(VENV)/bin
+
+.PHONY: test lint format bench clean-cache
+
+# Create the venv and install the project with its test extra on first use.
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	touch $@
+
+# Run the test suite; pytest's exit code 5 (no tests collected) is not a failure.
+test: $(VENV)/.installed
+	$(BIN)/pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
+
+lint: $(VENV)/.installed
+	$(BIN)/ruff check common workers coordinator tests bench
+	$(BIN)/ruff format --check common workers coordinator tests bench
+
+format: $(VENV)/.installed
+	$(BIN)/ruff format common workers coordinator tests bench
+	$(BIN)/ruff check --fix common workers coordinator tests bench
+
+bench: $(VENV)/.installed
+	for f in bench/bench_*.py; do $(BIN)/python $$f || exit 1; done
+
+# Compiled CasADi functions are cached on disk (see README, "Robot model").
+clean-cache:
+	rm -rf $${LOCOMAN_CACHE_DIR:-$$HOME/.cache/locoman}
+
+# The search targets (run, cluster-local) live in mk/cluster.mk once the coordinator exists.
+ifneq ($(wildcard mk/cluster.mk),)
+include mk/cluster.mk
+else
+.PHONY: run
+run: $(VENV)/.installed
+	$(BIN)/locoman scenario show scenario1
+endif

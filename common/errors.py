@@ -1,0 +1,33 @@
+"""The one exception hierarchy of locoman."""
+
+
+class LocomanError(Exception):
+    """Base of every error locoman raises on purpose (bad input, solver trouble, transport)."""
+
+
+class ScenarioError(LocomanError):
+    """A scenario file is malformed or inconsistent; the message names the file and the field."""
+
+
+class ModeError(LocomanError):
+    """A contact state, mode or sequence violates eq. (1)-(3) or the scenario's allowed contacts."""
+
+
+class ModelError(LocomanError):
+    """The robot or object model cannot be built (missing frame, joint, URDF)."""
+
+
+class SolverError(LocomanError):
+    """A solver could not be built or run (not the same as 'infeasible')."""
+
+
+class DecodeError(LocomanError):
+    """A wire message could not be decoded (bad msgpack, unknown type or version, bad field)."""
+
+
+class TransportError(LocomanError):
+    """The Zenoh session could not be opened or a key expression is invalid."""
+
+
+class StoreError(LocomanError):
+    """The database refused an operation (read-only query, unknown run, schema mismatch)."""

@@ -1,0 +1,5 @@
+"""``python -m coordinator`` runs the ``locoman`` app (same as the console script)."""
+
+from coordinator.cli import app
+
+app()

@@ -1,0 +1,16 @@
+"""The solver commands (kin, trajopt, validate, worker), mounted on ``locoman``.
+
+Each command module imports its solver lazily, inside the command, so that
+``locoman --help`` and the coordinator's own commands never load CasADi.
+"""
+
+from __future__ import annotations
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the solver commands to ``app``."""
+    from workers.cli import solve
+
+    solve.register(app)
