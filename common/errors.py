@@ -31,3 +31,7 @@ class TransportError(LocomanError):
 
 class StoreError(LocomanError):
     """The database refused an operation (read-only query, unknown run, schema mismatch)."""
+
+
+class TrajectoryError(LocomanError):
+    """A trajectory file is unreadable or does not follow the .npz contract."""

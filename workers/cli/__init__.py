@@ -11,6 +11,8 @@ import typer
 
 def register(app: typer.Typer) -> None:
     """Add the solver commands to ``app``."""
-    from workers.cli import solve
+    from workers.cli import kin, validate, worker
 
-    solve.register(app)
+    kin.register(app)
+    validate.register(app)
+    worker.register(app)

@@ -1,0 +1,93 @@
+"""Which contacts, consistency constraints and collision pairs hold at a transition.
+
+Shared by problem (8), problem (10) and the checkers, so that all of them agree.
+q_i (i ≥ 1) is the configuration at the start of mode c_i, i.e. at the transition
+c_{i-1} → c_i. There:
+
+* (9a, 9b): every interface in contact in c_{i-1} keeps its pose relative to that
+  partner from q_{i-1} to q_i (kept, released, or switched: a switch is a release
+  plus a make). Sliding contacts keep only the contact itself.
+* every contact of c_i holds at q_i;
+* every collision pair keeps the margin except the pairs that touch by design
+  (``touching``: the contacts of c_{i-1} and of c_i).
+
+A contact point lies inside the partner's patch, shrunk by the contact margin and
+by the circumradius of the active interface's own patch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from common.geometry import passive_patch
+from common.modes import Mode
+from common.robot import Pair, RobotModel
+from common.scenario import Scenario
+
+
+def touching(prev: Mode, cur: Mode) -> set[tuple[str, str]]:
+    """(interface, partner) pairs in contact at the transition configuration."""
+    return {(s.interface, s.partner) for s in (*prev.states, *cur.states) if not s.free}
+
+
+def consist_on(prev: Mode, interface: str, partner: str) -> bool:
+    """(9a)/(9b) between q_{i-1} and q_i for this (interface, partner)."""
+    s = prev[interface]
+    return s.partner == partner and s.type == "stick"
+
+
+def contact_on(prev: Mode, cur: Mode, interface: str, partner: str) -> bool:
+    """The contact holds at q_i and is not already implied by (9a) from q_{i-1}."""
+    s = cur[interface]
+    return s.partner == partner and not (prev[interface] == s and s.type == "stick")
+
+
+def patch_limits(scenario: Scenario, interface: str, partner: str) -> tuple[float, float]:
+    """Bounds [m] on the tangential offset of the contact point in the partner's patch."""
+    hx, hy = passive_patch(scenario, scenario.interface(partner))
+    own = scenario.interface(interface).patch
+    shrink = scenario.kinematic.contact_margin + (math.hypot(*own) if own else 0.0)
+    return max(hx - shrink, 0.0), max(hy - shrink, 0.0)
+
+
+def _chain_joints(robot: RobotModel, frame: str, up: int) -> set[int]:
+    model = robot.model
+    j = model.frames[model.getFrameId(frame)].parentJoint
+    joints = {j}
+    for _ in range(up):
+        j = model.parents[j]
+        if j == 0:
+            break
+        joints.add(j)
+    return joints
+
+
+def exempt_pairs(
+    scenario: Scenario, robot: RobotModel, pairs: tuple[Pair, ...], touch: set[tuple[str, str]]
+) -> np.ndarray:
+    """Boolean mask over ``pairs``: True where the pair touches by design (no margin).
+
+    A hand on the box exempts the spheres of its hand and wrist (two joints up the
+    chain) against the box; a sole on the floor exempts its foot spheres against
+    the floor; the box on the floor / tabletop exempts its samples against it.
+    """
+    model = robot.model
+    sphere_joint = {
+        s.name: model.frames[model.getFrameId(s.frame)].parentJoint for s in robot.collision
+    }
+    mask = np.zeros(len(pairs), dtype=bool)
+    for k, partner in touch:
+        a, b = scenario.interface(k), scenario.interface(partner)
+        if a.body == "robot":
+            joints = _chain_joints(robot, a.frame, 2 if b.body == "object" else 0)
+            for n, pr in enumerate(pairs):
+                if pr.b == b.body and sphere_joint.get(pr.a) in joints:
+                    mask[n] = True
+        elif a.body == "object":
+            kind = {"floor": "object_floor", "table": "object_table"}.get(b.body)
+            for n, pr in enumerate(pairs):
+                if pr.kind == kind:
+                    mask[n] = True
+    return mask

@@ -1,0 +1,114 @@
+"""Compiled problem (8) solvers cached on disk, one per (scenario structure, depth).
+
+A cached solver is loaded without building any CasADi expression: the entry is
+keyed by the NLP's structure, the source of the modules that define it, the CasADi
+version and the compiler flags; it holds the IPOPT problem's code-generated
+functions as a shared object (``nlpsol(..., "ipopt", "x.so")``), the ``configs``
+function (CasADi serialisation) and the block layout (JSON). Writes are atomic
+(temporary directory + ``os.replace``). Set ``LOCOMAN_KIN_COMPILE=0`` to use the
+interpreted solver (no C compiler needed).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+import common.robot
+from common.robot import Pair
+from common.robot.cache import CFLAGS, default_cache_dir
+from common.scenario import Scenario
+from workers.kinematic import nlp as nlp_module
+from workers.kinematic import surfaces
+from workers.kinematic.nlp import Block, KinematicNLP, build_nlp, ipopt_options, structure_key
+
+log = logging.getLogger(__name__)
+_SOURCES = (nlp_module.__file__, surfaces.__file__, *Path(common.robot.__file__).parent.glob("*.py"))
+
+
+def entry_key(scenario: Scenario, depth: int) -> str:
+    """Digest of everything the compiled solver depends on."""
+    h = hashlib.sha256(repr(structure_key(scenario, depth)).encode())
+    for path in sorted(str(p) for p in _SOURCES):
+        h.update(Path(path).read_bytes())
+    h.update(ca.__version__.encode())
+    h.update(" ".join(CFLAGS).encode())
+    h.update(repr(sorted(ipopt_options(scenario).items())).encode())
+    return h.hexdigest()[:20]
+
+
+def _load(folder: Path, scenario: Scenario, depth: int) -> KinematicNLP:
+    meta = json.loads((folder / "meta.json").read_text())
+    solver = ca.nlpsol(f"kin{depth}", "ipopt", str(folder / "nlp.so"), ipopt_options(scenario))
+    configs = ca.Function.load(str(folder / "configs.casadi"))
+    blocks = [Block(**b) for b in meta["blocks"]]
+    pairs = tuple(Pair(*p) for p in meta["pairs"])
+    return KinematicNLP(
+        depth=depth, nq=meta["nq"], nv=meta["nv"], nx=meta["nx"], np_=meta["np"], ng=meta["ng"],
+        solver=solver, configs=configs, blocks=blocks, pairs=pairs,
+        groups=np.array(meta["groups"], dtype=int), lbx=np.array(meta["lbx"], dtype=float),
+        joint_slices=[tuple(s) for s in meta["joint_slices"]],
+    )
+
+
+def _store(nlp: KinematicNLP, folder: Path, cc: str) -> None:
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
+    try:
+        cwd = os.getcwd()
+        try:
+            os.chdir(tmp)
+            nlp.solver.generate_dependencies("nlp.c")
+        finally:
+            os.chdir(cwd)
+        cmd = [cc, *CFLAGS, str(tmp / "nlp.c"), "-o", str(tmp / "nlp.so"), "-lm"]
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        nlp.configs.save(str(tmp / "configs.casadi"))
+        meta = {
+            "nq": nlp.nq, "nv": nlp.nv, "nx": nlp.nx, "np": nlp.np_, "ng": nlp.ng,
+            "blocks": [vars(b) for b in nlp.blocks],
+            "pairs": [[p.kind, p.a, p.b] for p in nlp.pairs],
+            "groups": nlp.groups.tolist(), "lbx": nlp.lbx.tolist(),
+            "joint_slices": [list(s) for s in nlp.joint_slices],
+        }
+        (tmp / "meta.json").write_text(json.dumps(meta, default=float))
+        (tmp / "nlp.c").unlink()
+        os.replace(tmp, folder)  # atomic; fails if another process stored it first
+    except OSError:
+        if not (folder / "meta.json").exists():
+            raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def load_or_build(scenario: Scenario, depth: int) -> KinematicNLP:
+    """The compiled solver for ``depth`` (from the disk cache, or built and compiled now)."""
+    if os.environ.get("LOCOMAN_KIN_COMPILE", "0") != "1":
+        return build_nlp(scenario, depth)
+    folder = default_cache_dir() / "kinematic" / f"kin{depth}_{entry_key(scenario, depth)}"
+    if (folder / "meta.json").exists():
+        try:
+            return _load(folder, scenario, depth)
+        except Exception as exc:  # a corrupt entry: rebuild below
+            log.warning("cached kinematic solver %s unusable (%s); rebuilding", folder, exc)
+            shutil.rmtree(folder, ignore_errors=True)
+    nlp = build_nlp(scenario, depth)
+    cc = shutil.which(os.environ.get("CC", "gcc"))
+    if cc is None:
+        log.warning("no C compiler: using the interpreted kinematic solver")
+        return nlp
+    try:
+        _store(nlp, folder, cc)
+        return _load(folder, scenario, depth)
+    except (subprocess.CalledProcessError, OSError, RuntimeError) as exc:
+        log.warning("compiling the kinematic solver failed (%s); using it interpreted", exc)
+        return nlp

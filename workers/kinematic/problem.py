@@ -1,0 +1,131 @@
+"""``build``: problem (8) for one prefix, as parameters and bounds of the shared NLP.
+
+The NLP of a depth is built once per process (``get_nlp``) and reused by every
+prefix of that depth; ``build`` only computes numbers: the parameter vector
+(q_0, references, box and table sizes, nominal posture, weights), the variable
+bounds (joint limits around the references) and the constraint bounds that switch
+each block on or off for this prefix's modes (``common.contact_rules``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from common.contact_rules import consist_on, contact_on, exempt_pairs, patch_limits, touching
+from common.errors import SolverError
+from common.geometry import table_box, yaw_quat
+from common.modes import Prefix, check_sequence
+from common.robot import RobotModel, load_robot
+from common.scenario import Scenario
+from workers.kinematic.compiled import load_or_build
+from workers.kinematic.nlp import KinematicNLP, structure_key
+
+Config = tuple[np.ndarray, np.ndarray]  # (q [nq], object pose [7]: p [m], quat x y z w)
+_NLPS: dict[tuple, KinematicNLP] = {}
+#: Normal alignment bound: n_A · n_P ≤ −0.5 picks the opposed branch of the contact.
+NORMAL_OPPOSED = -0.5
+
+
+def get_nlp(scenario: Scenario, depth: int) -> KinematicNLP:
+    """The NLP for prefixes of ``depth`` (built on first use, then cached per process)."""
+    key = structure_key(scenario, depth)
+    if key not in _NLPS:
+        _NLPS[key] = load_or_build(scenario, depth)
+    return _NLPS[key]
+
+
+def initial_configuration(scenario: Scenario) -> Config:
+    """x_init: the standing robot at ``robot.base_xy``/``base_yaw`` and the box's initial pose."""
+    robot = load_robot(scenario.robot.locked_joints)
+    q = np.array(robot.q_standing, dtype=float)
+    q[0:2] = scenario.robot.base_xy
+    q[3:7] = yaw_quat(scenario.robot.base_yaw)
+    obj = np.concatenate([scenario.box.initial_position, yaw_quat(scenario.box.initial_yaw)])
+    return q, obj
+
+
+@dataclass
+class KinematicProblem:
+    """Problem (8) for one prefix: the shared NLP plus this prefix's numbers."""
+
+    scenario: Scenario
+    prefix: Prefix
+    nlp: KinematicNLP
+    robot: RobotModel
+    refs: list[Config]  # q_1..q_D references (warm start or seed)
+    p: np.ndarray
+    x0: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    warm: bool
+
+
+def _references(scenario: Scenario, depth: int, warm_start, seed: Config | None) -> list[Config]:
+    q0, o0 = initial_configuration(scenario)
+    if warm_start:
+        refs = [(np.asarray(q, float), np.asarray(o, float)) for q, o in warm_start][1:]
+    else:
+        refs = []
+    start = seed if seed is not None else (refs[-1] if refs else (q0, o0))
+    while len(refs) < depth:
+        refs.append((np.array(start[0], float), np.array(start[1], float)))
+    return refs[:depth]
+
+
+def build(
+    scenario: Scenario,
+    prefix: Prefix,
+    warm_start: list[Config] | None = None,
+    seed: Config | None = None,
+) -> KinematicProblem:
+    """Problem (8) for ``prefix``; ``warm_start``: the parent's configurations (q_0 first).
+
+    Configurations missing from the warm start (the child's new one) start from the
+    last one given, or from ``seed`` (a posture for the retry strategy).
+    """
+    check_sequence(prefix, scenario)
+    depth = prefix.depth
+    if depth < 1:
+        raise SolverError("problem (8) needs a prefix of depth >= 1 (q_0 is fixed)")
+    nlp = get_nlp(scenario, depth)
+    robot = load_robot(scenario.robot.locked_joints)
+    model = robot.model
+    q0, o0 = initial_configuration(scenario)
+    refs = _references(scenario, depth, warm_start, seed)
+    k = scenario.kinematic
+    tc, th = table_box(scenario)
+    qnom = q0.copy()
+    weights = [k.w_posture, k.w_base, 0.1]
+    modes = prefix.modes
+    pair_on = [
+        (~exempt_pairs(scenario, robot, nlp.pairs, touching(modes[i - 1], modes[i]))).astype(float)
+        for i in range(1, depth + 1)
+    ]
+    p = np.concatenate([q0, o0, *[r[0] for r in refs], *[r[1] for r in refs],
+                        np.asarray(scenario.box.size) / 2, tc, th, qnom, weights, *pair_on])
+
+    lbx, ubx = nlp.lbx.copy(), -nlp.lbx.copy()
+    lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    for (a, _), (qr, _) in zip(nlp.joint_slices, refs, strict=True):
+        lbx[a + 6 : a + nlp.nv] = lo - qr[7:]
+        ubx[a + 6 : a + nlp.nv] = hi - qr[7:]
+    lbx, ubx = np.minimum(lbx, 0.0), np.maximum(ubx, 0.0)  # a reference past a limit stays feasible-ish
+
+    lbg, ubg = -np.inf * np.ones(nlp.ng), np.inf * np.ones(nlp.ng)
+    for b in nlp.blocks:
+        prev, cur = modes[b.i - 1], modes[b.i]
+        s = slice(b.start, b.start + b.size)
+        if b.kind == "contact" and contact_on(prev, cur, b.interface, b.partner):
+            lx, ly = patch_limits(scenario, b.interface, b.partner)
+            lbg[s] = [0, 0, 0, -lx, -ly, -np.inf]
+            ubg[s] = [0, 0, 0, lx, ly, NORMAL_OPPOSED]
+        elif b.kind == "consist" and consist_on(prev, b.interface, b.partner):
+            lbg[s], ubg[s] = 0.0, 0.0
+        elif b.kind == "collision":
+            lbg[s] = k.collision_margin
+    return KinematicProblem(scenario, prefix, nlp, robot, refs, p, np.zeros(nlp.nx), lbx, ubx,
+                            lbg, ubg, warm=bool(warm_start))

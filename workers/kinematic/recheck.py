@@ -1,0 +1,120 @@
+"""Independent re-check of a solution of problem (8) with pinocchio numerics and coal.
+
+Nothing here uses the CasADi model: frames come from ``pinocchio.framesForwardKinematics``,
+distances from ``coal`` (``common.robot.coal_distances``). The same rules
+(``common.contact_rules``) decide what must hold; the verdict is the worst residual
+of every check against the tolerance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from common.contact_rules import consist_on, exempt_pairs, patch_limits, touching
+from common.geometry import fixed_surface, object_surface, table_box
+from common.modes import Prefix
+from common.robot import RobotModel, coal_distances, collision_pairs
+from common.scenario import Scenario
+
+#: Re-check tolerances: positions [m], rotations [rad], unit norms [-].
+TOL_POS = 1e-4
+TOL_ROT = 1e-3
+TOL_LIMIT = 1e-6
+
+
+@dataclass
+class Recheck:
+    """Worst residual per check; ``ok`` when every one is within its tolerance."""
+
+    residuals: dict[str, float] = field(default_factory=dict)
+    failures: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+    @property
+    def max_violation(self) -> float:
+        return max(self.residuals.values(), default=0.0)
+
+    def record(self, name: str, value: float, tol: float, where: str) -> None:
+        value = float(value)
+        if value > self.residuals.get(name, -np.inf):
+            self.residuals[name] = value
+        if not np.isfinite(value) or value > tol:
+            self.failures.append(f"{name} {value:.3g} > {tol:g} at {where}")
+
+
+def _surfaces(scenario: Scenario, robot: RobotModel, q, obj) -> dict[str, tuple]:
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    out = {}
+    for iface in scenario.interfaces:
+        if iface.body == "robot":
+            M = data.oMf[robot.model.getFrameId(iface.frame)]
+            out[iface.name] = (M.translation.copy(), M.rotation.copy())
+        elif iface.body == "object":
+            out[iface.name] = object_surface(scenario, iface, obj)
+        else:
+            out[iface.name] = fixed_surface(scenario, iface)
+    return out
+
+
+def _rel(a, p):
+    (pa, Ra), (pp, Rp) = a, p
+    return Rp.T @ (pa - pp), Rp.T @ Ra
+
+
+def _rot_angle(Ra, Rb) -> float:
+    c = (np.trace(Ra.T @ Rb) - 1) / 2
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def recheck(
+    scenario: Scenario, robot: RobotModel, prefix: Prefix, configs: list[tuple], margin: float
+) -> Recheck:
+    """Check configurations q_0..q_D (with object poses) against (8)-(9) numerically."""
+    out = Recheck()
+    model = robot.model
+    pairs = collision_pairs(spheres=robot.collision)
+    tc, th = table_box(scenario)
+    half = np.asarray(scenario.box.size) / 2
+    surf = [_surfaces(scenario, robot, q, o) for q, o in configs]
+    for i in range(1, len(configs)):
+        q, obj = configs[i]
+        prev, cur = prefix.modes[i - 1], prefix.modes[i]
+        where = f"q_{i}"
+        out.record("quaternion_norm", abs(np.linalg.norm(q[3:7]) - 1), TOL_LIMIT, where)
+        out.record("object_quaternion_norm", abs(np.linalg.norm(obj[3:7]) - 1), TOL_LIMIT, where)
+        over = np.maximum(q[7:] - model.upperPositionLimit[7:], model.lowerPositionLimit[7:] - q[7:])
+        out.record("joint_limits", max(over.max(), 0.0), TOL_LIMIT, where)
+        for s in cur.states:
+            if s.free:
+                continue
+            pa, Ra = surf[i][s.interface]
+            pp, Rp = surf[i][s.partner]
+            d, n = Rp.T @ (pa - pp), Rp.T @ Ra[:, 2]
+            lx, ly = patch_limits(scenario, s.interface, s.partner)
+            out.record("contact_distance", abs(d[2]), TOL_POS, f"{where} {s.interface}")
+            out.record("contact_normal", float(np.hypot(n[0], n[1])) + max(n[2] + 0.5, 0),
+                       TOL_ROT, f"{where} {s.interface}")
+            out.record("contact_patch", max(abs(d[0]) - lx, abs(d[1]) - ly, 0.0), TOL_POS,
+                       f"{where} {s.interface}")
+        for s in prev.states:
+            if s.free or not consist_on(prev, s.interface, s.partner):
+                continue
+            pa, Ra = _rel(surf[i - 1][s.interface], surf[i - 1][s.partner])
+            pb, Rb = _rel(surf[i][s.interface], surf[i][s.partner])
+            out.record("consistency_position", np.linalg.norm(pb - pa), TOL_POS,
+                       f"{where} {s.interface}")
+            out.record("consistency_rotation", _rot_angle(Ra, Rb), TOL_ROT,
+                       f"{where} {s.interface}")
+        mask = exempt_pairs(scenario, robot, pairs, touching(prev, cur))
+        live = [pr for pr, m in zip(pairs, mask, strict=True) if not m]
+        d = coal_distances(model, q, obj, half, tc, th, live, robot.collision)
+        k = int(np.argmin(d))
+        out.record("collision_margin", margin - d[k], TOL_POS, f"{where} {live[k].a}-{live[k].b}")
+    return out

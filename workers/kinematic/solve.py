@@ -1,0 +1,147 @@
+"""``solve``: run IPOPT on problem (8), re-check the result, compute J_kin (eq. 14).
+
+Decision: a prefix is feasible only when IPOPT converged *and* the independent
+re-check (pinocchio + coal) accepts every constraint. When the solver fails, a
+bounded retry starts once more from a crouching seed posture (cold starts from
+the standing pose, warm starts from the parent's configurations, come first).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from common.modes import Prefix
+from common.scenario import Scenario
+from workers.kinematic.problem import Config, KinematicProblem, build, initial_configuration
+from workers.kinematic.recheck import recheck
+
+SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass
+class KinematicResult:
+    """Outcome of problem (8) for one prefix.
+
+    ``configurations``: (q [nq], object pose [7]) per mode, q_0 first. ``j_kin``: eq. (14),
+    the distance [m] of the box at q_d to X_goal divided by that distance at q_0
+    (1 = no progress, 0 = in X_goal). ``reason`` says why a prefix is infeasible.
+    """
+
+    feasible: bool
+    j_kin: float
+    configurations: list[Config]
+    solve_time_s: float
+    iterations: int
+    status: str
+    max_violation: float
+    reason: str | None = None
+    attempts: int = 1
+    warm: bool = False
+    residuals: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """The JSON form of ``locoman kin --json``."""
+        return {
+            "feasible": self.feasible,
+            "j_kin": self.j_kin,
+            "solve_time_s": self.solve_time_s,
+            "iterations": self.iterations,
+            "status": self.status,
+            "max_violation": self.max_violation,
+            "reason": self.reason,
+            "attempts": self.attempts,
+            "warm": self.warm,
+            "residuals": self.residuals,
+            "configurations": [
+                {"q": q.tolist(), "object_pose": o.tolist()} for q, o in self.configurations
+            ],
+        }
+
+
+def goal_distance(scenario: Scenario, obj) -> float:
+    """dist(box centre, X_goal) [m]: X_goal = centre in the goal region, resting on the top."""
+    g = scenario.goal
+    x, y, z = np.asarray(obj[:3], dtype=float)
+    dx = max(g.region_x[0] - x, 0.0, x - g.region_x[1])
+    dy = max(g.region_y[0] - y, 0.0, y - g.region_y[1])
+    dz = z - (scenario.table.top + scenario.box.size[2] / 2)
+    return float(np.sqrt(dx * dx + dy * dy + dz * dz))
+
+
+def j_kin(scenario: Scenario, obj) -> float:
+    """Eq. (14) scaled to O(1): goal distance at q_d over the goal distance at q_0."""
+    d0 = goal_distance(scenario, initial_configuration(scenario)[1])
+    return goal_distance(scenario, obj) / max(d0, 1e-9)
+
+
+def _run(problem: KinematicProblem) -> tuple[list[Config], str, int, float]:
+    nlp = problem.nlp
+    t0 = time.perf_counter()
+    sol = nlp.solver(x0=problem.x0, p=problem.p, lbx=problem.lbx, ubx=problem.ubx,
+                     lbg=problem.lbg, ubg=problem.ubg)
+    elapsed = time.perf_counter() - t0
+    stats = nlp.solver.stats()
+    qs, objs = nlp.configs(sol["x"], problem.p)
+    qs, objs = np.array(qs), np.array(objs)
+    configs = [initial_configuration(problem.scenario)]
+    configs += [(qs[:, i].copy(), objs[:, i].copy()) for i in range(qs.shape[1])]
+    return configs, str(stats.get("return_status", "unknown")), int(stats.get("iter_count", 0)), elapsed
+
+
+def crouch_seed(problem: KinematicProblem) -> Config:
+    """A crouching posture with the arms forward: the retry's starting point."""
+    q, obj = initial_configuration(problem.scenario)
+    model = problem.robot.model
+    for name, angle in (("hip_pitch", -0.9), ("knee", 1.6), ("ankle_pitch", -0.7),
+                        ("shoulder_pitch", -0.8), ("elbow", 0.6)):
+        for side in ("left", "right"):
+            jname = f"{side}_{name}_joint"
+            if model.existJointName(jname):
+                q[model.joints[model.getJointId(jname)].idx_q] = angle
+    q[2] -= 0.25
+    return q, obj
+
+
+def solve(problem: KinematicProblem, retries: int = 1) -> KinematicResult:
+    """Solve (8); feasible iff IPOPT converged and the re-check accepts (bounded retries)."""
+    attempts, total, iters = 0, 0.0, 0
+    current = problem
+    while True:
+        attempts += 1
+        configs, status, it, elapsed = _run(current)
+        total += elapsed
+        iters += it
+        check = recheck(problem.scenario, problem.robot, problem.prefix, configs,
+                        problem.scenario.kinematic.collision_margin)
+        converged = status in SUCCESS
+        if converged and check.ok:
+            reason = None
+            break
+        reason = (f"solver: {status}" if not converged
+                  else "re-check failed: " + "; ".join(check.failures[:3]))
+        if attempts > retries:
+            break
+        current = build(problem.scenario, problem.prefix, seed=crouch_seed(problem))
+    return KinematicResult(
+        feasible=reason is None,
+        j_kin=j_kin(problem.scenario, configs[-1][1]),
+        configurations=configs,
+        solve_time_s=total,
+        iterations=iters,
+        status=status,
+        max_violation=check.max_violation,
+        reason=reason,
+        attempts=attempts,
+        warm=problem.warm,
+        residuals=check.residuals,
+    )
+
+
+def solve_prefix(
+    scenario: Scenario, prefix: Prefix, warm_start: list[Config] | None = None
+) -> KinematicResult:
+    """Build and solve (8) for ``prefix`` (the job queue's entry point)."""
+    return solve(build(scenario, prefix, warm_start))

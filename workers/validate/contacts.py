@@ -1,0 +1,111 @@
+"""Contact checks: contact points, sticking (relative pose fixed per stage), contact on
+the partner's surface and patch, free interfaces unloaded, friction cones with a
+unilateral normal force and the centre of pressure inside the own patch.
+
+Partner frame P of a contact: z is P's outward normal, pointing from the partner into
+the active body; the wrench w_k is the one exerted ON the active body at its contact
+point, so the normal force is f_n = z_P · f ≥ 0 and the cone is |f − f_n z_P| ≤ μ f_n
+with μ = the partner interface's ``friction``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common.geometry import face_frame, passive_patch
+from workers.validate.kinematics import Scene
+from workers.validate.report import Recorder
+
+
+def _angle(R: np.ndarray) -> float:
+    """Rotation angle [rad] of a rotation matrix (robust near 0 and π)."""
+    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return float(np.arctan2(np.linalg.norm(w), 0.5 * (np.trace(R) - 1.0)))
+
+
+def _opposed_angle(za: np.ndarray, zp: np.ndarray) -> float:
+    """Angle [rad] between za and −zp (0 when the normals are exactly opposed)."""
+    return float(np.arctan2(np.linalg.norm(np.cross(za, -zp)), float(za @ -zp)))
+
+
+def _contacts(mode):
+    return [(st.interface, st.partner, st.type) for st in mode.states if not st.free]
+
+
+def check_contact_geometry(s: Scene, rec: Recorder) -> None:
+    """Per stage k, over its knots: every contact of c_k has its frame on the partner's
+    plane, normals opposed, origin inside the partner patch; a ``stick`` contact keeps
+    its pose relative to the partner (a kept contact shares the transition knot, so it
+    stays fixed across it). c_K's contacts hold at the last knot."""
+    traj = s.traj
+    spans = [(k, s.traj.stage_knots(k)) for k in range(traj.n_stages)]
+    spans.append((traj.n_stages, range(traj.n_intervals, traj.n_intervals + 1)))
+    for k, knots in spans:
+        for name, partner, ctype in _contacts(s.modes[k]):
+            hx, hy = passive_patch(s.scenario, s.scenario.interface(partner))
+            ref = None
+            for i in knots:
+                pa, Ra = s.interface_frame(name, i)
+                pp, Rp = s.interface_frame(partner, i)
+                d, Rrel = Rp.T @ (pa - pp), Rp.T @ Ra
+                where = f"knot {i}, {name} on {partner}"
+                rec.add("contact_surface", abs(d[2]), where)
+                rec.add("contact_normal", _opposed_angle(Ra[:, 2], Rp[:, 2]), where)
+                rec.add("contact_patch", max(abs(d[0]) - hx, abs(d[1]) - hy, 0.0), where)
+                if ctype != "stick" or k == traj.n_stages:
+                    continue
+                if ref is None:
+                    ref = (d, Rrel)
+                    continue
+                rec.add("sticking_position", np.max(np.abs(d - ref[0])), where)
+                rec.add("sticking_rotation", _angle(ref[1].T @ Rrel), where)
+    for check in ("contact_surface", "contact_normal", "contact_patch"):
+        rec.touch(check)
+    rec.touch("sticking_position")
+    rec.touch("sticking_rotation")
+
+
+def own_patch(s: Scene, name: str) -> tuple[float, float] | None:
+    """Half extents [m] of interface ``name``'s own patch (scenario ``patch``, or the box face)."""
+    iface = s.scenario.interface(name)
+    if iface.patch is not None:
+        return iface.patch
+    if iface.body == "object" and iface.face is not None:
+        return face_frame(iface.face, np.asarray(s.scenario.box.size) / 2)[2]
+    return None
+
+
+def check_wrenches(s: Scene, rec: Recorder, force_floor: float) -> None:
+    """Per interval i, mode c_{k(i)}: free interfaces carry no wrench; in-contact ones
+    sit at their frame origin, push (f_n ≥ 0), stay in the friction cone and, for soles
+    and the box bottom (a patch on a fixed partner or the box's own face), keep the
+    centre of pressure inside their own patch. ``force_floor`` [N] regularises the CoP."""
+    traj, sc = s.traj, s.scenario
+    for check in ("free_wrench", "contact_point", "normal_force", "friction_cone"):
+        rec.touch(check)
+    rec.touch("center_of_pressure")
+    for i in range(traj.n_intervals):
+        mode = s.modes[int(traj.mode_index[i])]
+        for st in mode.states:
+            name, w = st.interface, s.wrench(i, st.interface)
+            where = f"interval {i}, {name}"
+            if st.free:
+                rec.add("free_wrench", np.max(np.abs(w)), where)
+                continue
+            where += f" on {st.partner}"
+            pa, Ra = s.interface_frame(name, i)
+            rec.add("contact_point", np.max(np.abs(s.point(i, name) - pa)), where)
+            zp = s.interface_frame(st.partner, i)[1][:, 2]
+            f = w[:3]
+            fn = float(zp @ f)
+            ft = float(np.linalg.norm(f - fn * zp))
+            mu = sc.interface(st.partner).friction
+            rec.add("normal_force", max(-fn, 0.0), where)
+            rec.add("friction_cone", max(ft - mu * fn, 0.0), where)
+            patch = own_patch(s, name)
+            iface, partner = sc.interface(name), sc.interface(st.partner)
+            if patch is None or (iface.body == "robot" and partner.body == "object"):
+                continue
+            tau = Ra.T @ w[3:]  # moment in the own frame; CoP d = (τ_y, −τ_x)/f_n
+            excess = max(abs(tau[1]) - patch[0] * fn, abs(tau[0]) - patch[1] * fn, 0.0)
+            rec.add("center_of_pressure", excess / max(fn, force_floor), where)

@@ -1,0 +1,137 @@
+"""Dynamics checks: integration, centroidal momentum, RNEA, torque/joint limits and the
+box's Newton–Euler equations, all with pinocchio numerics (docs/trajectory.md, eq. 10).
+
+Semi-implicit Euler over interval i (dt_i = t[i+1] − t[i]):
+a_i = (v_{i+1} − v_i)/dt_i, q_{i+1} = q_i ⊕ dt_i v_{i+1}; the box: acc_i = (ν_{i+1} −
+ν_i)/dt_i, pose_{i+1} = pose_i · exp6(dt_i ν_{i+1}).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from workers.validate.kinematics import Scene, pose_matrix
+from workers.validate.report import Recorder
+
+
+def _quat_gap(a, b) -> float:
+    """Component gap between two quaternions up to sign (q and −q are one rotation)."""
+    return float(min(np.max(np.abs(a - b)), np.max(np.abs(a + b))))
+
+
+def check_integration(s: Scene, rec: Recorder) -> None:
+    """q_{i+1} = pin.integrate(q_i, dt_i v_{i+1}) and pose_{i+1} = pose_i·exp6(dt_i ν_{i+1})."""
+    traj, model = s.traj, s.robot.model
+    for i, dt in enumerate(traj.dt):
+        q_next = pin.integrate(model, traj.q[i], dt * traj.v[i + 1])
+        gap = max(
+            float(np.max(np.abs(q_next[:3] - traj.q[i + 1, :3]))),
+            _quat_gap(q_next[3:7], traj.q[i + 1, 3:7]),
+            float(np.max(np.abs(q_next[7:] - traj.q[i + 1, 7:]), initial=0.0)),
+        )
+        rec.add("integration_q", gap, f"interval {i}")
+        M = pin.XYZQUATToSE3(traj.object_pose[i]) * pin.exp6(
+            pin.Motion(dt * traj.object_twist[i + 1])
+        )
+        pose = pin.SE3ToXYZQUAT(M)
+        gap = max(
+            float(np.max(np.abs(pose[:3] - traj.object_pose[i + 1, :3]))),
+            _quat_gap(pose[3:7], traj.object_pose[i + 1, 3:7]),
+        )
+        rec.add("integration_object", gap, f"interval {i}")
+
+
+def check_momentum(s: Scene, rec: Recorder) -> None:
+    """h_i = A_G(q_i) v_i, and h_{i+1} − h_i = dt_i (Σf + Mg; Σ (p − c_i)×f + τ) over the
+    robot's interfaces (wrenches on the robot, moments about their contact points)."""
+    traj = s.traj
+    weight = s.robot.mass * s.gravity
+    for i in range(traj.n_intervals + 1):
+        rec.add("centroidal_momentum", np.max(np.abs(traj.h[i] - s.hg[i])), f"knot {i}")
+    for i, dt in enumerate(traj.dt):
+        force, moment = weight.copy(), np.zeros(3)
+        for name in s.robot_interfaces:
+            w, p = s.wrench(i, name), s.point(i, name)
+            force += w[:3]
+            moment += np.cross(p - s.com[i], w[:3]) + w[3:]
+        rate = (traj.h[i + 1] - traj.h[i]) / dt
+        rec.add(
+            "momentum_rate", np.max(np.abs(rate - np.concatenate([force, moment]))), f"interval {i}"
+        )
+
+
+def joint_torques(s: Scene, i: int) -> np.ndarray:
+    """τ_i = rnea(q_i, v_i, a_i) − Σ_k J_k(q_i)ᵀ w_{k,i} [N, N·m] (nv)."""
+    traj, model = s.traj, s.robot.model
+    a = (traj.v[i + 1] - traj.v[i]) / traj.dt[i]
+    tau = np.array(pin.rnea(model, model.createData(), traj.q[i], traj.v[i], a))
+    for name in s.robot_interfaces:
+        tau -= s.jac[i][name].T @ s.wrench(i, name)
+    return tau
+
+
+def check_rnea(s: Scene, rec: Recorder) -> None:
+    """Floating-base rows of τ_i vanish and joint rows stay within ``model.effortLimit``."""
+    limit = np.asarray(s.robot.model.effortLimit)[6:]
+    names = s.robot.joint_names
+    for i in range(s.traj.n_intervals):
+        tau = joint_torques(s, i)
+        rec.add("rnea_base", np.max(np.abs(tau[:6])), f"interval {i}")
+        ratio = np.abs(tau[6:]) / limit
+        j = int(np.argmax(ratio))
+        rec.add(
+            "torque_limit",
+            max(ratio[j] - 1.0, 0.0),
+            f"interval {i}, {names[j]} ({tau[6 + j]:.3g} N·m)",
+        )
+
+
+def check_limits(s: Scene, rec: Recorder) -> None:
+    """Joint positions within [lower, upper] and speeds within ``velocityLimit``."""
+    model, traj, names = s.robot.model, s.traj, s.robot.joint_names
+    lo, hi = np.asarray(model.lowerPositionLimit)[7:], np.asarray(model.upperPositionLimit)[7:]
+    vmax = np.asarray(model.velocityLimit)[6:]
+    for i in range(traj.n_intervals + 1):
+        qj, vj = traj.q[i, 7:], traj.v[i, 6:]
+        over = np.maximum(qj - hi, lo - qj)
+        j = int(np.argmax(over))
+        rec.add("joint_position", max(over[j], 0.0), f"knot {i}, {names[j]}")
+        over = np.abs(vj) - vmax
+        j = int(np.argmax(over))
+        rec.add("joint_velocity", max(over[j], 0.0), f"knot {i}, {names[j]}")
+
+
+def object_wrenches(s: Scene, i: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(wrench, point) acting on the box in interval i: its own interfaces' wrenches
+    and −w_k for each robot interface k in contact with a box face."""
+    sc, mode = s.scenario, s.modes[int(s.traj.mode_index[i])]
+    out = []
+    for name in s.traj.interfaces:
+        iface = sc.interface(name)
+        if iface.body == "object":
+            out.append((s.wrench(i, name), s.point(i, name)))
+        elif iface.body == "robot":
+            st = mode[name]
+            if not st.free and sc.interface(st.partner).body == "object":
+                out.append((-s.wrench(i, name), s.point(i, name)))
+    return out
+
+
+def check_object(s: Scene, rec: Recorder) -> None:
+    """Box Newton–Euler at knot i, body frame about the centre:
+    m(v̇ + ω×v) = Rᵀ(Σf + mg), Iω̇ + ω×Iω = RᵀΣ(τ + (p − x)×f)."""
+    traj, box = s.traj, s.scenario.box
+    m, inertia = box.mass, np.diag(box.inertia)
+    for i, dt in enumerate(traj.dt):
+        pose, nu = traj.object_pose[i], traj.object_twist[i]
+        acc = (traj.object_twist[i + 1] - nu) / dt
+        R = pose_matrix(pose)
+        force, moment = m * s.gravity, np.zeros(3)
+        for w, p in object_wrenches(s, i):
+            force = force + w[:3]
+            moment = moment + w[3:] + np.cross(p - pose[:3], w[:3])
+        v, om = nu[:3], nu[3:]
+        r_f = m * (acc[:3] + np.cross(om, v)) - R.T @ force
+        r_t = inertia @ acc[3:] + np.cross(om, inertia @ om) - R.T @ moment
+        rec.add("object_newton_euler", np.max(np.abs(np.concatenate([r_f, r_t]))), f"interval {i}")
