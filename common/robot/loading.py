@@ -124,7 +124,7 @@ def _full_model() -> pin.Model:
 
 @functools.lru_cache(maxsize=16)
 def _load(locked: tuple[str, ...]) -> RobotModel:
-    from common.robot.collision import robot_spheres
+    from common.robot.primitives import robot_spheres
 
     model = _full_model()
     valid = list(model.names[2:])

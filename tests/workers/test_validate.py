@@ -234,11 +234,6 @@ def test_validate_package_has_no_casadi_import():
             assert not any(n.split(".")[0] == "casadi" for n in names), path
 
 
-@pytest.mark.xfail(
-    reason="common.robot's __init__ (and collision.py, body.py) import casadi eagerly; "
-    "passes once common.robot loads its CasADi parts lazily",
-    strict=False,
-)
 def test_validating_does_not_load_casadi(tmp_path, on_table):
     """Importing workers.validate and validating a file leaves casadi out of sys.modules."""
     path = tmp_path / "traj.npz"

@@ -16,7 +16,7 @@ import numpy as np
 from common.contact_rules import exempt_pairs, touching
 from common.geometry import passive_patch, table_box
 from common.robot import coal_distances, collision_pairs
-from common.robot.collision import coal_box_distance
+from common.robot.primitives import coal_box_distance
 from workers.validate.contacts import _opposed_angle
 from workers.validate.kinematics import Scene, pose_matrix
 from workers.validate.report import Recorder
