@@ -103,6 +103,7 @@ class KinematicSettings:
     collision_margin: float
     w_posture: float
     w_base: float
+    w_goal: float
     tolerance: float
     max_iterations: int
 

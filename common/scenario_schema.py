@@ -193,13 +193,15 @@ def _search(f: Fields) -> SearchSettings:
 
 def _kinematic(f: Fields) -> KinematicSettings:
     f.check_keys(
-        ("contact_margin", "collision_margin", "w_posture", "w_base", "tolerance", "max_iterations")
+        ("contact_margin", "collision_margin", "w_posture", "w_base", "w_goal", "tolerance",
+         "max_iterations")
     )
     return KinematicSettings(
         contact_margin=f.number("contact_margin", low=0.0),
         collision_margin=f.number("collision_margin", low=0.0),
         w_posture=f.number("w_posture", low=0.0),
         w_base=f.number("w_base", low=0.0),
+        w_goal=f.number("w_goal", default=1000.0, low=0.0),
         tolerance=f.number("tolerance", low=0.0, strict_low=True),
         max_iterations=f.integer("max_iterations", low=1),
     )

@@ -57,12 +57,12 @@ MALFORMED = [
     ("negative mass", lambda t: t.replace("mass = 1.0", "mass = -1.0"), "object.mass: must be > 0"),
     (
         "bad size",
-        lambda t: t.replace("size = [0.25, 0.30, 0.25]", "size = [0.25, 0.30]"),
+        lambda t: t.replace("size = [0.20, 0.30, 0.25]", "size = [0.20, 0.30]"),
         "object.size: must be a list of 3 numbers",
     ),
     (
         "box in floor",
-        lambda t: t.replace("[0.30, 0.0, 0.125]", "[0.30, 0.0, 0.05]"),
+        lambda t: t.replace("[0.27, 0.0, 0.125]", "[0.27, 0.0, 0.05]"),
         "object.initial_position: box penetrates the floor",
     ),
     (

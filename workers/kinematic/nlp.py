@@ -13,6 +13,11 @@ blocks on or off through ``lbg``/``ubg`` (an off row has bounds ±inf), so one
 solver serves every prefix of a depth, and both shipped scenarios (table and box
 sizes are parameters).
 
+Cost: posture regularisation of eq. (8), a small penalty on box motion between
+configurations and a goal attraction ``w_goal · dist(box at q_d, X_goal)²``, so that
+q_d is the prefix's closest approach to X_goal and J_kin (eq. 14) says how close
+the prefix can bring the box (our addition to eq. 8; it changes no constraint).
+
 Collision: the 610 sphere/box distances d_j are folded into 24 rows per
 configuration, one per group (a limb against the box, the table or the floor;
 an arm against the torso or a leg; arm against arm; the box against the table or
@@ -113,9 +118,10 @@ def build_nlp(
     oref = [ca.SX.sym(f"oref{i}", NOBJ) for i in range(1, depth + 1)]
     box_half, table_c, table_h = ca.SX.sym("box_half", 3), ca.SX.sym("tc", 3), ca.SX.sym("th", 3)
     qnom = ca.SX.sym("qnom", nq)
-    w = ca.SX.sym("w", 3)  # weights: posture, base, object motion
+    w = ca.SX.sym("w", 4)  # weights: posture, base, object motion, goal attraction
+    goal = ca.SX.sym("goal", 5)  # X_goal: x_lo, x_hi, y_lo, y_hi [m], centre height z [m]
     active = [ca.SX.sym(f"pairs{i}", len(pairs)) for i in range(1, depth + 1)]  # w_j of pairs
-    p = ca.vertcat(q0, obj0, *qref, *oref, box_half, table_c, table_h, qnom, w, *active)
+    p = ca.vertcat(q0, obj0, *qref, *oref, box_half, table_c, table_h, qnom, w, goal, *active)
 
     qs, objs = [q0], [obj0]
     for i in range(depth):
@@ -165,6 +171,10 @@ def build_nlp(
         cost += w[0] * ca.dot(dj, dj) + w[1] * (4 * ca.dot(dquat[:3], dquat[:3]) + 0.1 * ca.dot(dbase, dbase))
         dobj = objs[i][:3] - objs[i - 1][:3]
         cost += w[2] * ca.dot(dobj, dobj) + 1e-6 * ca.dot(x, x)
+    bx, by, bz = objs[depth][0], objs[depth][1], objs[depth][2]
+    gap = ca.vertcat(ca.fmax(goal[0] - bx, 0), ca.fmax(bx - goal[1], 0), ca.fmax(goal[2] - by, 0),
+                     ca.fmax(by - goal[3], 0), bz - goal[4])
+    cost += w[3] * ca.dot(gap, gap)  # pulls the box at q_d towards X_goal (eq. 14)
 
     gg = ca.vertcat(*g)
     opts = ipopt_options(scenario)

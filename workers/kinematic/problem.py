@@ -99,14 +99,16 @@ def build(
     k = scenario.kinematic
     tc, th = table_box(scenario)
     qnom = q0.copy()
-    weights = [k.w_posture, k.w_base, 0.1]
+    weights = [k.w_posture, k.w_base, 0.1, k.w_goal]
+    g = scenario.goal
+    goal = [*g.region_x, *g.region_y, scenario.table.top + scenario.box.size[2] / 2]
     modes = prefix.modes
     pair_on = [
         (~exempt_pairs(scenario, robot, nlp.pairs, touching(modes[i - 1], modes[i]))).astype(float)
         for i in range(1, depth + 1)
     ]
     p = np.concatenate([q0, o0, *[r[0] for r in refs], *[r[1] for r in refs],
-                        np.asarray(scenario.box.size) / 2, tc, th, qnom, weights, *pair_on])
+                        np.asarray(scenario.box.size) / 2, tc, th, qnom, weights, goal, *pair_on])
 
     lbx, ubx = nlp.lbx.copy(), -nlp.lbx.copy()
     lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]

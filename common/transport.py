@@ -1,0 +1,131 @@
+"""Zenoh session configuration and the key expressions of the job queue (DESIGN.md).
+
+Everything lives under ``locoman/<cluster>/``:
+
+=======================================  ================================================
+``locoman/<c>/workers/<kind>/<id>``      liveliness token of a worker (kind kin|to|any)
+``locoman/<c>/ready``                    ``Ready`` pull credits, worker -> coordinator
+``locoman/<c>/jobs/<id>``                ``Job`` for that one worker, coordinator -> worker
+``locoman/<c>/results``                  ``KinResult``/``ToResult``/``JobFailed`` -> coordinator
+=======================================  ================================================
+
+The coordinator opens a *router* session listening on one endpoint (default
+``tcp/127.0.0.1:7447``); workers open *client* sessions connecting to it. Multicast
+scouting and gossip are off in both, so nothing leaves the configured endpoints.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import socket
+
+from common.errors import TransportError
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+DEFAULT_CLUSTER = "default"
+WORKER_KINDS = ("kin", "to", "any")
+_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+def _check_name(what: str, name: str) -> str:
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise TransportError(f"invalid {what} {name!r}: use letters, digits, '_', '-', '.'")
+    return name
+
+
+class Keys:
+    """The key expressions of one cluster."""
+
+    def __init__(self, cluster: str = DEFAULT_CLUSTER) -> None:
+        self.cluster = _check_name("cluster name", cluster)
+        self.base = f"locoman/{cluster}"
+
+    @property
+    def ready(self) -> str:
+        return f"{self.base}/ready"
+
+    @property
+    def results(self) -> str:
+        return f"{self.base}/results"
+
+    @property
+    def workers(self) -> str:
+        """Liveliness selector matching every worker token."""
+        return f"{self.base}/workers/**"
+
+    def worker_token(self, kind: str, worker_id: str) -> str:
+        if kind not in WORKER_KINDS:
+            raise TransportError(f"unknown worker kind {kind!r}; valid: {', '.join(WORKER_KINDS)}")
+        return f"{self.base}/workers/{kind}/{_check_name('worker id', worker_id)}"
+
+    def jobs_for(self, worker_id: str) -> str:
+        return f"{self.base}/jobs/{_check_name('worker id', worker_id)}"
+
+    def parse_worker_token(self, key: str) -> tuple[str, str] | None:
+        """``locoman/<c>/workers/<kind>/<id>`` -> (kind, id); None for any other key."""
+        prefix = f"{self.base}/workers/"
+        if not key.startswith(prefix):
+            return None
+        parts = key[len(prefix) :].split("/")
+        if len(parts) != 2 or parts[0] not in WORKER_KINDS:
+            return None
+        return parts[0], parts[1]
+
+
+def check_endpoint(endpoint: str) -> str:
+    """Accept ``tcp/HOST:PORT`` (or udp/tls/quic/unixsock-stream); raise a clear error otherwise."""
+    if not isinstance(endpoint, str) or not re.match(
+        r"^(tcp|udp|tls|quic|ws)/[^:]+:\d+$|"
+        r"^unixsock-stream/.+$",
+        endpoint,
+    ):
+        raise TransportError(
+            f"invalid Zenoh endpoint {endpoint!r}; expected e.g. {DEFAULT_ENDPOINT}"
+        )
+    return endpoint
+
+
+def config_json(
+    mode: str, listen: list[str] | None = None, connect: list[str] | None = None
+) -> str:
+    """The JSON5 config of a session: scouting and gossip off, explicit endpoints only."""
+    if mode not in ("router", "client", "peer"):
+        raise TransportError(f"unknown Zenoh mode {mode!r}")
+    config = {
+        "mode": mode,
+        "listen": {"endpoints": [check_endpoint(e) for e in listen or []]},
+        "connect": {"endpoints": [check_endpoint(e) for e in connect or []]},
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+    }
+    return json.dumps(config)
+
+
+def open_session(mode: str, listen: list[str] | None = None, connect: list[str] | None = None):
+    """Open a Zenoh session; any failure becomes a one-line ``TransportError``."""
+    import zenoh
+
+    try:
+        return zenoh.open(zenoh.Config.from_json5(config_json(mode, listen, connect)))
+    except Exception as exc:  # zenoh raises ZError with a multi-line message
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        where = ", ".join((listen or []) + (connect or []))
+        raise TransportError(f"cannot open Zenoh {mode} session on {where}: {first}") from None
+
+
+def open_router(listen: str = DEFAULT_ENDPOINT):
+    """The coordinator's router session, listening on ``listen`` only."""
+    return open_session("router", listen=[listen])
+
+
+def open_client(connect: str = DEFAULT_ENDPOINT):
+    """A worker's client session, connected to the coordinator's router."""
+    return open_session("client", connect=[connect])
+
+
+def free_local_endpoint() -> str:
+    """A ``tcp/127.0.0.1:PORT`` endpoint on a port that was free a moment ago (tests, run)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    return f"tcp/127.0.0.1:{port}"
