@@ -20,10 +20,14 @@ def worker(
     count: int = typer.Option(None, min=1, help="Worker processes (default: CPU count)."),
     connect: str = typer.Option(DEFAULT_ENDPOINT, help="Zenoh endpoint of the coordinator."),
     cluster: str = typer.Option(DEFAULT_CLUSTER, help="Cluster name: keys locoman/<cluster>/…"),
-    solver: str = typer.Option("real", help="real (default) | instant | sleep:SECONDS; the "
-                                            "last two exist only for tests and benchmarks."),
+    solver: str = typer.Option(
+        "real",
+        help="real (default) | instant | sleep:SECONDS; the "
+        "last two exist only for tests and benchmarks.",
+    ),
 ) -> None:
     """Run workers in the foreground (spawned processes; Ctrl-C stops them all)."""
+    import signal
     import threading
 
     from workers import handlers
@@ -35,8 +39,6 @@ def worker(
     handlers.resolve(solver)
     config = WorkerConfig(connect=connect, cluster=cluster, kind=kind, solver=solver)
     if count == 1:  # in this process: its pid is the worker's (handy for kill tests)
-        import signal
-
         stop = threading.Event()
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
         try:
@@ -44,9 +46,13 @@ def worker(
         except KeyboardInterrupt:
             pass
         return
+
+    def _interrupt(_signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _interrupt)
     pool = Pool(config, count).start()
-    typer.echo(f"worker: {pool.count} {kind} workers ({solver}) connected to {connect}",
-               err=True)
+    typer.echo(f"worker: {pool.count} {kind} workers ({solver}) connected to {connect}", err=True)
     try:
         for p in pool.processes:
             p.join()

@@ -1,0 +1,23 @@
+# Search targets (issue 6); the top-level Makefile defines VENV and $(VENV)/.installed
+# and includes this file.
+LOCOMAN ?= $(VENV)/bin/locoman
+CLUSTER_DB ?= locoman.db
+CLUSTER_LISTEN ?= tcp/127.0.0.1:7447
+CLUSTER_WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
+SCENARIO ?= scenario1
+
+.PHONY: cluster-local run
+
+## cluster-local: coordinator + one worker per core in the foreground; Ctrl-C stops all
+cluster-local: $(VENV)/.installed
+	@trap 'kill -TERM $$workers $$coord 2>/dev/null; wait' INT TERM; \
+	$(LOCOMAN) coordinator --db $(CLUSTER_DB) --listen $(CLUSTER_LISTEN) & coord=$$!; \
+	sleep 1; \
+	$(LOCOMAN) worker --count $(CLUSTER_WORKERS) --connect $(CLUSTER_LISTEN) & workers=$$!; \
+	echo "cluster-local: coordinator + $(CLUSTER_WORKERS) workers; in another shell:"; \
+	echo "  $(LOCOMAN) submit $(SCENARIO) --wait --db $(CLUSTER_DB)"; \
+	wait
+
+## run: the main job, a scenario 1 search end to end (embedded coordinator + workers)
+run: $(VENV)/.installed
+	$(LOCOMAN) run $(SCENARIO) --db $(CLUSTER_DB)
