@@ -29,8 +29,12 @@ def stats(xs):
     xs = np.asarray(xs, dtype=float)
     if xs.size == 0:
         return {"n": 0}
-    return {"n": int(xs.size), "median": float(np.median(xs)), "p90": float(np.percentile(xs, 90)),
-            "mean": float(xs.mean())}
+    return {
+        "n": int(xs.size),
+        "median": float(np.median(xs)),
+        "p90": float(np.percentile(xs, 90)),
+        "mean": float(xs.mean()),
+    }
 
 
 def main() -> None:
@@ -55,12 +59,19 @@ def main() -> None:
 
     def run(prefix, parent_cfg):
         cold = solve(build(sc, prefix))
-        row = {"depth": prefix.depth, "feasible": cold.feasible, "cold_s": cold.solve_time_s,
-               "cold_iter": cold.iterations, "attempts": cold.attempts, "j_kin": cold.j_kin}
+        row = {
+            "depth": prefix.depth,
+            "feasible": cold.feasible,
+            "cold_s": cold.solve_time_s,
+            "cold_iter": cold.iterations,
+            "attempts": cold.attempts,
+            "j_kin": cold.j_kin,
+        }
         if parent_cfg is not None:
             warm = solve(build(sc, prefix, warm_start=parent_cfg))
-            row.update(warm_s=warm.solve_time_s, warm_iter=warm.iterations,
-                       warm_feasible=warm.feasible)
+            row.update(
+                warm_s=warm.solve_time_s, warm_iter=warm.iterations, warm_feasible=warm.feasible
+            )
         rows.append(row)
         if cold.feasible:
             frontier[prefix.depth].append((prefix, cold.configurations))
@@ -78,9 +89,15 @@ def main() -> None:
             print(f"\r{len(rows)} prefixes", end="", flush=True)
     print()
 
-    summary = {"scenario": args.scenario, "prefixes": len(rows), "seed": args.seed,
-               "build_s": build_s, "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
-               "by_depth": {}, "warm_vs_cold": {}}
+    summary = {
+        "scenario": args.scenario,
+        "prefixes": len(rows),
+        "seed": args.seed,
+        "build_s": build_s,
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
+        "by_depth": {},
+        "warm_vs_cold": {},
+    }
     for d in (1, 2, 3):
         at = [r for r in rows if r["depth"] == d]
         summary["by_depth"][d] = {
@@ -92,10 +109,13 @@ def main() -> None:
         warm = [r for r in at if "warm_s" in r]
         if warm:
             summary["warm_vs_cold"][d] = {
-                "cold": stats([r["cold_s"] for r in warm]), "warm": stats([r["warm_s"] for r in warm]),
+                "cold": stats([r["cold_s"] for r in warm]),
+                "warm": stats([r["warm_s"] for r in warm]),
                 "cold_iter_median": float(np.median([r["cold_iter"] for r in warm])),
                 "warm_iter_median": float(np.median([r["warm_iter"] for r in warm])),
-                "verdict_agreement": float(np.mean([r["warm_feasible"] == r["feasible"] for r in warm])),
+                "verdict_agreement": float(
+                    np.mean([r["warm_feasible"] == r["feasible"] for r in warm])
+                ),
             }
     print(f"{'depth':>5} {'split':>10} {'n':>4} {'median s':>9} {'p90 s':>7}")
     for d, block in summary["by_depth"].items():
@@ -104,9 +124,11 @@ def main() -> None:
             if s["n"]:
                 print(f"{d:>5} {split:>10} {s['n']:>4} {s['median']:>9.3f} {s['p90']:>7.3f}")
     for d, w in summary["warm_vs_cold"].items():
-        print(f"depth {d}: cold median {w['cold']['median']:.3f} s ({w['cold_iter_median']:.0f} it), "
-              f"warm median {w['warm']['median']:.3f} s ({w['warm_iter_median']:.0f} it), "
-              f"verdicts agree {w['verdict_agreement']:.0%}")
+        print(
+            f"depth {d}: cold median {w['cold']['median']:.3f} s ({w['cold_iter_median']:.0f} it), "
+            f"warm median {w['warm']['median']:.3f} s ({w['warm_iter_median']:.0f} it), "
+            f"verdicts agree {w['verdict_agreement']:.0%}"
+        )
     out = Path(__file__).parent / "results" / "kinematic.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({"summary": summary, "rows": rows}, indent=1))

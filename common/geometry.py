@@ -67,11 +67,13 @@ def object_surface(scenario: Scenario, iface: Interface, pose) -> tuple[np.ndarr
 def quat_to_matrix(quat) -> np.ndarray:
     """Rotation matrix of a unit quaternion ``x y z w``."""
     x, y, z, w = np.asarray(quat, dtype=float)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def yaw_quat(yaw: float) -> np.ndarray:

@@ -193,8 +193,15 @@ def _search(f: Fields) -> SearchSettings:
 
 def _kinematic(f: Fields) -> KinematicSettings:
     f.check_keys(
-        ("contact_margin", "collision_margin", "w_posture", "w_base", "w_goal", "tolerance",
-         "max_iterations")
+        (
+            "contact_margin",
+            "collision_margin",
+            "w_posture",
+            "w_base",
+            "w_goal",
+            "tolerance",
+            "max_iterations",
+        )
     )
     return KinematicSettings(
         contact_margin=f.number("contact_margin", low=0.0),

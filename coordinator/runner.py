@@ -16,7 +16,7 @@ from pathlib import Path
 
 from common.errors import LocomanError
 from common.transport import free_local_endpoint
-from coordinator import store
+from coordinator import reports
 from coordinator.service import Coordinator, submit_run
 from workers.service import Pool, WorkerConfig
 
@@ -64,7 +64,7 @@ def run_embedded(
         if on_progress is not None:
             on_progress(summary)
         with coordinator.engine.begin() as conn:
-            summary["solution_list"] = store.list_solutions(conn, run_id)
+            summary["solution_list"] = reports.list_solutions(conn, run_id)
         summary["workers"] = pool.count
         summary["scheduler"] = dict(coordinator.scheduler.stats)
         return summary
@@ -75,4 +75,4 @@ def run_embedded(
 
 def status(coordinator: Coordinator, run_id: int) -> dict:
     with coordinator.engine.begin() as conn:
-        return store.progress(conn, run_id)
+        return reports.progress(conn, run_id)

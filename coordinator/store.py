@@ -31,16 +31,14 @@ from sqlalchemy import (
     String,
     Table,
     Text,
-    case,
     create_engine,
     event,
-    func,
     insert,
     select,
     update,
 )
 from sqlalchemy.engine import make_url
-from sqlalchemy.exc import ArgumentError, DBAPIError, OperationalError
+from sqlalchemy.exc import ArgumentError
 
 from common.errors import StoreError
 
@@ -395,144 +393,3 @@ def get_solution(conn: Connection, solution_id: int) -> dict:
     if row is None:
         raise StoreError(f"unknown solution {solution_id}")
     return dict(row)
-
-
-# ---------------------------------------------------------------- reports (status, solutions)
-def progress(conn: Connection, run_id: int) -> dict:
-    """One run at a glance: what ``locoman status`` prints."""
-    run = get_run(conn, run_id)
-    counts = dict(
-        conn.execute(
-            select(nodes.c.status, func.count())
-            .where(nodes.c.run_id == run_id)
-            .group_by(nodes.c.status)
-        ).all()
-    )
-    jobs_by = {
-        (k, s): (n, t or 0.0)
-        for k, s, n, t in conn.execute(
-            select(jobs.c.kind, jobs.c.status, func.count(), func.sum(jobs.c.solve_time_s))
-            .where(jobs.c.run_id == run_id)
-            .group_by(jobs.c.kind, jobs.c.status)
-        ).all()
-    }
-    n_sol, n_ok = conn.execute(
-        select(func.count(), func.sum(case((solutions.c.converged, 1), else_=0))).where(
-            solutions.c.run_id == run_id
-        )
-    ).one()
-    start = run["started_at"]
-    end = run["finished_at"] or (time.time() if start else None)
-    return {
-        "run_id": run_id,
-        "scenario": run["scenario"],
-        "status": run["status"],
-        "reason": run["reason"],
-        "iterations": run["iterations_done"],
-        "budget": run["iterations"],
-        "depth": run["depth"],
-        "seed": run["seed"],
-        "expansions_failed": run["expansions_failed"],
-        "feasible": counts.get("feasible", 0),
-        "pruned": counts.get("infeasible", 0),
-        "jobs_in_flight": sum(n for (_, s), (n, _) in jobs_by.items() if s == "leased"),
-        "jobs_queued": sum(n for (_, s), (n, _) in jobs_by.items() if s == "queued"),
-        "jobs_failed": sum(n for (_, s), (n, _) in jobs_by.items() if s == "failed"),
-        "solutions": n_sol,
-        "validated": int(n_ok or 0),
-        "elapsed_s": (end - start) if start else 0.0,
-        "kin_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == "kin"),
-        "to_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == "to"),
-    }
-
-
-def list_solutions(conn: Connection, run_id: int) -> list[dict]:
-    """Solutions of a run, validated first, then by J = J_kin + J_TO (eq. 13)."""
-    get_run(conn, run_id)
-    stmt = (
-        select(
-            solutions.c.id,
-            solutions.c.node_id,
-            solutions.c.converged,
-            solutions.c.valid,
-            solutions.c.j_res,
-            solutions.c.j_jerk,
-            solutions.c.j_to,
-            solutions.c.durations,
-            solutions.c.solve_time_s,
-            solutions.c.status,
-            nodes.c.j_kin,
-            nodes.c.prefix,
-            solutions.c.trajectory.is_not(None),
-        )
-        .join(nodes, nodes.c.id == solutions.c.node_id)
-        .where(solutions.c.run_id == run_id)
-    )
-    out = []
-    for row in conn.execute(stmt).all():
-        (
-            sid,
-            node_id,
-            converged,
-            valid,
-            j_res,
-            j_jerk,
-            j_to,
-            durations,
-            solve_time,
-            status,
-            j_kin,
-            prefix,
-            has_traj,
-        ) = row
-        out.append(
-            {
-                "id": sid,
-                "node_id": node_id,
-                "converged": bool(converged),
-                "valid": bool(valid),
-                "j_kin": j_kin,
-                "j_res": j_res,
-                "j_jerk": j_jerk,
-                "j_to": j_to,
-                "cost": (j_kin or 0.0) + (j_to or 0.0),
-                "durations": json.loads(durations),
-                "solve_time_s": solve_time,
-                "status": status,
-                "modes": prefix.split(";"),
-                "has_trajectory": bool(has_traj),
-            }
-        )
-    out.sort(key=lambda s: (not s["converged"], s["cost"], s["id"]))
-    return out
-
-
-_READ_ONLY = ("select", "with", "explain", "values")
-
-
-def readonly_query(db: str | Path | None, sql: str) -> tuple[list[str], list[tuple]]:
-    """Run one read-only statement; anything that would write raises ``StoreError``."""
-    words = sql.strip().lstrip("(").split(None, 1)
-    first = words[0].lower() if words else ""
-    if first not in _READ_ONLY:
-        raise StoreError(
-            f"refused: locoman query is read-only and {first.upper() or 'an empty'} "
-            f"statement could write; use SELECT/WITH/EXPLAIN"
-        )
-    engine = make_engine(db, readonly=True)
-    try:
-        with engine.connect() as conn:
-            result = conn.exec_driver_sql(sql)
-            columns = list(result.keys())
-            rows = [tuple(r) for r in result.all()]
-            conn.rollback()
-    except OperationalError as exc:
-        msg = str(exc.orig) if exc.orig is not None else str(exc)
-        if "readonly" in msg or "read-only" in msg or "query_only" in msg:
-            raise StoreError(f"refused: the database is opened read-only ({msg})") from None
-        raise StoreError(f"query failed: {msg}") from None
-    except DBAPIError as exc:
-        raise StoreError(f"query failed: {exc.orig}") from None
-    finally:
-        engine.dispose()
-    return columns, rows

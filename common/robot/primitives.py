@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from common.errors import ModelError
 
+
 @dataclass(frozen=True)
 class Sphere:
     """A robot collision sphere: centre [m] in the body frame ``frame``, radius [m]."""

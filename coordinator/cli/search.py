@@ -20,7 +20,7 @@ from common.clitools import emit_json, guarded
 from common.errors import StoreError
 from common.messages import decode_arrays
 from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, check_endpoint
-from coordinator import store
+from coordinator import reports, store
 
 DB_HELP = "Database: a path (default ./locoman.db) or an SQLAlchemy URL."
 _db = typer.Option(store.DEFAULT_DB, "--db", help=DB_HELP)
@@ -115,7 +115,7 @@ def _follow(db: str, run_id: int, live: bool) -> dict:
     try:
         while True:
             with engine.connect() as conn:
-                p = store.progress(conn, run_id)
+                p = reports.progress(conn, run_id)
             if live:
                 sys.stderr.write("\r" + _line(p))
                 sys.stderr.flush()
@@ -146,7 +146,7 @@ def status(
             if run_id is not None
             else store.run_ids(conn, ("queued", "running", "done", "exhausted"))
         )
-        reports = [store.progress(conn, i) for i in ids]
+        reports = [reports.progress(conn, i) for i in ids]
     engine.dispose()
     if json_:
         emit_json(reports[0] if run_id is not None else reports)
@@ -158,7 +158,7 @@ def status(
 def _print_solutions(db: str, run_id: int) -> None:
     engine = _ro(db)
     with engine.connect() as conn:
-        sols = store.list_solutions(conn, run_id)
+        sols = reports.list_solutions(conn, run_id)
     engine.dispose()
     typer.echo(f"run {run_id}: {sum(s['converged'] for s in sols)} validated of {len(sols)}")
     for s in sols:
@@ -181,7 +181,7 @@ def solutions(
     if json_:
         engine = _ro(db)
         with engine.connect() as conn:
-            emit_json(store.list_solutions(conn, run_id))
+            emit_json(reports.list_solutions(conn, run_id))
         engine.dispose()
         return
     _print_solutions(db, run_id)
@@ -216,7 +216,7 @@ def query(
     json_: bool = _json,
 ) -> None:
     """Run a read-only SQL query on the search database (writes are refused)."""
-    columns, rows = store.readonly_query(db, sql)
+    columns, rows = reports.readonly_query(db, sql)
     if json_:
         emit_json([dict(zip(columns, r, strict=True)) for r in rows])
         return

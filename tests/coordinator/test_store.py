@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from common.errors import StoreError
-from coordinator import store
+from coordinator import reports, store
 from tests.coordinator.conftest import new_search, select
 
 
@@ -50,7 +50,7 @@ def test_query_is_read_only(engine, tmp_path):
     """`locoman query` reads, and refuses any statement that would write."""
     new_search(engine, iterations=5)
     db = str(tmp_path / "t.db")
-    cols, rows = store.readonly_query(db, "SELECT count(*) AS n FROM nodes")
+    cols, rows = reports.readonly_query(db, "SELECT count(*) AS n FROM nodes")
     assert cols == ["n"] and rows == [(1,)]
     for sql in (
         "DELETE FROM nodes",
@@ -59,10 +59,10 @@ def test_query_is_read_only(engine, tmp_path):
         "PRAGMA journal_mode = DELETE",
     ):
         with pytest.raises(StoreError, match="refused"):
-            store.readonly_query(db, sql)
+            reports.readonly_query(db, sql)
     with pytest.raises(StoreError, match="read-only"):
-        store.readonly_query(db, "WITH x AS (SELECT 1) DELETE FROM nodes")
+        reports.readonly_query(db, "WITH x AS (SELECT 1) DELETE FROM nodes")
     with engine.connect() as conn:
         assert conn.exec_driver_sql("SELECT count(*) FROM nodes").scalar() == 1
     with pytest.raises(StoreError, match="no database"):
-        store.readonly_query(str(tmp_path / "missing.db"), "SELECT 1")
+        reports.readonly_query(str(tmp_path / "missing.db"), "SELECT 1")

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from common.transport import free_local_endpoint
-from coordinator import store
+from coordinator import reports, store
 from coordinator.runner import run_embedded
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))
@@ -27,7 +27,7 @@ def _tree(db, run_id):
         rows = store.run_nodes(conn, run_id)
         run = store.get_run(conn, run_id)
         active = store.active_jobs(conn, run_id)
-        sols = store.list_solutions(conn, run_id)
+        sols = reports.list_solutions(conn, run_id)
     engine.dispose()
     return rows, run, active, sols
 

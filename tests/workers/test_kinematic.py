@@ -24,13 +24,24 @@ def mode(lh: str, rh: str, bb: str) -> str:
 
 
 INIT = mode("free", "free", "floor:stick")
-LIFT = [INIT, mode("box_left:stick", "box_right:stick", "floor:stick"),
-        mode("box_left:stick", "box_right:stick", "free"),
-        mode("box_left:stick", "box_right:stick", "tabletop:stick")]
-ONE_HAND = [INIT, mode("box_left:stick", "free", "floor:stick"),
-            mode("box_left:stick", "free", "free"), mode("box_left:stick", "free", "tabletop:stick")]
-THROW = [INIT, mode("box_left:stick", "box_right:stick", "free"), mode("free", "free", "free"),
-         mode("free", "free", "tabletop:stick")]
+LIFT = [
+    INIT,
+    mode("box_left:stick", "box_right:stick", "floor:stick"),
+    mode("box_left:stick", "box_right:stick", "free"),
+    mode("box_left:stick", "box_right:stick", "tabletop:stick"),
+]
+ONE_HAND = [
+    INIT,
+    mode("box_left:stick", "free", "floor:stick"),
+    mode("box_left:stick", "free", "free"),
+    mode("box_left:stick", "free", "tabletop:stick"),
+]
+THROW = [
+    INIT,
+    mode("box_left:stick", "box_right:stick", "free"),
+    mode("free", "free", "free"),
+    mode("free", "free", "tabletop:stick"),
+]
 SWITCH = [INIT, mode("free", "free", "tabletop:stick")]
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")
 
@@ -70,7 +81,9 @@ def test_lift_configurations_pass_pinocchio_recheck(lift_result):
     for q, obj in cfg[1:]:
         for sole in ("left_sole", "right_sole"):
             d = frame(robot, q0, sole).inverse() * frame(robot, q, sole)
-            assert np.linalg.norm(d.translation) < 1e-4 and np.linalg.norm(pin.log3(d.rotation)) < 1e-3
+            assert (
+                np.linalg.norm(d.translation) < 1e-4 and np.linalg.norm(pin.log3(d.rotation)) < 1e-3
+            )
         assert np.all(q[7:] <= robot.model.upperPositionLimit[7:] + 1e-6)
         assert np.all(q[7:] >= robot.model.lowerPositionLimit[7:] - 1e-6)
         assert abs(np.linalg.norm(q[3:7]) - 1) < 1e-9
@@ -114,8 +127,9 @@ def test_direct_switch_floor_to_tabletop_is_infeasible():
     assert not r.feasible and r.attempts == 2
 
 
-@pytest.mark.parametrize("name,scenario,modes", [("lift", S1, LIFT), ("lift_s2", S2, LIFT),
-                                                 ("throw", S2, THROW)])
+@pytest.mark.parametrize(
+    "name,scenario,modes", [("lift", S1, LIFT), ("lift_s2", S2, LIFT), ("throw", S2, THROW)]
+)
 def test_warm_start_gives_same_verdict(name, scenario, modes):
     """A child warm-started from its parent's configurations gets the cold verdict."""
     parent = solve_prefix(scenario, prefix(scenario, modes[:-1]))
@@ -133,9 +147,20 @@ def test_cli_json_and_bad_sequences():
     assert out.returncode == 0, out.stderr
     info = json.loads(out.stdout)
     assert info["feasible"] is True and len(info["configurations"]) == 2
-    assert set(info) >= {"feasible", "j_kin", "solve_time_s", "iterations", "status",
-                         "max_violation", "reason", "configurations"}
-    assert len(info["configurations"][1]["q"]) == 36 and len(info["configurations"][1]["object_pose"]) == 7
+    assert set(info) >= {
+        "feasible",
+        "j_kin",
+        "solve_time_s",
+        "iterations",
+        "status",
+        "max_violation",
+        "reason",
+        "configurations",
+    }
+    assert (
+        len(info["configurations"][1]["q"]) == 36
+        and len(info["configurations"][1]["object_pose"]) == 7
+    )
     for bad in (";".join(LIFT[1:]), INIT + ";" + INIT, "left_hand=nowhere"):
         out = subprocess.run([*cmd, bad], capture_output=True, text=True, timeout=300)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1

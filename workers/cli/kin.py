@@ -31,6 +31,8 @@ def kin(
         emit_json(result.to_dict())
     else:
         verdict = "feasible" if result.feasible else f"infeasible ({result.reason})"
-        typer.echo(f"{verdict}: J_kin {result.j_kin:.4f}, {result.iterations} iterations, "
-                   f"{result.solve_time_s:.3f} s, max violation {result.max_violation:.2e}")
+        typer.echo(
+            f"{verdict}: J_kin {result.j_kin:.4f}, {result.iterations} iterations, "
+            f"{result.solve_time_s:.3f} s, max violation {result.max_violation:.2e}"
+        )
     raise typer.Exit(0)

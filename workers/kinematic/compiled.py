@@ -32,7 +32,11 @@ from workers.kinematic import surfaces
 from workers.kinematic.nlp import Block, KinematicNLP, build_nlp, ipopt_options, structure_key
 
 log = logging.getLogger(__name__)
-_SOURCES = (nlp_module.__file__, surfaces.__file__, *Path(common.robot.__file__).parent.glob("*.py"))
+_SOURCES = (
+    nlp_module.__file__,
+    surfaces.__file__,
+    *Path(common.robot.__file__).parent.glob("*.py"),
+)
 
 
 def entry_key(scenario: Scenario, depth: int) -> str:
@@ -53,9 +57,18 @@ def _load(folder: Path, scenario: Scenario, depth: int) -> KinematicNLP:
     blocks = [Block(**b) for b in meta["blocks"]]
     pairs = tuple(Pair(*p) for p in meta["pairs"])
     return KinematicNLP(
-        depth=depth, nq=meta["nq"], nv=meta["nv"], nx=meta["nx"], np_=meta["np"], ng=meta["ng"],
-        solver=solver, configs=configs, blocks=blocks, pairs=pairs,
-        groups=np.array(meta["groups"], dtype=int), lbx=np.array(meta["lbx"], dtype=float),
+        depth=depth,
+        nq=meta["nq"],
+        nv=meta["nv"],
+        nx=meta["nx"],
+        np_=meta["np"],
+        ng=meta["ng"],
+        solver=solver,
+        configs=configs,
+        blocks=blocks,
+        pairs=pairs,
+        groups=np.array(meta["groups"], dtype=int),
+        lbx=np.array(meta["lbx"], dtype=float),
         joint_slices=[tuple(s) for s in meta["joint_slices"]],
     )
 
@@ -74,10 +87,15 @@ def _store(nlp: KinematicNLP, folder: Path, cc: str) -> None:
         subprocess.run(cmd, check=True, capture_output=True, text=True)
         nlp.configs.save(str(tmp / "configs.casadi"))
         meta = {
-            "nq": nlp.nq, "nv": nlp.nv, "nx": nlp.nx, "np": nlp.np_, "ng": nlp.ng,
+            "nq": nlp.nq,
+            "nv": nlp.nv,
+            "nx": nlp.nx,
+            "np": nlp.np_,
+            "ng": nlp.ng,
             "blocks": [vars(b) for b in nlp.blocks],
             "pairs": [[p.kind, p.a, p.b] for p in nlp.pairs],
-            "groups": nlp.groups.tolist(), "lbx": nlp.lbx.tolist(),
+            "groups": nlp.groups.tolist(),
+            "lbx": nlp.lbx.tolist(),
             "joint_slices": [list(s) for s in nlp.joint_slices],
         }
         (tmp / "meta.json").write_text(json.dumps(meta, default=float))

@@ -82,8 +82,15 @@ def structure_key(scenario: Scenario, depth: int) -> tuple:
     ifaces = tuple((i.name, i.active, i.body, i.frame, i.face) for i in scenario.interfaces)
     allowed = tuple((k, v) for k, v in scenario.allowed.items())
     k = scenario.kinematic
-    return (ifaces, allowed, scenario.robot.urdf, scenario.robot.locked_joints, depth,
-            k.tolerance, k.max_iterations)
+    return (
+        ifaces,
+        allowed,
+        scenario.robot.urdf,
+        scenario.robot.locked_joints,
+        depth,
+        k.tolerance,
+        k.max_iterations,
+    )
 
 
 def combos(scenario: Scenario) -> list[tuple[str, str]]:
@@ -106,7 +113,9 @@ def build_nlp(
     integrate = sym.integrate()
     fk = {i.frame: sym.frame_placement(i.frame) for i in scenario.interfaces if i.body == "robot"}
     coll = CollisionModel(sym)
-    pairs = collision_pairs(**({} if pair_kinds is None else {"kinds": pair_kinds}), spheres=coll.spheres)
+    pairs = collision_pairs(
+        **({} if pair_kinds is None else {"kinds": pair_kinds}), spheres=coll.spheres
+    )
     dist = coll.distance_function(pairs)
     groups = pair_groups(pairs, coll.spheres)
     ngroups = int(groups.max()) + 1
@@ -128,7 +137,9 @@ def build_nlp(
         xi = x[i * (nv + 6) : (i + 1) * (nv + 6)]
         qs.append(integrate(qref[i], xi[:nv]))
         r = oref[i]
-        objs.append(ca.vertcat(r[:3] + xi[nv : nv + 3], lie.quat_mul(r[3:], lie.exp3_quat(xi[nv + 3 :]))))
+        objs.append(
+            ca.vertcat(r[:3] + xi[nv : nv + 3], lie.quat_mul(r[3:], lie.exp3_quat(xi[nv + 3 :])))
+        )
 
     def surface(name: str, i: int):
         iface = scenario.interface(name)
@@ -168,12 +179,19 @@ def build_nlp(
         dj = qs[i][7:] - qnom[7:]
         dquat = lie.quat_mul(lie.quat_conj(qnom[3:7]), qs[i][3:7])
         dbase = qs[i][:3] - qnom[:3]
-        cost += w[0] * ca.dot(dj, dj) + w[1] * (4 * ca.dot(dquat[:3], dquat[:3]) + 0.1 * ca.dot(dbase, dbase))
+        cost += w[0] * ca.dot(dj, dj) + w[1] * (
+            4 * ca.dot(dquat[:3], dquat[:3]) + 0.1 * ca.dot(dbase, dbase)
+        )
         dobj = objs[i][:3] - objs[i - 1][:3]
         cost += w[2] * ca.dot(dobj, dobj) + 1e-6 * ca.dot(x, x)
     bx, by, bz = objs[depth][0], objs[depth][1], objs[depth][2]
-    gap = ca.vertcat(ca.fmax(goal[0] - bx, 0), ca.fmax(bx - goal[1], 0), ca.fmax(goal[2] - by, 0),
-                     ca.fmax(by - goal[3], 0), bz - goal[4])
+    gap = ca.vertcat(
+        ca.fmax(goal[0] - bx, 0),
+        ca.fmax(bx - goal[1], 0),
+        ca.fmax(goal[2] - by, 0),
+        ca.fmax(by - goal[3], 0),
+        bz - goal[4],
+    )
     cost += w[3] * ca.dot(gap, gap)  # pulls the box at q_d towards X_goal (eq. 14)
 
     gg = ca.vertcat(*g)
@@ -183,8 +201,21 @@ def build_nlp(
     configs = ca.Function("configs", [x, p], [ca.horzcat(*qs[1:]), ca.horzcat(*objs[1:])])
     lbx = -np.inf * np.ones(x.shape[0])
     slices = [(i * (nv + 6), i * (nv + 6) + nv) for i in range(depth)]
-    return KinematicNLP(depth, nq, nv, x.shape[0], p.shape[0], gg.shape[0], solver, configs,
-                        blocks, pairs, groups, lbx, slices)
+    return KinematicNLP(
+        depth,
+        nq,
+        nv,
+        x.shape[0],
+        p.shape[0],
+        gg.shape[0],
+        solver,
+        configs,
+        blocks,
+        pairs,
+        groups,
+        lbx,
+        slices,
+    )
 
 
 def ipopt_options(scenario: Scenario) -> dict:

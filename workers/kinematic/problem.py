@@ -107,15 +107,31 @@ def build(
         (~exempt_pairs(scenario, robot, nlp.pairs, touching(modes[i - 1], modes[i]))).astype(float)
         for i in range(1, depth + 1)
     ]
-    p = np.concatenate([q0, o0, *[r[0] for r in refs], *[r[1] for r in refs],
-                        np.asarray(scenario.box.size) / 2, tc, th, qnom, weights, goal, *pair_on])
+    p = np.concatenate(
+        [
+            q0,
+            o0,
+            *[r[0] for r in refs],
+            *[r[1] for r in refs],
+            np.asarray(scenario.box.size) / 2,
+            tc,
+            th,
+            qnom,
+            weights,
+            goal,
+            *pair_on,
+        ]
+    )
 
     lbx, ubx = nlp.lbx.copy(), -nlp.lbx.copy()
     lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
     for (a, _), (qr, _) in zip(nlp.joint_slices, refs, strict=True):
         lbx[a + 6 : a + nlp.nv] = lo - qr[7:]
         ubx[a + 6 : a + nlp.nv] = hi - qr[7:]
-    lbx, ubx = np.minimum(lbx, 0.0), np.maximum(ubx, 0.0)  # a reference past a limit stays feasible-ish
+    lbx, ubx = (
+        np.minimum(lbx, 0.0),
+        np.maximum(ubx, 0.0),
+    )  # a reference past a limit stays feasible-ish
 
     lbg, ubg = -np.inf * np.ones(nlp.ng), np.inf * np.ones(nlp.ng)
     for b in nlp.blocks:
@@ -129,5 +145,17 @@ def build(
             lbg[s], ubg[s] = 0.0, 0.0
         elif b.kind == "collision":
             lbg[s] = k.collision_margin
-    return KinematicProblem(scenario, prefix, nlp, robot, refs, p, np.zeros(nlp.nx), lbx, ubx,
-                            lbg, ubg, warm=bool(warm_start))
+    return KinematicProblem(
+        scenario,
+        prefix,
+        nlp,
+        robot,
+        refs,
+        p,
+        np.zeros(nlp.nx),
+        lbx,
+        ubx,
+        lbg,
+        ubg,
+        warm=bool(warm_start),
+    )

@@ -89,7 +89,9 @@ def recheck(
         where = f"q_{i}"
         out.record("quaternion_norm", abs(np.linalg.norm(q[3:7]) - 1), TOL_LIMIT, where)
         out.record("object_quaternion_norm", abs(np.linalg.norm(obj[3:7]) - 1), TOL_LIMIT, where)
-        over = np.maximum(q[7:] - model.upperPositionLimit[7:], model.lowerPositionLimit[7:] - q[7:])
+        over = np.maximum(
+            q[7:] - model.upperPositionLimit[7:], model.lowerPositionLimit[7:] - q[7:]
+        )
         out.record("joint_limits", max(over.max(), 0.0), TOL_LIMIT, where)
         for s in cur.states:
             if s.free:
@@ -99,19 +101,29 @@ def recheck(
             d, n = Rp.T @ (pa - pp), Rp.T @ Ra[:, 2]
             lx, ly = patch_limits(scenario, s.interface, s.partner)
             out.record("contact_distance", abs(d[2]), TOL_POS, f"{where} {s.interface}")
-            out.record("contact_normal", float(np.hypot(n[0], n[1])) + max(n[2] + 0.5, 0),
-                       TOL_ROT, f"{where} {s.interface}")
-            out.record("contact_patch", max(abs(d[0]) - lx, abs(d[1]) - ly, 0.0), TOL_POS,
-                       f"{where} {s.interface}")
+            out.record(
+                "contact_normal",
+                float(np.hypot(n[0], n[1])) + max(n[2] + 0.5, 0),
+                TOL_ROT,
+                f"{where} {s.interface}",
+            )
+            out.record(
+                "contact_patch",
+                max(abs(d[0]) - lx, abs(d[1]) - ly, 0.0),
+                TOL_POS,
+                f"{where} {s.interface}",
+            )
         for s in prev.states:
             if s.free or not consist_on(prev, s.interface, s.partner):
                 continue
             pa, Ra = _rel(surf[i - 1][s.interface], surf[i - 1][s.partner])
             pb, Rb = _rel(surf[i][s.interface], surf[i][s.partner])
-            out.record("consistency_position", np.linalg.norm(pb - pa), TOL_POS,
-                       f"{where} {s.interface}")
-            out.record("consistency_rotation", _rot_angle(Ra, Rb), TOL_ROT,
-                       f"{where} {s.interface}")
+            out.record(
+                "consistency_position", np.linalg.norm(pb - pa), TOL_POS, f"{where} {s.interface}"
+            )
+            out.record(
+                "consistency_rotation", _rot_angle(Ra, Rb), TOL_ROT, f"{where} {s.interface}"
+            )
         mask = exempt_pairs(scenario, robot, pairs, touching(prev, cur))
         live = [pr for pr, m in zip(pairs, mask, strict=True) if not m]
         d = coal_distances(model, q, obj, half, tc, th, live, robot.collision)

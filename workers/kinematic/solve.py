@@ -80,23 +80,39 @@ def j_kin(scenario: Scenario, obj) -> float:
 def _run(problem: KinematicProblem) -> tuple[list[Config], str, int, float]:
     nlp = problem.nlp
     t0 = time.perf_counter()
-    sol = nlp.solver(x0=problem.x0, p=problem.p, lbx=problem.lbx, ubx=problem.ubx,
-                     lbg=problem.lbg, ubg=problem.ubg)
+    sol = nlp.solver(
+        x0=problem.x0,
+        p=problem.p,
+        lbx=problem.lbx,
+        ubx=problem.ubx,
+        lbg=problem.lbg,
+        ubg=problem.ubg,
+    )
     elapsed = time.perf_counter() - t0
     stats = nlp.solver.stats()
     qs, objs = nlp.configs(sol["x"], problem.p)
     qs, objs = np.array(qs), np.array(objs)
     configs = [initial_configuration(problem.scenario)]
     configs += [(qs[:, i].copy(), objs[:, i].copy()) for i in range(qs.shape[1])]
-    return configs, str(stats.get("return_status", "unknown")), int(stats.get("iter_count", 0)), elapsed
+    return (
+        configs,
+        str(stats.get("return_status", "unknown")),
+        int(stats.get("iter_count", 0)),
+        elapsed,
+    )
 
 
 def crouch_seed(problem: KinematicProblem) -> Config:
     """A crouching posture with the arms forward: the retry's starting point."""
     q, obj = initial_configuration(problem.scenario)
     model = problem.robot.model
-    for name, angle in (("hip_pitch", -0.9), ("knee", 1.6), ("ankle_pitch", -0.7),
-                        ("shoulder_pitch", -0.8), ("elbow", 0.6)):
+    for name, angle in (
+        ("hip_pitch", -0.9),
+        ("knee", 1.6),
+        ("ankle_pitch", -0.7),
+        ("shoulder_pitch", -0.8),
+        ("elbow", 0.6),
+    ):
         for side in ("left", "right"):
             jname = f"{side}_{name}_joint"
             if model.existJointName(jname):
@@ -114,14 +130,22 @@ def solve(problem: KinematicProblem, retries: int = 1) -> KinematicResult:
         configs, status, it, elapsed = _run(current)
         total += elapsed
         iters += it
-        check = recheck(problem.scenario, problem.robot, problem.prefix, configs,
-                        problem.scenario.kinematic.collision_margin)
+        check = recheck(
+            problem.scenario,
+            problem.robot,
+            problem.prefix,
+            configs,
+            problem.scenario.kinematic.collision_margin,
+        )
         converged = status in SUCCESS
         if converged and check.ok:
             reason = None
             break
-        reason = (f"solver: {status}" if not converged
-                  else "re-check failed: " + "; ".join(check.failures[:3]))
+        reason = (
+            f"solver: {status}"
+            if not converged
+            else "re-check failed: " + "; ".join(check.failures[:3])
+        )
         if attempts > retries:
             break
         current = build(problem.scenario, problem.prefix, seed=crouch_seed(problem))

@@ -34,5 +34,6 @@ def pose_mismatch(rel_a, rel_b):
     vee(R_aᵀR_b − R_bᵀR_a)/2 (= sin of the rotation error) [rad]."""
     (pa, Ra), (pb, Rb) = rel_a, rel_b
     E = Ra.T @ Rb
-    return ca.vertcat(pb - pa, 0.5 * ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0],
-                                                 E[1, 0] - E[0, 1]))
+    return ca.vertcat(
+        pb - pa, 0.5 * ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
+    )
