@@ -123,7 +123,7 @@ class TrajoptSettings:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario; ``interfaces`` keeps the file's order (active ones define Mode order)."""
+    """A validated scenario; ``interfaces`` keeps the file order (active ones order a Mode)."""
 
     name: str
     description: str

@@ -78,7 +78,7 @@ def test_lift_configurations_pass_pinocchio_recheck(lift_result):
     robot = load_robot()
     cfg = lift_result.configurations
     q0 = cfg[0][0]
-    for q, obj in cfg[1:]:
+    for q, _obj in cfg[1:]:
         for sole in ("left_sole", "right_sole"):
             d = frame(robot, q0, sole).inverse() * frame(robot, q, sole)
             assert (

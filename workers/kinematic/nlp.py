@@ -35,10 +35,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from common.robot import CollisionModel, SymbolicModel, collision_pairs, load_robot
-from common.robot import lie
-from common.scenario import Scenario
 from common.geometry import AXIS, FACE_AXES
+from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
+from common.scenario import Scenario
 from workers.kinematic.surfaces import contact_residuals, pose_mismatch, relative_pose
 
 NOBJ = 7  # object pose: position [m] (3) + quaternion x y z w (4)
