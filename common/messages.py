@@ -34,7 +34,8 @@ Configurations = tuple[tuple[np.ndarray, np.ndarray], ...]
 
 # ---------------------------------------------------------------- field checkers
 def _array_to_wire(a: np.ndarray) -> dict:
-    a = np.ascontiguousarray(a)
+    a = np.asarray(a)
+    a = np.ascontiguousarray(a).reshape(a.shape)  # ascontiguousarray makes 0-d arrays 1-d
     if a.dtype.kind not in _ARRAY_KINDS:
         raise TypeError(f"array dtype {a.dtype} cannot go on the wire")
     return {"__nd__": 1, "dtype": a.dtype.str, "shape": list(a.shape), "data": a.tobytes()}

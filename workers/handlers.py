@@ -81,8 +81,9 @@ def _real_to(job: Job, worker: str) -> ToResult:
             f"(J_res={r.j_res}, J_jerk={r.j_jerk})"
         )
     trajectory = None
-    if r.trajectory is not None:
-        trajectory = {str(k): np.asarray(v) for k, v in r.trajectory.items()}
+    if r.trajectory is not None:  # a Trajectory (common.trajectory) or a dict of arrays
+        items = r.trajectory.to_arrays() if hasattr(r.trajectory, "to_arrays") else r.trajectory
+        trajectory = {str(k): np.asarray(v) for k, v in items.items()}
     return ToResult(
         job_id=job.job_id,
         attempt=job.attempt,
@@ -132,19 +133,12 @@ def _instant_kin(job: Job, worker: str) -> KinResult:
 
 
 def _instant_to(job: Job, worker: str) -> ToResult:
-    """Pseudo problem (10): two in three converge, with a tiny trajectory."""
+    """Pseudo problem (10): two in three converge, with a motionless trajectory that has the
+    file contract's fields and shapes (not physics: the instant solver validates nothing)."""
     h = _hash(job.prefix)
     converged = h % 3 != 0
     k = len(job.prefix.split(";")) - 1
-    trajectory = (
-        {
-            "t": np.linspace(0.0, 1.0, 3),
-            "modes": np.array(job.prefix.split(";")),
-            "durations": np.full(k, 0.5),
-        }
-        if converged
-        else None
-    )
+    trajectory = _still_trajectory(job, k) if converged else None
     return ToResult(
         job_id=job.job_id,
         attempt=job.attempt,
@@ -160,6 +154,30 @@ def _instant_to(job: Job, worker: str) -> ToResult:
         status="instant",
         residuals={"dynamics": 0.0},
     )
+
+
+def _still_trajectory(job: Job, stages: int) -> dict[str, np.ndarray]:
+    from common.robot import load_robot
+
+    scenario = _scenario(job.scenario_text, job.scenario_name)
+    q0 = np.array(load_robot(scenario.robot.locked_joints).q_standing)
+    n, m = 2 * stages, len(scenario.active)
+    box = np.array([*scenario.box.initial_position, 0.0, 0.0, 0.0, 1.0])
+    return {
+        "t": np.linspace(0.0, 0.5 * stages, n + 1),
+        "q": np.tile(q0, (n + 1, 1)),
+        "v": np.zeros((n + 1, q0.size - 1)),
+        "h": np.zeros((n + 1, 6)),
+        "object_pose": np.tile(box, (n + 1, 1)),
+        "object_twist": np.zeros((n + 1, 6)),
+        "wrenches": np.zeros((n, m, 6)),
+        "contact_points": np.zeros((n, m, 3)),
+        "interfaces": np.array(scenario.active),
+        "mode_index": np.repeat(np.arange(stages), 2),
+        "modes": np.array(job.prefix.split(";")),
+        "durations": np.full(stages, 0.5),
+        "scenario": np.array(job.scenario_text),
+    }
 
 
 def _instant(job: Job, worker: str) -> Result:

@@ -19,6 +19,7 @@ import typer
 from common.clitools import emit_json, guarded
 from common.errors import StoreError
 from common.messages import decode_arrays
+from common.trajectory import Trajectory
 from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, check_endpoint
 from coordinator import reports, store
 
@@ -205,7 +206,7 @@ def export(
     arrays.setdefault("scenario", np.array(run["scenario_text"]))
     if not file.endswith(".npz"):
         raise StoreError(f"{file}: the export file must end in .npz")
-    np.savez(file, **arrays)
+    Trajectory.from_arrays(arrays).save(file)  # checks the .npz contract on the way out
     typer.echo(f"wrote {file} ({', '.join(sorted(arrays))})")
 
 
