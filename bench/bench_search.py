@@ -1,0 +1,140 @@
+"""Table II reproduction: full searches with real solvers, statistics per run and median.
+
+Each repeat runs ``locoman run`` (embedded coordinator + W spawned workers, real
+Zenoh on loopback, a fresh SQLite file) and reads Table II's metrics back with SQL:
+validated TO solutions, time to first validated solution, time per solution, total
+time, kinematic and TO solve times. With ``--false-negatives N`` it also solves (10)
+for up to N goal-reaching prefixes that problem (8) pruned (warm-started from the
+parent's configurations) and reports the pruning false-negative rate: the fraction
+of pruned prefixes whose trajectory optimisation converges and validates.
+
+    .venv/bin/python bench/bench_search.py [--scenario scenario1] [--iterations 250]
+        [--workers 2] [--repeats 1] [--seed 0] [--false-negatives 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from coordinator.runner import run_embedded
+from coordinator.store import make_engine
+
+METRICS_SQL = {
+    "validated": "SELECT count(*) FROM solutions WHERE run_id = :r AND converged",
+    "to_solves": "SELECT count(*) FROM solutions WHERE run_id = :r",
+    "first_solution_s": (
+        "SELECT min(s.created_at) - (SELECT started_at FROM runs WHERE id = :r) "
+        "FROM solutions s WHERE s.run_id = :r AND s.converged"
+    ),
+    "total_s": "SELECT finished_at - started_at FROM runs WHERE id = :r",
+    "kin_total_s": "SELECT sum(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'kin'",
+    "kin_avg_s": "SELECT avg(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'kin'",
+    "to_total_s": "SELECT sum(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'to'",
+    "to_avg_s": "SELECT avg(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'to'",
+    "feasible_nodes": "SELECT count(*) FROM nodes WHERE run_id = :r AND status = 'feasible'",
+    "pruned_nodes": "SELECT count(*) FROM nodes WHERE run_id = :r AND status = 'infeasible'",
+}
+
+
+def metrics(db: Path, run_id: int) -> dict:
+    from sqlalchemy import text
+
+    engine = make_engine(db, readonly=True)
+    with engine.connect() as conn:
+        out = {k: conn.execute(text(q), {"r": run_id}).scalar() for k, q in METRICS_SQL.items()}
+    engine.dispose()
+    out["time_per_solution_s"] = (out["total_s"] / out["validated"]) if out["validated"] else None
+    return out
+
+
+def false_negatives(db: Path, run_id: int, limit: int) -> dict:
+    """Solve (10) for pruned goal-reaching prefixes; FN rate = converged / tried."""
+    from sqlalchemy import text
+
+    from common.messages import decode_configurations
+    from common.modes import Prefix, is_goal_mode
+    from common.scenario import parse_scenario
+    from workers.trajopt import solve_sequence
+
+    engine = make_engine(db, readonly=True)
+    with engine.connect() as conn:
+        run = conn.execute(
+            text("SELECT scenario, scenario_text FROM runs WHERE id = :r"), {"r": run_id}
+        ).one()
+        rows = conn.execute(
+            text(
+                "SELECT c.prefix, p.configurations FROM nodes c JOIN nodes p ON c.parent_id = p.id "
+                "WHERE c.run_id = :r AND c.status = 'infeasible' ORDER BY c.id"
+            ),
+            {"r": run_id},
+        ).all()
+    engine.dispose()
+    scenario = parse_scenario(run.scenario_text, source=run.scenario)
+    tried, converged = 0, 0
+    for prefix_text, blob in rows:
+        prefix = Prefix.parse(prefix_text, scenario)
+        if not is_goal_mode(prefix.last, scenario) or blob is None or tried >= limit:
+            continue
+        configs = list(decode_configurations(blob))
+        configs.append(configs[-1])
+        tried += 1
+        converged += bool(solve_sequence(scenario, prefix, configs).converged)
+    return {"tried": tried, "converged": converged, "rate": (converged / tried) if tried else None}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="scenario1")
+    ap.add_argument("--iterations", type=int, default=None)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--false-negatives", type=int, default=0)
+    args = ap.parse_args()
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(args.repeats):
+            db = Path(tmp) / f"run{k}.db"
+            t0 = time.perf_counter()
+            summary = run_embedded(
+                args.scenario,
+                iterations=args.iterations,
+                seed=args.seed + k,
+                workers=args.workers,
+                db=db,
+            )
+            row = {
+                "seed": args.seed + k,
+                "wall_s": time.perf_counter() - t0,
+                "workers": summary["workers"],
+                "iterations": summary["iterations"],
+                **metrics(db, summary["run_id"]),
+            }
+            if args.false_negatives:
+                row["false_negatives"] = false_negatives(
+                    db, summary["run_id"], args.false_negatives
+                )
+            best = [s for s in summary.get("solution_list", []) if s["converged"]][:5]
+            row["best"] = [s["modes"] for s in best]  # list_solutions order: best J first
+            runs.append(row)
+            print(json.dumps({k: v for k, v in row.items() if k != "best"}))
+    keys = [k for k in METRICS_SQL if k != "to_solves"] + ["time_per_solution_s", "wall_s"]
+    med = {}
+    for key in keys:
+        values = [r[key] for r in runs if r.get(key) is not None]
+        med[key] = statistics.median(values) if values else None
+    print(f"\n{args.scenario}: {args.repeats} run(s), medians")
+    for key, value in med.items():
+        print(f"  {key:>22}: {value if value is None else round(value, 3)}")
+    out = Path(__file__).parent / "results" / f"search_{args.scenario}.json"
+    out.write_text(json.dumps({"args": vars(args), "median": med, "runs": runs}, indent=1))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
