@@ -11,8 +11,9 @@ import typer
 
 def register(app: typer.Typer) -> None:
     """Add the solver commands to ``app``."""
-    from workers.cli import kin, validate, worker
+    from workers.cli import kin, trajopt, validate, worker
 
     kin.register(app)
     validate.register(app)
     worker.register(app)
+    trajopt.register(app)

@@ -1,0 +1,58 @@
+"""``locoman trajopt``: solve problem (10) for one contact-mode sequence."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from common.clitools import emit_json, guarded
+
+JSON_KEYS = ("converged", "valid", "j_res", "j_jerk", "durations", "solve_time_s", "iterations",
+             "status", "residuals")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``trajopt`` to ``app``."""
+    app.command("trajopt")(trajopt)
+
+
+@guarded
+def trajopt(
+    scenario: str = typer.Argument(..., help="Scenario name (scenario1) or path to a .toml file."),
+    sequence: str = typer.Option(
+        ..., "--sequence", "-s", help="Modes c_0;c_1;...;c_K in text form, starting at c_init."
+    ),
+    out: Path = typer.Option(  # noqa: B008
+        None, "--out", "-o", help="Write the trajectory (.npz) here."
+    ),
+    json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
+) -> None:
+    """Solve the full trajectory optimisation (eq. 10) warm-started from problem (8).
+
+    Exit 0 when IPOPT converged and the validator accepts the trajectory, 1 otherwise,
+    2 on a bad scenario or sequence.
+    """
+    from common.modes import Prefix
+    from common.scenario import load_scenario
+    from workers.trajopt import solve_sequence
+
+    sc = load_scenario(scenario)
+    prefix = Prefix.parse(sequence, sc)
+    result = solve_sequence(sc, prefix)
+    if out is not None and result.trajectory is not None:
+        result.trajectory.save(out)
+    if json_:
+        d = result.to_dict()
+        emit_json({k: d[k] for k in JSON_KEYS})
+    else:
+        verdict = "converged" if result.converged else f"not converged ({result.status})"
+        durations = ", ".join(f"{t:.3f}" for t in result.durations)
+        typer.echo(
+            f"{verdict}: valid {result.valid}, J_res {result.j_res:.2e}, J_jerk "
+            f"{result.j_jerk:.3g}, T = [{durations}] s, {result.iterations} iterations, "
+            f"{result.solve_time_s:.2f} s"
+        )
+        for line in result.failures:
+            typer.echo(f"  {line}")
+    raise typer.Exit(0 if result.converged else 1)

@@ -1,0 +1,163 @@
+"""Per-sequence numbers of problem (10): bounds, parameters and initial guess.
+
+``build(scenario, sequence, configurations)`` picks the cached ``Transcription`` for
+K = depth and fills lbx/ubx (fixed start x_init, joint limits, speed limits, zero
+wrench on free interfaces, T_k ∈ [T_min, T_max]) and lbg/ubg, which switch each
+row block on or off for the sequence (an off row has bounds ±inf):
+
+* every interval: semi-implicit Euler, centroidal balance, RNEA base rows = 0,
+  joint torques within the URDF effort limits, box Newton–Euler;
+* every knot i ≥ 1: h_i = A_G(q_i) v_i, collision distance ≥ ``COLLISION_MARGIN``
+  except the pairs touching by design (``common.contact_rules.exempt_pairs``);
+* contact (interface, partner) of stage k: sticking over every interval of the stage
+  (so a kept contact stays fixed across the transition, eq. 9a), geometry (on the
+  partner's plane, normals opposed, inside the patch) at the stage's first knot if
+  the contact is new, friction cone / unilateral / CoP (not for a hand on the box)
+  / torsion over the stage's intervals;
+* terminal knot N: new contacts of c_K, box centre in goal.region, v_z ≤ 0, and a
+  speed whose friction stopping distance v²/(2 μ g) fits on the table, |ω| ≤ SPIN_MAX.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from common.contact_rules import patch_limits, touching
+from common.modes import Prefix
+from common.scenario import Scenario
+from workers.trajopt.components import WRENCH_SCALE
+from workers.trajopt.transcription import Transcription
+from workers.trajopt.warmstart import WarmStart
+
+#: Clearance [m] of every collision pair not in contact (the validator requires ≥ 0).
+COLLISION_MARGIN = 0.002
+#: Largest box angular speed [rad/s] at the last knot.
+SPIN_MAX = 1.0
+INF = np.inf
+
+
+@dataclass
+class Bounds:
+    """lbx, ubx, lbg, ubg, p and x0 of one sequence."""
+
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    p: np.ndarray
+    x0: np.ndarray
+
+
+def _new_contact(prefix: Prefix, k: int, name: str) -> bool:
+    """Whether ``name``'s contact in c_k is new (not a kept sticking contact of c_{k-1})."""
+    cur = prefix.modes[k][name]
+    if cur.free or k == 0:
+        return False
+    prev = prefix.modes[k - 1][name]
+    return not (prev == cur and cur.type == "stick")
+
+
+def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
+                    ws: WarmStart) -> Bounds:
+    """Bounds, parameters and x0 for ``prefix`` on the transcription ``tr``."""
+    pcs, N, n, K = tr.pieces, tr.N, tr.knots, tr.K
+    model = pcs.robot.model
+    lbx, ubx = np.full(tr.nvar, -INF), np.full(tr.nvar, INF)
+    lbg, ubg = np.full(tr.ng, -INF), np.full(tr.ng, INF)
+
+    def eq(piece, m, block, value=0.0):
+        r = tr.grow(piece, m, block)
+        lbg[r], ubg[r] = value, value
+
+    def rng(piece, m, block, lo, hi, idx=None):
+        r = tr.grow(piece, m, block)
+        r = r if idx is None else r[idx]
+        lbg[r], ubg[r] = lo, hi
+
+    # variables ----------------------------------------------------------------
+    qlo, qhi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    vmax = model.velocityLimit[6:]
+    for j in range(N + 1):
+        c = tr.xcol(j, "dq")[6:]
+        lbx[c], ubx[c] = qlo - ws.qref[j, 7:], qhi - ws.qref[j, 7:]
+        c = tr.xcol(j, "v")[6:]
+        lbx[c], ubx[c] = -vmax, vmax
+    for name in ("dq", "v", "h", "dobj", "twist"):
+        c = tr.xcol(0, name)
+        lbx[c] = ubx[c] = 0.0
+    for i in range(N):
+        mode = prefix.modes[i // n]
+        for k, name in enumerate(scenario.active):
+            c = tr.ucol(i, "w", k)
+            if mode[name].free:
+                lbx[c] = ubx[c] = 0.0
+            else:
+                lbx[c], ubx[c] = -20.0, 20.0
+    lbx[tr.tcol()], ubx[tr.tcol()] = scenario.trajopt.stage_duration
+    # interval rows ---------------------------------------------------------------
+    effort = model.effortLimit[6:]
+    for i in range(N):
+        for block in ("int_q", "int_v", "int_obj", "int_twist", "centroidal", "newton_euler"):
+            eq("dynamics", i, block)
+        eq("rnea", i, "rnea_base")
+        rng("rnea", i, "torque", -effort, effort)
+    for j in range(1, N + 1):
+        eq("momentum", j, "momentum")
+    # contacts -----------------------------------------------------------------------
+    for c, (name, partner) in enumerate(pcs.combos):
+        hand_on_box = (scenario.interface(name).body == "robot"
+                       and scenario.interface(partner).body == "object")
+        px, py = patch_limits(scenario, name, partner)
+        for i in range(N):
+            k = i // n
+            st = prefix.modes[k][name]
+            if st.partner != partner:
+                continue
+            if st.type == "stick":
+                eq("contacts", i, f"stick:{c}")
+            rng("contacts", i, f"wrench:{c}", 0.0, INF, [0, 1] if hand_on_box else None)
+            if i == k * n and _new_contact(prefix, k, name):
+                _geometry(tr, lbg, ubg, "contacts", i, c, px, py)
+        if prefix.modes[K][name].partner == partner and _new_contact(prefix, K, name):
+            _geometry(tr, lbg, ubg, "terminal", N, c, px, py)
+    # collision ------------------------------------------------------------------------
+    cidx = {cb: c for c, cb in enumerate(pcs.combos)}
+    chunks = [f.piece.name for f in tr.fns if f.piece.name.startswith("collision")]
+    sigs = [np.array([g[2] for g in pcs.chunk_groups(ch, len(chunks))])
+            for ch in range(len(chunks))]
+    for j in range(1, N + 1):
+        cur = prefix.modes[j // n if j < N else K]
+        prev = prefix.modes[(j - 1) // n]
+        on = [cidx[t] for t in touching(prev, cur) if t in cidx]
+        for ch, name in enumerate(chunks):
+            exempt = sigs[ch][:, on].any(axis=1) if on else np.zeros(len(sigs[ch]), bool)
+            rows = tr.grow(name, j, "collision")
+            lbg[rows] = np.where(exempt, -INF, COLLISION_MARGIN)
+    # terminal -------------------------------------------------------------------------
+    g = scenario.goal
+    rng("terminal", N, "goal", [g.region_x[0], g.region_y[0]], [g.region_x[1], g.region_y[1]])
+    rng("terminal", N, "landing", [-INF, 0, 0, 0, 0], [0, INF, INF, INF, INF])
+    rng("terminal", N, "spin", -SPIN_MAX, SPIN_MAX)
+    # parameters and initial guess ---------------------------------------------------
+    ref = np.hstack([ws.qref, ws.oref])
+    p = np.concatenate([ref.ravel(), pcs.global_params(scenario), [scenario.trajopt.w_time]])
+    X = np.zeros((N + 1, pcs.nx))
+    X[:, pcs.xs("v")], X[:, pcs.xs("h")], X[:, pcs.xs("twist")] = ws.v, ws.h, ws.twist
+    X[0, :] = 0.0
+    U = np.zeros((N, pcs.nu))
+    U[:, pcs.us("a")], U[:, pcs.us("acc")] = ws.a, ws.acc
+    for k in range(len(scenario.active)):
+        U[:, pcs.us("w", k)] = ws.wrenches[:, k] / WRENCH_SCALE
+    x0 = np.concatenate([X.ravel(), U.ravel(), ws.durations])
+    x0 = np.clip(x0, lbx, ubx)
+    return Bounds(lbx, ubx, lbg, ubg, p, x0)
+
+
+def _geometry(tr, lbg, ubg, piece, m, c, px, py):
+    r = tr.grow(piece, m, f"geom:{c}")
+    lbg[r[:3]], ubg[r[:3]] = 0.0, 0.0
+    lbg[r[3]], ubg[r[3]] = -px, px
+    lbg[r[4]], ubg[r[4]] = -py, py
+    lbg[r[5]], ubg[r[5]] = -INF, -0.5

@@ -1,0 +1,239 @@
+"""Solve problem (10) for one contact-mode sequence and check the result.
+
+``build(scenario, sequence, configurations) -> TrajoptProblem`` (cheap once the
+K-stage transcription is cached in this process or on disk), ``solve(problem) ->
+TrajectoryResult`` and ``solve_sequence`` (both). A solution counts as
+``converged`` only when IPOPT succeeded *and* ``workers.validate`` accepts the
+exported trajectory. J_res is the largest constraint violation (inf-norm, [m, rad,
+N]) at the end of the solve; J_jerk = Σ_i ‖(a_{i+1} − a_i)/dt_i‖² over the robot's
+accelerations a_i = (v_{i+1} − v_i)/dt_i (eq. 15) [rad²/s⁶].
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from common.modes import Prefix
+from common.scenario import Scenario
+from common.trajectory import Trajectory
+from workers.trajopt.components import WRENCH_SCALE
+from workers.trajopt.problem import Bounds, sequence_bounds
+from workers.trajopt.transcription import Transcription, build_transcription
+from workers.trajopt.warmstart import WarmStart, contact_point, warm_start
+
+_CACHE: dict[tuple, Transcription] = {}
+SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: IPOPT's acceptable (scaled) optimality error: a feasible point this close is returned.
+ACCEPTABLE_TOL = 1e-2
+
+
+def structure_key(scenario: Scenario, K: int, knots: int, compile_: bool) -> tuple:
+    """What a transcription depends on: interfaces, allowed contacts, robot, K, knots."""
+    ifaces = tuple((i.name, i.active, i.body, i.frame, i.face) for i in scenario.interfaces)
+    allowed = tuple(sorted(scenario.allowed.items()))
+    return (ifaces, allowed, scenario.robot.urdf, scenario.robot.locked_joints, K, knots,
+            compile_)
+
+
+def ipopt_options(scenario: Scenario) -> dict:
+    ts = scenario.trajopt
+    return {
+        "ipopt.tol": ts.tolerance,
+        "ipopt.constr_viol_tol": 1e-8,
+        # feasibility is what the validator needs: stop once it is reached to 1e-7 and
+        # the scaled optimality error is within ACCEPTABLE_TOL for 3 iterations.
+        "ipopt.acceptable_tol": ACCEPTABLE_TOL,
+        "ipopt.acceptable_iter": 3,
+        "ipopt.acceptable_constr_viol_tol": 1e-7,
+        "ipopt.acceptable_compl_inf_tol": 1e-3,
+        "ipopt.max_iter": ts.max_iterations,
+        "ipopt.mu_strategy": "monotone",
+        "ipopt.print_level": int(os.environ.get("LOCOMAN_IPOPT_PRINT", "0")),
+        **({"ipopt.print_timing_statistics": "yes", "ipopt.max_iter": 20}
+           if os.environ.get("LOCOMAN_IPOPT_TIMING") else {}),
+    }
+
+
+def transcription(scenario: Scenario, K: int, compile_: bool = True) -> Transcription:
+    """The process-wide cached NLP for K stages (built, or loaded from disk, once)."""
+    knots = scenario.trajopt.knots_per_stage
+    key = structure_key(scenario, K, knots, compile_)
+    if key not in _CACHE:
+        _CACHE[key] = build_transcription(scenario, K, knots, compile_, ipopt_options(scenario))
+    return _CACHE[key]
+
+
+@dataclass
+class TrajoptProblem:
+    """A sequence ready to solve: transcription, warm start and bounds."""
+
+    scenario: Scenario
+    prefix: Prefix
+    transcription: Transcription
+    warm: WarmStart
+    bounds: Bounds
+    build_s: float
+    x0: np.ndarray | None = None  # override of the initial guess (e.g. a previous solution)
+
+
+@dataclass
+class TrajectoryResult:
+    """Outcome of problem (10) for one sequence; ``converged`` = IPOPT success AND valid."""
+
+    converged: bool
+    valid: bool
+    j_res: float
+    j_jerk: float
+    durations: list[float]
+    trajectory: Trajectory | None
+    solve_time_s: float
+    iterations: int
+    status: str
+    residuals: dict = field(default_factory=dict)
+    failures: list[str] = field(default_factory=list)
+    timings: dict = field(default_factory=dict)  # build / derive / compile / load [s]
+    x: np.ndarray | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the CLI's ``--json`` keys, plus timings and failures)."""
+        return {
+            "converged": self.converged, "valid": self.valid, "j_res": self.j_res,
+            "j_jerk": self.j_jerk, "durations": self.durations,
+            "solve_time_s": self.solve_time_s, "iterations": self.iterations,
+            "status": self.status, "residuals": self.residuals, "failures": self.failures,
+            "timings": self.timings,
+        }
+
+    def check(self, scenario: Scenario | None = None):
+        """Re-run the validator on the trajectory (``None`` if there is none)."""
+        from workers.validate import validate
+
+        return None if self.trajectory is None else validate(self.trajectory, scenario)
+
+
+def build(scenario: Scenario, sequence: Prefix, kinematic_configurations,
+          durations=None, compile_: bool = True) -> TrajoptProblem:
+    """Problem (10) for ``sequence`` warm-started from c_0..c_K's configurations.
+
+    The start x_init is always the scenario's (standing robot, box at its initial
+    pose, at rest); ``kinematic_configurations[0]`` is only checked for its length.
+    """
+    t0 = time.perf_counter()
+    if len(kinematic_configurations) != sequence.depth + 1:
+        raise ValueError(f"need {sequence.depth + 1} configurations (c_0..c_K), got "
+                         f"{len(kinematic_configurations)}")
+    from workers.kinematic import initial_configuration
+
+    tr = transcription(scenario, sequence.depth, compile_)
+    configs = [initial_configuration(scenario), *list(kinematic_configurations)[1:]]
+    ws = warm_start(scenario, sequence, configs, tr.pieces.robot, tr.knots, durations)
+    bounds = sequence_bounds(tr, scenario, sequence, ws)
+    return TrajoptProblem(scenario, sequence, tr, ws, bounds, time.perf_counter() - t0)
+
+
+def solve(problem: TrajoptProblem, polish: bool = True) -> TrajectoryResult:
+    """Run IPOPT, export the trajectory and validate it.
+
+    If IPOPT stops without success (iteration cap of ``[solver.trajopt]``), a second
+    solve from its last iterate with the stage durations T_k [s] frozen restores
+    feasibility; ``iterations`` counts both.
+    """
+    from workers.validate import validate
+
+    tr, b = problem.transcription, problem.bounds
+    x0 = b.x0 if problem.x0 is None else problem.x0
+    t0 = time.perf_counter()
+    sol = tr.solver(x0=x0, p=b.p, lbx=b.lbx, ubx=b.ubx, lbg=b.lbg, ubg=b.ubg)
+    stats = tr.solver.stats()
+    iters = int(stats.get("iter_count", -1))
+    if polish and not bool(stats.get("success", False)):
+        # polish: durations frozen at the last iterate (the minimum-time term is what keeps
+        # IPOPT wandering), restart from there to restore feasibility
+        lbx, ubx = b.lbx.copy(), b.ubx.copy()
+        xl = np.array(sol["x"]).ravel()
+        lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(xl[tr.tcol()], b.lbx[tr.tcol()],
+                                                  b.ubx[tr.tcol()])
+        sol = tr.solver(x0=np.clip(xl, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=b.lbg,
+                        ubg=b.ubg)
+        stats = tr.solver.stats()
+        iters += int(stats.get("iter_count", 0))
+    solve_s = time.perf_counter() - t0
+    status = str(stats.get("return_status", "unknown"))
+    x, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
+    j_res = float(max(np.max(b.lbg - g, initial=0.0), np.max(g - b.ubg, initial=0.0),
+                      np.max(b.lbx - x, initial=0.0), np.max(x - b.ubx, initial=0.0)))
+    traj = None
+    valid, residuals, failures = False, {}, []
+    if np.all(np.isfinite(x)):
+        traj = export(problem, x)
+        report = validate(traj, problem.scenario)
+        valid, residuals, failures = report.valid, report.residuals, list(report.failures)
+    ok = bool(stats.get("success", False)) or status in SUCCESS
+    T = x[tr.tcol()]
+    timings = dict(tr.timings, problem_build_s=problem.build_s)
+    return TrajectoryResult(
+        converged=ok and valid, valid=valid, j_res=j_res,
+        j_jerk=jerk(traj) if traj is not None else float("inf"),
+        durations=[float(t) for t in T], trajectory=traj, solve_time_s=solve_s,
+        iterations=iters, status=status, residuals=residuals,
+        failures=failures, timings=timings, x=x,
+    )
+
+
+def solve_sequence(scenario: Scenario, prefix: Prefix, configurations=None,
+                   **kw) -> TrajectoryResult:
+    """``build`` + ``solve``; without configurations, solve problem (8) for them first."""
+    if configurations is None:
+        from workers.kinematic import solve_prefix
+
+        configurations = solve_prefix(scenario, prefix).configurations
+    return solve(build(scenario, prefix, configurations, **kw))
+
+
+def jerk(traj: Trajectory) -> float:
+    """J_jerk = Σ ‖jerk_i‖², jerk from finite differences of the accelerations."""
+    dt = traj.dt
+    a = np.diff(traj.v, axis=0) / dt[:, None]
+    j = np.diff(a, axis=0) / dt[1:, None]
+    return float(np.sum(j * j))
+
+
+def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
+    """The solution in the DESIGN.md trajectory-file layout."""
+    tr, sc, ws = problem.transcription, problem.scenario, problem.warm
+    pcs, N = tr.pieces, tr.N
+    model = pcs.robot.model
+    data = model.createData()
+    X = x[:pcs.nx * (N + 1)].reshape(N + 1, pcs.nx)
+    U = x[pcs.nx * (N + 1):pcs.nx * (N + 1) + pcs.nu * N].reshape(N, pcs.nu)
+    T = x[tr.tcol()]
+    q = np.array([pin.integrate(model, ws.qref[j], X[j, pcs.xs("dq")]) for j in range(N + 1)])
+    v = X[:, pcs.xs("v")].copy()
+    pose = np.zeros((N + 1, 7))
+    for j in range(N + 1):
+        d = X[j, pcs.xs("dobj")]
+        R = pin.Quaternion(*ws.oref[j, [6, 3, 4, 5]]).toRotationMatrix() @ pin.exp3(d[3:])
+        quat = pin.Quaternion(R).coeffs()
+        pose[j] = np.concatenate([ws.oref[j, :3] + d[:3], quat])
+    h = np.array([pin.computeCentroidalMomentum(model, data, q[j], v[j]).vector
+                  for j in range(N + 1)])
+    na = len(sc.active)
+    W = np.stack([U[:, pcs.us("w", k)] * WRENCH_SCALE for k in range(na)], axis=1)
+    P = np.zeros((N, na, 3))
+    for i in range(N):
+        pin.framesForwardKinematics(model, data, q[i])
+        for k, name in enumerate(sc.active):
+            P[i, k] = contact_point(sc, pcs.robot, data, name, q[i], pose[i])
+    dt = np.repeat(T / tr.knots, tr.knots)
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    return Trajectory(
+        t=t, q=q, v=v, h=h, object_pose=pose, object_twist=X[:, pcs.xs("twist")].copy(),
+        wrenches=W, contact_points=P, interfaces=tuple(sc.active),
+        mode_index=np.arange(N) // tr.knots, modes=tuple(m.format() for m in problem.prefix.modes),
+        durations=T, scenario=sc.text,
+    )

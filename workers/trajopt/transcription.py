@@ -1,0 +1,223 @@
+"""Multiple-shooting transcription of problem (10) for K stages of ``knots`` intervals.
+
+Decision vector ``x = [vec(X) (nx × N+1); vec(U) (nu × N); T (K)]`` with N = K·knots;
+interval i belongs to stage k(i) = i // knots and lasts dt_i = T_k / knots [s].
+Parameters ``p = [vec(Ref) (nref × N+1); gp; w_T]``: the per-knot references
+(warm start) that the tangent offsets are taken from, the scenario numbers and w_T.
+
+The NLP is assembled from the pieces (``components.py``) mapped over intervals and
+knots; its sparse Jacobian, gradient and upper-triangular Hessian of the Lagrangian
+are sums of the pieces' own compiled derivatives, scattered by constant sparse
+matrices, and handed to IPOPT through its ``jac_g`` / ``grad_f`` / ``hess_lag``
+options (CasADi never differentiates the MX graph). One ``Transcription`` per
+(scenario structure, K, knots) serves every sequence: contacts, exemptions and
+disabled rows are switched through lbg/ubg and lbx/ubx only.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from workers.trajopt.components import Pieces
+from workers.trajopt.derivatives import PieceFns, piece_functions
+
+N_COLLISION_CHUNKS = 2
+
+
+@dataclass
+class Transcription:
+    """A built problem-(10) NLP for K stages; see the module docstring for the layout."""
+
+    K: int
+    knots: int
+    pieces: Pieces
+    fns: list[PieceFns]
+    solver: ca.Function
+    nvar: int
+    ng: int
+    npar: int
+    row_offset: dict = field(default_factory=dict)  # piece name -> first row
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def N(self) -> int:
+        return self.K * self.knots
+
+    def instances(self, over: str) -> int:
+        return {"interval": self.N, "knot": self.N + 1, "terminal": 1}[over]
+
+    # -------------------------------------------------------------- indexing
+    def xcol(self, knot: int, name: str) -> np.ndarray:
+        """Indices in x of a slice of knot ``knot``'s state."""
+        s = self.pieces.xs(name)
+        return knot * self.pieces.nx + np.arange(s.start, s.stop)
+
+    def ucol(self, i: int, name: str, k: int = 0) -> np.ndarray:
+        """Indices in x of a slice of interval ``i``'s control."""
+        s = self.pieces.us(name, k)
+        return self.pieces.nx * (self.N + 1) + i * self.pieces.nu + np.arange(s.start, s.stop)
+
+    def tcol(self) -> np.ndarray:
+        base = self.pieces.nx * (self.N + 1) + self.pieces.nu * self.N
+        return base + np.arange(self.K)
+
+    def grow(self, piece: str, m: int, block: str) -> np.ndarray:
+        """Indices in g of row block ``block`` of instance ``m`` of ``piece``."""
+        pf = next(f for f in self.fns if f.piece.name == piece)
+        start, size = pf.piece.rows[block]
+        off = self.row_offset[piece] + (0 if pf.piece.over == "terminal" else m * pf.rows)
+        return off + start + np.arange(size)
+
+
+def _var_cols(tr_dims, var: str, m: int):
+    """Global columns and chain-rule factors of a piece variable at instance m."""
+    nx, nu, N, K, knots = tr_dims
+    if var in ("xa", "x"):
+        return m * nx + np.arange(nx), np.ones(nx)
+    if var == "xb":
+        return (m + 1) * nx + np.arange(nx), np.ones(nx)
+    if var == "u":
+        return nx * (N + 1) + m * nu + np.arange(nu), np.ones(nu)
+    return np.array([nx * (N + 1) + nu * N + m // knots]), np.array([1.0 / knots])
+
+
+def _scatter(entries, n_local, nrow, ncol, triu=False):
+    """Sparsity of the global matrix and the sparse DM S with global_nz = S · local_nz."""
+    R = np.concatenate([e[0] for e in entries])
+    C = np.concatenate([e[1] for e in entries])
+    F = np.concatenate([e[2] for e in entries])
+    L = np.concatenate([e[3] for e in entries])
+    if triu:
+        R, C = np.minimum(R, C), np.maximum(R, C)
+    lin = C.astype(np.int64) * nrow + R
+    uniq, inv = np.unique(lin, return_inverse=True)
+    sp = ca.Sparsity.triplet(nrow, ncol, (uniq % nrow).tolist(), (uniq // nrow).tolist())
+    order = np.lexsort((inv, L))  # column-major in S: by local column, then row
+    S_sp = ca.Sparsity.triplet(len(uniq), n_local, inv[order].tolist(), L[order].tolist())
+    return sp, ca.DM(S_sp, F[order])
+
+
+def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
+                        ipopt_options: dict | None = None) -> Transcription:
+    """Build (or load from the disk cache) the NLP of problem (10) for K stages."""
+    t0 = time.perf_counter()
+    pcs = Pieces(scenario)
+    plist = [pcs.dynamics(), pcs.rnea(), pcs.momentum(), pcs.contacts(),
+             *[pcs.collision(c, N_COLLISION_CHUNKS) for c in range(N_COLLISION_CHUNKS)],
+             pcs.terminal(), pcs.cost()]
+    t_pieces = time.perf_counter() - t0
+    fns, timing = piece_functions(plist, compile_)
+    t1 = time.perf_counter()
+    N = K * knots
+    nx, nu, nref, ngp = pcs.nx, pcs.nu, pcs.nref, pcs.ngp
+    nvar = nx * (N + 1) + nu * N + K
+    npar = nref * (N + 1) + ngp + 1
+    dims = (nx, nu, N, K, knots)
+    x, p = ca.MX.sym("x", nvar), ca.MX.sym("p", npar)
+    X = ca.reshape(x[:nx * (N + 1)], nx, N + 1)
+    U = ca.reshape(x[nx * (N + 1):nx * (N + 1) + nu * N], nu, N)
+    T = x[nvar - K:]
+    DT = ca.horzcat(*[ca.repmat(T[k] / knots, 1, knots) for k in range(K)])
+    Ref = ca.reshape(p[:nref * (N + 1)], nref, N + 1)
+    gp, w_T = p[nref * (N + 1):npar - 1], p[npar - 1]
+    lam_f, lam_g_sym = ca.MX.sym("lam_f"), None
+    M = {"interval": N, "knot": N + 1, "terminal": 1}
+
+    def args(pc, over):
+        if over == "terminal":
+            table = {"x": X[:, N], "r": Ref[:, N], "gp": gp}
+        else:
+            table = {"xa": X[:, :N], "xb": X[:, 1:], "u": U, "dt": DT, "x": X,
+                     "ra": Ref[:, :N], "rb": Ref[:, 1:], "r": Ref, "gp": gp}
+        return [table[v] for v in (*pc.vars, *pc.params)]
+
+    cons = [f for f in fns if f.piece.name != "cost"]
+    cost = next(f for f in fns if f.piece.name == "cost")
+    offsets, o = {}, 0
+    for f in cons:
+        offsets[f.piece.name] = o
+        o += f.rows * M[f.piece.over]
+    ng = o
+    lam_g_sym = ca.MX.sym("lam_g", ng)
+
+    def mapped(fn, pf, extra=()):
+        m = M[pf.piece.over]
+        a = args(pf.piece, pf.piece.over) + list(extra)
+        return ca.vec(fn(*a) if m == 1 else fn.map(m)(*a))
+
+    def entries(pf, kind, row_of):
+        """(rows, cols, factors, local index) of every local nonzero of every instance."""
+        rc = pf.jac_rc if kind == "jac" else pf.hess_rc
+        nnz = rc.shape[1]
+        out, base = [], 0
+        m_range = [N] if pf.piece.over == "terminal" else range(M[pf.piece.over])
+        for j, m in enumerate(m_range):
+            cols, facs = [], []
+            for v in pf.piece.vars:
+                c, fct = _var_cols(dims, v, m)
+                cols.append(c)
+                facs.append(fct)
+            cols, facs = np.concatenate(cols), np.concatenate(facs)
+            if kind == "jac":
+                R = row_of(j) + rc[0]
+                F = facs[rc[1]]
+            else:
+                R = cols[rc[0]]
+                F = facs[rc[0]] * facs[rc[1]]
+            out.append((R, cols[rc[1]], F, base + j * nnz + np.arange(nnz)))
+        return out
+
+    g = ca.vertcat(*[mapped(f.g, f) for f in cons])
+    f_obj = ca.sum2(cost.g.map(N)(*args(cost.piece, "interval"))) + w_T * ca.sum1(T)
+    # Jacobian of g
+    jac_e, jac_local, base = [], [], 0
+    for f in cons:
+        ent = entries(f, "jac", lambda j, f=f: offsets[f.piece.name] + j * f.rows)
+        jac_e += [(r, c, fa, li + base) for r, c, fa, li in ent]
+        jac_local.append(mapped(f.jac, f))
+        base += f.jac_rc.shape[1] * M[f.piece.over]
+    sp_j, S_j = _scatter(jac_e, base, ng, nvar)
+    J = ca.MX(sp_j, ca.mtimes(S_j, ca.vertcat(*jac_local)))
+    # gradient of f (the cost piece has one row per interval)
+    ge = [(c, np.zeros_like(c), fa, li) for _, c, fa, li in entries(cost, "jac", lambda j: 0)]
+    sp_g, S_g = _scatter(ge, cost.jac_rc.shape[1] * N, nvar, 1)
+    grad = ca.densify(ca.MX(sp_g, ca.mtimes(S_g, mapped(cost.jac, cost))))
+    grad = grad + ca.vertcat(ca.MX.zeros(nvar - K), w_T * ca.MX.ones(K))
+    # Hessian of the Lagrangian (upper triangle)
+    hes_e, hes_local, base = [], [], 0
+    for f in [*cons, cost]:
+        if f is cost:
+            lam = ca.repmat(lam_f, 1, N)
+        else:
+            m = M[f.piece.over]
+            seg = lam_g_sym[offsets[f.piece.name]:offsets[f.piece.name] + f.rows * m]
+            lam = ca.reshape(seg, f.rows, m)
+        hes_e += [(r, c, fa, li + base) for r, c, fa, li in entries(f, "hess", None)]
+        hes_local.append(mapped(f.hess, f, [lam]))
+        base += f.hess_rc.shape[1] * M[f.piece.over]
+    sp_h, S_h = _scatter(hes_e, base, nvar, nvar, triu=True)
+    H = ca.MX(sp_h, ca.mtimes(S_h, ca.vertcat(*hes_local)))
+    opts = {
+        "grad_f": ca.Function("nlp_grad_f", [x, p], [f_obj, grad], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g_sym], [H],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        "calc_lam_p": False,
+        "calc_lam_x": False,
+        "no_nlp_grad": True,
+        "print_time": False,
+        "error_on_fail": False,
+        "ipopt.linear_solver": "mumps",
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.fixed_variable_treatment": "make_parameter",
+    }
+    opts.update(ipopt_options or {})
+    solver = ca.nlpsol(f"trajopt_K{K}", "ipopt", {"x": x, "p": p, "f": f_obj, "g": g}, opts)
+    timing.update(pieces_s=t_pieces, assemble_s=time.perf_counter() - t1,
+                  build_s=time.perf_counter() - t0)
+    return Transcription(K, knots, pcs, fns, solver, nvar, ng, npar, offsets, timing)

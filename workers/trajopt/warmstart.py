@@ -1,0 +1,178 @@
+"""Warm start of problem (10) from the kinematic configurations c_0..c_K.
+
+Stage k moves from configuration k to k+1 along the tangent-space geodesic
+(``pin.interpolate`` for the robot, ``M_k · exp6(s · log6(M_k⁻¹ M_{k+1}))`` for the
+box); the last knot holds c_K's configuration. Velocities, accelerations and twists
+are the finite differences that satisfy the semi-implicit Euler rule of eq. (10)
+exactly; wrenches are a static load split (feet carry the robot, the box rests on
+its support or is held by the hands). Units: [m], [rad], [s], [N].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from common.geometry import object_surface
+from common.modes import Prefix
+from common.robot.body import GRAVITY
+from common.scenario import Scenario
+
+#: Default stage duration guess [s], clipped into the scenario's bounds.
+T_GUESS = 0.6
+#: Squeeze force [N] of each hand on the box in the warm start.
+SQUEEZE = 10.0
+
+
+@dataclass
+class WarmStart:
+    """Per-knot references and initial values (arrays over knots/intervals)."""
+
+    qref: np.ndarray  # (N+1, nq)
+    oref: np.ndarray  # (N+1, 7)
+    v: np.ndarray  # (N+1, nv)
+    h: np.ndarray  # (N+1, 6)
+    twist: np.ndarray  # (N+1, 6)
+    a: np.ndarray  # (N, nv)
+    acc: np.ndarray  # (N, 6)
+    wrenches: np.ndarray  # (N, n_active, 6) [N, N·m], world, on the interface's own body
+    durations: np.ndarray  # (K,) [s]
+
+
+def _se3(pose) -> pin.SE3:
+    return pin.XYZQUATToSE3(np.asarray(pose, dtype=float))
+
+
+def smoothstep(s: float) -> float:
+    """3s² − 2s³: zero velocity at both ends of a stage."""
+    return s * s * (3.0 - 2.0 * s)
+
+
+def interpolate_configs(model, configs, knots: int, flying=(), durations=None):
+    """(qref (N+1, nq), oref (N+1, 7)) along the tangent space between configurations.
+
+    Stages listed in ``flying`` (box untouched) move the box centre on the ballistic
+    arc through both end poses (duration ``durations[k]`` [s]); others ease in and out.
+    """
+    qs, os_ = [], []
+    for k in range(len(configs) - 1):
+        (q0, o0), (q1, o1) = configs[k], configs[k + 1]
+        M0, d = _se3(o0), pin.log6(_se3(o0).inverse() * _se3(o1))
+        for j in range(knots):
+            s = smoothstep(j / knots)
+            qs.append(pin.interpolate(model, q0, q1, s))
+            pose = pin.SE3ToXYZQUAT(M0 * pin.exp6(d * s))
+            if k in flying:
+                T, tau = durations[k], j / knots
+                v0 = (np.asarray(o1[:3]) - o0[:3]) / T - 0.5 * GRAVITY * T
+                pose[:3] = o0[:3] + v0 * tau * T + 0.5 * GRAVITY * (tau * T) ** 2
+            os_.append(pose)
+    qs.append(np.asarray(configs[-1][0], dtype=float))
+    os_.append(np.asarray(configs[-1][1], dtype=float))
+    qref = np.array(qs)
+    lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    qref[:, 7:] = np.clip(qref[:, 7:], lo, hi)
+    return qref, np.array(os_)
+
+
+def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
+               durations=None) -> WarmStart:
+    """Interpolate ``configs`` [(q, object pose)] for c_0..c_K into a full initial guess."""
+    model = robot.model
+    data = model.createData()
+    K = prefix.depth
+    lo, hi = scenario.trajopt.stage_duration
+    T = np.clip(np.full(K, T_GUESS) if durations is None else np.asarray(durations, float), lo, hi)
+    flying = [k for k in range(K) if not any(
+        not st.free and (scenario.interface(st.interface).body == "object"
+                         or scenario.interface(st.partner).body == "object")
+        for st in prefix.modes[k].states)]
+    qref, oref = interpolate_configs(model, configs, knots, flying, T)
+    N = K * knots
+    dt = np.repeat(T / knots, knots)
+    v = np.zeros((N + 1, model.nv))
+    tw = np.zeros((N + 1, 6))
+    for i in range(N):
+        v[i + 1] = pin.difference(model, qref[i], qref[i + 1]) / dt[i]
+        tw[i + 1] = pin.log6(_se3(oref[i]).inverse() * _se3(oref[i + 1])).vector / dt[i]
+    v[-1] = 0.0
+    a = np.diff(v, axis=0) / dt[:, None]
+    acc = np.diff(tw, axis=0) / dt[:, None]
+    h = np.array([pin.computeCentroidalMomentum(model, data, qref[i], v[i]).vector
+                  for i in range(N + 1)])
+    W = np.zeros((N, len(scenario.active), 6))
+    m_box, M = scenario.box.mass, robot.mass
+    for i in range(N):
+        mode = prefix.modes[i // knots]
+        held = [n for n in scenario.active if not mode[n].free
+                and scenario.interface(mode[n].partner).body == "object"]
+        box_support = [n for n in scenario.active if scenario.interface(n).body == "object"
+                       and not mode[n].free]
+        feet = [n for n in scenario.active if not mode[n].free
+                and scenario.interface(n).body == "robot" and n not in held]
+        carried = 0.0 if box_support or not held else m_box
+        pin.framesForwardKinematics(model, data, qref[i])
+        for c, name in enumerate(scenario.active):
+            iface = scenario.interface(name)
+            if name in feet:
+                W[i, c, 2] = (M + carried) * -GRAVITY[2] / len(feet)
+            elif name in held:
+                z = data.oMf[model.getFrameId(iface.frame)].rotation[:, 2]
+                W[i, c, :3] = -SQUEEZE * z + carried * GRAVITY / len(held)
+            elif name in box_support:
+                W[i, c, 2] = m_box * -GRAVITY[2]
+    for i in range(N):
+        W[i] = balance(scenario, robot, data, prefix.modes[i // knots], qref[i], v[i], a[i],
+                       oref[i], tw[i], acc[i], W[i])
+    return WarmStart(qref, oref, v, h, tw, a, acc, W, T)
+
+
+def balance(scenario, robot, data, mode, q, v, a, pose, twist, acc, W):
+    """Closest wrenches to ``W`` [N, N·m] that satisfy the RNEA base rows and the box's
+    Newton–Euler equations at one knot (minimum-norm correction, least squares)."""
+    model = robot.model
+    on = [k for k, n in enumerate(scenario.active) if not mode[n].free]
+    if not on:
+        return W
+    pin.computeJointJacobians(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    A = np.zeros((12, 6 * len(on)))
+    R = pin.Quaternion(*np.asarray(pose)[[6, 3, 4, 5]]).toRotationMatrix()
+    box = scenario.box
+    Ib = np.diag(box.inertia)
+    for col, k in enumerate(on):
+        name = scenario.active[k]
+        iface, st = scenario.interface(name), mode[name]
+        blk = slice(6 * col, 6 * col + 6)
+        if iface.body == "robot":
+            fid = model.getFrameId(iface.frame)
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            A[:6, blk] = J[:, :6].T
+        if iface.body == "object" or scenario.interface(st.partner).body == "object":
+            sgn = 1.0 if iface.body == "object" else -1.0
+            p = contact_point(scenario, robot, data, name, q, pose)
+            r = p - pose[:3]
+            skew = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+            A[6:9, blk][:, :3] = sgn * R.T
+            A[9:12, blk][:, :3] = sgn * R.T @ skew
+            A[9:12, blk][:, 3:] = sgn * R.T
+    tau = pin.rnea(model, data, q, v, a)[:6]
+    vb, wb = twist[:3], twist[3:]
+    b = np.concatenate([tau, box.mass * (acc[:3] + np.cross(wb, vb)) - R.T @ (box.mass * GRAVITY),
+                        Ib @ acc[3:] + np.cross(wb, Ib @ wb)])
+    w0 = np.concatenate([W[k] for k in on])
+    delta = np.linalg.lstsq(A, b - A @ w0, rcond=None)[0]
+    out = W.copy()
+    for col, k in enumerate(on):
+        out[k] = w0[6 * col:6 * col + 6] + delta[6 * col:6 * col + 6]
+    return out
+
+
+def contact_point(scenario: Scenario, robot, data, name: str, q, pose) -> np.ndarray:
+    """World contact point [m] of an active interface (its frame origin)."""
+    iface = scenario.interface(name)
+    if iface.body == "robot":
+        return np.array(data.oMf[robot.model.getFrameId(iface.frame)].translation)
+    return object_surface(scenario, iface, pose)[0]
