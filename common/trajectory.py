@@ -22,6 +22,10 @@ import numpy as np
 
 from common.errors import TrajectoryError
 
+#: The float arrays of the contract (every value must be finite).
+FLOAT_FIELDS = (
+    "t", "q", "v", "h", "object_pose", "object_twist", "wrenches", "contact_points", "durations",
+)  # fmt: skip
 #: The ``.npz`` keys, in contract order.
 FIELDS = (
     "t",

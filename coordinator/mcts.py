@@ -90,9 +90,7 @@ class Search:
 
     def _create_root(self, conn: Connection) -> None:
         mode = self.scenario.initial_mode
-        order = self._draw_order(mode)
-        node_id = store.insert_node(
-            conn,
+        row = dict(
             run_id=self.run_id,
             parent_id=None,
             depth=0,
@@ -103,30 +101,12 @@ class Search:
             goal=False,
             visits=0,
             cost_sum=0.0,
-            successor_order=json.dumps(order),
+            successor_order=json.dumps(self._draw_order(mode)),
             next_successor=0,
         )
+        row["id"] = store.insert_node(conn, **row)
         self._save_rng(conn)
-        self._adopt(
-            dict(
-                id=node_id,
-                parent_id=None,
-                depth=0,
-                mode=mode.format(),
-                prefix=mode.format(),
-                status="root",
-                terminal=False,
-                goal=False,
-                visits=0,
-                cost_sum=0.0,
-                j_kin=None,
-                j_to=None,
-                exhausted=False,
-                successor_order=json.dumps(order),
-                next_successor=0,
-                configurations=None,
-            )
-        )
+        self._adopt(row)
 
     def _adopt(self, row: dict) -> TreeNode:
         parent = self.nodes.get(row["parent_id"]) if row["parent_id"] is not None else None
@@ -142,11 +122,11 @@ class Search:
             goal=bool(row["goal"]),
             visits=row["visits"],
             cost_sum=row["cost_sum"],
-            j_kin=row["j_kin"],
-            j_to=row["j_to"],
+            j_kin=row.get("j_kin"),
+            j_to=row.get("j_to"),
             order=json.loads(row["successor_order"]),
             next_successor=row["next_successor"],
-            exhausted=bool(row["exhausted"]),
+            exhausted=bool(row.get("exhausted", False)),
             configurations=decode_configurations(blob) if blob else None,
         )
         self.nodes[node.id] = node

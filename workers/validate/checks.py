@@ -17,7 +17,7 @@ from common.errors import LocomanError, TrajectoryError
 from common.modes import Mode
 from common.robot import RobotModel, load_robot
 from common.scenario import Scenario
-from common.trajectory import Trajectory
+from common.trajectory import FLOAT_FIELDS, Trajectory
 from workers.validate import contacts, dynamics, scene
 from workers.validate.kinematics import Scene
 from workers.validate.report import Recorder, ValidationReport, tolerances
@@ -99,18 +99,7 @@ def _structure(traj: Trajectory, sc: Scenario, robot: RobotModel, rec: Recorder)
 
 
 def _finite(traj: Trajectory, rec: Recorder) -> bool:
-    names = (
-        "t",
-        "q",
-        "v",
-        "h",
-        "object_pose",
-        "object_twist",
-        "wrenches",
-        "contact_points",
-        "durations",
-    )
-    bad = [n for n in names if not np.all(np.isfinite(getattr(traj, n)))]
+    bad = [n for n in FLOAT_FIELDS if not np.all(np.isfinite(getattr(traj, n)))]
     if bad:
         rec.fail("finite", "non-finite values in " + ", ".join(bad))
         return False
