@@ -24,7 +24,7 @@ from workers.trajopt import build, solve
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 
 
-def run(name: str, seq: list[str], repeats: int) -> dict:
+def run(name: str, seq: list[str], repeats: int, cold_start: bool = True) -> dict:
     sc = load_scenario(name)
     prefix = Prefix.parse(";".join(seq), sc)
     t0 = time.perf_counter()
@@ -33,7 +33,8 @@ def run(name: str, seq: list[str], repeats: int) -> dict:
     q0 = load_robot().q_standing
     cold = [(q0.copy(), o) for _, o in configs]
     out = {"kinematic_s": kin_s}
-    for label, cfg in (("warm", configs), ("cold", cold)):
+    cases = (("warm", configs), ("cold", cold)) if cold_start else (("warm", configs),)
+    for label, cfg in cases:
         times, iters, conv = [], [], []
         for _ in range(repeats):
             t = time.perf_counter()
@@ -45,7 +46,8 @@ def run(name: str, seq: list[str], repeats: int) -> dict:
             conv.append(r.converged)
         out[label] = {"median_solve_s": statistics.median(times), "solve_s": times,
                       "iterations": iters, "converged": conv, "status": r.status,
-                      "j_res": r.j_res, "problem_build_s": build_s,
+                      "j_res": r.j_res, "problem_build_s": build_s, "valid": r.valid,
+                      "failures": r.failures, "durations": r.durations,
                       "timings": {k: v for k, v in r.timings.items() if k != "cache_hit"}}
     return out
 
@@ -53,9 +55,14 @@ def run(name: str, seq: list[str], repeats: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--only", choices=("lift", "throw"), default=None)
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold-start solves")
     args = ap.parse_args()
-    res = {"lift_and_place": run("scenario1", LIFT, args.repeats),
-           "throw": run("scenario2", THROW, args.repeats)}
+    res = {}
+    if args.only in (None, "lift"):
+        res["lift_and_place"] = run("scenario1", LIFT, args.repeats, not args.no_cold)
+    if args.only in (None, "throw"):
+        res["throw"] = run("scenario2", THROW, args.repeats, not args.no_cold)
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(res, indent=2))
     print(json.dumps(res, indent=2))

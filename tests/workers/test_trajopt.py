@@ -20,12 +20,11 @@ FLIGHT = ("left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor
 THROW = [LIFT[0], LIFT[2], FLIGHT, LIFT[0].replace("box_bottom=floor", "box_bottom=tabletop")]
 
 
-# Issue 5 is open: IPOPT does not yet converge on these sequences (docs/trajopt.md).
-# The tests state what must hold; they run once LOCOMAN_TO_TESTS=1 (set it in CI when
-# the solver converges).
+# The lift-and-place converges (docs/trajopt.md, "Status"). The throw does not yet
+# (issue 5): its test states what must hold and runs once LOCOMAN_TO_TESTS=1.
 needs_converging_to = pytest.mark.skipif(
     os.environ.get("LOCOMAN_TO_TESTS") != "1",
-    reason="trajectory optimisation does not converge yet (issue 5); LOCOMAN_TO_TESTS=1 runs it",
+    reason="the throw does not converge yet (issue 5); LOCOMAN_TO_TESTS=1 runs it",
 )
 
 
@@ -36,7 +35,6 @@ def lift():
 
 
 @pytest.mark.slow
-@needs_converging_to
 def test_lift_and_place_converges_and_validates(lift):
     """Scenario 1 two-handed lift-and-place converges and the validator accepts it."""
     _, r = lift
@@ -46,7 +44,6 @@ def test_lift_and_place_converges_and_validates(lift):
 
 
 @pytest.mark.slow
-@needs_converging_to
 def test_exported_file_round_trips_through_validate(lift, tmp_path):
     """An exported trajectory file round-trips through ``locoman validate``."""
     from coordinator.cli import app

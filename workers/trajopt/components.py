@@ -39,6 +39,8 @@ SOFTMIN_BETA = 500.0
 TABLE_EDGE_SAMPLES = 21
 #: Weight of the joint-posture pull towards the warm start, per knot [1/rad²].
 W_POSTURE = 1e-3
+#: Weight of the momentum-consistency penalty (see ``Pieces.cost``).
+W_MOMENTUM = 1.0
 GP_FIELDS = ("box_half", "box_mass", "box_inertia", "table_c", "table_h", "mu", "patch",
              "goal", "mu_top", "weights")
 
@@ -101,7 +103,7 @@ class Pieces:
         self.pairs = collision_pairs(spheres=self.coll.spheres)
         self.sizes = {"box_half": 3, "box_mass": 1, "box_inertia": 3, "table_c": 3,
                       "table_h": 3, "mu": len(self.combos), "patch": 2 * len(self.active),
-                      "goal": 4, "mu_top": 1, "weights": 2}
+                      "goal": 4, "mu_top": 1, "weights": 3}
         self.nx = 2 * self.nv + 18
         self.nu = self.nv + 6 * len(self.active) + 6
         self.nref = self.nq + 7
@@ -188,7 +190,7 @@ class Pieces:
     # ------------------------------------------------------------------ pieces
     def dynamics(self) -> Piece:
         """Semi-implicit Euler (robot, object), centroidal balance, box Newton–Euler."""
-        S, sym, sc = self.symbols(), self.sym, self.scenario
+        S, sym = self.symbols(), self.sym
         xa, xb, u, dt, P = S["xa"], S["xb"], S["u"], S["dt"], self.split_gp(S["gp"])
         qa, pose_a = self.knot(xa, S["ra"])
         qb, pose_b = self.knot(xb, S["rb"])
@@ -196,17 +198,7 @@ class Pieces:
         qpred = sym.integrate()(qa, dt * vb)
         p_pred, quat_pred = lie.pose_integrate(pose_a[:3], pose_a[3:7], dt * tb)
         W = self.wrenches(u)
-        com = sym.com()(qa)
-        F, T = ca.DM(self.robot.mass * GRAVITY), ca.DM.zeros(3)
-        obj = []
-        for k, name in enumerate(self.active):
-            pk, _ = self.surface(name, qa, pose_a, P)
-            if sc.interface(name).body == "robot":
-                F, T = F + W[k][:3], T + W[k][3:] + ca.cross(pk - com, W[k][:3])
-                if self.on_object(name):
-                    obj.append((-W[k], pk))  # reaction of a hand on the box
-            else:
-                obj.append((W[k], pk))
+        F, T, obj = self._external_wrench(qa, pose_a, W, P)
         rows = [
             ("int_q", ca.vertcat(qb[0:3] - qpred[0:3], rot_residual(qpred[3:7], qb[3:7]),
                                  qb[7:] - qpred[7:])),
@@ -218,6 +210,22 @@ class Pieces:
         ]
         return self._piece("dynamics", "interval", ("xa", "xb", "u", "dt"), ("ra", "rb", "gp"),
                            S, rows)
+
+    def _external_wrench(self, qa, pose_a, W, P):
+        """Robot's total external wrench (Σf + Mg; Σ(p − c) × f + τ about the CoM) at a knot,
+        and the wrenches on the box [(wrench, point)]."""
+        sc, com = self.scenario, self.sym.com()(qa)
+        F, T = ca.DM(self.robot.mass * GRAVITY), ca.DM.zeros(3)
+        obj = []
+        for k, name in enumerate(self.active):
+            pk, _ = self.surface(name, qa, pose_a, P)
+            if sc.interface(name).body == "robot":
+                F, T = F + W[k][:3], T + W[k][3:] + ca.cross(pk - com, W[k][:3])
+                if self.on_object(name):
+                    obj.append((-W[k], pk))  # reaction of a hand on the box
+            else:
+                obj.append((W[k], pk))
+        return F, T, obj
 
     def _newton_euler(self, pose, twist, acc, wrenches, P):
         """Body-frame Newton–Euler residual of the box [N, N·m] (eq. 10 object dynamics)."""
@@ -372,16 +380,30 @@ class Pieces:
         return self._piece("terminal", "terminal", ("x",), ("r", "gp"), S, rows)
 
     def cost(self) -> Piece:
-        """φ of eq. (10): w_reg·dt·(|a|²/100 + |ŵ|² + |acc|²/100) + w_post·|dq_joints|²."""
+        """φ of eq. (10): w_reg·dt·(|a|²/100 + |ŵ|² + |acc|²/100) + w_post·|dq_joints|²
+        + w_mom·dt·|e/s|², e = Δh/dt − (Σf + Mg; Σ(p−c)×f + τ) [N, N·m], s = 1e-3·M·g.
+
+        The last term replaces the centroidal rows as hard equalities: with the RNEA base
+        rows enforced, e depends on the motion only (the two discretisations of the
+        momentum balance differ by O(dt·|v|·|a|)) and its gradient vanishes at rest, so
+        as an equality (or a tight range) it is degenerate and IPOPT stalls
+        (docs/trajopt.md). As a penalty it keeps e well inside the validator's
+        ``momentum_rate`` tolerance s.
+        """
         S = self.symbols()
-        xa, u, dt, P = S["xa"], S["u"], S["dt"], self.split_gp(S["gp"])
+        xa, xb, u, dt, P = S["xa"], S["xb"], S["u"], S["dt"], self.split_gp(S["gp"])
         a, acc = u[self.us("a")], u[self.us("acc")]
         wn = u[self.nv:self.nv + 6 * len(self.active)]
         dqj = xa[self.xs("dq")][6:]
-        w_reg, w_post = P["weights"][0], P["weights"][1]
+        w_reg, w_post, w_mom = P["weights"][0], P["weights"][1], P["weights"][2]
+        qa, pose_a = self.knot(xa, S["ra"])
+        F, T, _ = self._external_wrench(qa, pose_a, self.wrenches(u), P)
+        e = (xb[self.xs("h")] - xa[self.xs("h")]) / dt - ca.vertcat(F, T)
+        s = 1e-3 * self.robot.mass * float(np.linalg.norm(GRAVITY))
         c = w_reg * dt * (ca.dot(a, a) / 100 + ca.dot(wn, wn) + ca.dot(acc, acc) / 100) \
-            + w_post * ca.dot(dqj, dqj)
-        return self._piece("cost", "interval", ("xa", "u", "dt"), ("gp",), S, [("cost", c)])
+            + w_post * ca.dot(dqj, dqj) + w_mom * dt * ca.dot(e, e) / s ** 2
+        return self._piece("cost", "interval", ("xa", "xb", "u", "dt"), ("ra", "gp"), S,
+                           [("cost", c)])
 
     # ------------------------------------------------------------------ numbers
     def global_params(self, scenario: Scenario) -> np.ndarray:
@@ -402,5 +424,5 @@ class Pieces:
         return np.concatenate([
             half, [b.mass], list(b.inertia), [*t.center_xy, t.top / 2], np.array(t.size) / 2,
             mu, patch, [*g.region_x, *g.region_y], [scenario.interface(g.partner).friction],
-            [ts.w_regularisation, W_POSTURE],
+            [ts.w_regularisation, W_POSTURE, W_MOMENTUM],
         ]).astype(float)

@@ -5,7 +5,8 @@ K = depth and fills lbx/ubx (fixed start x_init, joint limits, speed limits, zer
 wrench on free interfaces, T_k ∈ [T_min, T_max]) and lbg/ubg, which switch each
 row block on or off for the sequence (an off row has bounds ±inf):
 
-* every interval: semi-implicit Euler, centroidal balance, RNEA base rows = 0,
+* every interval: semi-implicit Euler, RNEA base rows = 0 (the centroidal balance
+  rows stay off: their residual is a cost penalty, ``Pieces.cost``),
   joint torques within the URDF effort limits, box Newton–Euler;
 * every knot i ≥ 1: h_i = A_G(q_i) v_i, collision distance ≥ ``COLLISION_MARGIN``
   except the pairs touching by design (``common.contact_rules.exempt_pairs``);
@@ -99,7 +100,9 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     # interval rows ---------------------------------------------------------------
     effort = model.effortLimit[6:]
     for i in range(N):
-        for block in ("int_q", "int_v", "int_obj", "int_twist", "centroidal", "newton_euler"):
+        # the centroidal rows stay off (±inf): with the RNEA base rows they are degenerate,
+        # the cost penalises their residual instead (components.Pieces.cost)
+        for block in ("int_q", "int_v", "int_obj", "int_twist", "newton_euler"):
             eq("dynamics", i, block)
         eq("rnea", i, "rnea_base")
         rng("rnea", i, "torque", -effort, effort)

@@ -30,6 +30,8 @@ _CACHE: dict[tuple, Transcription] = {}
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: IPOPT's acceptable (scaled) optimality error: a feasible point this close is returned.
 ACCEPTABLE_TOL = 1e-2
+#: IPOPT's (unscaled) constraint-violation tolerance; J_res must end below 1e-6.
+CONSTR_VIOL_TOL = 1e-6
 
 
 def structure_key(scenario: Scenario, K: int, knots: int, compile_: bool) -> tuple:
@@ -44,12 +46,13 @@ def ipopt_options(scenario: Scenario) -> dict:
     ts = scenario.trajopt
     return {
         "ipopt.tol": ts.tolerance,
-        "ipopt.constr_viol_tol": 1e-8,
-        # feasibility is what the validator needs: stop once it is reached to 1e-7 and
-        # the scaled optimality error is within ACCEPTABLE_TOL for 3 iterations.
+        # unscaled; the validator's tolerances are ~1e-6 (integration) to 1e-4 m
+        "ipopt.constr_viol_tol": CONSTR_VIOL_TOL,
+        # a feasible point (to CONSTR_VIOL_TOL) whose scaled optimality error stays within
+        # ACCEPTABLE_TOL at one iteration is returned as Solved_To_Acceptable_Level
         "ipopt.acceptable_tol": ACCEPTABLE_TOL,
-        "ipopt.acceptable_iter": 3,
-        "ipopt.acceptable_constr_viol_tol": 1e-7,
+        "ipopt.acceptable_iter": 1,
+        "ipopt.acceptable_constr_viol_tol": CONSTR_VIOL_TOL,
         "ipopt.acceptable_compl_inf_tol": 1e-3,
         "ipopt.max_iter": ts.max_iterations,
         "ipopt.mu_strategy": "monotone",
@@ -136,25 +139,31 @@ def build(scenario: Scenario, sequence: Prefix, kinematic_configurations,
     return TrajoptProblem(scenario, sequence, tr, ws, bounds, time.perf_counter() - t0)
 
 
-def solve(problem: TrajoptProblem, polish: bool = True) -> TrajectoryResult:
+def solve(problem: TrajoptProblem, free_durations: bool = False,
+          polish: bool = True) -> TrajectoryResult:
     """Run IPOPT, export the trajectory and validate it.
 
-    If IPOPT stops without success (iteration cap of ``[solver.trajopt]``), a second
-    solve from its last iterate with the stage durations T_k [s] frozen restores
-    feasibility; ``iterations`` counts both.
+    By default the stage durations T_k [s] are fixed at the warm start's (the
+    problem is then a well-posed regularised feasibility problem; with T free the
+    minimum-time term makes IPOPT wander, docs/trajopt.md). ``free_durations=True``
+    frees them within ``stage_duration``; if that solve stops without success, a
+    second solve from its last iterate with T frozen restores feasibility
+    (``iterations`` counts both).
     """
     from workers.validate import validate
 
     tr, b = problem.transcription, problem.bounds
     x0 = b.x0 if problem.x0 is None else problem.x0
+    lbx, ubx = b.lbx.copy(), b.ubx.copy()
+    if not free_durations:
+        lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(x0[tr.tcol()], b.lbx[tr.tcol()],
+                                                  b.ubx[tr.tcol()])
     t0 = time.perf_counter()
-    sol = tr.solver(x0=x0, p=b.p, lbx=b.lbx, ubx=b.ubx, lbg=b.lbg, ubg=b.ubg)
+    sol = tr.solver(x0=np.clip(x0, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=b.lbg, ubg=b.ubg)
     stats = tr.solver.stats()
     iters = int(stats.get("iter_count", -1))
-    if polish and not bool(stats.get("success", False)):
-        # polish: durations frozen at the last iterate (the minimum-time term is what keeps
-        # IPOPT wandering), restart from there to restore feasibility
-        lbx, ubx = b.lbx.copy(), b.ubx.copy()
+    if free_durations and polish and not bool(stats.get("success", False)):
+        # polish: durations frozen at the last iterate, restart from there
         xl = np.array(sol["x"]).ravel()
         lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(xl[tr.tcol()], b.lbx[tr.tcol()],
                                                   b.ubx[tr.tcol()])
@@ -166,7 +175,7 @@ def solve(problem: TrajoptProblem, polish: bool = True) -> TrajectoryResult:
     status = str(stats.get("return_status", "unknown"))
     x, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
     j_res = float(max(np.max(b.lbg - g, initial=0.0), np.max(g - b.ubg, initial=0.0),
-                      np.max(b.lbx - x, initial=0.0), np.max(x - b.ubx, initial=0.0)))
+                      np.max(lbx - x, initial=0.0), np.max(x - ubx, initial=0.0)))
     traj = None
     valid, residuals, failures = False, {}, []
     if np.all(np.isfinite(x)):

@@ -21,7 +21,7 @@ from common.robot.body import GRAVITY
 from common.scenario import Scenario
 
 #: Default stage duration guess [s], clipped into the scenario's bounds.
-T_GUESS = 0.6
+T_GUESS = 1.5
 #: Squeeze force [N] of each hand on the box in the warm start.
 SQUEEZE = 10.0
 
