@@ -147,12 +147,12 @@ def status(
             if run_id is not None
             else store.run_ids(conn, ("queued", "running", "done", "exhausted"))
         )
-        reports = [reports.progress(conn, i) for i in ids]
+        runs = [reports.progress(conn, i) for i in ids]
     engine.dispose()
     if json_:
-        emit_json(reports[0] if run_id is not None else reports)
+        emit_json(runs[0] if run_id is not None else runs)
         return
-    for p in reports:
+    for p in runs:
         typer.echo(_line(p))
 
 

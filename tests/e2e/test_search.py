@@ -158,3 +158,25 @@ def test_scenario1_with_real_solvers(tmp_path):
     assert any(r["status"] == "feasible" for r in rows)
     assert all(s["valid"] for s in sols if s["converged"])
     time.sleep(0)
+
+
+def test_status_lists_runs_and_one_run(tmp_path):
+    """`locoman status` prints every run (text and JSON) and one run with RUN."""
+    db = tmp_path / "st.db"
+    summary = run_embedded(
+        "scenario1", iterations=5, seed=3, workers=1, db=db, solver="instant", timeout_s=60
+    )
+    run = str(summary["run_id"])
+    for args in (["status"], ["status", "--json"], ["status", run, "--json"]):
+        out = subprocess.run(
+            [LOCOMAN, *args, "--db", str(db)], capture_output=True, text=True, timeout=60
+        )
+        assert out.returncode == 0, out.stderr
+    assert (
+        "iter 5/5"
+        in subprocess.run(
+            [LOCOMAN, "status", "--db", str(db)], capture_output=True, text=True, timeout=60
+        ).stdout
+    )
+    one = json.loads(out.stdout)
+    assert one["run_id"] == summary["run_id"] and one["iterations"] == 5
