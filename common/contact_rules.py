@@ -27,6 +27,16 @@ from common.robot import Pair, RobotModel
 from common.scenario import Scenario
 
 
+def combos(scenario: Scenario) -> list[tuple[str, str]]:
+    """Every (active interface, partner) the scenario allows, in a fixed order."""
+    out: list[tuple[str, str]] = []
+    for k in scenario.active:
+        for partner, _ in scenario.allowed[k]:
+            if (k, partner) not in out:
+                out.append((k, partner))
+    return out
+
+
 def touching(prev: Mode, cur: Mode) -> set[tuple[str, str]]:
     """(interface, partner) pairs in contact at the transition configuration."""
     return {(s.interface, s.partner) for s in (*prev.states, *cur.states) if not s.free}

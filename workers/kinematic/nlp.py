@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from common.contact_rules import combos
 from common.geometry import AXIS, FACE_AXES
 from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
 from common.scenario import Scenario
@@ -90,16 +91,6 @@ def structure_key(scenario: Scenario, depth: int) -> tuple:
         k.tolerance,
         k.max_iterations,
     )
-
-
-def combos(scenario: Scenario) -> list[tuple[str, str]]:
-    """Every (active interface, partner) pair the scenario allows, in a fixed order."""
-    seen = []
-    for k in scenario.active:
-        for partner, _ in scenario.allowed[k]:
-            if (k, partner) not in seen:
-                seen.append((k, partner))
-    return seen
 
 
 def build_nlp(

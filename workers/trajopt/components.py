@@ -22,50 +22,22 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from common.contact_rules import combos
 from common.geometry import AXIS, FACE_AXES, face_frame, passive_patch
 from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
 from common.robot.body import GRAVITY
 from common.scenario import Scenario
-
-#: Scale of the wrench variables: ŵ = w / WRENCH_SCALE ([N] ×3, [N·m] ×3).
-WRENCH_SCALE = np.array([100.0, 100.0, 100.0, 10.0, 10.0, 10.0])
-#: Torsional friction bound |τ_n| ≤ TORSION · μ · min(patch) · f_n.
-TORSION = 0.5
-#: ε [N] of the smoothed tangential force norm in the friction cone (conservative by ε).
-FRICTION_EPS = 1e-3
-#: Sharpness β [1/m] of the soft-min over a collision group (bias ≤ log(n)/β).
-SOFTMIN_BETA = 500.0
-#: Points per top edge of the table checked against the box (box–table edge contact).
-TABLE_EDGE_SAMPLES = 21
-#: Weight of the joint-posture pull towards the warm start, per knot [1/rad²].
-W_POSTURE = 1e-3
-#: Weight of the momentum-consistency penalty (see ``Pieces.cost``).
-W_MOMENTUM = 1.0
-GP_FIELDS = ("box_half", "box_mass", "box_inertia", "table_c", "table_h", "mu", "patch",
-             "goal", "mu_top", "weights")
-
-
-def combos(scenario: Scenario) -> list[tuple[str, str]]:
-    """Every (active interface, partner) the scenario allows, in a fixed order."""
-    out: list[tuple[str, str]] = []
-    for k in scenario.active:
-        for partner, _ in scenario.allowed[k]:
-            if (k, partner) not in out:
-                out.append((k, partner))
-    return out
-
-
-def relative_pose(pa, Ra, pp, Rp):
-    """Pose of frame A in frame P: position [m] and rotation."""
-    return Rp.T @ (pa - pp), Rp.T @ Ra
-
-
-def pose_mismatch(rel_a, rel_b):
-    """Residual [6] between two relative poses: Δp [m], vee(RaᵀRb − RbᵀRa)/2 [rad]."""
-    (pa, Ra), (pb, Rb) = rel_a, rel_b
-    E = Ra.T @ Rb
-    return ca.vertcat(pb - pa, 0.5 * ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0],
-                                                 E[1, 0] - E[0, 1]))
+from workers.kinematic.surfaces import pose_mismatch, relative_pose
+from workers.trajopt.constants import (
+    FRICTION_EPS,
+    GP_FIELDS,
+    SOFTMIN_BETA,
+    TABLE_EDGE_SAMPLES,
+    TORSION,
+    W_MOMENTUM,
+    W_POSTURE,
+    WRENCH_SCALE,
+)
 
 
 def rot_residual(quat_pred, quat):

@@ -28,7 +28,7 @@ import numpy as np
 from common.contact_rules import patch_limits, touching
 from common.modes import Prefix
 from common.scenario import Scenario
-from workers.trajopt.components import WRENCH_SCALE
+from workers.trajopt.constants import WRENCH_SCALE
 from workers.trajopt.transcription import Transcription
 from workers.trajopt.warmstart import WarmStart
 

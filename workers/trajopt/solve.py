@@ -21,7 +21,7 @@ import pinocchio as pin
 from common.modes import Prefix
 from common.scenario import Scenario
 from common.trajectory import Trajectory
-from workers.trajopt.components import WRENCH_SCALE
+from workers.trajopt.constants import WRENCH_SCALE
 from workers.trajopt.problem import Bounds, sequence_bounds
 from workers.trajopt.transcription import Transcription, build_transcription
 from workers.trajopt.warmstart import WarmStart, contact_point, warm_start

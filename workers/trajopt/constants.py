@@ -1,0 +1,20 @@
+"""Constants of the problem (10) transcription: scales, smoothing, fixed weights."""
+
+import numpy as np
+
+#: Scale of the wrench variables: ŵ = w / WRENCH_SCALE ([N] ×3, [N·m] ×3).
+WRENCH_SCALE = np.array([100.0, 100.0, 100.0, 10.0, 10.0, 10.0])
+#: Torsional friction bound |τ_n| ≤ TORSION · μ · min(patch) · f_n.
+TORSION = 0.5
+#: ε [N] of the smoothed tangential force norm in the friction cone (conservative by ε).
+FRICTION_EPS = 1e-3
+#: Sharpness β [1/m] of the soft-min over a collision group (bias ≤ log(n)/β).
+SOFTMIN_BETA = 500.0
+#: Points per top edge of the table checked against the box (box–table edge contact).
+TABLE_EDGE_SAMPLES = 21
+#: Weight of the joint-posture pull towards the warm start, per knot [1/rad²].
+W_POSTURE = 1e-3
+#: Weight of the momentum-consistency penalty (see ``Pieces.cost``).
+W_MOMENTUM = 1.0
+GP_FIELDS = ("box_half", "box_mass", "box_inertia", "table_c", "table_h", "mu", "patch",
+             "goal", "mu_top", "weights")
