@@ -81,9 +81,8 @@ def _real_to(job: Job, worker: str) -> ToResult:
             f"(J_res={r.j_res}, J_jerk={r.j_jerk})"
         )
     trajectory = None
-    if r.trajectory is not None:  # a Trajectory (common.trajectory) or a dict of arrays
-        items = r.trajectory.to_arrays() if hasattr(r.trajectory, "to_arrays") else r.trajectory
-        trajectory = {str(k): np.asarray(v) for k, v in items.items()}
+    if r.trajectory is not None:  # a common.trajectory.Trajectory
+        trajectory = r.trajectory.to_arrays()
     return ToResult(
         job_id=job.job_id,
         attempt=job.attempt,
