@@ -1,8 +1,10 @@
 """Benchmark of problem (10): median solve time, iterations, warm vs cold start.
 
-Writes ``bench/results/trajopt.json``. Warm: the kinematic configurations of problem
-(8) (the job queue's path). Cold: every robot configuration is the standing pose
-(only the box poses come from problem (8)). Run: ``.venv/bin/python bench/bench_trajopt.py``.
+Writes ``bench/results/trajopt.json`` and prints the medians. Each solve is the
+two-phase ``solve`` (durations held, then freed); ``phases`` records both.
+Warm: the kinematic configurations of problem (8) (the job queue's path). Cold:
+every robot configuration is the standing pose (only the box poses from problem (8)).
+Run: ``.venv/bin/python bench/bench_trajopt.py [--only lift|throw] [--repeats 3]``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from workers.trajopt import build, solve
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 
 
-def run(name: str, seq: list[str], repeats: int, cold_start: bool = True) -> dict:
+def run(name: str, seq: list[str], repeats: int, cold_repeats: int = 1) -> dict:
     sc = load_scenario(name)
     prefix = Prefix.parse(";".join(seq), sc)
     t0 = time.perf_counter()
@@ -33,10 +35,12 @@ def run(name: str, seq: list[str], repeats: int, cold_start: bool = True) -> dic
     q0 = load_robot().q_standing
     cold = [(q0.copy(), o) for _, o in configs]
     out = {"kinematic_s": kin_s}
-    cases = (("warm", configs), ("cold", cold)) if cold_start else (("warm", configs),)
-    for label, cfg in cases:
-        times, iters, conv = [], [], []
-        for _ in range(repeats):
+    cases = (("warm", configs, repeats), ("cold", cold, cold_repeats))
+    for label, cfg, n in cases:
+        if n == 0:
+            continue
+        times, iters, conv, phases = [], [], [], []
+        for _ in range(n):
             t = time.perf_counter()
             problem = build(sc, prefix, cfg)
             build_s = time.perf_counter() - t
@@ -44,7 +48,11 @@ def run(name: str, seq: list[str], repeats: int, cold_start: bool = True) -> dic
             times.append(r.solve_time_s)
             iters.append(r.iterations)
             conv.append(r.converged)
+            phases.append({k: r.timings.get(k) for k in (
+                "phase", "phase1_iterations", "phase1_s", "phase2_iterations", "phase2_s",
+                "phase2_status")})
         out[label] = {"median_solve_s": statistics.median(times), "solve_s": times,
+                      "median_iterations": statistics.median(iters), "phases": phases,
                       "iterations": iters, "converged": conv, "status": r.status,
                       "j_res": r.j_res, "problem_build_s": build_s, "valid": r.valid,
                       "failures": r.failures, "durations": r.durations,
@@ -56,16 +64,23 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--only", choices=("lift", "throw"), default=None)
-    ap.add_argument("--no-cold", action="store_true", help="skip the cold-start solves")
+    ap.add_argument("--cold-repeats", type=int, default=1,
+                    help="solves from the standing pose (0: skip)")
     args = ap.parse_args()
     res = {}
     if args.only in (None, "lift"):
-        res["lift_and_place"] = run("scenario1", LIFT, args.repeats, not args.no_cold)
+        res["lift_and_place"] = run("scenario1", LIFT, args.repeats, args.cold_repeats)
     if args.only in (None, "throw"):
-        res["throw"] = run("scenario2", THROW, args.repeats, not args.no_cold)
+        res["throw"] = run("scenario2", THROW, args.repeats, args.cold_repeats)
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(res, indent=2))
-    print(json.dumps(res, indent=2))
+    for seq, r in res.items():
+        for label in ("warm", "cold"):
+            if label in r:
+                c = r[label]
+                print(f"{seq:15s} {label}: median solve {c['median_solve_s']:.1f} s, median "
+                      f"{c['median_iterations']:.0f} iterations, converged {c['converged']}, "
+                      f"T = {[round(t, 3) for t in c['durations']]} s")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
 import pytest
@@ -20,14 +19,6 @@ FLIGHT = ("left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor
 THROW = [LIFT[0], LIFT[2], FLIGHT, LIFT[0].replace("box_bottom=floor", "box_bottom=tabletop")]
 
 
-# The lift-and-place converges (docs/trajopt.md, "Status"). The throw does not yet
-# (issue 5): its test states what must hold and runs once LOCOMAN_TO_TESTS=1.
-needs_converging_to = pytest.mark.skipif(
-    os.environ.get("LOCOMAN_TO_TESTS") != "1",
-    reason="the throw does not converge yet (issue 5); LOCOMAN_TO_TESTS=1 runs it",
-)
-
-
 @pytest.fixture(scope="module")
 def lift():
     sc = load_scenario("scenario1")
@@ -41,6 +32,17 @@ def test_lift_and_place_converges_and_validates(lift):
     assert r.converged, (r.status, r.failures)
     assert r.valid and r.j_res < 1e-6
     assert len(r.durations) == 3 and r.iterations > 0 and np.isfinite(r.j_jerk)
+
+
+@pytest.mark.slow
+def test_stage_durations_are_optimised(lift):
+    """Phase 2 frees T_k: the lift's durations stay in bounds and shrink below 3 × T_max."""
+    sc, r = lift
+    lo, hi = sc.trajopt.stage_duration
+    assert r.timings["phase"] == 2, r.timings
+    assert all(lo - 1e-9 <= t <= hi + 1e-9 for t in r.durations)
+    assert sum(r.durations) < 3 * hi - 0.1
+    np.testing.assert_allclose(r.trajectory.t[-1], sum(r.durations), atol=1e-9)
 
 
 @pytest.mark.slow
@@ -60,7 +62,6 @@ def test_exported_file_round_trips_through_validate(lift, tmp_path):
 
 
 @pytest.mark.slow
-@needs_converging_to
 def test_throw_converges_validates_and_flies():
     """Scenario 2 two-handed throw converges, validates, and nothing touches the box in flight."""
     sc = load_scenario("scenario2")
@@ -68,10 +69,12 @@ def test_throw_converges_validates_and_flies():
     assert r.converged, (r.status, r.iterations, r.j_res, r.failures)
     traj = r.trajectory
     flight = traj.mode_index == 2
-    assert np.all(traj.wrenches[flight] == 0.0)
+    on_box = [traj.interfaces.index(n) for n in ("left_hand", "right_hand", "box_bottom")]
+    assert np.all(traj.wrenches[flight][:, on_box] == 0.0)  # the feet still stand
+    knots = np.flatnonzero(flight)
+    assert traj.object_pose[knots, 2].max() - sc.box.size[2] / 2 > sc.table.top  # it flies
     from common.geometry import table_box
     from common.robot import coal_distances, collision_pairs, load_robot
-    from workers.trajopt.components import Pieces  # noqa: F401  (distances via coal below)
 
     robot = load_robot()
     pairs = [p for p in collision_pairs(["robot_object"], robot.collision)]

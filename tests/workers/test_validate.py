@@ -133,6 +133,14 @@ def test_resting_on_table_is_valid(on_table):
     assert report.residuals["collision"] > 0
 
 
+def test_momentum_fd_is_reported_never_judged(on_table):
+    """The scheme's Δh/dt residual is reported (JSON tolerance null) and never fails."""
+    report = validate(on_table)
+    assert "momentum_fd" in report.residuals
+    assert report.to_dict()["tolerances"]["momentum_fd"] is None
+    assert not any(f.startswith("momentum_fd") for f in report.failures)
+
+
 def test_box_on_floor_fails_only_the_goal(scenario):
     """The initial scene (box on the floor) is physically valid but misses X_goal."""
     report = validate(resting(scenario, (0.30, 0.0, 0.125), partner="floor"))

@@ -26,6 +26,9 @@ def trajopt(
     out: Path = typer.Option(  # noqa: B008
         None, "--out", "-o", help="Write the trajectory (.npz) here."
     ),
+    fixed_durations: bool = typer.Option(
+        False, "--fixed-durations", help="Hold every T_k at the warm start's (phase 1 only)."
+    ),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Solve the full trajectory optimisation (eq. 10) warm-started from problem (8).
@@ -39,7 +42,7 @@ def trajopt(
 
     sc = load_scenario(scenario)
     prefix = Prefix.parse(sequence, sc)
-    result = solve_sequence(sc, prefix)
+    result = solve_sequence(sc, prefix, free_durations=not fixed_durations)
     if out is not None and result.trajectory is not None:
         result.trajectory.save(out)
     if json_:

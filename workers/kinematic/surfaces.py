@@ -29,6 +29,15 @@ def relative_pose(pa, Ra, pp, Rp):
     return Rp.T @ (pa - pp), Rp.T @ Ra
 
 
+def rotation_cosine(rel_a, rel_b):
+    """cos θ = (tr(R_aᵀR_b) − 1)/2 of the rotation between two relative poses [1].
+
+    ``pose_mismatch``'s sin-type rows also vanish at θ = π; a row cos θ ≥ 0 rules
+    the flip out."""
+    E = rel_a[1].T @ rel_b[1]
+    return 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+
+
 def pose_mismatch(rel_a, rel_b):
     """(9a)/(9b) residual [6] between two relative poses: Δposition [m] and
     vee(R_aᵀR_b − R_bᵀR_a)/2 (= sin of the rotation error) [rad]."""

@@ -27,7 +27,7 @@ from common.geometry import AXIS, FACE_AXES, face_frame, passive_patch
 from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
 from common.robot.body import GRAVITY
 from common.scenario import Scenario
-from workers.kinematic.surfaces import pose_mismatch, relative_pose
+from workers.kinematic.surfaces import pose_mismatch, relative_pose, rotation_cosine
 from workers.trajopt.constants import (
     FRICTION_EPS,
     GP_FIELDS,
@@ -254,8 +254,8 @@ class Pieces:
         for c, (k, partner) in enumerate(self.combos):
             fa, fp = self.surface(k, qa, pose_a, P), self.surface(partner, qa, pose_a, P)
             fb = self.surface(k, qb, pose_b, P), self.surface(partner, qb, pose_b, P)
-            rows.append((f"stick:{c}", pose_mismatch(relative_pose(*fa, *fp),
-                                                     relative_pose(*fb[0], *fb[1]))))
+            ra, rb = relative_pose(*fa, *fp), relative_pose(*fb[0], *fb[1])
+            rows.append((f"stick:{c}", ca.vertcat(pose_mismatch(ra, rb), rotation_cosine(ra, rb))))
             rows.append((f"geom:{c}", self.geometry_rows(k, partner, qa, pose_a, P)))
             ki = self.active.index(k)
             rows.append((f"wrench:{c}", self._wrench_rows(W[ki], fa[1], fp[1], P["mu"][c],
@@ -267,7 +267,7 @@ class Pieces:
         """Rows ≥ 0: friction cone about the partner normal, f_n, CoP x/y, torsion."""
         fp = Rp.T @ w[:3]
         fn = fp[2]
-        ft = ca.sqrt(fp[0] ** 2 + fp[1] ** 2 + FRICTION_EPS ** 2) - FRICTION_EPS
+        ft = ca.sqrt(fp[0] ** 2 + fp[1] ** 2 + FRICTION_EPS**2)
         m = Ra.T @ w[3:]
         hx, hy = patch[0], patch[1]
         mut = TORSION * mu * ca.fmin(hx, hy)
@@ -342,7 +342,7 @@ class Pieces:
         rows = [(f"geom:{c}", self.geometry_rows(k, p, q, pose, P))
                 for c, (k, p) in enumerate(self.combos)]
         vel = lie.quat_to_rot(pose[3:7]) @ x[self.xs("twist")][:3]
-        stop = ca.dot(vel, vel) / (2 * P["mu_top"] * 9.81)
+        stop = ca.dot(vel[:2], vel[:2]) / (2 * P["mu_top"] * 9.81)  # horizontal speed
         lo = P["table_c"][:2] - P["table_h"][:2] + P["box_half"][:2]
         hi = P["table_c"][:2] + P["table_h"][:2] - P["box_half"][:2]
         rows += [("goal", pose[:2]),

@@ -6,8 +6,9 @@ import numpy as np
 WRENCH_SCALE = np.array([100.0, 100.0, 100.0, 10.0, 10.0, 10.0])
 #: Torsional friction bound |τ_n| ≤ TORSION · μ · min(patch) · f_n.
 TORSION = 0.5
-#: ε [N] of the smoothed tangential force norm in the friction cone (conservative by ε).
-FRICTION_EPS = 1e-3
+#: ε [N] of the smoothed tangential force norm √(f_t² + ε²) ≥ |f_t| in the friction
+#: cone (conservative by ε; an active contact then carries f_n ≥ ε/μ).
+FRICTION_EPS = 0.5
 #: Sharpness β [1/m] of the soft-min over a collision group (bias ≤ log(n)/β).
 SOFTMIN_BETA = 500.0
 #: Points per top edge of the table checked against the box (box–table edge contact).
@@ -15,6 +16,6 @@ TABLE_EDGE_SAMPLES = 21
 #: Weight of the joint-posture pull towards the warm start, per knot [1/rad²].
 W_POSTURE = 1e-3
 #: Weight of the momentum-consistency penalty (see ``Pieces.cost``).
-W_MOMENTUM = 1.0
+W_MOMENTUM = 0.0
 GP_FIELDS = ("box_half", "box_mass", "box_inertia", "table_c", "table_h", "mu", "patch",
              "goal", "mu_top", "weights")

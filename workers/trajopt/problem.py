@@ -118,8 +118,8 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
             st = prefix.modes[k][name]
             if st.partner != partner:
                 continue
-            if st.type == "stick":
-                eq("contacts", i, f"stick:{c}")
+            if st.type == "stick":  # relative pose kept; row 6: cos θ ≥ 0.5 (no flip)
+                rng("contacts", i, f"stick:{c}", [0.0] * 6 + [0.5], [0.0] * 6 + [INF])
             rng("contacts", i, f"wrench:{c}", 0.0, INF, [0, 1] if hand_on_box else None)
             if i == k * n and _new_contact(prefix, k, name):
                 _geometry(tr, lbg, ubg, "contacts", i, c, px, py)

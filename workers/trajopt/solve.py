@@ -139,39 +139,45 @@ def build(scenario: Scenario, sequence: Prefix, kinematic_configurations,
     return TrajoptProblem(scenario, sequence, tr, ws, bounds, time.perf_counter() - t0)
 
 
-def solve(problem: TrajoptProblem, free_durations: bool = False,
-          polish: bool = True) -> TrajectoryResult:
-    """Run IPOPT, export the trajectory and validate it.
+def solve(problem: TrajoptProblem, free_durations: bool = True) -> TrajectoryResult:
+    """Run IPOPT in two phases, export the trajectory and validate it.
 
-    By default the stage durations T_k [s] are fixed at the warm start's (the
-    problem is then a well-posed regularised feasibility problem; with T free the
-    minimum-time term makes IPOPT wander, docs/trajopt.md). ``free_durations=True``
-    frees them within ``stage_duration``; if that solve stops without success, a
-    second solve from its last iterate with T frozen restores feasibility
-    (``iterations`` counts both).
+    Phase 1 holds every stage duration T_k [s] at the warm start's (a regularised
+    feasibility problem that converges from the interpolated guess); phase 2 frees
+    T_k ∈ [T_min, T_max] (the w_T Σ T_k term of eq. 10 now acts) and starts from
+    phase 1's solution. The result is phase 2's if it converged, else phase 1's
+    (``timings["phase"]`` says which); ``iterations`` and ``solve_time_s`` count both.
+    ``free_durations=False`` stops after phase 1.
     """
+    x0 = problem.bounds.x0 if problem.x0 is None else problem.x0
+    fixed = _run(problem, x0, free=False)
+    if not free_durations or not fixed.converged:
+        return fixed
+    free = _run(problem, fixed.x, free=True)
+    best = free if free.converged else fixed
+    best.iterations = fixed.iterations + free.iterations
+    best.solve_time_s = fixed.solve_time_s + free.solve_time_s
+    best.timings = dict(best.timings, phase=2 if best is free else 1,
+                        phase1_iterations=fixed.iterations, phase1_s=fixed.solve_time_s,
+                        phase2_iterations=free.iterations, phase2_s=free.solve_time_s,
+                        phase2_status=free.status)
+    return best
+
+
+def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool) -> TrajectoryResult:
+    """One IPOPT solve from ``x0`` (durations free or held at x0's), validated."""
     from workers.validate import validate
 
     tr, b = problem.transcription, problem.bounds
-    x0 = b.x0 if problem.x0 is None else problem.x0
     lbx, ubx = b.lbx.copy(), b.ubx.copy()
-    if not free_durations:
+    if not free:
         lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(x0[tr.tcol()], b.lbx[tr.tcol()],
                                                   b.ubx[tr.tcol()])
     t0 = time.perf_counter()
     sol = tr.solver(x0=np.clip(x0, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=b.lbg, ubg=b.ubg)
+    solve_s = time.perf_counter() - t0
     stats = tr.solver.stats()
     iters = int(stats.get("iter_count", -1))
-    if free_durations and polish and not bool(stats.get("success", False)):
-        # polish: durations frozen at the last iterate, restart from there
-        xl = np.array(sol["x"]).ravel()
-        lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(xl[tr.tcol()], b.lbx[tr.tcol()],
-                                                  b.ubx[tr.tcol()])
-        sol = tr.solver(x0=np.clip(xl, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=b.lbg,
-                        ubg=b.ubg)
-        stats = tr.solver.stats()
-        iters += int(stats.get("iter_count", 0))
-    solve_s = time.perf_counter() - t0
     status = str(stats.get("return_status", "unknown"))
     x, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
     j_res = float(max(np.max(b.lbg - g, initial=0.0), np.max(g - b.ubg, initial=0.0),
@@ -195,13 +201,13 @@ def solve(problem: TrajoptProblem, free_durations: bool = False,
 
 
 def solve_sequence(scenario: Scenario, prefix: Prefix, configurations=None,
-                   **kw) -> TrajectoryResult:
+                   free_durations: bool = True, **kw) -> TrajectoryResult:
     """``build`` + ``solve``; without configurations, solve problem (8) for them first."""
     if configurations is None:
         from workers.kinematic import solve_prefix
 
         configurations = solve_prefix(scenario, prefix).configurations
-    return solve(build(scenario, prefix, configurations, **kw))
+    return solve(build(scenario, prefix, configurations, **kw), free_durations=free_durations)
 
 
 def jerk(traj: Trajectory) -> float:

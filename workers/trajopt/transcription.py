@@ -42,6 +42,7 @@ class Transcription:
     npar: int
     row_offset: dict = field(default_factory=dict)  # piece name -> first row
     timings: dict = field(default_factory=dict)
+    residual: ca.Function | None = None  # (x, p) -> (f, g), for diagnostics
 
     @property
     def N(self) -> int:
@@ -220,4 +221,5 @@ def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
     solver = ca.nlpsol(f"trajopt_K{K}", "ipopt", {"x": x, "p": p, "f": f_obj, "g": g}, opts)
     timing.update(pieces_s=t_pieces, assemble_s=time.perf_counter() - t1,
                   build_s=time.perf_counter() - t0)
-    return Transcription(K, knots, pcs, fns, solver, nvar, ng, npar, offsets, timing)
+    residual = ca.Function("nlp_fg", [x, p], [f_obj, g], ["x", "p"], ["f", "g"])
+    return Transcription(K, knots, pcs, fns, solver, nvar, ng, npar, offsets, timing, residual)

@@ -19,6 +19,7 @@ from common.geometry import object_surface
 from common.modes import Prefix
 from common.robot.body import GRAVITY
 from common.scenario import Scenario
+from workers.trajopt.throw import shape_throws
 
 #: Default stage duration guess [s], clipped into the scenario's bounds.
 T_GUESS = 1.5
@@ -50,22 +51,41 @@ def smoothstep(s: float) -> float:
     return s * s * (3.0 - 2.0 * s)
 
 
-def interpolate_configs(model, configs, knots: int, flying=(), durations=None):
+def hermite(s: float) -> tuple[float, float, float]:
+    """Weights (h01, h10, h11) of the end value and the start and end slopes.
+
+    h01 = 3s² − 2s³; the slope terms s(1−s)⁴ and s⁴(s−1) keep their slope at one
+    end only and stay small (|h| ≤ 0.082), so a release velocity is built up late in
+    the stage before it and lost early in the stage after it.
+    """
+    return s * s * (3.0 - 2.0 * s), s * (1.0 - s) ** 4, s**4 * (s - 1.0)
+
+
+def interpolate_configs(model, configs, knots: int, flying=(), durations=None, vel=None):
     """(qref (N+1, nq), oref (N+1, 7)) along the tangent space between configurations.
 
     Stages listed in ``flying`` (box untouched) move the box centre on the ballistic
     arc through both end poses (duration ``durations[k]`` [s]); others ease in and out.
+    ``vel[k] = (robot v, box v)`` [rad/s, m/s] gives configuration k a velocity (a
+    release): the stages on either side of it are cubic Hermite curves through it.
     """
+    vel = vel or {}
     qs, os_ = [], []
     for k in range(len(configs) - 1):
         (q0, o0), (q1, o1) = configs[k], configs[k + 1]
         M0, d = _se3(o0), pin.log6(_se3(o0).inverse() * _se3(o1))
+        dq = pin.difference(model, q0, q1)
+        T = 1.0 if durations is None else durations[k]
+        zero = (np.zeros(model.nv), np.zeros(3))
+        (va, ba), (vb, bb) = vel.get(k, zero), vel.get(k + 1, zero)
         for j in range(knots):
-            s = smoothstep(j / knots)
-            qs.append(pin.interpolate(model, q0, q1, s))
-            pose = pin.SE3ToXYZQUAT(M0 * pin.exp6(d * s))
+            s = j / knots
+            h01, h10, h11 = hermite(s)
+            qs.append(pin.integrate(model, q0, h01 * dq + T * (h10 * va + h11 * vb)))
+            pose = pin.SE3ToXYZQUAT(M0 * pin.exp6(d * h01))
+            pose[:3] += T * (h10 * ba + h11 * bb)
             if k in flying:
-                T, tau = durations[k], j / knots
+                tau = j / knots
                 v0 = (np.asarray(o1[:3]) - o0[:3]) / T - 0.5 * GRAVITY * T
                 pose[:3] = o0[:3] + v0 * tau * T + 0.5 * GRAVITY * (tau * T) ** 2
             os_.append(pose)
@@ -75,6 +95,27 @@ def interpolate_configs(model, configs, knots: int, flying=(), durations=None):
     lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
     qref[:, 7:] = np.clip(qref[:, 7:], lo, hi)
     return qref, np.array(os_)
+
+
+def carry(scenario: Scenario, prefix: Prefix, model, qref, oref, knots: int) -> None:
+    """In a stage where hands hold the box off any support, the box rides with the
+    first holding hand (its grasp pose from the stage's first knot), so the warm start
+    keeps that sticking contact exactly (``oref`` is changed in place)."""
+    data = model.createData()
+    for k, mode in enumerate(prefix.modes[:-1]):
+        on = [n for n in scenario.active if not mode[n].free]
+        if any(scenario.interface(n).body == "object" for n in on):
+            continue  # the box rests on a support: it stays where problem (8) put it
+        hands = [n for n in on if scenario.interface(mode[n].partner).body == "object"]
+        if not hands:
+            continue
+        fid = model.getFrameId(scenario.interface(hands[0]).frame)
+        j0 = k * knots
+        pin.framesForwardKinematics(model, data, qref[j0])
+        grasp = data.oMf[fid].inverse() * _se3(oref[j0])
+        for j in range(j0 + 1, j0 + knots + 1):
+            pin.framesForwardKinematics(model, data, qref[j])
+            oref[j] = pin.SE3ToXYZQUAT(data.oMf[fid] * grasp)
 
 
 def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
@@ -89,7 +130,12 @@ def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
         not st.free and (scenario.interface(st.interface).body == "object"
                          or scenario.interface(st.partner).body == "object")
         for st in prefix.modes[k].states)]
-    qref, oref = interpolate_configs(model, configs, knots, flying, T)
+    configs, T, vel, paths = shape_throws(scenario, prefix, configs, model, T, flying,
+                                          free_T=durations is None, knots=knots)
+    qref, oref = interpolate_configs(model, configs, knots, flying, T, vel)
+    carry(scenario, prefix, model, qref, oref, knots)
+    for k, (qs, poses) in paths.items():  # a carry to a release, tracked by IK
+        qref[k * knots:(k + 1) * knots + 1], oref[k * knots:(k + 1) * knots + 1] = qs, poses
     N = K * knots
     dt = np.repeat(T / knots, knots)
     v = np.zeros((N + 1, model.nv))
@@ -97,7 +143,7 @@ def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
     for i in range(N):
         v[i + 1] = pin.difference(model, qref[i], qref[i + 1]) / dt[i]
         tw[i + 1] = pin.log6(_se3(oref[i]).inverse() * _se3(oref[i + 1])).vector / dt[i]
-    v[-1] = 0.0
+    # v_N is the last difference (the integration rule holds at the last interval too)
     a = np.diff(v, axis=0) / dt[:, None]
     acc = np.diff(tw, axis=0) / dt[:, None]
     h = np.array([pin.computeCentroidalMomentum(model, data, qref[i], v[i]).vector

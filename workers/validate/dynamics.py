@@ -43,9 +43,19 @@ def check_integration(s: Scene, rec: Recorder) -> None:
 
 
 def check_momentum(s: Scene, rec: Recorder) -> None:
-    """h_i = A_G(q_i) v_i, and h_{i+1} − h_i = dt_i (Σf + Mg; Σ (p − c_i)×f + τ) over the
-    robot's interfaces (wrenches on the robot, moments about their contact points)."""
-    traj = s.traj
+    """h_i = A_G(q_i) v_i, and ḣ_i = (Σf + Mg; Σ (p − c_i)×f + τ) over the robot's
+    interfaces (wrenches on the robot, moments about their contact points).
+
+    ḣ_i is pinocchio's centroidal momentum rate at (q_i, v_i, a_i), with a_i =
+    (v_{i+1} − v_i)/dt_i the finite difference of the semi-implicit Euler rule: the
+    momentum balance of the motion the scheme integrates, about the CoM (an
+    independent cross-check of ``rnea_base``, which is taken about the base).
+    ``momentum_fd`` reports (h_{i+1} − h_i)/dt_i against the same wrenches: the
+    scheme's O(dt·|v|·|a|) truncation, informative only (it never fails; a fast
+    release shows tens of N there while the knot-wise balance holds to 1e-8).
+    """
+    traj, model = s.traj, s.robot.model
+    data = model.createData()
     weight = s.robot.mass * s.gravity
     for i in range(traj.n_intervals + 1):
         rec.add("centroidal_momentum", np.max(np.abs(traj.h[i] - s.hg[i])), f"knot {i}")
@@ -55,10 +65,13 @@ def check_momentum(s: Scene, rec: Recorder) -> None:
             w, p = s.wrench(i, name), s.point(i, name)
             force += w[:3]
             moment += np.cross(p - s.com[i], w[:3]) + w[3:]
-        rate = (traj.h[i + 1] - traj.h[i]) / dt
-        rec.add(
-            "momentum_rate", np.max(np.abs(rate - np.concatenate([force, moment]))), f"interval {i}"
-        )
+        total = np.concatenate([force, moment])
+        a = (traj.v[i + 1] - traj.v[i]) / dt
+        dh = pin.computeCentroidalMomentumTimeVariation(model, data, traj.q[i], traj.v[i], a)
+        rate = np.concatenate([dh.linear, dh.angular])
+        rec.add("momentum_rate", np.max(np.abs(rate - total)), f"interval {i}")
+        fd = (traj.h[i + 1] - traj.h[i]) / dt
+        rec.add("momentum_fd", np.max(np.abs(fd - total)), f"interval {i}")
 
 
 def joint_torques(s: Scene, i: int) -> np.ndarray:

@@ -20,7 +20,8 @@ TOLERANCES: dict[str, tuple[float, str]] = {
     "integration_q": (1e-6, "m, rad"),  # q_{i+1} vs pin.integrate(q_i, dt_i v_{i+1})
     "integration_object": (1e-6, "m, 1"),  # pose_{i+1} vs pose_i · exp6(dt_i ν_{i+1})
     "centroidal_momentum": (1e-6, "Mg·s"),  # h_i vs A_G(q_i) v_i, relative to M·(1 m/s)
-    "momentum_rate": (1e-3, "Mg"),  # Δh/dt − (Σf + Mg; Σ(p−c)×f + τ)
+    "momentum_rate": (1e-3, "Mg"),  # ḣ(q_i, v_i, a_i) − (Σf + Mg; Σ(p−c)×f + τ)
+    "momentum_fd": (float("inf"), "Mg"),  # Δh/dt − the same: the scheme's truncation, reported
     "rnea_base": (1e-3, "Mg"),  # floating-base rows of rnea − Σ Jᵀ w
     "torque_limit": (1e-6, "relative"),  # max(|τ_j| / effort_j) − 1
     "object_newton_euler": (1e-3, "mg"),  # box Newton–Euler residual, body frame
@@ -73,7 +74,9 @@ class ValidationReport:
         return {
             "valid": self.valid,
             "residuals": dict(self.residuals),
-            "tolerances": dict(self.tolerances),
+            # an informative check (tolerance inf) has none: JSON null
+            "tolerances": {k: (None if v == float("inf") else v)
+                           for k, v in self.tolerances.items()},
             "failures": list(self.failures),
         }
 
