@@ -12,16 +12,19 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 from pathlib import Path
 
-from common.modes import Prefix
-from common.robot import load_robot
-from common.scenario import load_scenario
-from tests.common.test_modes import LIFT
-from tests.workers.test_trajopt import THROW
-from workers.kinematic import solve_prefix
-from workers.trajopt import build, solve
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the sequences live in tests/
+
+from common.modes import Prefix  # noqa: E402
+from common.robot import load_robot  # noqa: E402
+from common.scenario import load_scenario  # noqa: E402
+from tests.common.test_modes import LIFT  # noqa: E402
+from tests.workers.test_trajopt import THROW  # noqa: E402
+from workers.kinematic import solve_prefix  # noqa: E402
+from workers.trajopt import build, solve  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 

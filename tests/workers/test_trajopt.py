@@ -92,3 +92,19 @@ def test_bad_sequence_is_one_line_exit_2():
     out = CliRunner().invoke(app, ["trajopt", "scenario1", "--sequence", "nonsense=free"])
     assert out.exit_code == 2
     assert len(out.output.strip().splitlines()) == 1
+
+
+def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
+    """The warm start meets the integration rows to 1e-9; ``violations`` ranks row blocks."""
+    from workers.kinematic import solve_prefix
+    from workers.trajopt import build
+    from workers.trajopt.diagnose import violations
+
+    sc = load_scenario("scenario1")
+    prefix = Prefix.parse(";".join(LIFT), sc)
+    problem = build(sc, prefix, solve_prefix(sc, prefix).configurations)
+    report = violations(problem)
+    for block in ("int_q", "int_v", "int_obj", "int_twist"):
+        assert report.get(f"dynamics:{block}", (0.0, 0))[0] < 1e-9
+    worst = [v[0] for v in report.values()]
+    assert worst == sorted(worst, reverse=True) and worst[0] > 0.0

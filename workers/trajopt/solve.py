@@ -154,13 +154,13 @@ def solve(problem: TrajoptProblem, free_durations: bool = True) -> TrajectoryRes
     if not free_durations or not fixed.converged:
         return fixed
     free = _run(problem, fixed.x, free=True)
+    phases = dict(phase1_iterations=fixed.iterations, phase1_s=fixed.solve_time_s,
+                  phase2_iterations=free.iterations, phase2_s=free.solve_time_s,
+                  phase2_status=free.status)
     best = free if free.converged else fixed
-    best.iterations = fixed.iterations + free.iterations
-    best.solve_time_s = fixed.solve_time_s + free.solve_time_s
-    best.timings = dict(best.timings, phase=2 if best is free else 1,
-                        phase1_iterations=fixed.iterations, phase1_s=fixed.solve_time_s,
-                        phase2_iterations=free.iterations, phase2_s=free.solve_time_s,
-                        phase2_status=free.status)
+    best.iterations = phases["phase1_iterations"] + phases["phase2_iterations"]
+    best.solve_time_s = phases["phase1_s"] + phases["phase2_s"]
+    best.timings = dict(best.timings, phase=2 if best is free else 1, **phases)
     return best
 
 

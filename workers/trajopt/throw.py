@@ -127,7 +127,7 @@ def release_configuration(model, q_guess, targets: dict[int, pin.SE3], iters: in
     return q, err_norm
 
 
-def _holders(scenario: Scenario, mode) -> tuple[list[str], list[str], bool]:
+def holders(scenario: Scenario, mode) -> tuple[list[str], list[str], bool]:
     """(hands on the box, other robot contacts, whether the box rests on a support)."""
     hands, stand, support = [], [], False
     for n in scenario.active:
@@ -185,7 +185,7 @@ def shape_throws(scenario: Scenario, prefix, configs, model, T, flying,
     for k in flying:
         if k == 0 or k - 1 in flying or k + 1 >= len(configs):
             continue
-        hands, stand, support = _holders(scenario, prefix.modes[k - 1])
+        hands, stand, support = holders(scenario, prefix.modes[k - 1])
         if not hands or support:
             continue
         (q_g, o_g), (q_r, o_r), (q_l, o_l) = configs[k - 1], configs[k], configs[k + 1]

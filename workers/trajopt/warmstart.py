@@ -19,7 +19,7 @@ from common.geometry import object_surface
 from common.modes import Prefix
 from common.robot.body import GRAVITY
 from common.scenario import Scenario
-from workers.trajopt.throw import shape_throws
+from workers.trajopt.throw import holders, shape_throws
 
 #: Default stage duration guess [s], clipped into the scenario's bounds.
 T_GUESS = 1.5
@@ -46,11 +46,6 @@ def _se3(pose) -> pin.SE3:
     return pin.XYZQUATToSE3(np.asarray(pose, dtype=float))
 
 
-def smoothstep(s: float) -> float:
-    """3s² − 2s³: zero velocity at both ends of a stage."""
-    return s * s * (3.0 - 2.0 * s)
-
-
 def hermite(s: float) -> tuple[float, float, float]:
     """Weights (h01, h10, h11) of the end value and the start and end slopes.
 
@@ -67,7 +62,8 @@ def interpolate_configs(model, configs, knots: int, flying=(), durations=None, v
     Stages listed in ``flying`` (box untouched) move the box centre on the ballistic
     arc through both end poses (duration ``durations[k]`` [s]); others ease in and out.
     ``vel[k] = (robot v, box v)`` [rad/s, m/s] gives configuration k a velocity (a
-    release): the stages on either side of it are cubic Hermite curves through it.
+    release): the stages on either side of it pass through it with that slope
+    (``hermite``).
     """
     vel = vel or {}
     qs, os_ = [], []
@@ -103,12 +99,9 @@ def carry(scenario: Scenario, prefix: Prefix, model, qref, oref, knots: int) -> 
     keeps that sticking contact exactly (``oref`` is changed in place)."""
     data = model.createData()
     for k, mode in enumerate(prefix.modes[:-1]):
-        on = [n for n in scenario.active if not mode[n].free]
-        if any(scenario.interface(n).body == "object" for n in on):
-            continue  # the box rests on a support: it stays where problem (8) put it
-        hands = [n for n in on if scenario.interface(mode[n].partner).body == "object"]
-        if not hands:
-            continue
+        hands, _, support = holders(scenario, mode)
+        if support or not hands:
+            continue  # on a support the box stays where problem (8) put it
         fid = model.getFrameId(scenario.interface(hands[0]).frame)
         j0 = k * knots
         pin.framesForwardKinematics(model, data, qref[j0])
@@ -152,13 +145,8 @@ def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
     m_box, M = scenario.box.mass, robot.mass
     for i in range(N):
         mode = prefix.modes[i // knots]
-        held = [n for n in scenario.active if not mode[n].free
-                and scenario.interface(mode[n].partner).body == "object"]
-        box_support = [n for n in scenario.active if scenario.interface(n).body == "object"
-                       and not mode[n].free]
-        feet = [n for n in scenario.active if not mode[n].free
-                and scenario.interface(n).body == "robot" and n not in held]
-        carried = 0.0 if box_support or not held else m_box
+        held, feet, support = holders(scenario, mode)
+        carried = 0.0 if support or not held else m_box
         pin.framesForwardKinematics(model, data, qref[i])
         for c, name in enumerate(scenario.active):
             iface = scenario.interface(name)
@@ -167,7 +155,7 @@ def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
             elif name in held:
                 z = data.oMf[model.getFrameId(iface.frame)].rotation[:, 2]
                 W[i, c, :3] = -SQUEEZE * z + carried * GRAVITY / len(held)
-            elif name in box_support:
+            elif iface.body == "object" and not mode[name].free:  # the box's support
                 W[i, c, 2] = m_box * -GRAVITY[2]
     for i in range(N):
         W[i] = balance(scenario, robot, data, prefix.modes[i // knots], qref[i], v[i], a[i],
