@@ -17,9 +17,10 @@ coordinator rebuilds the same tree from the database (``Search.load``).
   to O(1), so 1.0 reads as "no progress". When a TO job returns, J_TO = J_res +
   w_jerk·J_jerk (eq. 15; ``INFEASIBLE_COST`` if it did not converge) is added to
   ``cost_sum`` along the path without counting a visit again.
-- A node is *terminal* at the depth limit or at the goal (``is_goal_mode`` or J_kin ≤
-  ``GOAL_TOLERANCE``, the continuous goal); goal-reaching feasible children get a ``to``
-  job. A node whose successors are all tried and whose children are all resolved and
+- A node is *terminal* at the depth limit or at the goal mode (``is_goal_mode``; the
+  region X_goal is then problem (8)'s attraction and problem (10)'s constraint, a box
+  flying over X_goal is not placed); goal-reaching feasible children get a ``to`` job.
+  A node whose successors are all tried and whose children are all resolved and
   exhausted is *exhausted*; an exhausted root ends the run early.
 - One iteration = one completed expansion. Root visits = completed iterations.
 """
@@ -40,7 +41,6 @@ from coordinator.tree import Expansion, TreeNode
 
 INFEASIBLE_COST = 1.0
 VIRTUAL_LOSS = 1.0
-GOAL_TOLERANCE = 1e-3
 
 
 class Search:
@@ -242,7 +242,9 @@ class Search:
         mode = self._mode(job["prefix"].rsplit(";", 1)[-1])
         depth = parent.depth + 1
         feasible = feasible and math.isfinite(j_kin)
-        goal = feasible and (is_goal_mode(mode, self.scenario) or j_kin <= GOAL_TOLERANCE)
+        # the goal is the goal *mode* (box bottom on the tabletop); a box passing through
+        # X_goal in flight (J_kin = 0) is not placed: its TO could never validate
+        goal = feasible and is_goal_mode(mode, self.scenario)
         terminal = (not feasible) or goal or depth >= self.depth_limit
         order = [] if terminal else self._draw_order(mode)
         cost = j_kin if feasible else INFEASIBLE_COST

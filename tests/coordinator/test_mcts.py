@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from common.modes import successors
+from common.modes import all_modes, is_goal_mode, successors
 from coordinator import store
 from coordinator.mcts import INFEASIBLE_COST, Search
 from tests.coordinator.conftest import complete_kin, drive, new_search, select
@@ -131,7 +131,9 @@ def test_to_correction_adds_cost_not_visits(engine):
         job = dict(
             conn.execute(store.jobs.select().where(store.jobs.c.id == exp.job_id)).mappings().one()
         )
-        child = search.record_kin(conn, job, True, 0.0, None, {})  # continuous goal
+        goal = next(m for m in all_modes(search.scenario) if is_goal_mode(m, search.scenario))
+        job["prefix"] = job["prefix"].rsplit(";", 1)[0] + ";" + goal.format()
+        child = search.record_kin(conn, job, True, 0.0, None, {})
         assert child.goal and child.terminal and search.to_pending == 1
         to_job = dict(
             conn.execute(store.jobs.select().where(store.jobs.c.id == search.new_jobs.pop()))
@@ -142,3 +144,15 @@ def test_to_correction_adds_cost_not_visits(engine):
     assert math.isclose(j_to, 0.25 + search.w_jerk * 1000.0)
     assert search.root.visits == 1 and math.isclose(search.root.cost_sum, j_to)
     assert child.visits == 1 and search.to_pending == 0
+
+
+def test_box_in_the_goal_region_off_the_table_is_not_a_goal(engine):
+    """J_kin = 0 without the goal mode (a box in flight over X_goal) queues no TO job."""
+    search = new_search(engine, iterations=10, depth=3)
+    exp = select(engine, search)
+    with engine.begin() as conn:
+        job = dict(
+            conn.execute(store.jobs.select().where(store.jobs.c.id == exp.job_id)).mappings().one()
+        )
+        child = search.record_kin(conn, job, True, 0.0, None, {})
+    assert not child.goal and search.to_pending == 0 and not search.new_jobs

@@ -43,6 +43,7 @@ THROW = [
     mode("free", "free", "tabletop:stick"),
 ]
 SWITCH = [INIT, mode("free", "free", "tabletop:stick")]
+FLOAT = [INIT, mode("free", "free", "free"), mode("free", "free", "tabletop:stick")]
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")
 
 
@@ -125,6 +126,12 @@ def test_direct_switch_floor_to_tabletop_is_infeasible():
     """box_bottom switching floor → tabletop with nothing else changing is infeasible."""
     r = solve_prefix(S1, prefix(S1, SWITCH))
     assert not r.feasible and r.attempts == 2
+
+
+def test_box_nobody_launched_cannot_fly_onto_the_table():
+    """Releasing the floor with nothing touching the box cannot bring it up to the table."""
+    r = solve_prefix(S2, prefix(S2, FLOAT))
+    assert not r.feasible and "unlaunched_flight" in (r.reason or ""), r.reason
 
 
 @pytest.mark.parametrize(

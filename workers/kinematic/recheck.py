@@ -129,4 +129,33 @@ def recheck(
         d = coal_distances(model, q, obj, half, tc, th, live, robot.collision)
         k = int(np.argmin(d))
         out.record("collision_margin", margin - d[k], TOL_POS, f"{where} {live[k].a}-{live[k].b}")
+    _unlaunched_flights(scenario, prefix, configs, out)
     return out
+
+
+def _box_contacts(scenario: Scenario, mode) -> tuple[bool, bool]:
+    """(box on a support, a robot interface on the box) in ``mode``."""
+    support = robot = False
+    for st in mode.states:
+        if st.free:
+            continue
+        if scenario.interface(st.interface).body == "object":
+            support = True
+        elif scenario.interface(st.partner).body == "object":
+            robot = True
+    return support, robot
+
+
+def _unlaunched_flights(scenario: Scenario, prefix: Prefix, configs, out: Recheck) -> None:
+    """A box nothing launched can only fall: if c_{i−1} rests it on a support with no
+    robot contact and nothing touches it in c_i, it is at rest at q_i, so from q_i to
+    q_{i+1} it moves straight down (a necessary condition of the dynamics that problem
+    (8) leaves out; our addition, it keeps "the box floats onto the table" prefixes
+    from reaching the trajectory optimisation)."""
+    for i in range(1, min(len(configs) - 1, prefix.depth)):
+        support, held = _box_contacts(scenario, prefix.modes[i - 1])
+        if not support or held or any(_box_contacts(scenario, prefix.modes[i])):
+            continue
+        p0, p1 = np.asarray(configs[i][1][:3]), np.asarray(configs[i + 1][1][:3])
+        out.record("unlaunched_flight", max(p1[2] - p0[2], np.linalg.norm(p1[:2] - p0[:2])),
+                   TOL_POS, f"q_{i}->q_{i + 1}")
