@@ -108,3 +108,19 @@ def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
         assert report.get(f"dynamics:{block}", (0.0, 0))[0] < 1e-9
     worst = [v[0] for v in report.values()]
     assert worst == sorted(worst, reverse=True) and worst[0] > 0.0
+
+
+@pytest.mark.slow
+def test_trajopt_cli_json_and_out_file(tmp_path):
+    """``locoman trajopt --json --out`` prints the documented keys and writes a valid file."""
+    from coordinator.cli import app
+    from workers.cli.trajopt import JSON_KEYS
+
+    path = tmp_path / "lift.npz"
+    out = CliRunner().invoke(app, ["trajopt", "scenario1", "--sequence", ";".join(LIFT),
+                                   "--fixed-durations", "--out", str(path), "--json"])
+    d = json.loads(out.output)
+    assert set(d) == set(JSON_KEYS)
+    assert out.exit_code == (0 if d["converged"] else 1)
+    assert d["converged"] and d["durations"] == [1.5, 1.5, 1.5]  # phase 1 only
+    assert CliRunner().invoke(app, ["validate", str(path)]).exit_code == 0
