@@ -20,6 +20,11 @@ def _tree(engine, run_id):
         ]
 
 
+def _job(conn, job_id: int) -> dict:
+    """The jobs row ``job_id`` as a dict."""
+    return dict(conn.execute(store.jobs.select().where(store.jobs.c.id == job_id)).mappings().one())
+
+
 def test_selection_follows_eq17(engine):
     """Once the root is fully expanded the next expansion descends into argmin of eq. (17)."""
     search = new_search(engine, iterations=500, depth=2)
@@ -115,9 +120,7 @@ def test_infeasible_child_backs_up_the_penalty(engine):
     search = new_search(engine, iterations=10, depth=3)
     exp = select(engine, search)
     with engine.begin() as conn:
-        job = dict(
-            conn.execute(store.jobs.select().where(store.jobs.c.id == exp.job_id)).mappings().one()
-        )
+        job = _job(conn, exp.job_id)
         child = search.record_kin(conn, job, False, float("nan"), None, {})
     assert child.status == "infeasible" and child.exhausted
     assert search.root.visits == 1 and search.root.cost_sum == INFEASIBLE_COST
@@ -128,9 +131,7 @@ def test_to_correction_adds_cost_not_visits(engine):
     search = new_search(engine, iterations=10, depth=3)
     exp = select(engine, search)
     with engine.begin() as conn:
-        job = dict(
-            conn.execute(store.jobs.select().where(store.jobs.c.id == exp.job_id)).mappings().one()
-        )
+        job = _job(conn, exp.job_id)
         goal = next(m for m in all_modes(search.scenario) if is_goal_mode(m, search.scenario))
         job["prefix"] = job["prefix"].rsplit(";", 1)[0] + ";" + goal.format()
         child = search.record_kin(conn, job, True, 0.0, None, {})
@@ -151,8 +152,6 @@ def test_box_in_the_goal_region_off_the_table_is_not_a_goal(engine):
     search = new_search(engine, iterations=10, depth=3)
     exp = select(engine, search)
     with engine.begin() as conn:
-        job = dict(
-            conn.execute(store.jobs.select().where(store.jobs.c.id == exp.job_id)).mappings().one()
-        )
+        job = _job(conn, exp.job_id)
         child = search.record_kin(conn, job, True, 0.0, None, {})
     assert not child.goal and search.to_pending == 0 and not search.new_jobs
