@@ -32,7 +32,7 @@ from common.scenario import Scenario
 
 #: Clearance [m] the arc keeps above the table's front edge.
 EDGE_CLEARANCE = 0.05
-#: Damping of the IK and velocity least squares.
+#: Damping of the IK least squares.
 DAMPING = 1e-3
 
 
@@ -201,16 +201,16 @@ def shape_throws(scenario: Scenario, prefix, configs, model, T, flying,
         for p_rel in release_candidates(o_r[:3]):
             M_r = pin.SE3(R_land, p_rel)
             targets = {ids[n]: M_r * M_g.inverse() * data.oMf[ids[n]] for n in hands}
-            q_new, err = release_configuration(model, q_r, {**targets, **stand_at})
-            if err > 1e-3:
+            _, err = release_configuration(model, q_r, {**targets, **stand_at})
+            if err > 1e-3:  # the grasp cannot hold the box there
                 continue
             flight = plan_flight(scenario, p_rel, half, float(o_l[2]), mu,
                                  None if free_T else [T[k]])
-            if flight is not None and (best is None or flight.speed < best[1].speed):
-                best = (q_new, flight, M_r)
+            if flight is not None and (best is None or flight.speed < best[0].speed):
+                best = (flight, M_r)
         if best is None:
             continue
-        q_new, flight, M_r = best
+        flight, M_r = best
         if free_T:
             T[k] = flight.duration
             lift = np.linalg.norm(flight.p_release - np.asarray(o_g[:3]))
