@@ -93,12 +93,16 @@ def interpolate_configs(model, configs, knots: int, flying=(), durations=None, v
     return qref, np.array(os_)
 
 
-def carry(scenario: Scenario, prefix: Prefix, model, qref, oref, knots: int) -> None:
+def carry(scenario: Scenario, prefix: Prefix, model, qref, oref, knots: int,
+          skip=()) -> None:
     """In a stage where hands hold the box off any support, the box rides with the
     first holding hand (its grasp pose from the stage's first knot), so the warm start
-    keeps that sticking contact exactly (``oref`` is changed in place)."""
+    keeps that sticking contact exactly (``oref`` is changed in place). Stages in
+    ``skip`` are laid out elsewhere (a tracked carry to a release)."""
     data = model.createData()
     for k, mode in enumerate(prefix.modes[:-1]):
+        if k in skip:
+            continue
         hands, _, support = holders(scenario, mode)
         if support or not hands:
             continue  # on a support the box stays where problem (8) put it
@@ -126,7 +130,7 @@ def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
     configs, T, vel, paths = shape_throws(scenario, prefix, configs, model, T, flying,
                                           free_T=durations is None, knots=knots)
     qref, oref = interpolate_configs(model, configs, knots, flying, T, vel)
-    carry(scenario, prefix, model, qref, oref, knots)
+    carry(scenario, prefix, model, qref, oref, knots, skip=paths)
     for k, (qs, poses) in paths.items():  # a carry to a release, tracked by IK
         qref[k * knots:(k + 1) * knots + 1], oref[k * knots:(k + 1) * knots + 1] = qs, poses
     N = K * knots
