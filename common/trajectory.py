@@ -41,8 +41,13 @@ FIELDS = (
     "modes",
     "durations",
     "scenario",
+    "joint_names",
 )
-_TEXT = ("interfaces", "modes", "scenario")
+_TEXT = ("interfaces", "modes", "scenario", "joint_names")
+#: Fields a file may lack: files written before ``joint_names`` existed load with ``()``.
+OPTIONAL = ("joint_names",)
+#: Configuration columns before the first joint (base position, quaternion x y z w).
+BASE_NQ = 7
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +69,9 @@ class Trajectory:
         modes: text forms of c_0..c_K (K+1,).
         durations: stage durations T_k [s] (K,).
         scenario: the scenario's TOML text.
+        joint_names: the robot's joints in pinocchio order: ``q[:, 7 + j]`` and
+            ``v[:, 6 + j]`` belong to ``joint_names[j]``. ``()`` = not recorded (a file
+            written before the field existed; readers derive it from the scenario's model).
     """
 
     t: np.ndarray
@@ -79,6 +87,7 @@ class Trajectory:
     modes: tuple[str, ...]
     durations: np.ndarray
     scenario: str
+    joint_names: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for name in FIELDS:
@@ -96,6 +105,7 @@ class Trajectory:
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "interfaces", _texts("interfaces", self.interfaces))
         object.__setattr__(self, "modes", _texts("modes", self.modes))
+        object.__setattr__(self, "joint_names", _texts("joint_names", self.joint_names))
         if not isinstance(self.scenario, str):
             raise TrajectoryError("trajectory field 'scenario': must be the TOML text (a string)")
         self._check_shapes()
@@ -130,6 +140,12 @@ class Trajectory:
         if len(self.modes) != k + 1:
             raise TrajectoryError(
                 f"trajectory field 'modes': expected K+1 = {k + 1} modes, got {len(self.modes)}"
+            )
+        nj = len(self.joint_names)
+        if nj and (nj != nq - BASE_NQ or len(set(self.joint_names)) != nj):
+            raise TrajectoryError(
+                f"trajectory field 'joint_names': expected {nq - BASE_NQ} distinct names "
+                f"(nq − 7), got {nj}"
             )
         if ni < 1 or len(set(self.interfaces)) != ni:
             raise TrajectoryError("trajectory field 'interfaces': expected distinct names")
@@ -191,7 +207,7 @@ class Trajectory:
         out = {}
         for name in FIELDS:
             value = getattr(self, name)
-            if name in ("interfaces", "modes"):
+            if name in ("interfaces", "modes", "joint_names"):
                 out[name] = np.array(value, dtype=np.str_)
             elif name == "scenario":
                 out[name] = np.array(value, dtype=np.str_)
@@ -202,14 +218,16 @@ class Trajectory:
     @classmethod
     def from_arrays(cls, arrays) -> Trajectory:
         """Inverse of ``to_arrays``; raises ``TrajectoryError`` naming a missing/bad field."""
-        missing = [k for k in FIELDS if k not in arrays]
+        missing = [k for k in FIELDS if k not in arrays and k not in OPTIONAL]
         if missing:
             raise TrajectoryError("trajectory is missing field(s): " + ", ".join(missing))
         values = {}
         for name in FIELDS:
+            if name not in arrays:
+                continue
             a = np.asarray(arrays[name])
             if name in _TEXT:
-                if a.dtype.kind != "U":
+                if a.dtype.kind != "U" and not (name in OPTIONAL and a.size == 0):
                     raise TrajectoryError(
                         f"trajectory field {name!r}: expected text, got {a.dtype}"
                     )

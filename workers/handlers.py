@@ -159,7 +159,8 @@ def _still_trajectory(job: Job, stages: int) -> dict[str, np.ndarray]:
     from common.robot import load_robot
 
     scenario = _scenario(job.scenario_text, job.scenario_name)
-    q0 = np.array(load_robot(scenario.robot.locked_joints).q_standing)
+    robot = load_robot(scenario.robot.locked_joints)
+    q0 = np.array(robot.q_standing)
     n, m = 2 * stages, len(scenario.active)
     box = np.array([*scenario.box.initial_position, 0.0, 0.0, 0.0, 1.0])
     return {
@@ -176,6 +177,7 @@ def _still_trajectory(job: Job, stages: int) -> dict[str, np.ndarray]:
         "modes": np.array(job.prefix.split(";")),
         "durations": np.full(stages, 0.5),
         "scenario": np.array(job.scenario_text),
+        "joint_names": np.array(robot.joint_names),
     }
 
 

@@ -250,5 +250,5 @@ def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
         t=t, q=q, v=v, h=h, object_pose=pose, object_twist=X[:, pcs.xs("twist")].copy(),
         wrenches=W, contact_points=P, interfaces=tuple(sc.active),
         mode_index=np.arange(N) // tr.knots, modes=tuple(m.format() for m in problem.prefix.modes),
-        durations=T, scenario=sc.text,
+        durations=T, scenario=sc.text, joint_names=pcs.robot.joint_names,
     )

@@ -81,6 +81,11 @@ def _structure(traj: Trajectory, sc: Scenario, robot: RobotModel, rec: Recorder)
             f"q/v have {traj.q.shape[1]}/{traj.v.shape[1]} columns, the model nq/nv = "
             f"{robot.nq}/{robot.nv}"
         )
+    if traj.joint_names and tuple(traj.joint_names) != robot.joint_names:  # () = not recorded
+        problems.append(
+            f"joint_names {list(traj.joint_names)} != the model's (pinocchio order) "
+            f"{list(robot.joint_names)}"
+        )
     if tuple(traj.interfaces) != tuple(sc.active):
         problems.append(
             f"interfaces {list(traj.interfaces)} != scenario's active {list(sc.active)}"
