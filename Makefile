@@ -5,11 +5,11 @@ BIN := $(VENV)/bin
 
 .PHONY: test lint format bench clean-cache
 
-# Create the venv and install the project with its test extra on first use.
+# Create the venv and install the project with its test and viz extras on first use.
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[test]'
+	$(BIN)/pip install -q -e '.[test,viz]'
 	touch $@
 
 # Run the test suite; pytest's exit code 5 (no tests collected) is not a failure.
@@ -17,12 +17,12 @@ test: $(VENV)/.installed
 	$(BIN)/pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check common workers coordinator tests bench
-	$(BIN)/ruff format --check common workers coordinator tests bench
+	$(BIN)/ruff check common workers coordinator viewer tests bench
+	$(BIN)/ruff format --check common workers coordinator viewer tests bench
 
 format: $(VENV)/.installed
-	$(BIN)/ruff format common workers coordinator tests bench
-	$(BIN)/ruff check --fix common workers coordinator tests bench
+	$(BIN)/ruff format common workers coordinator viewer tests bench
+	$(BIN)/ruff check --fix common workers coordinator viewer tests bench
 
 bench: $(VENV)/.installed
 	for f in bench/bench_*.py; do $(BIN)/python $$f || exit 1; done

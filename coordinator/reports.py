@@ -1,7 +1,8 @@
 """Read-side reports over the search tree: run progress, solution lists, read-only SQL.
 
-What ``locoman status``, ``locoman solutions`` and ``locoman query`` print; the
-repository functions that write live in ``coordinator.store``.
+What ``locoman status``, ``locoman solutions``, ``locoman query`` and ``locoman report``
+print, and the trajectories ``locoman export``/``show``/``plot`` read; the repository
+functions that write live in ``coordinator.store``.
 """
 
 from __future__ import annotations
@@ -10,11 +11,14 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
 from sqlalchemy import Connection, case, func, select
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from common.errors import StoreError
-from coordinator.store import get_run, jobs, make_engine, nodes, solutions
+from common.messages import decode_arrays
+from common.trajectory import Trajectory
+from coordinator.store import get_run, get_solution, jobs, make_engine, nodes, solutions
 
 
 def progress(conn: Connection, run_id: int) -> dict:
@@ -124,6 +128,57 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
         )
     out.sort(key=lambda s: (not s["converged"], s["cost"], s["id"]))
     return out
+
+
+def solution_trajectory(conn: Connection, solution_id: int) -> Trajectory:
+    """A solution's trajectory (rows without the scenario text get the run's)."""
+    sol = get_solution(conn, solution_id)
+    if sol["trajectory"] is None:
+        raise StoreError(f"solution {solution_id} has no trajectory (status {sol['status']})")
+    arrays = decode_arrays(sol["trajectory"])
+    arrays.setdefault("scenario", np.array(get_run(conn, sol["run_id"])["scenario_text"]))
+    return Trajectory.from_arrays(arrays)  # checks the .npz contract on the way out
+
+
+def tree_by_depth(conn: Connection, run_id: int) -> list[dict]:
+    """Per depth: nodes, feasible, pruned (infeasible by (8)), failed, goal-reaching."""
+    stmt = (
+        select(
+            nodes.c.depth,
+            func.count(),
+            func.sum(case((nodes.c.status == "feasible", 1), else_=0)),
+            func.sum(case((nodes.c.status == "infeasible", 1), else_=0)),
+            func.sum(case((nodes.c.status == "failed", 1), else_=0)),
+            func.sum(case((nodes.c.goal, 1), else_=0)),
+        )
+        .where(nodes.c.run_id == run_id, nodes.c.parent_id.is_not(None))
+        .group_by(nodes.c.depth)
+        .order_by(nodes.c.depth)
+    )
+    keys = ("depth", "nodes", "feasible", "pruned", "failed", "goal")
+    return [dict(zip(keys, map(int, row), strict=True)) for row in conn.execute(stmt).all()]
+
+
+def solve_times(conn: Connection, run_id: int) -> dict[str, list[float]]:
+    """Solver time [s] of every finished job, per kind (``kin``, ``to``)."""
+    stmt = select(jobs.c.kind, jobs.c.solve_time_s).where(
+        jobs.c.run_id == run_id, jobs.c.status == "done", jobs.c.solve_time_s.is_not(None)
+    )
+    out: dict[str, list[float]] = {"kin": [], "to": []}
+    for kind, t in conn.execute(stmt).all():
+        out.setdefault(kind, []).append(float(t))
+    return out
+
+
+def run_report(conn: Connection, run_id: int) -> dict:
+    """Everything ``locoman report`` shows about a run, as plain data."""
+    return {
+        "progress": progress(conn, run_id),
+        "scenario_text": get_run(conn, run_id)["scenario_text"],
+        "depths": tree_by_depth(conn, run_id),
+        "solve_times": solve_times(conn, run_id),
+        "solutions": list_solutions(conn, run_id),
+    }
 
 
 _READ_ONLY = ("select", "with", "explain", "values")

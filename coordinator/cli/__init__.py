@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import typer
 
-from coordinator.cli import scenario, search
+from coordinator.cli import scenario, search, viz
 from workers.cli import register as register_worker_commands
 
 app = typer.Typer(
@@ -21,3 +21,4 @@ app = typer.Typer(
 app.add_typer(scenario.app, name="scenario")
 register_worker_commands(app)
 search.register(app)
+viz.register(app)

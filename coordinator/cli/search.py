@@ -12,16 +12,15 @@ import logging
 import signal
 import sys
 import time
+from contextlib import nullcontext
 
-import numpy as np
 import typer
 
 from common.clitools import emit_json, guarded
 from common.errors import StoreError
-from common.messages import decode_arrays
-from common.trajectory import Trajectory
 from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, check_endpoint
 from coordinator import reports, store
+from coordinator.cli.progress import RunProgress
 
 DB_HELP = "Database: a path (default ./locoman.db) or an SQLAlchemy URL."
 _db = typer.Option(store.DEFAULT_DB, "--db", help=DB_HELP)
@@ -114,17 +113,18 @@ def submit(
 def _follow(db: str, run_id: int, live: bool) -> dict:
     engine = _ro(db)
     try:
-        while True:
-            with engine.connect() as conn:
-                p = reports.progress(conn, run_id)
-            if live:
-                sys.stderr.write("\r" + _line(p))
-                sys.stderr.flush()
-            if p["status"] not in ("queued", "running"):
-                if live:
-                    sys.stderr.write(f"\n{p['reason']}\n")
-                return p
-            time.sleep(0.5)
+        with RunProgress() if live else nullcontext() as bar:
+            while True:
+                with engine.connect() as conn:
+                    p = reports.progress(conn, run_id)
+                if bar is not None:
+                    bar.update(p)
+                if p["status"] not in ("queued", "running"):
+                    break
+                time.sleep(0.5)
+        if live:
+            sys.stderr.write(f"{p['reason']}\n")
+        return p
     finally:
         engine.dispose()
 
@@ -195,19 +195,14 @@ def export(
     db: str = _db,
 ) -> None:
     """Write a solution's trajectory to an .npz file (t, q, v, h, object_pose, ...)."""
-    engine = _ro(db)
-    with engine.connect() as conn:
-        sol = store.get_solution(conn, solution_id)
-        run = store.get_run(conn, sol["run_id"])
-    engine.dispose()
-    if sol["trajectory"] is None:
-        raise StoreError(f"solution {solution_id} has no trajectory (status {sol['status']})")
-    arrays = decode_arrays(sol["trajectory"])
-    arrays.setdefault("scenario", np.array(run["scenario_text"]))
     if not file.endswith(".npz"):
         raise StoreError(f"{file}: the export file must end in .npz")
-    Trajectory.from_arrays(arrays).save(file)  # checks the .npz contract on the way out
-    typer.echo(f"wrote {file} ({', '.join(sorted(arrays))})")
+    engine = _ro(db)
+    with engine.connect() as conn:
+        traj = reports.solution_trajectory(conn, solution_id)
+    engine.dispose()
+    traj.save(file)
+    typer.echo(f"wrote {file} ({', '.join(sorted(traj.to_arrays()))})")
 
 
 @guarded
@@ -245,26 +240,22 @@ def run(
 
     resolve(solver)
 
-    def show(p: dict) -> None:
-        if not json_:
-            sys.stderr.write("\r" + _line(p))
-            sys.stderr.flush()
-
     signal.signal(signal.SIGTERM, _interrupt)
     try:
-        summary = run_embedded(
-            scenario,
-            iterations=iterations,
-            seed=seed,
-            depth=depth,
-            workers=workers,
-            db=db,
-            solver=solver,
-            on_progress=show,
-        )
+        with RunProgress() if not json_ else nullcontext() as bar:
+            summary = run_embedded(
+                scenario,
+                iterations=iterations,
+                seed=seed,
+                depth=depth,
+                workers=workers,
+                db=db,
+                solver=solver,
+                on_progress=None if bar is None else bar.update,
+            )
     except KeyboardInterrupt:
         typer.echo(
-            "\ninterrupted: workers and coordinator stopped; the run resumes with "
+            "interrupted: workers and coordinator stopped; the run resumes with "
             "`locoman coordinator` on the same --db",
             err=True,
         )
@@ -272,7 +263,7 @@ def run(
     if json_:
         emit_json(summary)
         return
-    sys.stderr.write(f"\n{summary['reason']}\n")
+    sys.stderr.write(f"{summary['reason']}\n")
     typer.echo(
         f"run {summary['run_id']}: {summary['iterations']} iterations, "
         f"{summary['feasible']} feasible / {summary['pruned']} pruned nodes, "

@@ -1,0 +1,156 @@
+"""The viewer commands: ``show``, ``plot``, ``report``.
+
+Thin faces: the trajectories and rows come from the coordinator's read side
+(``coordinator.reports``) or from a file (``common.trajectory``); the pages and figures
+are the ``viewer`` package's, imported lazily (it needs the ``viz`` extra).
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+import typer
+
+from common.clitools import guarded
+from common.errors import LocomanError, StoreError
+from common.trajectory import Trajectory
+from coordinator import reports, store
+
+DB_HELP = "Database: a path (default ./locoman.db) or an SQLAlchemy URL."
+_db = typer.Option(store.DEFAULT_DB, "--db", help=DB_HELP)
+TARGET_HELP = "A solution id (see locoman solutions) or a trajectory file (.npz)."
+
+
+def register(app: typer.Typer) -> None:
+    """Add the viewer commands to ``app``."""
+    for fn in (show, plot, report):
+        app.command(fn.__name__)(fn)
+
+
+def _viewer(module: str):
+    try:
+        return importlib.import_module(f"viewer.{module}")
+    except ImportError as exc:
+        raise LocomanError(
+            f"this command needs the viewer's dependencies ({exc.name} is missing): "
+            "pip install -e '.[viz]'"
+        ) from None
+
+
+def _suffix(out: Path | None, allowed: tuple[str, ...], what: str) -> None:
+    if out is not None and out.suffix.lower() not in allowed:
+        raise LocomanError(f"{out}: the {what} file must end in {' or '.join(allowed)}")
+
+
+def _solution_id(text: str, what: str = "solution id") -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise LocomanError(f"{text}: not a {what} and not an .npz file") from None
+
+
+def _load(target: str, db: str) -> tuple[Trajectory, str, str]:
+    """(trajectory, key, title) of a file or a stored solution."""
+    path = Path(target)
+    if target.endswith(".npz") or path.exists():
+        traj = Trajectory.load(path)
+        return traj, path.stem, f"{path.name} · {traj.scenario_obj().name}"
+    sid = _solution_id(target)
+    engine = store.make_engine(db, readonly=True)
+    try:
+        with engine.connect() as conn:
+            traj = reports.solution_trajectory(conn, sid)
+            run_id = store.get_solution(conn, sid)["run_id"]
+            row = next((s for s in reports.list_solutions(conn, run_id) if s["id"] == sid), None)
+    finally:
+        engine.dispose()
+    cost = f" · J {row['cost']:.4g}" if row is not None else ""
+    return traj, str(sid), f"solution #{sid} (run {run_id}){cost}"
+
+
+def _best(run_id: int, n: int, db: str) -> list[tuple[Trajectory, str, str]]:
+    engine = store.make_engine(db, readonly=True)
+    try:
+        with engine.connect() as conn:
+            rows = [s for s in reports.list_solutions(conn, run_id) if s["converged"]]
+            rows = [s for s in rows if s["has_trajectory"]][:n]
+            out = [
+                (reports.solution_trajectory(conn, s["id"]), str(s["id"]),
+                 f"#{s['id']} · J {s['cost']:.4g}")
+                for s in rows
+            ]  # fmt: skip
+    finally:
+        engine.dispose()
+    if not out:
+        raise StoreError(f"run {run_id} has no validated solution with a trajectory")
+    return out
+
+
+@guarded
+def show(
+    target: str = typer.Argument(..., metavar="SOLUTION_ID|FILE.npz|RUN", help=TARGET_HELP),
+    out: Path = typer.Option(None, "--out", "-o", help="Output .html (default: beside you)."),  # noqa: B008
+    best: int = typer.Option(
+        None, "--best", min=1, help="TARGET is a run: one page with its N best validated solutions."
+    ),
+    db: str = _db,
+) -> None:
+    """Write one self-contained HTML page that plays the behaviour offline (meshcat)."""
+    _suffix(out, (".html",), "playback")
+    page = _viewer("page")
+    if best is not None:
+        run_id = _solution_id(target, "run id")
+        items = _best(run_id, best, db)
+        default, heading = f"run-{run_id}-best.html", f"locoman run {run_id}"
+    else:
+        items = [_load(target, db)]
+        key = items[0][1]
+        default, heading = f"{'solution-' + key if key.isdigit() else key}.html", items[0][2]
+    playbacks = [page.Playback(key, title, traj) for traj, key, title in items]
+    path = out or Path(default)
+    size = page.write_show(playbacks, path, heading=heading)
+    typer.echo(f"wrote {path} ({size / 1e6:.2f} MB, {len(playbacks)} trajectories)")
+
+
+@guarded
+def plot(
+    target: str = typer.Argument(..., metavar="SOLUTION_ID|FILE.npz", help=TARGET_HELP),
+    out: Path = typer.Option(None, "--out", "-o", help="Output .png or .svg."),  # noqa: B008
+    db: str = _db,
+) -> None:
+    """Plot contact forces (normal, tangential), box height and speed, CoM height, modes."""
+    _suffix(out, (".png", ".svg"), "plot")
+    plotting = _viewer("plot")
+    traj, key, title = _load(target, db)
+    path = out or Path(f"{'solution-' + key if key.isdigit() else key}.png")
+    size = plotting.write_plot(traj, path, title)
+    typer.echo(f"wrote {path} ({size / 1e3:.0f} kB)")
+
+
+@guarded
+def report(
+    run_id: int = typer.Argument(..., metavar="RUN", help="Run id."),
+    out: Path = typer.Option(None, "--out", "-o", help="Output directory (default report-RUN)."),  # noqa: B008
+    best: int = typer.Option(
+        5, "--best", min=0, help="Playbacks and plots for the N best validated solutions."
+    ),
+    db: str = _db,
+) -> None:
+    """Write an HTML report of a run: tree per depth, solve times, ranked solutions."""
+    writer = _viewer("report")
+    engine = store.make_engine(db, readonly=True)
+    try:
+        with engine.connect() as conn:
+            rows = reports.run_report(conn, run_id)
+            chosen = [s for s in rows["solutions"] if s["converged"] and s["has_trajectory"]]
+            trajectories = {
+                s["id"]: reports.solution_trajectory(conn, s["id"]) for s in chosen[:best]
+            }
+    finally:
+        engine.dispose()
+    directory = out or Path(f"report-{run_id}")
+    files = writer.write_report(rows, trajectories, directory)
+    typer.echo(
+        f"wrote {directory}/ ({len(files)} files: index.html, {len(trajectories)} playbacks)"
+    )

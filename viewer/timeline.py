@@ -1,0 +1,72 @@
+"""The mode timeline: one band per stage, named by the interfaces that changed into it.
+
+Stage k (mode c_k) covers [t_start, t_end] of its knots; its name lists what changed
+from c_{k-1}: ``left_hand→box_left`` (a contact made or switched), ``box_bottom→free``
+(released). c_0 is ``start``; c_K, which holds at the last knot only, is a marker.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from common.modes import Mode
+from common.trajectory import Trajectory
+from viewer.forces import modes_of
+
+
+@dataclass(frozen=True)
+class Band:
+    """One stage (or the final mode c_K, where ``start == end``)."""
+
+    index: int
+    start: float
+    end: float
+    changes: tuple[str, ...]
+    mode: str
+
+    @property
+    def label(self) -> str:
+        """``c1 left_hand→box_left, right_hand→box_right``."""
+        return f"c{self.index} " + ", ".join(self.changes)
+
+    def to_dict(self) -> dict:
+        return {
+            "index": self.index,
+            "start": self.start,
+            "end": self.end,
+            "label": self.label,
+            "changes": list(self.changes),
+            "mode": self.mode,
+        }
+
+
+def changes(prev: Mode | None, mode: Mode) -> tuple[str, ...]:
+    """What changed from ``prev`` into ``mode`` (``("start",)`` for the first mode)."""
+    if prev is None:
+        return ("start",)
+    out = []
+    for name in prev.changed(mode):
+        st = mode[name]
+        target = "free" if st.free else st.partner + (":slide" if st.type == "slide" else "")
+        out.append(f"{name}→{target}")
+    return tuple(out) or ("unchanged",)
+
+
+def bands(traj: Trajectory) -> list[Band]:
+    """The K stage bands followed by the final mode's marker (K+1 entries)."""
+    modes = modes_of(traj)
+    out = []
+    for k in range(traj.n_stages):
+        knots = traj.stage_knots(k)
+        out.append(
+            Band(
+                index=k,
+                start=float(traj.t[knots[0]]),
+                end=float(traj.t[knots[-1]]),
+                changes=changes(modes[k - 1] if k else None, modes[k]),
+                mode=traj.modes[k],
+            )
+        )
+    end = float(traj.t[-1])
+    out.append(Band(traj.n_stages, end, end, changes(modes[-2], modes[-1]), traj.modes[-1]))
+    return out
