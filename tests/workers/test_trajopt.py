@@ -20,9 +20,8 @@ THROW = [LIFT[0], LIFT[2], FLIGHT, LIFT[0].replace("box_bottom=floor", "box_bott
 
 
 @pytest.fixture(scope="module")
-def lift():
-    sc = load_scenario("scenario1")
-    return sc, solve_sequence(sc, Prefix.parse(";".join(LIFT), sc))
+def lift(lift_solved):
+    return lift_solved  # solved once per session (tests/conftest.py), shared with tests/viewer
 
 
 @pytest.mark.slow

@@ -145,6 +145,7 @@
     get duration() { return cur().duration; },
     get solution() { return cur().key; },
     keys: data.solutions.map((s) => s.key),
+    viewer,
     ready: true,
   };
   requestAnimationFrame(tick);

@@ -1,0 +1,97 @@
+"""``locoman report`` and ``locoman show RUN --best N`` on a finished instant-solver run."""
+
+from __future__ import annotations
+
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import urlsplit
+
+import pytest
+from typer.testing import CliRunner
+
+from coordinator import reports, store
+from coordinator.cli import app
+from coordinator.runner import run_embedded
+from tests.viewer.browser import open_page
+
+
+class _Links(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.links: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        for name, value in attrs:
+            if name in ("href", "src") and value:
+                self.links.append(value)
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """(db, run id, solution rows) of a 40-iteration instant-solver run."""
+    db = tmp_path_factory.mktemp("report") / "r.db"
+    summary = run_embedded(
+        "scenario1", iterations=40, seed=2, workers=1, db=db, solver="instant", timeout_s=120
+    )
+    engine = store.make_engine(db, readonly=True)
+    with engine.connect() as conn:
+        sols = reports.list_solutions(conn, summary["run_id"])
+    engine.dispose()
+    assert sum(s["converged"] for s in sols) >= 2, sols
+    return db, summary["run_id"], sols
+
+
+@pytest.fixture(scope="module")
+def report_dir(finished, tmp_path_factory):
+    db, run_id, _ = finished
+    out = tmp_path_factory.mktemp("out") / "rep"
+    args = ["report", str(run_id), "--db", str(db), "--out", str(out), "--best", "3"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_every_link_resolves_to_a_written_file(report_dir, finished):
+    """Every href/src of index.html names a file the report wrote; each played id is in the page."""
+    parser = _Links()
+    parser.feed((report_dir / "index.html").read_text(encoding="utf-8"))
+    assert parser.links, "the report links nothing"
+    played = (report_dir / "playback.html").read_text(encoding="utf-8")
+    for link in parser.links:
+        parts = urlsplit(link)
+        assert not parts.scheme and not parts.netloc, link  # relative, offline
+        assert (report_dir / parts.path).is_file(), link
+        if parts.fragment.startswith("solution="):
+            assert f'"key": "{parts.fragment.split("=", 1)[1]}"' in played, link
+    validated = [s for s in finished[2] if s["converged"]][:3]
+    assert {f"plot-{s['id']}.png" for s in validated} <= {Path(x).name for x in parser.links}
+
+
+def test_index_ranks_solutions_and_counts_the_tree(report_dir, finished):
+    """The index lists every solution in J order and a per-depth table of the tree."""
+    text = (report_dir / "index.html").read_text(encoding="utf-8")
+    positions = [text.index(f"<td>#{s['id']}</td>") for s in finished[2]]
+    assert positions == sorted(positions)
+    assert "Tree size per depth" in text and "<svg" in text
+
+
+def test_show_best_n_is_one_page_with_n_solutions(finished, tmp_path):
+    """``show RUN --best 2`` writes one page holding the two best validated solutions."""
+    db, run_id, sols = finished
+    out = tmp_path / "best.html"
+    args = ["show", str(run_id), "--best", "2", "--db", str(db), "--out", str(out)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    best = [str(s["id"]) for s in sols if s["converged"]][:2]
+    with open_page(out) as page:
+        assert page.js("locoman.keys") == best
+        page.js(f"locoman.select('{best[1]}')")
+        assert page.js("locoman.solution") == best[1]
+        assert page.errors == []
+
+
+def test_unknown_run_is_one_line_exit_2(finished):
+    """``report`` of a run that does not exist: one line on stderr, exit code 2."""
+    db, _, _ = finished
+    result = CliRunner().invoke(app, ["report", "999", "--db", str(db)])
+    assert result.exit_code == 2 and "unknown run 999" in result.output
