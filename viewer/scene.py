@@ -38,8 +38,8 @@ COLORS = (0xE6194B, 0x3CB44B, 0x4363D8, 0xF58231, 0x911EB4, 0x42D4F4, 0xF032E6, 
 BOX_COLOR, TABLE_COLOR, FLOOR_COLOR = 0xD08C3C, 0x8B6B4A, 0xD8D8D8
 #: Camera position and orbit target, world frame (z up) [m]: an oblique view from the
 #: robot's right side: the robot, the box and the table side by side.
-CAMERA = (0.1, -2.3, 1.3)
-TARGET = (0.4, 0.0, 0.85)
+CAMERA = (0.15, -2.0, 1.35)
+TARGET = (0.4, 0.0, 0.9)
 
 
 def _path(*parts: str) -> Path:
