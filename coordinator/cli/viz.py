@@ -89,10 +89,20 @@ def _best(run_id: int, n: int, db: str) -> list[tuple[Trajectory, str, str]]:
 
 @guarded
 def show(
-    target: str = typer.Argument(..., metavar="SOLUTION_ID|FILE.npz|RUN", help=TARGET_HELP),
-    out: Path = typer.Option(None, "--out", "-o", help="Output .html (default: beside you)."),  # noqa: B008
+    target: str = typer.Argument(
+        ..., metavar="SOLUTION_ID|FILE.npz|RUN", help=TARGET_HELP + " A run id with --best."
+    ),
+    out: Path = typer.Option(  # noqa: B008
+        None,
+        "--out",
+        "-o",
+        help="Output .html (default: solution-ID.html, FILE.html, run-RUN-best.html).",
+    ),
     best: int = typer.Option(
-        None, "--best", min=1, help="TARGET is a run: one page with its N best validated solutions."
+        None,
+        "--best",
+        min=1,
+        help="The argument is a RUN id: one page with its N best validated solutions.",
     ),
     db: str = _db,
 ) -> None:
@@ -116,7 +126,9 @@ def show(
 @guarded
 def plot(
     target: str = typer.Argument(..., metavar="SOLUTION_ID|FILE.npz", help=TARGET_HELP),
-    out: Path = typer.Option(None, "--out", "-o", help="Output .png or .svg."),  # noqa: B008
+    out: Path = typer.Option(  # noqa: B008
+        None, "--out", "-o", help="Output .png or .svg (default: solution-ID.png, FILE.png)."
+    ),
     db: str = _db,
 ) -> None:
     """Plot contact forces (normal, tangential), box height and speed, CoM height, modes."""

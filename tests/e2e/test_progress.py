@@ -93,3 +93,18 @@ def test_one_updating_bar_line_in_80_columns(tmp_path):
     assert most == 1 and len(final) == 1, final  # one line, redrawn in place
     assert len(seen) >= 2, seen  # it updated
     assert "200/200" in final[0] and len(final[0].rstrip()) <= 80
+
+
+def test_status_watch_off_a_terminal(tmp_path):
+    """``status RUN --watch`` with stderr in a pipe prints the final state as a plain line."""
+    from coordinator.runner import run_embedded
+
+    db = tmp_path / "w.db"
+    run = run_embedded("scenario1", iterations=6, workers=1, db=db, solver="instant", timeout_s=60)
+    out = subprocess.run(
+        [LOCOMAN, "status", str(run["run_id"]), "--watch", "--db", str(db)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "\r" not in out.stderr and not CONTROL.search(out.stderr)
+    assert "iter 6/6" in out.stderr and "iteration budget" in out.stderr
