@@ -99,6 +99,12 @@ class Fields:
             raise self.fail(key, f"must be [low, high] with low <= high, got [{lo}, {hi}]")
         return lo, hi
 
+    def boolean(self, key: str, default: Any = None) -> bool:
+        value = self._get(key, _REQUIRED if default is None else default)
+        if not isinstance(value, bool):
+            raise self.fail(key, f"must be true or false, got {value!r}")
+        return value
+
     def strings(self, key: str, default: Any = None) -> tuple[str, ...]:
         value = self._get(key, _REQUIRED if default is None else default)
         if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):

@@ -193,8 +193,12 @@ def successors(mode: Mode, scenario: Scenario) -> tuple[Mode, ...]:
 
 
 def is_goal_mode(mode: Mode, scenario: Scenario) -> bool:
-    """The discrete goal: the goal interface (``box_bottom``) on the goal partner."""
-    return mode[scenario.goal.interface].partner == scenario.goal.partner
+    """The discrete goal: the goal interface (``box_bottom``) on the goal partner, and the
+    robot supported: at least one of ``goal.support`` (the feet) in contact."""
+    goal = scenario.goal
+    return mode[goal.interface].partner == goal.partner and any(
+        not mode[name].free for name in goal.support
+    )
 
 
 def consistent_interfaces(a: Mode, b: Mode) -> tuple[str, ...]:

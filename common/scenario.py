@@ -76,12 +76,20 @@ class Interface:
 
 @dataclass(frozen=True)
 class Goal:
-    """X_goal: the box's bottom on ``partner`` with its centre in the region [m]; discrete goal."""
+    """X_goal: the box's bottom on ``partner`` with its centre in the region [m]; discrete goal.
+
+    A goal mode also needs support: one of ``support`` in contact (the robot ends on its
+    feet, not in the air); ``robot_at_rest`` asks v_N = 0 of problem (10).
+    """
 
     interface: str
     partner: str
     region_x: tuple[float, float]
     region_y: tuple[float, float]
+    #: Active robot interfaces of which at least one must be in contact in c_K ("any of").
+    support: tuple[str, ...] = ("left_foot", "right_foot")
+    #: Whether the robot must be at rest (v_N = 0) at the last knot.
+    robot_at_rest: bool = True
 
 
 @dataclass(frozen=True)

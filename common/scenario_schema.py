@@ -112,9 +112,7 @@ def _interfaces(f: Fields) -> tuple[Interface, ...]:
     for name in f.table:
         g = f.sub(name)
         g.check_keys(("active", "body", "frame", "face", "patch", "friction"))
-        active = g.table.get("active")
-        if not isinstance(active, bool):
-            raise g.fail("active", f"must be true or false, got {active!r}")
+        active = g.boolean("active")
         body = g.string("body", choices=BODIES)
         frame = g.string("frame") if body == "robot" else None
         if body != "robot" and g.has("frame"):
@@ -173,11 +171,21 @@ def _contacts(
 
 
 def _goal(f: Fields, interfaces: tuple[Interface, ...], allowed) -> Goal:
-    f.check_keys(("interface", "partner", "region_x", "region_y"))
-    interface = f.string("interface", choices=[i.name for i in interfaces if i.active])
+    f.check_keys(("interface", "partner", "region_x", "region_y", "support", "robot_at_rest"))
+    active = [i.name for i in interfaces if i.active]
+    interface = f.string("interface", choices=active)
     partners = sorted({p for p, _ in allowed[interface]})
     partner = f.string("partner", choices=partners)
-    return Goal(interface, partner, f.interval("region_x"), f.interval("region_y"))
+    robot = [i.name for i in interfaces if i.active and i.body == "robot"]
+    support = f.strings("support", default=[n for n in ("left_foot", "right_foot") if n in robot])
+    for name in support:
+        if name not in robot:
+            raise f.fail("support", f"unknown robot interface {name!r}; valid: " + ", ".join(robot))
+    if not support:
+        raise f.fail("support", "needs at least one interface; valid: " + ", ".join(robot))
+    at_rest = f.boolean("robot_at_rest", default=True)
+    return Goal(interface, partner, f.interval("region_x"), f.interval("region_y"),
+                tuple(support), at_rest)
 
 
 def _search(f: Fields) -> SearchSettings:

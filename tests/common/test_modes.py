@@ -129,7 +129,7 @@ def test_transition_consistency_sets():
 
 
 def test_describe_reports_graph():
-    """describe() reports 48 modes, 5 active interfaces, 16 goal modes."""
+    """describe() reports 48 modes, 5 active interfaces, 12 (standing) goal modes."""
     info = describe(S1)
     assert info["modes"] == 48 and len(info["interfaces"]["active"]) == 5
-    assert info["goal_modes"] == 16 and len(info["successors_of_initial"]) == 36
+    assert info["goal_modes"] == 12 and len(info["successors_of_initial"]) == 36

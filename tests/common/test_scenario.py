@@ -18,12 +18,15 @@ def test_shipped_scenarios_are_listed():
 
 @pytest.mark.parametrize("name,top", [("scenario1", 0.8), ("scenario2", 1.6)])
 def test_scenarios_load_with_48_modes(name, top):
-    """Each scenario has 5 active interfaces, 48 modes, 16 goal modes and its table height."""
+    """Each scenario has 5 active interfaces, 48 modes, 12 goal modes (box on the tabletop
+    with a foot on the floor) and its table height."""
     s = load_scenario(name)
     assert s.active == ("left_hand", "right_hand", "left_foot", "right_foot", "box_bottom")
     assert s.passive == ("box_left", "box_right", "floor", "tabletop")
     assert len(all_modes(s)) == 48
-    assert sum(is_goal_mode(m, s) for m in all_modes(s)) == 16
+    goals = [m for m in all_modes(s) if is_goal_mode(m, s)]
+    assert len(goals) == 12
+    assert all(not (m["left_foot"].free and m["right_foot"].free) for m in goals)
     assert s.table.top == pytest.approx(top)
     assert s.search.depth == 3 and s.search.max_changes == 3
 

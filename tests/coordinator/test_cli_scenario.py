@@ -32,6 +32,39 @@ def test_show_json_reports_48_modes():
     }
 
 
+def test_scenario2_goal_modes_all_stand():
+    """`scenario show scenario2 --json` counts only goal modes with a foot on the floor."""
+    from common.modes import all_modes, is_goal_mode
+    from common.scenario import load_scenario
+
+    out = run("scenario", "show", "scenario2", "--json")
+    assert out.returncode == 0, out.stderr
+    sc = load_scenario("scenario2")
+    standing = [
+        m for m in all_modes(sc)
+        if m["box_bottom"].partner == "tabletop"
+        and not (m["left_foot"].free and m["right_foot"].free)
+    ]
+    assert json.loads(out.stdout)["goal_modes"] == len(standing) == 12
+    assert all(is_goal_mode(m, sc) for m in standing)
+
+
+def test_unknown_support_interface_is_one_line_exit_2(tmp_path):
+    """`[goal] support = ["nose"]` exits 2 with one line listing the valid interfaces."""
+    from common.scenario import resolve
+
+    text = resolve("scenario1").read_text().replace(
+        'support = ["left_foot", "right_foot"]', 'support = ["nose"]'
+    )
+    path = tmp_path / "nose.toml"
+    path.write_text(text)
+    out = run("scenario", "show", str(path))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "goal.support" in lines[0] and "nose" in lines[0]
+    assert "valid: left_hand, right_hand, left_foot, right_foot" in lines[0]
+
+
 def test_list_names_both():
     """`scenario list` prints the shipped scenario names."""
     out = run("scenario", "list")
