@@ -12,7 +12,9 @@ c_{i-1} → c_i. There:
   (``touching``: the contacts of c_{i-1} and of c_i).
 
 A contact point lies inside the partner's patch, shrunk by the contact margin and
-by the circumradius of the active interface's own patch.
+by the circumradius of the active interface's own patch. Every contact wrench lies in
+the contact wrench cone of the interface's own patch: friction cone, f_n ≥ 0, centre
+of pressure inside the patch and torsion |τ_n| ≤ ``TORSION``·μ·min(h_x, h_y)·f_n.
 """
 
 from __future__ import annotations
@@ -25,6 +27,15 @@ from common.geometry import passive_patch
 from common.modes import Mode
 from common.robot import Pair, RobotModel
 from common.scenario import Scenario
+
+#: Torsional friction of a patch: |τ_n| ≤ TORSION · μ · min(h_x, h_y) · f_n (a uniformly
+#: pressed rectangle resists at least μ f_n · 0.5 min(h) about its centre).
+TORSION = 0.5
+
+
+def torsion_limit(patch: tuple[float, float], mu: float, fn: float) -> float:
+    """Largest torsional moment [N·m] a patch (half extents [m]) carries at normal force fn [N]."""
+    return TORSION * mu * min(patch) * fn
 
 
 def combos(scenario: Scenario) -> list[tuple[str, str]]:

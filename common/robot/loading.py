@@ -24,11 +24,14 @@ SOLE_DEPTH = 0.035
 #: Sole patch in the ankle-roll frame [m]: mesh bottom spans x −0.066…0.142, y ±0.038.
 SOLE_X = (-0.066, 0.142)
 SOLE_HALF_Y = 0.038
-#: Palm surface offset from the ``*_rubber_hand`` origin along ∓y [m] (mesh: the palm
-#: face over x 0.02…0.06, |z| < 0.04 lies at y = −0.0096…−0.0132 for the left hand).
+#: Palm surface offset from the ``*_rubber_hand`` origin along ∓y [m] (mesh: the flat
+#: palm face lies at |y| = 0.0085…0.016, area-weighted mean 0.0116; 0.013 is its outer part).
 PALM_OFFSET = 0.013
-PALM_X = (0.02, 0.06)
-PALM_HALF_Z = 0.03
+#: Palm patch in the hand frame [m]: the flat face's 10–90 % area extents of both hands
+#: (``common.robot.hands.flat_face``: left x 0.012…0.079, right x 0.0155…0.079, both
+#: |z| ≤ 0.0217), rounded to x 0.015…0.078, |z| ≤ 0.021: a 6.3 × 4.2 cm patch.
+PALM_X = (0.015, 0.078)
+PALM_HALF_Z = 0.021
 
 # Contact frames: (name, parent body frame, translation, rotation columns x, y, z).
 # Every contact frame's z axis is the *outward normal* of its surface, x points
@@ -40,8 +43,8 @@ _SOLE_P = [0.5 * (SOLE_X[0] + SOLE_X[1]), 0.0, -SOLE_DEPTH]
 _CONTACT_FRAMES = (
     ("left_sole", "left_ankle_roll_link", _SOLE_P, _R_SOLE),
     ("right_sole", "right_ankle_roll_link", _SOLE_P, _R_SOLE),
-    ("left_palm", "left_rubber_hand", [0.04, -PALM_OFFSET, 0.0], _R_LPALM),
-    ("right_palm", "right_rubber_hand", [0.04, PALM_OFFSET, 0.0], _R_RPALM),
+    ("left_palm", "left_rubber_hand", [0.5 * sum(PALM_X), -PALM_OFFSET, 0.0], _R_LPALM),
+    ("right_palm", "right_rubber_hand", [0.5 * sum(PALM_X), PALM_OFFSET, 0.0], _R_RPALM),
 )
 #: Half extents (along the contact frame's x, y) [m] of each contact patch.
 CONTACT_PATCHES: dict[str, tuple[float, float]] = {

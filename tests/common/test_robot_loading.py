@@ -58,3 +58,21 @@ def test_unknown_locked_joint_raises():
     """An unknown joint name is a ModelError that lists the valid joints."""
     with pytest.raises(ModelError, match="waist_yaw_joint"):
         load_robot(["no_such_joint"])
+
+
+def test_palm_patch_lies_on_the_rubber_hands_flat_face():
+    """The palm frames and the scenarios' palm patches sit inside both rubber hands' flat
+    face as measured from the meshes (10–90 % area extents, to 1 mm)."""
+    from common.robot.hands import flat_face
+    from common.robot.loading import CONTACT_PATCHES, PALM_HALF_Z, PALM_X
+    from common.scenario import load_scenario
+
+    for hand in ("left_rubber_hand", "right_rubber_hand"):
+        face = flat_face(hand)
+        assert face.x[0] - 1e-3 <= PALM_X[0] and PALM_X[1] <= face.x[1] + 1e-3, face
+        assert face.z[0] - 1e-3 <= -PALM_HALF_Z and PALM_HALF_Z <= face.z[1] + 1e-3, face
+        assert 0.003 < face.area < 0.005 and 0.0085 < abs(face.y) < 0.016
+    for name in ("scenario1", "scenario2"):
+        sc = load_scenario(name)
+        for iface, frame in (("left_hand", "left_palm"), ("right_hand", "right_palm")):
+            assert sc.interface(iface).patch == pytest.approx(CONTACT_PATCHES[frame])

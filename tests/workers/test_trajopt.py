@@ -20,9 +20,10 @@ THROW = [LIFT[0], LIFT[2], FLIGHT, LIFT[0].replace("box_bottom=floor", "box_bott
 
 
 @pytest.fixture(scope="module")
-def lift():
-    sc = load_scenario("scenario1")
-    return sc, solve_sequence(sc, Prefix.parse(";".join(LIFT), sc))
+def lift(lift_solution):
+    return lift_solution
+
+
 
 
 @pytest.mark.slow
@@ -62,10 +63,9 @@ def test_exported_file_round_trips_through_validate(lift, tmp_path):
 
 
 @pytest.mark.slow
-def test_throw_converges_validates_and_flies():
+def test_throw_converges_validates_and_flies(throw_solution):
     """Scenario 2 two-handed throw converges, validates, and nothing touches the box in flight."""
-    sc = load_scenario("scenario2")
-    r = solve_sequence(sc, Prefix.parse(";".join(THROW), sc))
+    sc, r = throw_solution
     assert r.converged, (r.status, r.iterations, r.j_res, r.failures)
     traj = r.trajectory
     flight = traj.mode_index == 2
@@ -112,15 +112,72 @@ def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
 
 @pytest.mark.slow
 def test_trajopt_cli_json_and_out_file(tmp_path):
-    """``locoman trajopt --json --out`` prints the documented keys and writes a valid file."""
+    """``locoman trajopt --json --out`` on the lift: converged and valid, and in the file the
+    box is set down at rest, the robot ends at rest and every interval's integrated linear
+    momentum balance is within 0.05·M·g."""
+    from common.robot import load_robot
     from coordinator.cli import app
     from workers.cli.trajopt import JSON_KEYS
+    from workers.validate.kinematics import Scene
 
     path = tmp_path / "lift.npz"
     out = CliRunner().invoke(app, ["trajopt", "scenario1", "--sequence", ";".join(LIFT),
-                                   "--fixed-durations", "--out", str(path), "--json"])
+                                   "--out", str(path), "--json"])
     d = json.loads(out.output)
     assert set(d) == set(JSON_KEYS)
-    assert out.exit_code == (0 if d["converged"] else 1)
-    assert d["converged"] and d["durations"] == [1.5, 1.5, 1.5]  # phase 1 only
+    assert out.exit_code == 0 and d["converged"] and d["valid"], d
     assert CliRunner().invoke(app, ["validate", str(path)]).exit_code == 0
+    traj = Trajectory.load(path)
+    assert np.max(np.abs(traj.object_twist[-1])) <= 1e-3
+    assert np.max(np.abs(traj.v[-1])) <= 1e-3
+    sc = traj.scenario_obj()
+    robot = load_robot()
+    s = Scene(traj, sc, robot, tuple(Prefix.parse(";".join(traj.modes), sc).modes))
+    weight = robot.mass * s.gravity
+    for i, dt in enumerate(traj.dt):  # recomputed here, independent of the validator's sums
+        force = weight + sum(s.wrench(i, n)[:3] for n in s.robot_interfaces)
+        drift = (traj.h[i + 1, :3] - traj.h[i, :3]) / dt - force
+        assert np.max(np.abs(drift)) <= 0.05 * robot.mass * 9.81, (i, drift)
+
+
+def _palm_cone_excess(traj) -> float:
+    """Largest excess [N·m] of a palm moment over its patch's contact wrench cone."""
+    from common.contact_rules import torsion_limit
+    from common.robot import load_robot
+    from workers.validate.kinematics import Scene
+
+    sc = traj.scenario_obj()
+    modes = Prefix.parse(";".join(traj.modes), sc).modes
+    s = Scene(traj, sc, load_robot(), tuple(modes))
+    worst = -np.inf
+    for i in range(traj.n_intervals):
+        for st in modes[int(traj.mode_index[i])].states:
+            if st.free or sc.interface(st.partner).body != "object":
+                continue
+            w, (_, Ra) = s.wrench(i, st.interface), s.interface_frame(st.interface, i)
+            fn = float(s.interface_frame(st.partner, i)[1][:, 2] @ w[:3])
+            hx, hy = sc.interface(st.interface).patch
+            mu = sc.interface(st.partner).friction
+            lim = [hy * fn, hx * fn, torsion_limit((hx, hy), mu, fn)]
+            worst = max(worst, float(np.max(np.abs(Ra.T @ w[3:]) - lim)))
+    return worst
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["lift_solution", "throw_solution"])
+def test_end_state_momentum_and_palm_cones_are_physical(which, request):
+    """Lift and throw: robot at rest at the end on a foot, integrated momentum within
+    0.05·M·g per interval (robot and box), every palm wrench inside its patch's cone."""
+    sc, r = request.getfixturevalue(which)
+    assert r.converged, (r.status, r.failures)
+    traj, tol = r.trajectory, r.check(sc).tolerances
+    assert np.max(np.abs(traj.v[-1])) <= 1e-3
+    last = Prefix.parse(";".join(traj.modes), sc).last
+    assert not (last["left_foot"].free and last["right_foot"].free)
+    for name in ("integrated_momentum", "integrated_angular_momentum",
+                 "object_integrated_momentum", "object_integrated_angular_momentum"):
+        assert r.residuals[name] <= tol[name], name
+    assert tol["integrated_momentum"] == pytest.approx(0.05 * 33.34 * 9.81, rel=1e-3)
+    assert _palm_cone_excess(traj) <= 1e-6
+    if which == "lift_solution":  # placed: the box is set down at rest
+        assert np.max(np.abs(traj.object_twist[-1])) <= 1e-3

@@ -8,8 +8,9 @@ K) and small enough for gcc.
 Knot state ``x`` [NX]: robot tangent offset ``dq`` [nv] from the reference ``qref``
 (q = qref ⊕ dq: the base quaternion stays unit), robot velocity ``v`` [nv]
 (pinocchio convention), centroidal momentum ``h`` [6], object offset ``(dp [m],
-dω [rad])`` from ``oref`` (p = pref + dp, quat = quatref ⊗ exp(dω)) and object body
-twist [6]. Interval control ``u`` [NU]: robot acceleration ``a`` [nv], one scaled
+dω [rad])`` from ``oref`` (p = pref + dp, quat = quatref ⊗ exp(dω)), object body
+twist [6] and the box–table separating plane (n [3], b [m], ``collision_rows``).
+Interval control ``u`` [NU]: robot acceleration ``a`` [nv], one scaled
 6-D wrench ŵ per active interface (world axes, about the interface frame origin,
 exerted *on* the interface's own body; w = ``WRENCH_SCALE`` ⊙ ŵ [N, N·m]) and the
 object's body acceleration [6]. Units: [m], [rad], [s], [N], [N·m].
@@ -27,17 +28,13 @@ from common.geometry import AXIS, FACE_AXES, face_frame, passive_patch
 from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
 from common.robot.body import GRAVITY
 from common.scenario import Scenario
-from workers.kinematic.surfaces import pose_mismatch, relative_pose, rotation_cosine
-from workers.trajopt.constants import (
-    FRICTION_EPS,
-    GP_FIELDS,
-    SOFTMIN_BETA,
-    TABLE_EDGE_SAMPLES,
-    TORSION,
-    W_MOMENTUM,
-    W_POSTURE,
-    WRENCH_SCALE,
+from workers.trajopt.collision_rows import (
+    chunk_groups,
+    collision_piece,
+    separation_piece,
 )
+from workers.trajopt.constants import GP_FIELDS, W_MOMENTUM, W_POSTURE, WRENCH_SCALE
+from workers.trajopt.contact_rows import contacts_piece, geometry_rows
 
 
 def rot_residual(quat_pred, quat):
@@ -76,7 +73,7 @@ class Pieces:
         self.sizes = {"box_half": 3, "box_mass": 1, "box_inertia": 3, "table_c": 3,
                       "table_h": 3, "mu": len(self.combos), "patch": 2 * len(self.active),
                       "goal": 4, "mu_top": 1, "weights": 3}
-        self.nx = 2 * self.nv + 18
+        self.nx = 2 * self.nv + 22
         self.nu = self.nv + 6 * len(self.active) + 6
         self.nref = self.nq + 7
         self.ngp = sum(self.sizes.values())
@@ -87,7 +84,8 @@ class Pieces:
         nv = self.nv
         return {"dq": slice(0, nv), "v": slice(nv, 2 * nv), "h": slice(2 * nv, 2 * nv + 6),
                 "dobj": slice(2 * nv + 6, 2 * nv + 12),
-                "twist": slice(2 * nv + 12, 2 * nv + 18)}[name]
+                "twist": slice(2 * nv + 12, 2 * nv + 18),
+                "plane": slice(2 * nv + 18, 2 * nv + 22)}[name]
 
     def us(self, name: str, k: int = 0) -> slice:
         """Slice of an interval control (``w``: wrench of active interface index k)."""
@@ -149,7 +147,7 @@ class Pieces:
         return [u[self.us("w", k)] * ca.DM(WRENCH_SCALE) for k in range(len(self.active))]
 
     @staticmethod
-    def _piece(name, over, vs, ps, S, rows):
+    def make_piece(name, over, vs, ps, S, rows):
         o, layout = 0, {}
         for rname, r in rows:
             layout[rname] = (o, r.shape[0])
@@ -177,10 +175,11 @@ class Pieces:
             ("int_v", vb - xa[self.xs("v")] - dt * u[self.us("a")]),
             ("int_obj", ca.vertcat(pose_b[:3] - p_pred, rot_residual(quat_pred, pose_b[3:7]))),
             ("int_twist", tb - ta - dt * u[self.us("acc")]),
-            ("centroidal", xb[self.xs("h")] - xa[self.xs("h")] - dt * ca.vertcat(F, T)),
+            ("centroidal", (xb[self.xs("h")] - xa[self.xs("h")]) / dt - ca.vertcat(F, T)),
             ("newton_euler", self._newton_euler(pose_a, ta, u[self.us("acc")], obj, P)),
+            ("box_balance", self._box_balance(pose_a, pose_b, ta, tb, dt, obj, P)),
         ]
-        return self._piece("dynamics", "interval", ("xa", "xb", "u", "dt"), ("ra", "rb", "gp"),
+        return self.make_piece("dynamics", "interval", ("xa", "xb", "u", "dt"), ("ra", "rb", "gp"),
                            S, rows)
 
     def _external_wrench(self, qa, pose_a, W, P):
@@ -210,6 +209,18 @@ class Pieces:
         return ca.vertcat(m * (acc[:3] + ca.cross(w, v)) - R.T @ F,
                           I @ acc[3:] + ca.cross(w, I @ w) - R.T @ T)
 
+    def _box_balance(self, pose_a, pose_b, ta, tb, dt, wrenches, P):
+        """Integrated momentum balance of the box over an interval, world frame [N, N·m]:
+        (m(R_b v_b − R_a v_a); R_b I ω_b − R_a I ω_a)/dt − (Σf + mg; Σ τ + (p − x_a) × f)."""
+        m, I = P["box_mass"], ca.diag(P["box_inertia"])  # noqa: E741
+        Ra, Rb = lie.quat_to_rot(pose_a[3:7]), lie.quat_to_rot(pose_b[3:7])
+        F, T = m * ca.DM(GRAVITY), ca.DM.zeros(3)
+        for wr, pt in wrenches:
+            F, T = F + wr[:3], T + wr[3:] + ca.cross(pt - pose_a[:3], wr[:3])
+        dp = m * (Rb @ tb[:3] - Ra @ ta[:3]) / dt
+        dl = (Rb @ (I @ tb[3:]) - Ra @ (I @ ta[3:])) / dt
+        return ca.vertcat(dp - F, dl - T)
+
     def rnea(self) -> Piece:
         """Full dynamics at knot i: τ = RNEA(q, v, a) − Σ J_kᵀ w_k; base rows 0, joints ≤ effort."""
         S, sym = self.symbols(), self.sym
@@ -225,7 +236,7 @@ class Pieces:
                 jtw = ca.Function("jtw", [sym.q, w], [ca.gradient(ca.dot(w, nu), sym.v)])
                 gen = gen + jtw(qa, W[k])
         tau = sym.rnea()(qa, xa[self.xs("v")], u[self.us("a")]) - gen
-        return self._piece("rnea", "interval", ("xa", "u"), ("ra",), S,
+        return self.make_piece("rnea", "interval", ("xa", "u"), ("ra",), S,
                            [("rnea_base", tau[:6]), ("torque", tau[6:])])
 
     def momentum(self) -> Piece:
@@ -233,113 +244,30 @@ class Pieces:
         S = self.symbols()
         q, _ = self.knot(S["x"], S["r"])
         h = self.sym.centroidal_momentum()(q, S["x"][self.xs("v")])
-        return self._piece("momentum", "knot", ("x",), ("r",), S,
+        return self.make_piece("momentum", "knot", ("x",), ("r",), S,
                            [("momentum", S["x"][self.xs("h")] - h)])
 
-    def geometry_rows(self, k, partner, q, pose, P):
-        """Contact geometry (d_z, n_x, n_y = 0; d_x, d_y in patch; n_z < 0) [m, 1]."""
-        pa, Ra = self.surface(k, q, pose, P)
-        pp, Rp = self.surface(partner, q, pose, P)
-        d, n = Rp.T @ (pa - pp), Rp.T @ Ra[:, 2]
-        return ca.vertcat(d[2], n[0], n[1], d[0], d[1], n[2])
-
     def contacts(self) -> Piece:
-        """Per combo: sticking (relative pose kept i → i+1), geometry at i, wrench cone at i."""
-        S = self.symbols()
-        xa, xb, u, P = S["xa"], S["xb"], S["u"], self.split_gp(S["gp"])
-        qa, pose_a = self.knot(xa, S["ra"])
-        qb, pose_b = self.knot(xb, S["rb"])
-        W = self.wrenches(u)
-        rows = []
-        for c, (k, partner) in enumerate(self.combos):
-            fa, fp = self.surface(k, qa, pose_a, P), self.surface(partner, qa, pose_a, P)
-            fb = self.surface(k, qb, pose_b, P), self.surface(partner, qb, pose_b, P)
-            ra, rb = relative_pose(*fa, *fp), relative_pose(*fb[0], *fb[1])
-            rows.append((f"stick:{c}", ca.vertcat(pose_mismatch(ra, rb), rotation_cosine(ra, rb))))
-            rows.append((f"geom:{c}", self.geometry_rows(k, partner, qa, pose_a, P)))
-            ki = self.active.index(k)
-            rows.append((f"wrench:{c}", self._wrench_rows(W[ki], fa[1], fp[1], P["mu"][c],
-                                                          P["patch"][2 * ki:2 * ki + 2])))
-        return self._piece("contacts", "interval", ("xa", "xb", "u"), ("ra", "rb", "gp"), S, rows)
-
-    @staticmethod
-    def _wrench_rows(w, Ra, Rp, mu, patch):
-        """Rows ≥ 0: friction cone about the partner normal, f_n, CoP x/y, torsion."""
-        fp = Rp.T @ w[:3]
-        fn = fp[2]
-        ft = ca.sqrt(fp[0] ** 2 + fp[1] ** 2 + FRICTION_EPS**2)
-        m = Ra.T @ w[3:]
-        hx, hy = patch[0], patch[1]
-        mut = TORSION * mu * ca.fmin(hx, hy)
-        return ca.vertcat(mu * fn - ft, fn, hy * fn - m[0], hy * fn + m[0], hx * fn - m[1],
-                          hx * fn + m[1], mut * fn - m[2], mut * fn + m[2])
-
-    def collision_groups(self) -> list[tuple[tuple, np.ndarray, np.ndarray]]:
-        """Pairs grouped by (kind, body groups, exemption signature): (key, pair idx, sig).
-
-        ``sig[c]`` says whether the group touches by design when combo c is in contact
-        (``common.contact_rules.exempt_pairs``), so a whole group is switched at once.
-        """
-        from common.contact_rules import exempt_pairs
-
-        sig = np.array([exempt_pairs(self.scenario, self.robot, self.pairs, {cb})
-                        for cb in self.combos]).T  # (pairs, combos)
-        group = {sp.name: sp.group for sp in self.coll.spheres}
-        keys: dict[tuple, list[int]] = {}
-        for j, pr in enumerate(self.pairs):
-            key = (pr.kind, group.get(pr.a, "object"), group.get(pr.b, pr.b),
-                   tuple(bool(v) for v in sig[j]))
-            keys.setdefault(key, []).append(j)
-        return [(k, np.array(v), np.array(k[3], dtype=bool)) for k, v in keys.items()]
+        """Sticking, geometry and the contact wrench cone (``contact_rows``)."""
+        return contacts_piece(self)
 
     def collision(self, chunk: int, n_chunks: int) -> Piece:
-        """Soft-min signed distance [m] of each pair group (one chunk of the groups) at a knot.
+        """Soft-min distances of one chunk of the pair groups (``collision_rows``)."""
+        return collision_piece(self, chunk, n_chunks)
 
-        d_g = −logsumexp(−β d)/β ≤ min d (at most log(n)/β below it), so d_g ≥ margin
-        keeps every pair of the group apart.
-        """
-        S = self.symbols()
-        P = self.split_gp(S["gp"])
-        q, pose = self.knot(S["x"], S["r"])
-        groups = self.chunk_groups(chunk, n_chunks)
-        idx = np.concatenate([g[1] for g in groups])
-        dist = self.coll.distance_function([self.pairs[j] for j in idx], name=f"to_coll{chunk}")
-        d = dist(q, pose, P["box_half"], P["table_c"], P["table_h"])
-        rows, o = [], 0
-        for key, members, _ in groups:
-            dj = d[o:o + len(members)]
-            o += len(members)
-            if key[0] == "object_table":  # the table's top edges against the box faces
-                dj = ca.vertcat(dj, self._table_edges_vs_box(pose, P))
-            soft = -ca.logsumexp(-SOFTMIN_BETA * dj) / SOFTMIN_BETA
-            rows.append(dj if dj.shape[0] == 1 else soft)
-        return self._piece(f"collision{chunk}", "knot", ("x",), ("r", "gp"), S,
-                           [("collision", ca.vertcat(*rows))])
-
-    def _table_edges_vs_box(self, pose, P):
-        """Signed distances [m] of points along the table's four top edges to the box."""
-        from common.robot.collision import sd_point_box
-
-        c, h = P["table_c"], P["table_h"]
-        Rb = lie.quat_to_rot(pose[3:7])
-        out = []
-        for s in np.linspace(-1.0, 1.0, TABLE_EDGE_SAMPLES):
-            for sx, sy in ((-1, s), (1, s), (s, -1), (s, 1)):
-                pt = ca.vertcat(c[0] + sx * h[0], c[1] + sy * h[1], c[2] + h[2])
-                out.append(sd_point_box(pt, pose[:3], Rb, P["box_half"]))
-        return ca.vertcat(*out)
+    def separation(self) -> Piece:
+        """The box–table separating plane rows (``collision_rows``)."""
+        return separation_piece(self)
 
     def chunk_groups(self, chunk: int, n_chunks: int) -> list:
-        groups = self.collision_groups()
-        n = len(groups)
-        return groups[chunk * n // n_chunks:(chunk + 1) * n // n_chunks]
+        return chunk_groups(self, chunk, n_chunks)
 
     def terminal(self) -> Piece:
         """Knot N: geometry of c_K's contacts, goal region, landing (v_z ≤ 0, stops on top)."""
         S = self.symbols()
         x, P = S["x"], self.split_gp(S["gp"])
         q, pose = self.knot(x, S["r"])
-        rows = [(f"geom:{c}", self.geometry_rows(k, p, q, pose, P))
+        rows = [(f"geom:{c}", geometry_rows(self, k, p, q, pose, P))
                 for c, (k, p) in enumerate(self.combos)]
         vel = lie.quat_to_rot(pose[3:7]) @ x[self.xs("twist")][:3]
         stop = ca.dot(vel[:2], vel[:2]) / (2 * P["mu_top"] * 9.81)  # horizontal speed
@@ -349,7 +277,7 @@ class Pieces:
                  ("landing", ca.vertcat(vel[2], hi[0] - pose[0] - stop, pose[0] - lo[0] - stop,
                                         hi[1] - pose[1] - stop, pose[1] - lo[1] - stop)),
                  ("spin", x[self.xs("twist")][3:])]
-        return self._piece("terminal", "terminal", ("x",), ("r", "gp"), S, rows)
+        return self.make_piece("terminal", "terminal", ("x",), ("r", "gp"), S, rows)
 
     def cost(self) -> Piece:
         """φ of eq. (10): w_reg·dt·(|a|²/100 + |ŵ|² + |acc|²/100) + w_post·|dq_joints|²
@@ -374,7 +302,7 @@ class Pieces:
         s = 1e-3 * self.robot.mass * float(np.linalg.norm(GRAVITY))
         c = w_reg * dt * (ca.dot(a, a) / 100 + ca.dot(wn, wn) + ca.dot(acc, acc) / 100) \
             + w_post * ca.dot(dqj, dqj) + w_mom * dt * ca.dot(e, e) / s ** 2
-        return self._piece("cost", "interval", ("xa", "xb", "u", "dt"), ("ra", "gp"), S,
+        return self.make_piece("cost", "interval", ("xa", "xb", "u", "dt"), ("ra", "gp"), S,
                            [("cost", c)])
 
     # ------------------------------------------------------------------ numbers

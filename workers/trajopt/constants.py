@@ -4,17 +4,16 @@ import numpy as np
 
 #: Scale of the wrench variables: ŵ = w / WRENCH_SCALE ([N] ×3, [N·m] ×3).
 WRENCH_SCALE = np.array([100.0, 100.0, 100.0, 10.0, 10.0, 10.0])
-#: Torsional friction bound |τ_n| ≤ TORSION · μ · min(patch) · f_n.
-TORSION = 0.5
 #: ε [N] of the smoothed tangential force norm √(f_t² + ε²) ≥ |f_t| in the friction
 #: cone (conservative by ε; an active contact then carries f_n ≥ ε/μ).
 FRICTION_EPS = 0.5
 #: Sharpness β [1/m] of the soft-min over a collision group (bias ≤ log(n)/β).
 SOFTMIN_BETA = 500.0
-#: Points per top edge of the table checked against the box (box–table edge contact).
-TABLE_EDGE_SAMPLES = 21
 #: Weight of the joint-posture pull towards the warm start, per knot [1/rad²].
 W_POSTURE = 1e-3
+#: Fraction of the validator's bounds (``common.end_state``) that problem (10)'s rows
+#: allow: integrated momentum balances, rest speeds (margin for the check's own numerics).
+BOUND_MARGIN = 0.8
 #: Weight of the momentum-consistency penalty (see ``Pieces.cost``).
 W_MOMENTUM = 0.0
 GP_FIELDS = ("box_half", "box_mass", "box_inertia", "table_c", "table_h", "mu", "patch",

@@ -5,18 +5,23 @@ K = depth and fills lbx/ubx (fixed start x_init, joint limits, speed limits, zer
 wrench on free interfaces, T_k ∈ [T_min, T_max]) and lbg/ubg, which switch each
 row block on or off for the sequence (an off row has bounds ±inf):
 
-* every interval: semi-implicit Euler, RNEA base rows = 0 (the centroidal balance
-  rows stay off: their residual is a cost penalty, ``Pieces.cost``),
-  joint torques within the URDF effort limits, box Newton–Euler;
+* every interval: semi-implicit Euler, RNEA base rows = 0, joint torques within the
+  URDF effort limits, box Newton–Euler (the knot-wise balances), and the integrated
+  momentum balances of the robot ((h_{i+1} − h_i)/dt_i vs the wrenches) and of the box
+  within ``BOUND_MARGIN`` of ``common.end_state.drift_bounds``;
 * every knot i ≥ 1: h_i = A_G(q_i) v_i, collision distance ≥ ``COLLISION_MARGIN``
-  except the pairs touching by design (``common.contact_rules.exempt_pairs``);
+  except the pairs touching by design (``common.contact_rules.exempt_pairs``), and the
+  box–table separating plane (exact; off while the box rests on the table);
 * contact (interface, partner) of stage k: sticking over every interval of the stage
   (so a kept contact stays fixed across the transition, eq. 9a), geometry (on the
   partner's plane, normals opposed, inside the patch) at the stage's first knot if
-  the contact is new, friction cone / unilateral / CoP (not for a hand on the box)
-  / torsion over the stage's intervals;
-* terminal knot N: new contacts of c_K, box centre in goal.region, v_z ≤ 0, and a
-  speed whose friction stopping distance v²/(2 μ g) fits on the table, |ω| ≤ SPIN_MAX.
+  the contact is new, and the contact wrench cone of the interface's own patch
+  (friction, f_n ≥ 0, CoP, torsion) over the stage's intervals — palms included;
+* terminal knot N (``common.end_state``): new contacts of c_K, box centre in
+  goal.region; a *placed* box is at rest (twist_N = 0: the last interval is the one in
+  which it stops, so at knot N − 1 it already rests on the top), a *landed* one has v_z ≤ 0,
+  a speed whose friction stopping distance v²/(2 μ g) fits on the table and
+  |ω| ≤ ``LANDING_SPIN``; the robot is at rest (v_N = 0) unless ``robot_at_rest = false``.
 """
 
 from __future__ import annotations
@@ -26,16 +31,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.contact_rules import patch_limits, touching
+from common.end_state import LANDING_SPIN, Arrival, arrival, drift_bounds
+from common.geometry import table_box
 from common.modes import Prefix
+from common.robot.body import GRAVITY
 from common.scenario import Scenario
-from workers.trajopt.constants import WRENCH_SCALE
+from workers.trajopt.collision_rows import separating_plane
+from workers.trajopt.constants import BOUND_MARGIN, WRENCH_SCALE
 from workers.trajopt.transcription import Transcription
 from workers.trajopt.warmstart import WarmStart
 
 #: Clearance [m] of every collision pair not in contact (the validator requires ≥ 0).
 COLLISION_MARGIN = 0.002
-#: Largest box angular speed [rad/s] at the last knot.
-SPIN_MAX = 1.0
 INF = np.inf
 
 
@@ -88,6 +95,11 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     for name in ("dq", "v", "h", "dobj", "twist"):
         c = tr.xcol(0, name)
         lbx[c] = ubx[c] = 0.0
+    how = arrival(prefix.modes, scenario)
+    if how is Arrival.PLACED:  # the box is set down at rest
+        lbx[tr.xcol(N, "twist")] = ubx[tr.xcol(N, "twist")] = 0.0
+    if scenario.goal.robot_at_rest:
+        lbx[tr.xcol(N, "v")] = ubx[tr.xcol(N, "v")] = 0.0
     for i in range(N):
         mode = prefix.modes[i // n]
         for k, name in enumerate(scenario.active):
@@ -99,19 +111,22 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     lbx[tr.tcol()], ubx[tr.tcol()] = scenario.trajopt.stage_duration
     # interval rows ---------------------------------------------------------------
     effort = model.effortLimit[6:]
+    g0 = float(np.linalg.norm(GRAVITY))
+    fr, mr = drift_bounds(pcs.robot.mass * g0)
+    fb, mb = drift_bounds(scenario.box.mass * g0)
+    robot_drift = BOUND_MARGIN * np.array([fr] * 3 + [mr] * 3)
+    box_drift = BOUND_MARGIN * np.array([fb] * 3 + [mb] * 3)
     for i in range(N):
-        # the centroidal rows stay off (±inf): with the RNEA base rows they are degenerate,
-        # the cost penalises their residual instead (components.Pieces.cost)
         for block in ("int_q", "int_v", "int_obj", "int_twist", "newton_euler"):
             eq("dynamics", i, block)
+        rng("dynamics", i, "centroidal", -robot_drift, robot_drift)
+        rng("dynamics", i, "box_balance", -box_drift, box_drift)
         eq("rnea", i, "rnea_base")
         rng("rnea", i, "torque", -effort, effort)
     for j in range(1, N + 1):
         eq("momentum", j, "momentum")
     # contacts -----------------------------------------------------------------------
     for c, (name, partner) in enumerate(pcs.combos):
-        hand_on_box = (scenario.interface(name).body == "robot"
-                       and scenario.interface(partner).body == "object")
         px, py = patch_limits(scenario, name, partner)
         for i in range(N):
             k = i // n
@@ -120,7 +135,7 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
                 continue
             if st.type == "stick":  # relative pose kept; row 6: cos θ ≥ 0.5 (no flip)
                 rng("contacts", i, f"stick:{c}", [0.0] * 6 + [0.5], [0.0] * 6 + [INF])
-            rng("contacts", i, f"wrench:{c}", 0.0, INF, [0, 1] if hand_on_box else None)
+            rng("contacts", i, f"wrench:{c}", 0.0, INF)
             if i == k * n and _new_contact(prefix, k, name):
                 _geometry(tr, lbg, ubg, "contacts", i, c, px, py)
         if prefix.modes[K][name].partner == partner and _new_contact(prefix, K, name):
@@ -138,21 +153,37 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
             exempt = sigs[ch][:, on].any(axis=1) if on else np.zeros(len(sigs[ch]), bool)
             rows = tr.grow(name, j, "collision")
             lbg[rows] = np.where(exempt, -INF, COLLISION_MARGIN)
+        on_table = any(scenario.interface(a).body == "object"
+                       and scenario.interface(b).body == "table" for a, b in touching(prev, cur))
+        # a placed box stops in the last interval: at knot N − 1 it already rests where
+        # c_K's contact puts it at knot N (twist_N = 0), so the plane rows would be
+        # degenerate there (eight corners on one plane); the terminal geometry holds it
+        set_down = how is Arrival.PLACED and j == N - 1
+        if not (on_table or set_down):
+            rng("separation", j, "box", COLLISION_MARGIN, INF)
+            rng("separation", j, "table", 0.0, INF)
+        rng("separation", j, "normal", -INF, 1.0)
     # terminal -------------------------------------------------------------------------
     g = scenario.goal
     rng("terminal", N, "goal", [g.region_x[0], g.region_y[0]], [g.region_x[1], g.region_y[1]])
-    rng("terminal", N, "landing", [-INF, 0, 0, 0, 0], [0, INF, INF, INF, INF])
-    rng("terminal", N, "spin", -SPIN_MAX, SPIN_MAX)
+    if how is Arrival.LANDED:
+        rng("terminal", N, "landing", [-INF, 0, 0, 0, 0], [0, INF, INF, INF, INF])
+        rng("terminal", N, "spin", -LANDING_SPIN, LANDING_SPIN)
     # parameters and initial guess ---------------------------------------------------
     ref = np.hstack([ws.qref, ws.oref])
     p = np.concatenate([ref.ravel(), pcs.global_params(scenario), [scenario.trajopt.w_time]])
     X = np.zeros((N + 1, pcs.nx))
     X[:, pcs.xs("v")], X[:, pcs.xs("h")], X[:, pcs.xs("twist")] = ws.v, ws.h, ws.twist
     X[0, :] = 0.0
+    table_c, table_h = table_box(scenario)
+    half = np.asarray(scenario.box.size) / 2
+    X[:, pcs.xs("plane")] = [separating_plane(o, half, table_c, table_h) for o in ws.oref]
     U = np.zeros((N, pcs.nu))
     U[:, pcs.us("a")], U[:, pcs.us("acc")] = ws.a, ws.acc
     for k in range(len(scenario.active)):
         U[:, pcs.us("w", k)] = ws.wrenches[:, k] / WRENCH_SCALE
+    c = tr.xcol(0, "plane")
+    lbx[c] = ubx[c] = X[0, pcs.xs("plane")]
     x0 = np.concatenate([X.ravel(), U.ravel(), ws.durations])
     x0 = np.clip(x0, lbx, ubx)
     return Bounds(lbx, ubx, lbg, ubg, p, x0)

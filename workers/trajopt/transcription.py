@@ -109,6 +109,7 @@ def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
     pcs = Pieces(scenario)
     plist = [pcs.dynamics(), pcs.rnea(), pcs.momentum(), pcs.contacts(),
              *[pcs.collision(c, N_COLLISION_CHUNKS) for c in range(N_COLLISION_CHUNKS)],
+             pcs.separation(),
              pcs.terminal(), pcs.cost()]
     t_pieces = time.perf_counter() - t0
     fns, timing = piece_functions(plist, compile_)

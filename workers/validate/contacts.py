@@ -1,6 +1,8 @@
 """Contact checks: contact points, sticking (relative pose fixed per stage), contact on
-the partner's surface and patch, free interfaces unloaded, friction cones with a
-unilateral normal force and the centre of pressure inside the own patch.
+the partner's surface and patch, free interfaces unloaded, and the contact wrench cone
+of every contact's own patch — soles, the box bottom and the palms alike: friction cone
+with a unilateral normal force, centre of pressure inside the patch and torsion within
+``common.contact_rules.torsion_limit``.
 
 Partner frame P of a contact: z is P's outward normal, pointing from the partner into
 the active body; the wrench w_k is the one exerted ON the active body at its contact
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from common.contact_rules import torsion_limit
 from common.geometry import face_frame, passive_patch
 from workers.validate.kinematics import Scene
 from workers.validate.report import Recorder
@@ -77,13 +80,14 @@ def own_patch(s: Scene, name: str) -> tuple[float, float] | None:
 
 def check_wrenches(s: Scene, rec: Recorder, force_floor: float) -> None:
     """Per interval i, mode c_{k(i)}: free interfaces carry no wrench; in-contact ones
-    sit at their frame origin, push (f_n ≥ 0), stay in the friction cone and, for soles
-    and the box bottom (a patch on a fixed partner or the box's own face), keep the
-    centre of pressure inside their own patch. ``force_floor`` [N] regularises the CoP."""
+    sit at their frame origin, push (f_n ≥ 0), stay in the friction cone and keep the
+    centre of pressure inside, and the torsion within, their own patch (a palm on the
+    box as a sole on the floor). CoP and torsion excesses are divided by
+    max(f_n, ``force_floor`` [N]): metres of CoP outside the patch, and [N·m/N]."""
     traj, sc = s.traj, s.scenario
-    for check in ("free_wrench", "contact_point", "normal_force", "friction_cone"):
+    for check in ("free_wrench", "contact_point", "normal_force", "friction_cone",
+                  "center_of_pressure", "torsion"):
         rec.touch(check)
-    rec.touch("center_of_pressure")
     for i in range(traj.n_intervals):
         mode = s.modes[int(traj.mode_index[i])]
         for st in mode.states:
@@ -103,9 +107,10 @@ def check_wrenches(s: Scene, rec: Recorder, force_floor: float) -> None:
             rec.add("normal_force", max(-fn, 0.0), where)
             rec.add("friction_cone", max(ft - mu * fn, 0.0), where)
             patch = own_patch(s, name)
-            iface, partner = sc.interface(name), sc.interface(st.partner)
-            if patch is None or (iface.body == "robot" and partner.body == "object"):
+            if patch is None:
                 continue
             tau = Ra.T @ w[3:]  # moment in the own frame; CoP d = (τ_y, −τ_x)/f_n
             excess = max(abs(tau[1]) - patch[0] * fn, abs(tau[0]) - patch[1] * fn, 0.0)
             rec.add("center_of_pressure", excess / max(fn, force_floor), where)
+            over = max(abs(tau[2]) - torsion_limit(patch, mu, max(fn, 0.0)), 0.0)
+            rec.add("torsion", over / max(fn, force_floor), where)

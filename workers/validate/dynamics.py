@@ -43,16 +43,17 @@ def check_integration(s: Scene, rec: Recorder) -> None:
 
 
 def check_momentum(s: Scene, rec: Recorder) -> None:
-    """h_i = A_G(q_i) v_i, and ḣ_i = (Σf + Mg; Σ (p − c_i)×f + τ) over the robot's
-    interfaces (wrenches on the robot, moments about their contact points).
+    """h_i = A_G(q_i) v_i; the knot-wise balance ḣ_i = (Σf + Mg; Σ (p − c_i)×f + τ) over
+    the robot's interfaces (wrenches on the robot, moments about their contact points);
+    and the integrated balance (h_{i+1} − h_i)/dt_i against the same wrenches.
 
     ḣ_i is pinocchio's centroidal momentum rate at (q_i, v_i, a_i), with a_i =
     (v_{i+1} − v_i)/dt_i the finite difference of the semi-implicit Euler rule: the
     momentum balance of the motion the scheme integrates, about the CoM (an
-    independent cross-check of ``rnea_base``, which is taken about the base).
-    ``momentum_fd`` reports (h_{i+1} − h_i)/dt_i against the same wrenches: the
-    scheme's O(dt·|v|·|a|) truncation, informative only (it never fails; a fast
-    release shows tens of N there while the knot-wise balance holds to 1e-8).
+    independent cross-check of ``rnea_base``, which is taken about the base). The
+    integrated balance is the momentum the wrenches actually deliver from knot to knot;
+    ``integrated_momentum`` [N] and ``integrated_angular_momentum`` [N·m] judge its
+    linear and angular parts (``common.end_state.drift_bounds``).
     """
     traj, model = s.traj, s.robot.model
     data = model.createData()
@@ -70,8 +71,9 @@ def check_momentum(s: Scene, rec: Recorder) -> None:
         dh = pin.computeCentroidalMomentumTimeVariation(model, data, traj.q[i], traj.v[i], a)
         rate = np.concatenate([dh.linear, dh.angular])
         rec.add("momentum_rate", np.max(np.abs(rate - total)), f"interval {i}")
-        fd = (traj.h[i + 1] - traj.h[i]) / dt
-        rec.add("momentum_fd", np.max(np.abs(fd - total)), f"interval {i}")
+        drift = (traj.h[i + 1] - traj.h[i]) / dt - total
+        rec.add("integrated_momentum", np.max(np.abs(drift[:3])), f"interval {i}")
+        rec.add("integrated_angular_momentum", np.max(np.abs(drift[3:])), f"interval {i}")
 
 
 def joint_torques(s: Scene, i: int) -> np.ndarray:
@@ -133,7 +135,9 @@ def object_wrenches(s: Scene, i: int) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def check_object(s: Scene, rec: Recorder) -> None:
     """Box Newton–Euler at knot i, body frame about the centre:
-    m(v̇ + ω×v) = Rᵀ(Σf + mg), Iω̇ + ω×Iω = RᵀΣ(τ + (p − x)×f)."""
+    m(v̇ + ω×v) = Rᵀ(Σf + mg), Iω̇ + ω×Iω = RᵀΣ(τ + (p − x)×f); and the integrated
+    balance over interval i in the world frame: (m(R v)_{i+1} − m(R v)_i)/dt_i = Σf + mg,
+    ((R I ω)_{i+1} − (R I ω)_i)/dt_i = Σ(τ + (p − x_i)×f)."""
     traj, box = s.traj, s.scenario.box
     m, inertia = box.mass, np.diag(box.inertia)
     for i, dt in enumerate(traj.dt):
@@ -148,3 +152,9 @@ def check_object(s: Scene, rec: Recorder) -> None:
         r_f = m * (acc[:3] + np.cross(om, v)) - R.T @ force
         r_t = inertia @ acc[3:] + np.cross(om, inertia @ om) - R.T @ moment
         rec.add("object_newton_euler", np.max(np.abs(np.concatenate([r_f, r_t]))), f"interval {i}")
+        # integrated balance, world frame: the box's momentum change against the impulse
+        R1, nu1 = pose_matrix(traj.object_pose[i + 1]), traj.object_twist[i + 1]
+        dp = m * (R1 @ nu1[:3] - R @ v) / dt - force
+        dl = (R1 @ inertia @ nu1[3:] - R @ inertia @ om) / dt - moment
+        rec.add("object_integrated_momentum", np.max(np.abs(dp)), f"interval {i}")
+        rec.add("object_integrated_angular_momentum", np.max(np.abs(dl)), f"interval {i}")

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from common.end_state import DRIFT, DRIFT_LEVER, REST_SPEED
+
 #: Check name → (tolerance, unit). Scales ``Mg`` / ``mg`` are filled in per trajectory.
 TOLERANCES: dict[str, tuple[float, str]] = {
     "structure": (0.0, "-"),  # model/scenario agreement (nq, nv, interfaces, modes, T_k)
@@ -21,10 +23,13 @@ TOLERANCES: dict[str, tuple[float, str]] = {
     "integration_object": (1e-6, "m, 1"),  # pose_{i+1} vs pose_i · exp6(dt_i ν_{i+1})
     "centroidal_momentum": (1e-6, "Mg·s"),  # h_i vs A_G(q_i) v_i, relative to M·(1 m/s)
     "momentum_rate": (1e-3, "Mg"),  # ḣ(q_i, v_i, a_i) − (Σf + Mg; Σ(p−c)×f + τ)
-    "momentum_fd": (float("inf"), "Mg"),  # Δh/dt − the same: the scheme's truncation, reported
+    "integrated_momentum": (DRIFT, "Mg"),  # (h_{i+1} − h_i)/dt_i − (Σf + Mg), linear
+    "integrated_angular_momentum": (DRIFT * DRIFT_LEVER, "Mg·m"),  # the same, angular
     "rnea_base": (1e-3, "Mg"),  # floating-base rows of rnea − Σ Jᵀ w
     "torque_limit": (1e-6, "relative"),  # max(|τ_j| / effort_j) − 1
     "object_newton_euler": (1e-3, "mg"),  # box Newton–Euler residual, body frame
+    "object_integrated_momentum": (DRIFT, "mg"),  # box Δ(m ṗ)/dt − (Σf + mg), world
+    "object_integrated_angular_momentum": (DRIFT * DRIFT_LEVER, "mg·m"),  # box Δ(R I ω)/dt − Σ τ
     "joint_position": (1e-6, "rad"),
     "joint_velocity": (1e-6, "rad/s"),
     "contact_point": (1e-4, "m"),  # stored point vs the interface frame origin
@@ -36,14 +41,19 @@ TOLERANCES: dict[str, tuple[float, str]] = {
     "free_wrench": (1e-3, "Mg"),  # |w| of a free interface
     "normal_force": (1e-3, "Mg"),  # −f_n (unilateral)
     "friction_cone": (1e-3, "Mg"),  # |f_t| − μ f_n
-    "center_of_pressure": (1e-4, "m"),  # CoP outside the own patch (soles, box bottom)
+    "center_of_pressure": (1e-4, "m"),  # CoP outside the own patch (soles, palms, box bottom)
+    "torsion": (1e-4, "m"),  # (|τ_n| − TORSION μ min(patch) f_n) / f_n
     "collision": (1e-4, "m"),  # minimum signed distance; fails below −tolerance
     "goal_mode": (0.0, "-"),  # c_K puts the goal interface on the goal partner
+    "goal_support": (0.0, "-"),  # c_K has one of goal.support in contact (on its feet)
     "goal_surface": (1e-4, "m"),  # |height of box bottom above the tabletop|
     "goal_upright": (1e-3, "rad"),
     "goal_region": (1e-4, "m"),  # box centre outside goal.region_x/region_y
     "goal_velocity": (1e-4, "m/s"),  # upward velocity of the box at the last knot
     "goal_stopping": (1e-4, "m"),  # v²/(2 μ g) − distance left to the far edge
+    "goal_spin": (1e-4, "rad/s"),  # landed: |ω| − LANDING_SPIN at the last knot
+    "goal_rest": (REST_SPEED, "m/s, rad/s"),  # placed: |box twist| at the last knot
+    "robot_rest": (REST_SPEED, "m/s, rad/s"),  # robot_at_rest: |v| at the last knot
 }
 #: Checks whose residual is a minimum distance (fails below −tolerance).
 MINIMUM_CHECKS = ("collision",)
@@ -51,7 +61,8 @@ MINIMUM_CHECKS = ("collision",)
 
 def tolerances(robot_weight: float, object_weight: float) -> dict[str, float]:
     """Absolute tolerances for a robot of weight Mg [N] and a box of weight mg [N]."""
-    scale = {"Mg": robot_weight, "mg": object_weight, "Mg·s": robot_weight / 9.81}
+    scale = {"Mg": robot_weight, "mg": object_weight, "Mg·s": robot_weight / 9.81,
+             "Mg·m": robot_weight, "mg·m": object_weight}
     return {k: tol * scale.get(unit, 1.0) for k, (tol, unit) in TOLERANCES.items()}
 
 

@@ -3,10 +3,12 @@
 Collision: at every knot, coal signed distances over ``collision_pairs()`` minus the
 pairs that touch by design (``common.contact_rules.exempt_pairs`` with the contacts
 of the knot's previous and current mode), plus the exact box–table distance unless
-the box rests on the table. Goal (DESIGN.md, problem (10)): c_K puts the goal
-interface on its partner; the box bottom lies on that surface, upright, centre in
-``goal.region_x/region_y``; the box does not move up and its horizontal speed v
-stops on the surface: v²/(2 μ g) ≤ the distance left to the far edge along v.
+the box rests on the table. Goal (problem (10), ``common.end_state``): c_K puts the
+goal interface on its partner and one of ``goal.support`` in contact; the box bottom
+lies on that surface, upright, centre in ``goal.region_x/region_y``. A *placed* box
+(held in c_{K-1}) is at rest; a *landed* one does not move up, its horizontal speed v
+stops on the surface (v²/(2 μ g) ≤ the distance left to the far edge along v) and it
+spins at most ``LANDING_SPIN``. The robot is at rest unless ``robot_at_rest = false``.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from common.contact_rules import exempt_pairs, touching
+from common.end_state import LANDING_SPIN, Arrival, arrival
 from common.geometry import passive_patch, table_box
 from common.robot import coal_distances, collision_pairs
 from common.robot.primitives import coal_box_distance
@@ -71,6 +74,12 @@ def check_goal(s: Scene, rec: Recorder) -> None:
         rec.fail("goal_mode", f"c_K has {last[goal.interface].format()}, not {goal.partner}")
     else:
         rec.touch("goal_mode")
+    if all(last[name].free for name in goal.support):
+        rec.fail("goal_support", f"none of {list(goal.support)} is in contact in c_K")
+    else:
+        rec.touch("goal_support")
+    if goal.robot_at_rest:
+        rec.add("robot_rest", np.max(np.abs(traj.v[n])), f"knot {n}")
     pa, Ra = s.interface_frame(goal.interface, n)
     pp, Rp = s.interface_frame(goal.partner, n)
     d = Rp.T @ (pa - pp)
@@ -79,6 +88,11 @@ def check_goal(s: Scene, rec: Recorder) -> None:
     x = traj.object_pose[n, :3]
     (x0, x1), (y0, y1) = goal.region_x, goal.region_y
     rec.add("goal_region", max(x0 - x[0], x[0] - x1, y0 - x[1], x[1] - y1, 0.0), f"box at {x[:2]}")
+    if arrival(s.modes, sc) is Arrival.PLACED:
+        rec.add("goal_rest", np.max(np.abs(traj.object_twist[n])), f"knot {n} (placed)")
+        return
+    spin = float(np.linalg.norm(traj.object_twist[n, 3:]))
+    rec.add("goal_spin", max(spin - LANDING_SPIN, 0.0), f"knot {n}, |ω| = {spin:.3g} rad/s")
     vel = pose_matrix(traj.object_pose[n]) @ traj.object_twist[n, :3]  # world ṗ [m/s]
     vp = Rp.T @ vel
     rec.add("goal_velocity", max(vp[2], 0.0), f"knot {n}, v_n = {vp[2]:.3g} m/s")

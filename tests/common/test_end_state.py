@@ -1,0 +1,35 @@
+"""How a goal sequence ends (common.end_state): placed vs landed, drift bounds."""
+
+from __future__ import annotations
+
+import pytest
+
+from common.end_state import Arrival, arrival, drift_bounds
+from common.modes import Prefix
+from common.scenario import load_scenario
+from tests.common.test_modes import LIFT
+
+FLIGHT = "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free"
+
+
+def test_box_held_in_the_last_stage_is_placed():
+    """A box held by the palms in c_{K-1} is placed; one that flew in c_{K-1} landed."""
+    sc = load_scenario("scenario1")
+    assert arrival(Prefix.parse(";".join(LIFT), sc).modes, sc) is Arrival.PLACED
+    throw = [LIFT[0], LIFT[2], FLIGHT, LIFT[0].replace("box_bottom=floor", "box_bottom=tabletop")]
+    assert arrival(Prefix.parse(";".join(throw), load_scenario("scenario2")).modes, sc) is (
+        Arrival.LANDED
+    )
+
+
+def test_arrival_needs_a_stage():
+    """A lone mode has no last stage: arrival refuses it."""
+    sc = load_scenario("scenario1")
+    with pytest.raises(ValueError, match="two modes"):
+        arrival(Prefix.parse(LIFT[0], sc).modes, sc)
+
+
+def test_drift_bounds_scale_with_weight():
+    """The integrated-balance bounds are 5 % of the weight [N] and that times 0.3 m [N·m]."""
+    f, m = drift_bounds(327.0)
+    assert f == pytest.approx(16.35) and m == pytest.approx(16.35 * 0.3)

@@ -1,0 +1,29 @@
+"""Session fixtures: real problem-(10) solves shared by the trajopt, validator and viewer tests."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def lift_solution():
+    """(scenario, TrajectoryResult) of scenario 1's two-handed lift-and-place, solved once."""
+    from common.modes import Prefix
+    from common.scenario import load_scenario
+    from tests.common.test_modes import LIFT
+    from workers.trajopt import solve_sequence
+
+    sc = load_scenario("scenario1")
+    return sc, solve_sequence(sc, Prefix.parse(";".join(LIFT), sc))
+
+
+@pytest.fixture(scope="session")
+def throw_solution():
+    """(scenario, TrajectoryResult) of scenario 2's two-handed throw, solved once."""
+    from common.modes import Prefix
+    from common.scenario import load_scenario
+    from tests.workers.test_trajopt import THROW
+    from workers.trajopt import solve_sequence
+
+    sc = load_scenario("scenario2")
+    return sc, solve_sequence(sc, Prefix.parse(";".join(THROW), sc))
