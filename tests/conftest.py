@@ -1,4 +1,4 @@
-"""Session fixtures shared across test packages: one real solve of scenario 1's lift."""
+"""Session fixtures: real problem-(10) solves shared by the trajopt, validator and viewer tests."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import pytest
 
 
 @pytest.fixture(scope="session")
-def lift_solved():
+def lift_solution():
     """(scenario, TrajectoryResult) of scenario 1's two-handed lift-and-place, solved once."""
     from common.modes import Prefix
     from common.scenario import load_scenario
@@ -18,9 +18,21 @@ def lift_solved():
 
 
 @pytest.fixture(scope="session")
-def lift_file(lift_solved, tmp_path_factory):
+def throw_solution():
+    """(scenario, TrajectoryResult) of scenario 2's two-handed throw, solved once."""
+    from common.modes import Prefix
+    from common.scenario import load_scenario
+    from tests.workers.test_trajopt import THROW
+    from workers.trajopt import solve_sequence
+
+    sc = load_scenario("scenario2")
+    return sc, solve_sequence(sc, Prefix.parse(";".join(THROW), sc))
+
+
+@pytest.fixture(scope="session")
+def lift_file(lift_solution, tmp_path_factory):
     """The lift's trajectory as an .npz file (a real solve; converged or not)."""
-    _, result = lift_solved
+    _, result = lift_solution
     assert result.trajectory is not None, (result.status, result.failures)
     path = tmp_path_factory.mktemp("lift") / "lift.npz"
     result.trajectory.save(path)
