@@ -110,7 +110,17 @@
     requestAnimationFrame(tick);
   }
 
-  $("lm-play").addEventListener("click", () => setPlaying(!st.playing));
+  function toggle() {
+    if (!st.playing && st.t >= cur().duration) seek(0); // play again from the start
+    setPlaying(!st.playing);
+  }
+  $("lm-play").addEventListener("click", toggle);
+  document.addEventListener("keydown", (e) => {
+    if (e.code === "Space" && !["INPUT", "SELECT", "BUTTON"].includes(e.target.tagName)) {
+      e.preventDefault();
+      toggle();
+    }
+  });
   $("lm-slider").addEventListener("input", (e) => seek((e.target.value / 1000) * cur().duration));
   $("lm-speed").addEventListener("change", (e) => { st.speed = Number(e.target.value); });
   $("lm-timeline").addEventListener("click", (e) => {
