@@ -4,6 +4,11 @@ Writes ``bench/results/trajopt.json`` and prints the medians. Each solve is the
 two-phase ``solve`` (durations held, then freed); ``phases`` records both.
 Warm: the kinematic configurations of problem (8) (the job queue's path). Cold:
 every robot configuration is the standing pose (only the box poses from problem (8)).
+Per sequence it also reports the physical figures of the last solve (``figures.py``):
+the largest palm moment and its excess over the patch's contact wrench cone, the
+largest integrated momentum drift of the robot and the box [N, N·m], the final box
+and robot speeds, beside the same figures of the pre-change solver recorded in
+``bench/results/trajopt_before.json`` (``--record-before FILE.npz NAME`` adds one).
 Run: ``.venv/bin/python bench/bench_trajopt.py [--only lift|throw] [--repeats 3]``.
 """
 
@@ -18,6 +23,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the sequences live in tests/
 
+from figures import physical_figures  # noqa: E402
+
 from common.modes import Prefix  # noqa: E402
 from common.robot import load_robot  # noqa: E402
 from common.scenario import load_scenario  # noqa: E402
@@ -27,6 +34,7 @@ from workers.kinematic import solve_prefix  # noqa: E402
 from workers.trajopt import build, solve  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
+BEFORE = OUT.with_name("trajopt_before.json")
 
 
 def run(name: str, seq: list[str], repeats: int, cold_repeats: int = 1) -> dict:
@@ -59,7 +67,8 @@ def run(name: str, seq: list[str], repeats: int, cold_repeats: int = 1) -> dict:
                       "iterations": iters, "converged": conv, "status": r.status,
                       "j_res": r.j_res, "problem_build_s": build_s, "valid": r.valid,
                       "failures": r.failures, "durations": r.durations,
-                      "timings": {k: v for k, v in r.timings.items() if k != "cache_hit"}}
+                      "timings": {k: v for k, v in r.timings.items() if k != "cache_hit"},
+                      "figures": physical_figures(r.trajectory) if r.trajectory else None}
     return out
 
 
@@ -69,7 +78,17 @@ def main() -> None:
     ap.add_argument("--only", choices=("lift", "throw"), default=None)
     ap.add_argument("--cold-repeats", type=int, default=1,
                     help="solves from the standing pose (0: skip)")
+    ap.add_argument("--record-before", nargs=2, metavar=("FILE", "NAME"),
+                    help="store FILE.npz's figures as NAME's 'before' and exit")
     args = ap.parse_args()
+    before = json.loads(BEFORE.read_text()) if BEFORE.exists() else {}
+    if args.record_before:
+        from common.trajectory import Trajectory
+
+        path, name = args.record_before
+        before[name] = physical_figures(Trajectory.load(path))
+        BEFORE.write_text(json.dumps(before, indent=2))
+        return
     res = {}
     if args.only in (None, "lift"):
         res["lift_and_place"] = run("scenario1", LIFT, args.repeats, args.cold_repeats)
@@ -84,6 +103,13 @@ def main() -> None:
                 print(f"{seq:15s} {label}: median solve {c['median_solve_s']:.1f} s, median "
                       f"{c['median_iterations']:.0f} iterations, converged {c['converged']}, "
                       f"T = {[round(t, 3) for t in c['durations']]} s")
+        after, old = (r.get("warm") or {}).get("figures") or {}, before.get(seq, {})
+        for key in after:
+            print(f"    {key:28s} before {_fmt(old.get(key))}  after {_fmt(after[key])}")
+
+
+def _fmt(v) -> str:
+    return f"{v:10.4g}" if isinstance(v, float | int) else f"{v!s:>10}"
 
 
 if __name__ == "__main__":

@@ -133,12 +133,16 @@ def test_resting_on_table_is_valid(on_table):
     assert report.residuals["collision"] > 0
 
 
-def test_momentum_fd_is_reported_never_judged(on_table):
-    """The scheme's Δh/dt residual is reported (JSON tolerance null) and never fails."""
+def test_integrated_momentum_is_judged(on_table):
+    """The integrated balance (h_{i+1} − h_i)/dt is judged: a standing robot passes, the
+    same file with h growing by 10 % of M·g per second of one interval fails it."""
     report = validate(on_table)
-    assert "momentum_fd" in report.residuals
-    assert report.to_dict()["tolerances"]["momentum_fd"] is None
-    assert not any(f.startswith("momentum_fd") for f in report.failures)
+    assert report.residuals["integrated_momentum"] < 1e-6
+    tol = report.tolerances["integrated_momentum"]
+    h = np.array(on_table.h)
+    h[3:, 0] += 2.0 * tol * on_table.dt[2]
+    bad = validate(on_table.replace(h=h))
+    assert "integrated_momentum" in bad.failed_checks
 
 
 def test_box_on_floor_fails_only_the_goal(scenario):

@@ -168,7 +168,8 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     rng("terminal", N, "goal", [g.region_x[0], g.region_y[0]], [g.region_x[1], g.region_y[1]])
     if how is Arrival.LANDED:
         rng("terminal", N, "landing", [-INF, 0, 0, 0, 0], [0, INF, INF, INF, INF])
-        rng("terminal", N, "spin", -LANDING_SPIN, LANDING_SPIN)
+        spin = LANDING_SPIN / np.sqrt(3.0)  # per component: |ω| ≤ LANDING_SPIN
+        rng("terminal", N, "spin", -spin, spin)
     # parameters and initial guess ---------------------------------------------------
     ref = np.hstack([ws.qref, ws.oref])
     p = np.concatenate([ref.ravel(), pcs.global_params(scenario), [scenario.trajopt.w_time]])

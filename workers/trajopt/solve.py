@@ -56,6 +56,10 @@ def ipopt_options(scenario: Scenario) -> dict:
         "ipopt.acceptable_compl_inf_tol": 1e-3,
         "ipopt.max_iter": ts.max_iterations,
         "ipopt.mu_strategy": "monotone",
+        # the warm start is near the manifold in most rows: starting the barrier at 1e-3
+        # instead of 0.1 took the throw from 319 + 123 to 220 + 68 iterations and the
+        # lift from 291 + 63 to 223 + 41 (2026-12-16; 1e-4 and adaptive μ were slower)
+        "ipopt.mu_init": 1e-3,
         "ipopt.print_level": int(os.environ.get("LOCOMAN_IPOPT_PRINT", "0")),
         **({"ipopt.print_timing_statistics": "yes", "ipopt.max_iter": 20}
            if os.environ.get("LOCOMAN_IPOPT_TIMING") else {}),

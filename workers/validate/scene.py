@@ -78,8 +78,6 @@ def check_goal(s: Scene, rec: Recorder) -> None:
         rec.fail("goal_support", f"none of {list(goal.support)} is in contact in c_K")
     else:
         rec.touch("goal_support")
-    if goal.robot_at_rest:
-        rec.add("robot_rest", np.max(np.abs(traj.v[n])), f"knot {n}")
     pa, Ra = s.interface_frame(goal.interface, n)
     pp, Rp = s.interface_frame(goal.partner, n)
     d = Rp.T @ (pa - pp)
@@ -88,9 +86,15 @@ def check_goal(s: Scene, rec: Recorder) -> None:
     x = traj.object_pose[n, :3]
     (x0, x1), (y0, y1) = goal.region_x, goal.region_y
     rec.add("goal_region", max(x0 - x[0], x[0] - x1, y0 - x[1], x[1] - y1, 0.0), f"box at {x[:2]}")
-    if arrival(s.modes, sc) is Arrival.PLACED:
+    if goal.robot_at_rest:
+        rec.add("robot_rest", np.max(np.abs(traj.v[n])), f"knot {n}")
+    rec.touch("robot_rest")
+    if arrival(s.modes, sc) is Arrival.PLACED:  # the landing checks do not apply
         rec.add("goal_rest", np.max(np.abs(traj.object_twist[n])), f"knot {n} (placed)")
+        for check in ("goal_spin", "goal_velocity", "goal_stopping"):
+            rec.touch(check)
         return
+    rec.touch("goal_rest")
     spin = float(np.linalg.norm(traj.object_twist[n, 3:]))
     rec.add("goal_spin", max(spin - LANDING_SPIN, 0.0), f"knot {n}, |ω| = {spin:.3g} rad/s")
     vel = pose_matrix(traj.object_pose[n]) @ traj.object_twist[n, :3]  # world ṗ [m/s]
