@@ -95,7 +95,9 @@ def test_bad_sequence_is_one_line_exit_2():
 
 
 def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
-    """The warm start meets the integration rows to 1e-9; ``violations`` ranks row blocks."""
+    """The warm start meets the integration rows to 1e-9 on every interval but the last
+    (where the end-at-rest bounds clip v_N and the box twist to 0); ``violations`` ranks
+    row blocks."""
     from workers.kinematic import solve_prefix
     from workers.trajopt import build
     from workers.trajopt.diagnose import violations
@@ -104,8 +106,13 @@ def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
     prefix = Prefix.parse(";".join(LIFT), sc)
     problem = build(sc, prefix, solve_prefix(sc, prefix).configurations)
     report = violations(problem)
+    tr, b = problem.transcription, problem.bounds
+    _, g = tr.residual(b.x0, b.p)
+    g = np.array(g).ravel()
     for block in ("int_q", "int_v", "int_obj", "int_twist"):
-        assert report.get(f"dynamics:{block}", (0.0, 0))[0] < 1e-9
+        for i in range(tr.N - 1):
+            r = tr.grow("dynamics", i, block)
+            assert np.max(np.abs(g[r] - b.lbg[r])) < 1e-9, (block, i)
     worst = [v[0] for v in report.values()]
     assert worst == sorted(worst, reverse=True) and worst[0] > 0.0
 
