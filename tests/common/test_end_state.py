@@ -9,7 +9,9 @@ from common.modes import Prefix
 from common.scenario import load_scenario
 from tests.common.test_modes import LIFT
 
-FLIGHT = "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free"
+FLIGHT = (
+    "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free"
+)
 
 
 def test_box_held_in_the_last_stage_is_placed():

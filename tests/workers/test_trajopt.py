@@ -12,7 +12,6 @@ from common.modes import Prefix
 from common.scenario import load_scenario
 from common.trajectory import Trajectory
 from tests.common.test_modes import LIFT
-from workers.trajopt import solve_sequence
 
 FLIGHT = ("left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,"
           "box_bottom=free")
@@ -184,7 +183,9 @@ def test_end_state_momentum_and_palm_cones_are_physical(which, request):
     for name in ("integrated_momentum", "integrated_angular_momentum",
                  "object_integrated_momentum", "object_integrated_angular_momentum"):
         assert r.residuals[name] <= tol[name], name
-    assert tol["integrated_momentum"] == pytest.approx(0.05 * 33.34 * 9.81, rel=1e-3)
+    from common.robot import load_robot
+
+    assert tol["integrated_momentum"] == pytest.approx(0.05 * load_robot().mass * 9.81, rel=1e-6)
     assert _palm_cone_excess(traj) <= 1e-6
     if which == "lift_solution":  # placed: the box is set down at rest
         assert np.max(np.abs(traj.object_twist[-1])) <= 1e-3

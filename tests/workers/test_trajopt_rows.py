@@ -30,10 +30,15 @@ def _best_plane_margin(sc, pcs, piece, pose) -> float:
     g = piece.fn(x, ref, pcs.global_params(sc))
     box, table = piece.rows["box"], piece.rows["table"]
     nb, nt = box[1], table[1]
-    cons = ca.vertcat(g[box[0]:box[0] + nb] - t, g[table[0]:table[0] + nt],
-                      g[piece.rows["normal"][0]])
-    solver = ca.nlpsol("sep", "ipopt", {"x": ca.vertcat(plane, t), "f": -t, "g": cons},
-                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+    cons = ca.vertcat(
+        g[box[0] : box[0] + nb] - t, g[table[0] : table[0] + nt], g[piece.rows["normal"][0]]
+    )
+    solver = ca.nlpsol(
+        "sep",
+        "ipopt",
+        {"x": ca.vertcat(plane, t), "f": -t, "g": cons},
+        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"},
+    )
     c, h = table_box(sc)
     x0 = [-1.0, 0.0, 0.0, c[0] - h[0], 0.0]
     sol = solver(x0=x0, lbg=[0.0] * (nb + nt) + [-np.inf], ubg=[np.inf] * (nb + nt) + [1.0])
