@@ -126,14 +126,20 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     for j in range(1, N + 1):
         eq("momentum", j, "momentum")
     # contacts -----------------------------------------------------------------------
+    # bodies that do not move over the last interval (v_N = 0 or ν_N = 0, or fixed)
+    resting = {"floor", "table"} | ({"robot"} if scenario.goal.robot_at_rest else set()) | (
+        {"object"} if how is Arrival.PLACED else set())
     for c, (name, partner) in enumerate(pcs.combos):
         px, py = patch_limits(scenario, name, partner)
+        # over the last interval a contact between two resting bodies is kept by the
+        # integration rows already; its sticking rows would only repeat them (LICQ)
+        implied = {scenario.interface(name).body, scenario.interface(partner).body} <= resting
         for i in range(N):
             k = i // n
             st = prefix.modes[k][name]
             if st.partner != partner:
                 continue
-            if st.type == "stick":  # relative pose kept; row 6: cos θ ≥ 0.5 (no flip)
+            if st.type == "stick" and not (implied and i == N - 1):  # row 6: cos θ ≥ 0.5
                 rng("contacts", i, f"stick:{c}", [0.0] * 6 + [0.5], [0.0] * 6 + [INF])
             rng("contacts", i, f"wrench:{c}", 0.0, INF)
             if i == k * n and _new_contact(prefix, k, name):
@@ -145,7 +151,9 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     chunks = [f.piece.name for f in tr.fns if f.piece.name.startswith("collision")]
     sigs = [np.array([g[2] for g in pcs.chunk_groups(ch, len(chunks))])
             for ch in range(len(chunks))]
-    for j in range(1, N + 1):
+    still = {"robot", "object"} <= resting  # knot N repeats knot N − 1 (fewer exemptions)
+    planes = set(range(N + 1))  # knots whose separating plane no row uses: held fixed
+    for j in range(1, N if still else N + 1):
         cur = prefix.modes[j // n if j < N else K]
         prev = prefix.modes[(j - 1) // n]
         on = [cidx[t] for t in touching(prev, cur) if t in cidx]
@@ -162,7 +170,8 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
         if not (on_table or set_down):
             rng("separation", j, "box", COLLISION_MARGIN, INF)
             rng("separation", j, "table", 0.0, INF)
-        rng("separation", j, "normal", -INF, 1.0)
+            rng("separation", j, "normal", -INF, 1.0)
+            planes.remove(j)
     # terminal -------------------------------------------------------------------------
     g = scenario.goal
     rng("terminal", N, "goal", [g.region_x[0], g.region_y[0]], [g.region_x[1], g.region_y[1]])
@@ -183,8 +192,9 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     U[:, pcs.us("a")], U[:, pcs.us("acc")] = ws.a, ws.acc
     for k in range(len(scenario.active)):
         U[:, pcs.us("w", k)] = ws.wrenches[:, k] / WRENCH_SCALE
-    c = tr.xcol(0, "plane")
-    lbx[c] = ubx[c] = X[0, pcs.xs("plane")]
+    for j in planes:
+        c = tr.xcol(j, "plane")
+        lbx[c] = ubx[c] = X[j, pcs.xs("plane")]
     x0 = np.concatenate([X.ravel(), U.ravel(), ws.durations])
     x0 = np.clip(x0, lbx, ubx)
     return Bounds(lbx, ubx, lbg, ubg, p, x0)
