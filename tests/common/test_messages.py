@@ -1,16 +1,20 @@
-"""Wire messages: msgpack round trips (hypothesis) and clear DecodeErrors."""
+"""Wire messages: msgpack round trips, and nothing but DecodeError for anything else."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import msgpack
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from common.errors import DecodeError
 from common.messages import (
+    MESSAGE_TYPES,
+    VERSION,
     Job,
     JobFailed,
     KinResult,
@@ -24,6 +28,8 @@ from common.messages import (
 )
 
 text = st.text(max_size=30)
+names = st.from_regex(r"\A[A-Za-z0-9_.-]{1,40}\Z")
+tokens = st.text(alphabet="0123456789abcdef", max_size=32)
 ints = st.integers(min_value=-(2**62), max_value=2**62)
 floats = st.floats(allow_nan=True, allow_infinity=True)
 vec = hnp.arrays(np.float64, st.integers(0, 6), elements=st.floats(-1e6, 1e6))
@@ -41,9 +47,16 @@ arrays = st.dictionaries(
     max_size=4,
 )
 
-messages = st.one_of(
-    st.builds(Ready, worker=text, kind=st.sampled_from(["kin", "to", "any"])),
-    st.builds(
+BY_TYPE = dict(
+    ready=st.builds(
+        Ready,
+        worker=names,
+        kind=st.sampled_from(["kin", "to", "any"]),
+        host=text,
+        pid=ints,
+        bad_messages=ints,
+    ),
+    job=st.builds(
         Job,
         job_id=ints,
         run_id=ints,
@@ -53,12 +66,13 @@ messages = st.one_of(
         scenario_text=text,
         prefix=text,
         configurations=st.none() | configs,
+        token=tokens,
     ),
-    st.builds(
+    kin_result=st.builds(
         KinResult,
         job_id=ints,
         attempt=ints,
-        worker=text,
+        worker=names,
         feasible=st.booleans(),
         j_kin=floats,
         configurations=configs,
@@ -67,12 +81,13 @@ messages = st.one_of(
         status=text,
         max_violation=floats,
         reason=st.none() | text,
+        token=tokens,
     ),
-    st.builds(
+    to_result=st.builds(
         ToResult,
         job_id=ints,
         attempt=ints,
-        worker=text,
+        worker=names,
         converged=st.booleans(),
         valid=st.booleans(),
         j_res=floats,
@@ -83,9 +98,59 @@ messages = st.one_of(
         iterations=ints,
         status=text,
         residuals=st.dictionaries(text, floats, max_size=3),
+        token=tokens,
     ),
-    st.builds(JobFailed, job_id=ints, attempt=ints, worker=text, error=text, elapsed_s=floats),
+    job_failed=st.builds(
+        JobFailed,
+        job_id=ints,
+        attempt=ints,
+        worker=names,
+        error=text,
+        elapsed_s=floats,
+        token=tokens,
+    ),
 )
+messages = st.one_of(*BY_TYPE.values())
+
+# any value msgpack can carry: map keys of every type, ints across the 64-bit edges
+scalars = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(2**63), max_value=2**64 - 1),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=20),
+    st.binary(max_size=20),
+)
+values = st.recursive(
+    scalars,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=5),
+        st.dictionaries(scalars.filter(lambda k: not isinstance(k, float)), inner, max_size=5),
+    ),
+    max_leaves=25,
+)
+array_like = st.fixed_dictionaries(
+    {
+        "__nd__": st.sampled_from([1, 1, True, 2]),
+        "dtype": st.one_of(st.sampled_from(["<U0", "|S0", "<f8", "|O", "<i3", "<V8"]), values),
+        "shape": st.one_of(st.lists(st.integers(-2, 2**63 - 1), max_size=70), values),
+        "data": st.one_of(st.binary(max_size=24), values),
+    }
+)
+wire_values = st.one_of(values, array_like, st.lists(st.tuples(array_like, array_like)))
+
+
+def _body(msg) -> dict:
+    return msgpack.unpackb(msg.encode(), raw=False)
+
+
+def _decodes_or_refuses(data: bytes, cls=None) -> None:
+    """decode() either returns a message (of ``cls`` if given) or raises DecodeError."""
+    try:
+        out = decode(data)
+    except DecodeError:
+        return
+    assert cls is None or isinstance(out, cls)
 
 
 @settings(max_examples=200, deadline=None)
@@ -108,24 +173,95 @@ def test_blob_round_trip(c, a):
     assert all(b[k].dtype == a[k].dtype and b[k].tobytes() == a[k].tobytes() for k in a)
 
 
-@settings(max_examples=100, deadline=None)
-@given(st.binary(max_size=64))
-def test_garbage_raises_decode_error(data):
-    """Random bytes never decode to anything but a DecodeError (or, rarely, a message)."""
-    try:
-        decode(data)
-    except DecodeError:
-        pass
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=200))
+def test_arbitrary_bytes_raise_only_decode_error(data):
+    """Random bytes never raise anything but DecodeError."""
+    _decodes_or_refuses(data)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(values)
+def test_arbitrary_msgpack_values_raise_only_decode_error(value):
+    """Any msgpack value (maps with keys of mixed types included) is refused cleanly."""
+    _decodes_or_refuses(msgpack.packb(value, use_bin_type=True))
+
+
+@pytest.mark.parametrize("cls", MESSAGE_TYPES, ids=lambda c: c.TYPE)
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_every_field_of_every_type_fuzzed(cls, data):
+    """A valid message with one field replaced, dropped or an extra key: DecodeError or that type."""
+    msg = data.draw(BY_TYPE[cls.TYPE])
+    body = _body(msg)
+    field = data.draw(st.sampled_from([f.name for f in dataclasses.fields(cls)] + ["v", "type"]))
+    action = data.draw(st.sampled_from(["replace", "drop", "extra"]))
+    if action == "replace":
+        body[field] = data.draw(wire_values)
+    elif action == "drop":
+        del body[field]
+    else:
+        body[data.draw(scalars.filter(lambda k: not isinstance(k, float)))] = data.draw(values)
+    _decodes_or_refuses(msgpack.packb(body, use_bin_type=True), cls)
+
+
+_KIN = KinResult(
+    job_id=1,
+    attempt=1,
+    worker="w",
+    feasible=True,
+    j_kin=0.1,
+    configurations=((np.zeros(3), np.zeros(7)),),
+    solve_time_s=0.0,
+    iterations=1,
+    status="ok",
+    max_violation=0.0,
+    token="t",
+)
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        ({"dtype": "<U0", "shape": [0, 2**62], "data": b""}, "not allowed"),
+        ({"shape": [1] * 70}, "at most"),
+        ({"shape": [float("inf")]}, "not a list of sizes"),
+        ({"shape": [2**31, 2**31]}, "does not fit"),
+        ({"dtype": "|O"}, "not allowed"),
+        ({"dtype": "<i3"}, "not allowed"),
+        ({"data": b"\x00" * 5}, "does not fit"),
+        ({"data": "text"}, "must be bytes"),
+    ],
+)
+def test_hostile_arrays_are_refused(change, needle):
+    """The array headers that used to kill a process (<U0, 2**62, 70 dims, inf) are refused."""
+    body = _body(_KIN)
+    body["configurations"][0][0].update(change)
+    with pytest.raises(DecodeError, match=needle):
+        decode(msgpack.packb(body, use_bin_type=True))
+
+
+@pytest.mark.parametrize("worker", ["", "a/b", "*", "w" * 129, "x y", 7])
+def test_wire_names_are_validated(worker):
+    """A worker id that could not be one chunk of a key expression is refused at decode."""
+    body = {"v": VERSION, "type": "ready", "worker": worker, "kind": "kin"}
+    body.update(host="h", pid=1, bad_messages=0)
+    with pytest.raises(DecodeError, match="ready.worker"):
+        decode(msgpack.packb(body))
 
 
 @pytest.mark.parametrize(
     ("body", "needle"),
     [
-        ({"v": 1, "type": "nope"}, "unknown message type"),
+        ({"v": VERSION, "type": "nope"}, "unknown message type"),
         ({"v": 99, "type": "ready", "worker": "w", "kind": "kin"}, "unsupported message version"),
-        ({"v": 1, "type": "ready", "worker": 3, "kind": "kin"}, "ready.worker"),
-        ({"v": 1, "type": "ready", "worker": "w"}, "missing fields"),
-        ({"v": 1, "type": "ready", "worker": "w", "kind": "gpu"}, "ready.kind"),
+        (
+            {"v": VERSION, "type": "ready", "worker": 3, "kind": "kin", "host": "", "pid": 1}
+            | {"bad_messages": 0},
+            "ready.worker",
+        ),
+        ({"v": VERSION, "type": "ready", "worker": "w"}, "missing fields"),
+        ({"v": VERSION, "type": "ready", 1: 2, "worker": "w"}, "must be a string"),
         ([1, 2, 3], "expected a msgpack map"),
     ],
 )
@@ -135,26 +271,15 @@ def test_decode_error_names_the_problem(body, needle):
         decode(msgpack.packb(body))
 
 
-def test_bad_arrays_are_refused():
-    """Object dtypes and truncated array data are refused on decode."""
-    good = KinResult(
-        job_id=1,
-        attempt=1,
-        worker="w",
-        feasible=True,
-        j_kin=0.1,
-        configurations=((np.zeros(3), np.zeros(7)),),
-        solve_time_s=0.0,
-        iterations=1,
-        status="ok",
-        max_violation=0.0,
-    ).encode()
-    body = msgpack.unpackb(good)
-    body["configurations"][0][0]["data"] = b"\x00" * 5
-    with pytest.raises(DecodeError, match="does not fit"):
+def test_ints_beyond_64_bits_are_refused():
+    """A job id outside the signed 64-bit range (SQLite's INTEGER) is refused at decode."""
+    body = _body(_KIN)
+    body["job_id"] = 2**64 - 1
+    with pytest.raises(DecodeError, match="64-bit"):
         decode(msgpack.packb(body))
-    body["configurations"][0][0]["dtype"] = "|O"
-    with pytest.raises(DecodeError, match="not allowed"):
-        decode(msgpack.packb(body))
+
+
+def test_encoding_refuses_object_arrays():
+    """Object arrays cannot be encoded (no pickle on the wire or in the store)."""
     with pytest.raises(TypeError):
         encode_arrays({"x": np.array([object()])})
