@@ -12,6 +12,8 @@ Everything lives under ``locoman/<cluster>/``:
 The coordinator opens a *router* session listening on one endpoint (default
 ``tcp/127.0.0.1:7447``); workers open *client* sessions connecting to it. Multicast
 scouting and gossip are off in both, so nothing leaves the configured endpoints.
+``--zenoh-config FILE`` (Zenoh's own JSON5 format: TLS, user/password, access control)
+supplies everything else; see ``common.zenoh_config``.
 """
 
 from __future__ import annotations
@@ -21,15 +23,15 @@ import re
 import socket
 
 from common.errors import TransportError
+from common.wire import NAME
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 DEFAULT_CLUSTER = "default"
 WORKER_KINDS = ("kin", "to", "any")
-_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
 def _check_name(what: str, name: str) -> str:
-    if not isinstance(name, str) or not _NAME.match(name):
+    if not isinstance(name, str) or not NAME.match(name):
         raise TransportError(f"invalid {what} {name!r}: use letters, digits, '_', '-', '.'")
     return name
 
@@ -68,7 +70,7 @@ class Keys:
         if not key.startswith(prefix):
             return None
         parts = key[len(prefix) :].split("/")
-        if len(parts) != 2 or parts[0] not in WORKER_KINDS:
+        if len(parts) != 2 or parts[0] not in WORKER_KINDS or not NAME.match(parts[1]):
             return None
         return parts[0], parts[1]
 
@@ -101,26 +103,35 @@ def config_json(
     return json.dumps(config)
 
 
-def open_session(mode: str, listen: list[str] | None = None, connect: list[str] | None = None):
+def open_session(
+    mode: str,
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    zenoh_config: str | None = None,
+):
     """Open a Zenoh session; any failure becomes a one-line ``TransportError``."""
     import zenoh
 
+    from common.zenoh_config import load_config
+
+    config = load_config(mode, listen or [], connect or [], zenoh_config)
     try:
-        return zenoh.open(zenoh.Config.from_json5(config_json(mode, listen, connect)))
+        return zenoh.open(config)
     except Exception as exc:  # zenoh raises ZError with a multi-line message
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        first = re.sub(r"\s+at /\S+\.rs:\d+\.?$", "", first)
         where = ", ".join((listen or []) + (connect or []))
         raise TransportError(f"cannot open Zenoh {mode} session on {where}: {first}") from None
 
 
-def open_router(listen: str = DEFAULT_ENDPOINT):
+def open_router(listen: str = DEFAULT_ENDPOINT, zenoh_config: str | None = None):
     """The coordinator's router session, listening on ``listen`` only."""
-    return open_session("router", listen=[listen])
+    return open_session("router", listen=[listen], zenoh_config=zenoh_config)
 
 
-def open_client(connect: str = DEFAULT_ENDPOINT):
+def open_client(connect: str = DEFAULT_ENDPOINT, zenoh_config: str | None = None):
     """A worker's client session, connected to the coordinator's router."""
-    return open_session("client", connect=[connect])
+    return open_session("client", connect=[connect], zenoh_config=zenoh_config)
 
 
 def free_local_endpoint() -> str:
