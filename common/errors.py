@@ -35,3 +35,15 @@ class StoreError(LocomanError):
 
 class TrajectoryError(LocomanError):
     """A trajectory file is unreadable or does not follow the .npz contract."""
+
+
+class LeaseError(StoreError):
+    """Another coordinator holds the database's lease, or this one lost it."""
+
+
+class ConnectError(TransportError):
+    """A worker gave up connecting to its coordinator after its retries."""
+
+
+class ParameterError(LocomanError):
+    """A run or coordinator parameter is out of its range (the message gives the range)."""

@@ -170,6 +170,8 @@ class Scenario:
 def scenario_names() -> list[str]:
     """Names of the scenario files shipped in ``scenarios/`` (or ``$LOCOMAN_SCENARIOS``)."""
     folder = Path(os.environ.get("LOCOMAN_SCENARIOS", SCENARIO_DIR))
+    if not folder.is_dir():
+        raise ScenarioError(f"LOCOMAN_SCENARIOS={folder}: no such directory")
     return sorted(p.stem for p in folder.glob("*.toml"))
 
 

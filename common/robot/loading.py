@@ -4,7 +4,6 @@ contact frames, a standing reference posture and optional locked joints."""
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,10 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from common.errors import ModelError
-
-URDF_RELPATH = (
-    "cmeel.prefix/share/example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"
-)
+from common.robot.urdf import URDF_RELPATH, urdf_path  # noqa: F401 - re-exported
 
 #: Sole plane below ``*_ankle_roll_link``'s origin [m] (mesh: z_min = −0.0354; the
 #: URDF's four 5 mm contact spheres sit at z = −0.03, bottoms at −0.035).
@@ -50,18 +46,6 @@ CONTACT_PATCHES: dict[str, tuple[float, float]] = {
     "left_palm": (0.5 * (PALM_X[1] - PALM_X[0]), PALM_HALF_Z),
     "right_palm": (0.5 * (PALM_X[1] - PALM_X[0]), PALM_HALF_Z),
 }
-
-
-def urdf_path() -> Path:
-    """Path of ``g1_29dof_rev_1_0.urdf`` inside the installed example-robot-data wheel."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError as exc:
-        raise ModelError("the example-robot-data package is not installed") from exc
-    path = Path(dist.locate_file(URDF_RELPATH))
-    if not path.is_file():
-        raise ModelError(f"G1 URDF not found at {path}")
-    return path
 
 
 def package_dir() -> Path:
