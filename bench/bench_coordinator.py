@@ -25,7 +25,8 @@ from coordinator import store
 from coordinator.mcts import Search
 from coordinator.service import Coordinator, submit_run
 from workers import handlers
-from workers.service import Pool, WorkerConfig
+from workers.pool import Pool
+from workers.service import WorkerConfig
 
 OUT = Path(__file__).parent / "results" / "coordinator.json"
 

@@ -1,5 +1,5 @@
 """``python -m coordinator`` runs the ``locoman`` app (same as the console script)."""
 
-from coordinator.cli import app
+from coordinator.cli import main
 
-app()
+main()

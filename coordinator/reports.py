@@ -1,7 +1,8 @@
-"""Read-side reports over the search tree: run progress, solution lists, read-only SQL.
+"""Read-side reports over the search tree: run progress, solution lists, read-only SQL,
+the coordinator holding the database and its workers.
 
-What ``locoman status``, ``locoman solutions`` and ``locoman query`` print; the
-repository functions that write live in ``coordinator.store``.
+What ``locoman status``, ``locoman solutions``, ``locoman workers`` and ``locoman query``
+print; the repository functions that write live in ``coordinator.store``.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from sqlalchemy import Connection, case, func, select
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from common.errors import StoreError
-from coordinator.store import get_run, jobs, make_engine, nodes, solutions
+from coordinator import lease as leases
+from coordinator.store import get_run, jobs, make_engine, nodes, solutions, workers
 
 
 def progress(conn: Connection, run_id: int) -> dict:
@@ -123,6 +125,43 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             }
         )
     out.sort(key=lambda s: (not s["converged"], s["cost"], s["id"]))
+    return out
+
+
+def coordinator_status(conn: Connection) -> dict | None:
+    """The lease row as ``status`` shows it: who, where, live or not, and its counters."""
+    row = leases.read(conn)
+    if row is None:
+        return None
+    now = time.time()
+    return {
+        "holder": row["holder"],
+        "host": row["host"],
+        "pid": row["pid"],
+        "purpose": row["purpose"],
+        "listen": row["listen"],
+        "cluster": row["cluster"],
+        "live": leases.is_live(row, now),
+        "started_at": row["started_at"],
+        "heartbeat_age_s": now - row["heartbeat_at"],
+        "released_at": row["released_at"],
+        "stale_after_s": row["stale_after_s"],
+        "counters": json.loads(row["counters"] or "{}"),
+    }
+
+
+def worker_list(conn: Connection, include_gone: bool = False) -> list[dict]:
+    """Workers known to the coordinator holding the database; live ones only, unless
+    ``include_gone``. With no live coordinator no worker is reported live."""
+    live = leases.is_live(leases.read(conn))
+    stmt = select(workers).order_by(workers.c.joined_at, workers.c.id)
+    out = []
+    for row in conn.execute(stmt).mappings():
+        w = dict(row)
+        if not live and w["status"] == "live":
+            w["status"] = "unknown"  # its coordinator is gone: nobody watches its token
+        if include_gone or w["status"] == "live":
+            out.append(w)
     return out
 
 

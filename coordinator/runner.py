@@ -1,9 +1,12 @@
 """``locoman run``: the embedded default — a local coordinator plus W spawned workers.
 
-The coordinator runs in this process, listening on a free loopback port (cluster name
-unique to this process), the workers are ``spawn``-ed processes of kind ``any``. The
-run is submitted, stepped until it finishes, summarised, and everything is stopped
-(also on Ctrl-C: the run stays ``running`` in the database and a later
+Everything is checked before the database is opened (scenario, parameters, solver),
+so a bad ``run`` changes nothing. The coordinator runs in this process with the
+database's lease (``owned_only``: it advances only the run it submits, never another
+run of the same database), listening on a free loopback port (cluster name unique to
+this process); the workers are ``spawn``-ed processes of kind ``any``, respawned if one
+dies. The run is submitted, stepped until it finishes, summarised, and everything is
+stopped (also on Ctrl-C: the run stays ``running`` in the database and a later
 ``locoman coordinator`` on the same database resumes it).
 """
 
@@ -16,9 +19,10 @@ from pathlib import Path
 
 from common.errors import LocomanError
 from common.transport import free_local_endpoint
-from coordinator import reports
+from coordinator import params, reports
 from coordinator.service import Coordinator, submit_run
-from workers.service import Pool, WorkerConfig
+from workers.pool import Pool
+from workers.service import WorkerConfig
 
 PROGRESS_PERIOD_S = 0.5
 
@@ -35,18 +39,19 @@ def run_embedded(
     timeout_s: float | None = None,
 ) -> dict:
     """Run one search end to end; returns the summary (progress + solutions)."""
+    run = params.run_params(scenario, iterations, depth, seed)
     endpoint = free_local_endpoint()
     cluster = f"run-{os.getpid()}"
     pool = Pool(
         WorkerConfig(connect=endpoint, cluster=cluster, kind="any", solver=solver), count=workers
     )
-    coordinator = Coordinator(db, endpoint, cluster)
+    coordinator = Coordinator(db, endpoint, cluster, owned_only=True, purpose="locoman run")
     coordinator.open()
     try:
-        run_id = submit_run(
-            coordinator.engine, scenario, iterations=iterations, depth=depth, seed=seed
-        )
-        coordinator.pickup()
+        run_id = submit_run(coordinator.engine, run)
+        if not coordinator.adopt(run_id):
+            with coordinator.engine.begin() as conn:
+                raise LocomanError(reports.progress(conn, run_id)["reason"])
         pool.start()
         started = time.monotonic()
         last = 0.0
@@ -56,7 +61,7 @@ def run_embedded(
             if on_progress is not None and now - last >= PROGRESS_PERIOD_S:
                 last = now
                 on_progress(status(coordinator, run_id))
-            if pool.alive() == 0:
+            if pool.check() == 0:
                 raise LocomanError("every worker process exited; see their messages above")
             if timeout_s is not None and now - started > timeout_s:
                 raise LocomanError(f"run {run_id} did not finish within {timeout_s} s")

@@ -1,21 +1,26 @@
 """The job queue over Zenoh: pull credits, per-worker keys, leases, retries, liveliness.
 
-Zenoh has no competing consumers (DESIGN.md), so the coordinator chooses the worker:
+Zenoh has no competing consumers, so the coordinator chooses the worker:
 
-1. A worker declares its liveliness token ``locoman/<c>/workers/<kind>/<id>`` and sends
-   ``Ready`` (one pull credit) on ``locoman/<c>/ready`` when idle (again every second
-   while idle, so a lost credit or a restarted coordinator costs nothing).
+1. A worker declares its liveliness token ``locoman/<c>/workers/<kind>/<id>`` (it
+   joins, ``coordinator.registry``) and sends ``Ready`` (one pull credit) on
+   ``locoman/<c>/ready`` when idle (again every second while idle). A credit counts
+   only from a worker whose token is live.
 2. For an idle worker the scheduler leases a job in the DB (``queued -> leased``,
-   ``attempts + 1``, ``lease_until``), commits, then publishes the ``Job`` on that
-   worker's own key ``locoman/<c>/jobs/<id>``. TO jobs go first (to/any workers), then
-   requeued kin jobs, then a new selection by the run's ``Search`` (round robin).
-3. The result on ``locoman/<c>/results`` is recorded once: ``finish_job`` moves the job
-   out of queued/leased exactly once, a duplicate or late result changes nothing.
+   ``attempts + 1``, ``lease_until``), commits, then publishes the ``Job`` with a fresh
+   128-bit lease token on that worker's own key ``locoman/<c>/jobs/<id>``. TO jobs go
+   first (to/any workers), then requeued kin jobs, then a new selection by the run's
+   ``Search`` (round robin).
+3. A result on ``locoman/<c>/results`` is applied only if job id, attempt, worker and
+   token match the open lease (``coordinator.results``); anything else is counted and
+   logged, never applied. ``finish_job`` moves a job out of queued/leased exactly once.
 4. A lease that expires or a liveliness DELETE puts the job back to ``queued``; a
-   ``JobFailed`` does the same; after ``max_attempts`` attempts the job is ``failed``
-   with its reason and the run goes on (a failed expansion, or the TO penalty).
+   ``JobFailed`` from the leaseholder does the same; after ``max_attempts`` attempts the
+   job is ``failed`` with its reason and the run goes on.
 
-Zenoh callbacks only push raw bytes onto a queue; all work happens in ``poll``.
+Zenoh callbacks only push raw bytes onto a queue; all work happens in ``poll``. Every
+write goes through ``begin`` (the coordinator's lease fence). No message can stop the
+loop: a bad one is counted (``stats``) and logged at most once per 10 s per kind.
 """
 
 from __future__ import annotations
@@ -25,32 +30,25 @@ import queue
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass
+from contextlib import AbstractContextManager
 from typing import Any
 
-from sqlalchemy import Engine
+from sqlalchemy import Connection, Engine
 
-from common.errors import DecodeError
+from common.errors import DecodeError, LeaseError, StoreError
 from common.messages import Job, JobFailed, KinResult, Ready, ToResult, decode
+from common.ratelog import RateLimitedLog
 from common.transport import Keys
-from coordinator import store
+from coordinator import results, store
 from coordinator.mcts import Search
+from coordinator.registry import Registry, WorkerState
 
 log = logging.getLogger("locoman.scheduler")
 
 DEFAULT_LEASE_S = {"kin": 120.0, "to": 1800.0}
 DEFAULT_MAX_ATTEMPTS = 3
 CAN_DO = {"kin": ("kin",), "to": ("to",), "any": ("to", "kin")}
-
-
-@dataclass
-class WorkerState:
-    """What the coordinator believes about one worker."""
-
-    id: str
-    kind: str
-    idle: bool = False
-    job_id: int | None = None
+_EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, JobFailed)}
 
 
 class Scheduler:
@@ -65,30 +63,39 @@ class Scheduler:
         lease_s: dict[str, float] | None = None,
         max_attempts: int = DEFAULT_MAX_ATTEMPTS,
         clock: Callable[[], float] = time.time,
+        begin: Callable[[], AbstractContextManager[Connection]] | None = None,
     ) -> None:
         self.engine, self.session, self.keys = engine, session, keys
+        self.begin = begin or engine.begin
         self.lease_s = {**DEFAULT_LEASE_S, **(lease_s or {})}
         self.max_attempts = max_attempts
         self.clock = clock
         self.events: queue.SimpleQueue = queue.SimpleQueue()
-        self.workers: dict[str, WorkerState] = {}
+        self.registry = Registry()
         self.searches: dict[int, Search] = {}
-        self.jobs: dict[int, dict] = {}  # active (queued/leased) job rows
+        self.jobs: dict[int, dict] = {}  # active (queued/leased) job rows (+ "token")
         self.stats: Counter = Counter()
         self.finished: list[int] = []
+        self.warn = RateLimitedLog(log)
         self._subs: list[Any] = []
         self._rr = 0
+
+    @property
+    def workers(self) -> dict[str, WorkerState]:
+        return self.registry.workers
 
     # ------------------------------------------------------------ zenoh side
     def start(self) -> None:
         """Declare the subscribers; callbacks only enqueue."""
         put = self.events.put
+        with self.begin() as conn:
+            self.registry.reset(conn)
         self._subs = [
             self.session.declare_subscriber(
-                self.keys.ready, lambda s: put(("msg", s.payload.to_bytes()))
+                self.keys.ready, lambda s: put(("ready", s.payload.to_bytes()))
             ),
             self.session.declare_subscriber(
-                self.keys.results, lambda s: put(("msg", s.payload.to_bytes()))
+                self.keys.results, lambda s: put(("results", s.payload.to_bytes()))
             ),
             self.session.liveliness().declare_subscriber(
                 self.keys.workers,
@@ -108,10 +115,11 @@ class Scheduler:
     # ------------------------------------------------------------ runs
     def add_run(self, run_id: int) -> Search:
         """Start (or resume) a run: its tree and its active jobs come from the store."""
-        with self.engine.begin() as conn:
+        with self.begin() as conn:
             search = Search.load(conn, run_id)
-            for job in store.active_jobs(conn, run_id):
-                self.jobs[job["id"]] = job
+            active = store.active_jobs(conn, run_id)
+        for job in active:
+            self.jobs[job["id"]] = job
         self.searches[run_id] = search
         return search
 
@@ -123,7 +131,7 @@ class Scheduler:
         try:
             item = self.events.get(timeout=timeout) if timeout > 0 else self.events.get_nowait()
             while True:
-                self._handle(item)
+                self._guarded(item)
                 handled += 1
                 item = self.events.get_nowait()
         except queue.Empty:
@@ -133,115 +141,119 @@ class Scheduler:
         self._close_finished()
         return handled
 
+    def _guarded(self, item: tuple) -> None:
+        """One event; a bug triggered by a message is counted and logged, not fatal."""
+        try:
+            self._handle(item)
+        except (LeaseError, StoreError):
+            raise
+        except Exception as exc:
+            if type(exc).__module__.startswith("sqlalchemy"):
+                raise
+            self.stats["internal_errors"] += 1
+            log.exception("error while handling a %s event: %s", item[0], exc)
+
     def _handle(self, item: tuple) -> None:
         if item[0] == "live":
             self._on_liveliness(item[1].endswith("DELETE"), item[2])
             return
+        key = item[0]
         try:
             msg = decode(item[1])
+            if not isinstance(msg, _EXPECTED[key]):
+                raise DecodeError(f"a {msg.TYPE} message does not belong on the {key} key")
         except DecodeError as exc:
             self.stats["bad_messages"] += 1
-            log.warning("dropped a bad wire message: %s", exc)
+            self.stats[f"bad_messages_{key}"] += 1
+            self.warn.warn("bad messages", "dropped a bad message on %s: %s", key, exc)
             return
         if isinstance(msg, Ready):
             self._on_ready(msg)
-        elif isinstance(msg, KinResult | ToResult | JobFailed):
-            self._on_result(msg)
         else:
-            self.stats["bad_messages"] += 1
-            log.warning("dropped a %s message on a coordinator key", msg.TYPE)
+            self._on_result(msg)
 
     # ------------------------------------------------------------ workers
     def _on_liveliness(self, deleted: bool, key: str) -> None:
         parsed = self.keys.parse_worker_token(key)
         if parsed is None:
+            self.stats["bad_liveliness"] += 1
+            self.warn.warn("bad liveliness", "ignored a liveliness token on %s", key[:200])
             return
         kind, worker_id = parsed
-        if not deleted:
-            self.workers.setdefault(worker_id, WorkerState(worker_id, kind))
-            return
-        worker = self.workers.pop(worker_id, None)
-        self.stats["workers_lost"] += 1
-        if worker is not None and worker.job_id in self.jobs:
-            with self.engine.begin() as conn:
-                self._attempt_failed(
-                    conn,
-                    self.jobs[worker.job_id],
-                    f"worker {worker_id} disappeared (liveliness lost)",
-                )
+        with self.begin() as conn:
+            if not deleted:
+                if self.registry.join(conn, kind, worker_id) is not None:
+                    self.stats["workers_joined"] += 1
+                return
+            worker = self.registry.leave(conn, worker_id)
+            if worker is None:
+                return
+            self.stats["workers_lost"] += 1
+            job = self.jobs.get(worker.job_id) if worker.job_id is not None else None
+            if job is not None and job["status"] == "leased" and job["worker"] == worker_id:
+                self._attempt_failed(conn, job, f"worker {worker_id} disappeared (liveliness lost)")
 
     def _on_ready(self, msg: Ready) -> None:
-        worker = self.workers.setdefault(msg.worker, WorkerState(msg.worker, msg.kind))
+        worker = self.registry.ready(self.begin, msg)
+        if worker is None:
+            self.stats["ready_not_live"] += 1
+            self.warn.warn(
+                "ready without liveliness",
+                "ignored a ready from %s: it holds no live liveliness token",
+                msg.worker,
+            )
+            return
         if worker.job_id is None:  # a credit from a busy worker is stale: the lease decides
             worker.idle = True
 
     # ------------------------------------------------------------ results
     def _on_result(self, msg: KinResult | ToResult | JobFailed) -> None:
-        worker = self.workers.get(msg.worker)
-        if worker is not None and worker.job_id == msg.job_id:
-            worker.job_id, worker.idle = None, True
         job = self.jobs.get(msg.job_id)
-        if job is None:
-            self.stats["ignored_results"] += 1
+        reason = results.mismatch(job, msg)
+        if reason is not None:
+            self.stats["rejected_results"] += 1
+            self.stats[f"rejected_{reason}"] += 1
+            self.warn.warn(
+                f"rejected results ({reason})",
+                "rejected a %s for job %s from %s: %s",
+                msg.TYPE,
+                msg.job_id,
+                msg.worker,
+                reason.replace("_", " "),
+            )
             return
         search = self.searches[job["run_id"]]
-        with self.engine.begin() as conn:
+        with self.begin() as conn:
             if isinstance(msg, JobFailed):
+                self.registry.finished(conn, msg.worker, failed=True)
                 self._attempt_failed(conn, job, msg.error)
                 return
             expected = KinResult if job["kind"] == "kin" else ToResult
             if not isinstance(msg, expected):
+                self.registry.finished(conn, msg.worker, failed=True)
                 self._attempt_failed(conn, job, f"worker sent {msg.TYPE} for a {job['kind']} job")
                 return
-            if not store.finish_job(conn, job["id"], "done", solve_time_s=msg.solve_time_s):
-                self.stats["ignored_results"] += 1
+            if not results.record(conn, search, job, msg):
+                self.stats["rejected_results"] += 1
+                self.stats["rejected_not_leased"] += 1
                 return
-            if isinstance(msg, KinResult):
-                stats = dict(
-                    kin_solve_time_s=msg.solve_time_s,
-                    kin_iterations=msg.iterations,
-                    kin_status=msg.status,
-                    max_violation=msg.max_violation,
-                    reason=msg.reason,
-                )
-                search.record_kin(conn, job, msg.feasible, msg.j_kin, msg.configurations, stats)
-                self._adopt_new_jobs(conn, search)
-            else:
-                j_to = search.record_to(conn, job, msg.converged, msg.j_res, msg.j_jerk)
-                store.insert_solution(
-                    conn,
-                    run_id=job["run_id"],
-                    node_id=job["node_id"],
-                    job_id=job["id"],
-                    converged=msg.converged,
-                    valid=msg.valid,
-                    j_res=msg.j_res,
-                    j_jerk=msg.j_jerk,
-                    j_to=j_to,
-                    durations=list(msg.durations),
-                    solve_time_s=msg.solve_time_s,
-                    iterations=msg.iterations,
-                    status=msg.status,
-                    residuals=msg.residuals,
-                    trajectory=_trajectory_blob(msg.trajectory),
-                )
+            self.registry.finished(conn, msg.worker, failed=False)
+            self._adopt_new_jobs(conn, search)
         self.jobs.pop(job["id"], None)
         self.stats[f"{job['kind']}_done"] += 1
 
-    def _adopt_new_jobs(self, conn: Any, search: Search) -> None:
+    def _adopt_new_jobs(self, conn: Connection, search: Search) -> None:
         for job_id in search.new_jobs:
             row = conn.execute(store.jobs.select().where(store.jobs.c.id == job_id))
             self.jobs[job_id] = dict(row.mappings().one())
         search.new_jobs.clear()
 
-    def _attempt_failed(self, conn: Any, job: dict, error: str) -> None:
+    def _attempt_failed(self, conn: Connection, job: dict, error: str) -> None:
         """Requeue, or fail for good after ``max_attempts`` (the run goes on)."""
-        for worker in self.workers.values():
-            if worker.job_id == job["id"]:
-                worker.job_id = None
+        self.registry.released(conn, job["id"])
         if job["attempts"] < self.max_attempts:
             store.requeue_job(conn, job["id"], error)
-            job.update(status="queued", worker=None, lease_until=None, error=error)
+            job.update(status="queued", worker=None, lease_until=None, error=error, token=None)
             self.stats["requeued"] += 1
             return
         reason = f"failed after {job['attempts']} attempts: {error}"
@@ -265,17 +277,17 @@ class Scheduler:
             if j["status"] == "leased" and j["lease_until"] is not None and j["lease_until"] < now
         ]
         for job in expired:
-            worker = self.workers.get(job["worker"])
+            worker = self.registry.get(job["worker"])
             if worker is not None:
                 worker.idle = False  # presumed stuck until it sends a credit again
-            with self.engine.begin() as conn:
+            with self.begin() as conn:
                 self._attempt_failed(conn, job, f"lease expired on worker {job['worker']}")
             self.stats["leases_expired"] += 1
 
     # ------------------------------------------------------------ dispatch
     def dispatch(self) -> None:
         """Give every idle worker one job (TO first, then requeued kin, then a selection)."""
-        for worker in sorted((w for w in self.workers.values() if w.idle), key=lambda w: w.id):
+        for worker in sorted((w for w in self.registry.values() if w.idle), key=lambda w: w.id):
             job = self._next_job(worker)
             if job is None:
                 continue
@@ -295,7 +307,7 @@ class Scheduler:
         run_ids = sorted(self.searches)
         for k in range(len(run_ids)):
             search = self.searches[run_ids[(self._rr + k) % len(run_ids)]]
-            with self.engine.begin() as conn:
+            with self.begin() as conn:
                 expansion = search.select(conn)
                 if expansion is None:
                     continue
@@ -311,13 +323,18 @@ class Scheduler:
 
     def _lease(self, worker: WorkerState, job: dict) -> None:
         until = self.clock() + self.lease_s[job["kind"]]
-        with self.engine.begin() as conn:
+        token = results.new_token()
+        with self.begin() as conn:
             if not store.lease_job(conn, job["id"], worker.id, until):
                 return
+            self.registry.leased(conn, worker, job["id"])
         job.update(
-            status="leased", worker=worker.id, lease_until=until, attempts=job["attempts"] + 1
+            status="leased",
+            worker=worker.id,
+            lease_until=until,
+            attempts=job["attempts"] + 1,
+            token=token,
         )
-        worker.idle, worker.job_id = False, job["id"]
         search = self.searches[job["run_id"]]
         message = Job(
             job_id=job["id"],
@@ -328,6 +345,7 @@ class Scheduler:
             scenario_text=search.scenario_text,
             prefix=job["prefix"],
             configurations=search.warm_start(job),
+            token=token,
         )
         self.session.put(self.keys.jobs_for(worker.id), message.encode())
         self.stats["leased"] += 1
@@ -338,16 +356,10 @@ class Scheduler:
             if not search.finished:
                 continue
             status, reason = search.end_reason()
-            with self.engine.begin() as conn:
+            with self.begin() as conn:
                 store.update_run(
                     conn, run_id, status=status, reason=reason, finished_at=time.time()
                 )
             del self.searches[run_id]
             self.finished.append(run_id)
             log.info("run %s %s: %s", run_id, status, reason)
-
-
-def _trajectory_blob(trajectory: dict | None) -> bytes | None:
-    from common.messages import encode_arrays
-
-    return encode_arrays(trajectory) if trajectory else None

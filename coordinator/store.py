@@ -1,207 +1,41 @@
-"""The search tree in SQL: tables ``runs``, ``nodes``, ``jobs``, ``solutions`` (DESIGN.md).
+"""Repository functions over the search tables (``coordinator.schema``), SQLAlchemy Core.
 
-SQLAlchemy Core on the hot paths; any SQLAlchemy URL works, SQLite is the default
-(a plain path or ``sqlite:///locoman.db``). For SQLite a connect event sets WAL and
-``synchronous=NORMAL`` and every write transaction starts with ``BEGIN IMMEDIATE``
-(one writer, no upgrade deadlocks). The caller owns the connection: every
-repository function takes a ``Connection`` that is inside a transaction
-(``with engine.begin() as conn``). Results are recorded idempotently by job id: a
-job leaves ``queued``/``leased`` exactly once (conditional UPDATE) and a solution
-row is ``INSERT ... ON CONFLICT (job_id) DO NOTHING``.
+The caller owns the connection: every function takes a ``Connection`` that is inside a
+transaction (``with engine.begin() as conn``). Results are recorded idempotently by job
+id: a job leaves ``queued``/``leased`` exactly once (conditional UPDATE) and a solution
+row is ``INSERT ... ON CONFLICT (job_id) DO NOTHING``. Engines live in
+``coordinator.db``; the names below are re-exported for the callers of this module.
 """
 
 from __future__ import annotations
 
 import json
 import time
-from pathlib import Path
 from typing import Any
 
-from sqlalchemy import (
-    Boolean,
-    Column,
-    Connection,
-    Engine,
-    Float,
-    ForeignKey,
-    Index,
-    Integer,
-    LargeBinary,
-    MetaData,
-    String,
-    Table,
-    Text,
-    create_engine,
-    event,
-    insert,
-    select,
-    update,
-)
-from sqlalchemy.engine import make_url
-from sqlalchemy.exc import ArgumentError
+from sqlalchemy import Connection, Table, insert, select, update
 
 from common.errors import StoreError
+from coordinator.db import (  # noqa: F401 - re-exported
+    DEFAULT_DB,
+    create_schema,
+    db_url,
+    make_engine,
+    open_reader,
+    open_store,
+)
+from coordinator.schema import (  # noqa: F401 - re-exported
+    RUN_STATUSES,
+    jobs,
+    lease,
+    metadata,
+    nodes,
+    runs,
+    solutions,
+    workers,
+)
 
-DEFAULT_DB = "locoman.db"
 ACTIVE = ("queued", "leased")
-
-metadata = MetaData()
-
-runs = Table(
-    "runs",
-    metadata,
-    Column("id", Integer, primary_key=True),
-    Column("scenario", String, nullable=False),
-    Column("scenario_text", Text, nullable=False),
-    Column("iterations", Integer, nullable=False),
-    Column("depth", Integer, nullable=False),
-    Column("beta", Float, nullable=False),
-    Column("seed", Integer, nullable=False),
-    Column("status", String, nullable=False, default="queued"),
-    Column("reason", Text),
-    Column("iterations_done", Integer, nullable=False, default=0),
-    Column("expansions_failed", Integer, nullable=False, default=0),
-    Column("rng_state", Text),
-    Column("created_at", Float, nullable=False),
-    Column("started_at", Float),
-    Column("finished_at", Float),
-)
-
-nodes = Table(
-    "nodes",
-    metadata,
-    Column("id", Integer, primary_key=True),
-    Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),
-    Column("parent_id", Integer, ForeignKey("nodes.id")),
-    Column("depth", Integer, nullable=False),
-    Column("mode", Text, nullable=False),
-    Column("prefix", Text, nullable=False),
-    Column("status", String, nullable=False),
-    Column("terminal", Boolean, nullable=False, default=False),
-    Column("goal", Boolean, nullable=False, default=False),
-    Column("exhausted", Boolean, nullable=False, default=False),
-    Column("visits", Integer, nullable=False, default=0),
-    Column("cost_sum", Float, nullable=False, default=0.0),
-    Column("j_kin", Float),
-    Column("j_to", Float),
-    Column("successor_order", Text, nullable=False, default="[]"),
-    Column("next_successor", Integer, nullable=False, default=0),
-    Column("configurations", LargeBinary),
-    Column("kin_job_id", Integer),
-    Column("kin_solve_time_s", Float),
-    Column("kin_iterations", Integer),
-    Column("kin_status", String),
-    Column("max_violation", Float),
-    Column("reason", Text),
-    Column("created_at", Float, nullable=False),
-    Index("ix_nodes_run_prefix", "run_id", "prefix", unique=True),
-    Index("ix_nodes_parent", "parent_id"),
-)
-
-jobs = Table(
-    "jobs",
-    metadata,
-    Column("id", Integer, primary_key=True),
-    Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),
-    Column("node_id", Integer, ForeignKey("nodes.id"), nullable=False),
-    Column("kind", String, nullable=False),
-    Column("prefix", Text, nullable=False),
-    Column("status", String, nullable=False, default="queued"),
-    Column("attempts", Integer, nullable=False, default=0),
-    Column("worker", String),
-    Column("lease_until", Float),
-    Column("created_at", Float, nullable=False),
-    Column("leased_at", Float),
-    Column("finished_at", Float),
-    Column("solve_time_s", Float),
-    Column("child_id", Integer, ForeignKey("nodes.id")),
-    Column("error", Text),
-    Index("ix_jobs_status", "status", "run_id"),
-)
-
-solutions = Table(
-    "solutions",
-    metadata,
-    Column("id", Integer, primary_key=True),
-    Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),
-    Column("node_id", Integer, ForeignKey("nodes.id"), nullable=False),
-    Column("job_id", Integer, ForeignKey("jobs.id"), nullable=False, unique=True),
-    Column("converged", Boolean, nullable=False),
-    Column("valid", Boolean, nullable=False),
-    Column("j_res", Float),
-    Column("j_jerk", Float),
-    Column("j_to", Float),
-    Column("durations", Text, nullable=False, default="[]"),
-    Column("solve_time_s", Float),
-    Column("iterations", Integer),
-    Column("status", String),
-    Column("residuals", Text, nullable=False, default="{}"),
-    Column("trajectory", LargeBinary),
-    Column("created_at", Float, nullable=False),
-)
-
-
-# ---------------------------------------------------------------- engines
-def db_url(db: str | Path | None) -> str:
-    """A plain path (default ``./locoman.db``) or any SQLAlchemy URL -> a URL string."""
-    db = str(db or DEFAULT_DB)
-    return db if "://" in db else f"sqlite:///{db}"
-
-
-def make_engine(db: str | Path | None = None, readonly: bool = False) -> Engine:
-    """Engine for ``db``; SQLite gets WAL, synchronous=NORMAL and BEGIN IMMEDIATE writers.
-
-    ``readonly`` opens SQLite as ``file:...?mode=ro`` with ``query_only`` on.
-    """
-    url_text = db_url(db)
-    try:
-        url = make_url(url_text)
-    except ArgumentError as exc:
-        raise StoreError(f"invalid database URL {url_text!r}: {exc}") from None
-    sqlite = url.get_backend_name() == "sqlite"
-    if sqlite and readonly:
-        path = url.database or ""
-        if not path or path == ":memory:" or not Path(path).exists():
-            raise StoreError(f"no database at {path or ':memory:'!r} (nothing to query yet)")
-        url = url.set(database=f"file:{Path(path).resolve()}?mode=ro", query={"uri": "true"})
-    try:
-        engine = create_engine(url)
-    except Exception as exc:
-        raise StoreError(f"cannot open database {url_text!r}: {exc}") from None
-    if sqlite:
-        _sqlite_events(engine, readonly)
-    return engine
-
-
-def _sqlite_events(engine: Engine, readonly: bool) -> None:
-    @event.listens_for(engine, "connect")
-    def _connect(dbapi_connection: Any, _record: Any) -> None:
-        dbapi_connection.isolation_level = None  # we emit BEGIN ourselves
-        cur = dbapi_connection.cursor()
-        if readonly:
-            cur.execute("PRAGMA query_only = ON")
-        else:
-            cur.execute("PRAGMA journal_mode = WAL")
-            cur.execute("PRAGMA synchronous = NORMAL")
-            cur.execute("PRAGMA foreign_keys = ON")
-        cur.execute("PRAGMA busy_timeout = 5000")
-        cur.close()
-
-    @event.listens_for(engine, "begin")
-    def _begin(conn: Connection) -> None:
-        conn.exec_driver_sql("BEGIN" if readonly else "BEGIN IMMEDIATE")
-
-
-def create_schema(engine: Engine) -> None:
-    """Create missing tables (idempotent)."""
-    metadata.create_all(engine)
-
-
-def open_store(db: str | Path | None = None) -> Engine:
-    """A writer engine with the schema in place."""
-    engine = make_engine(db)
-    create_schema(engine)
-    return engine
 
 
 def insert_ignore(conn: Connection, table: Table, values: dict, conflict: list[str]) -> bool:
@@ -265,6 +99,17 @@ def run_ids(conn: Connection, status: tuple[str, ...]) -> list[int]:
 
 def update_run(conn: Connection, run_id: int, **values: Any) -> None:
     conn.execute(update(runs).where(runs.c.id == run_id).values(**values))
+
+
+def fail_run(conn: Connection, run_id: int, reason: str) -> None:
+    """A run that cannot start (or go on): ``failed`` with its reason, its jobs closed."""
+    now = time.time()
+    update_run(conn, run_id, status="failed", reason=reason, finished_at=now)
+    conn.execute(
+        update(jobs)
+        .where(jobs.c.run_id == run_id, jobs.c.status.in_(ACTIVE))
+        .values(status="failed", error=reason, finished_at=now, lease_until=None)
+    )
 
 
 # ---------------------------------------------------------------- jobs

@@ -1,35 +1,47 @@
 """The worker process loop: stateless, one job at a time, pull credits over Zenoh.
 
-A worker opens a *client* session to the coordinator's router, declares its
-liveliness token ``locoman/<c>/workers/<kind>/<id>``, subscribes to its own key
-``locoman/<c>/jobs/<id>`` and sends ``Ready`` (a pull credit) when idle, repeated every
-``READY_PERIOD_S`` while idle. A job is solved by ``workers.handlers`` and the result
-published on ``locoman/<c>/results``. A bad wire message is logged and counted.
+A worker opens a *client* session to the coordinator's router — retrying with
+exponential backoff (0.5 s, doubling, at most 8 s between attempts, each logged) for up
+to ``connect_timeout_s`` (default 60 s), then it gives up with ``ConnectError`` — and
+declares its liveliness token ``locoman/<c>/workers/<kind>/<id>``, subscribes to its
+own key ``locoman/<c>/jobs/<id>`` and sends ``Ready`` (a pull credit with its host, pid
+and bad-message count) when idle, repeated every ``READY_PERIOD_S`` while idle. A job
+is solved by ``workers.handlers`` and the result, carrying the job's lease token, is
+published on ``locoman/<c>/results``. Once connected, Zenoh reconnects by itself to a
+restarted coordinator on the same endpoint (the token and subscriber come back with
+it); the worker logs when it loses and regains the router. A bad wire message is
+counted and logged (rate-limited); nothing on the wire can stop the loop.
 
-Pools use the multiprocessing ``spawn`` method (Zenoh does not survive ``fork``).
+Pools (``workers.pool``) use the multiprocessing ``spawn`` method (Zenoh does not
+survive ``fork``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
-import multiprocessing as mp
 import os
 import queue
 import re
-import signal
 import socket
 import threading
 import time
 import uuid
 from dataclasses import dataclass
 
-from common.errors import DecodeError
+from common.errors import ConnectError, DecodeError, TransportError
 from common.messages import Job, Ready, decode
+from common.ratelog import RateLimitedLog
 from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys, open_client
+from common.zenoh_config import load_config
 from workers import handlers
 
 log = logging.getLogger("locoman.worker")
 READY_PERIOD_S = 1.0
+ROUTER_CHECK_S = 2.0
+BACKOFF_FIRST_S = 0.5
+BACKOFF_MAX_S = 8.0
+DEFAULT_CONNECT_TIMEOUT_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -41,11 +53,45 @@ class WorkerConfig:
     kind: str = "any"
     solver: str = "real"
     worker_id: str | None = None
+    zenoh_config: str | None = None
+    connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S
 
 
 def new_worker_id() -> str:
     host = re.sub(r"[^A-Za-z0-9_.-]", "-", socket.gethostname())[:32] or "host"
     return f"{host}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
+
+
+def connect(config: WorkerConfig, stop: threading.Event, who: str = "worker"):
+    """A client session, retried with backoff; None if ``stop`` was set while waiting."""
+    load_config("client", [], [config.connect], config.zenoh_config)  # bad config: no retry
+    started = time.monotonic()
+    delay, attempt = BACKOFF_FIRST_S, 0
+    while not stop.is_set():
+        attempt += 1
+        try:
+            session = open_client(config.connect, config.zenoh_config)
+        except TransportError as exc:
+            left = config.connect_timeout_s - (time.monotonic() - started)
+            if left <= 0:
+                raise ConnectError(
+                    f"{who} gave up connecting to {config.connect} after {attempt} attempts "
+                    f"in {time.monotonic() - started:.0f} s: {exc}"
+                ) from None
+            wait = min(delay, left)
+            log.warning(
+                "%s: coordinator at %s not reachable (attempt %d), retrying in %.1f s",
+                who,
+                config.connect,
+                attempt,
+                wait,
+            )
+            stop.wait(wait)
+            delay = min(delay * 2, BACKOFF_MAX_S)
+            continue
+        log.info("%s connected to %s (attempt %d)", who, config.connect, attempt)
+        return session
+    return None
 
 
 def serve(config: WorkerConfig, stop: threading.Event | None = None) -> dict:
@@ -55,19 +101,37 @@ def serve(config: WorkerConfig, stop: threading.Event | None = None) -> dict:
     keys = Keys(config.cluster)
     worker_id = config.worker_id or new_worker_id()
     counters = {"jobs": 0, "failed": 0, "bad_messages": 0}
-    session = open_client(config.connect)
+    session = connect(config, stop, f"worker {worker_id}")
+    if session is None:
+        return counters
+    warn = RateLimitedLog(log)
     inbox: queue.SimpleQueue = queue.SimpleQueue()
+    host, pid = socket.gethostname()[:255], os.getpid()
+
+    def ready() -> bytes:
+        return Ready(
+            worker=worker_id,
+            kind=config.kind,
+            host=host,
+            pid=pid,
+            bad_messages=counters["bad_messages"],
+        ).encode()
+
     try:
         sub = session.declare_subscriber(
             keys.jobs_for(worker_id), lambda s: inbox.put(s.payload.to_bytes())
         )
         token = session.liveliness().declare_token(keys.worker_token(config.kind, worker_id))
-        ready = Ready(worker=worker_id, kind=config.kind).encode()
-        last_ready = 0.0
+        last_ready = last_check = 0.0
+        connected = True
         while not stop.is_set():
-            if time.monotonic() - last_ready >= READY_PERIOD_S:
-                session.put(keys.ready, ready)
-                last_ready = time.monotonic()
+            now = time.monotonic()
+            if now - last_check >= ROUTER_CHECK_S:
+                last_check = now
+                connected = _watch_router(session, connected, worker_id, config.connect)
+            if now - last_ready >= READY_PERIOD_S:
+                session.put(keys.ready, ready())
+                last_ready = now
             try:
                 raw = inbox.get(timeout=0.1)
             except queue.Empty:
@@ -78,13 +142,14 @@ def serve(config: WorkerConfig, stop: threading.Event | None = None) -> dict:
                     raise DecodeError(f"expected a job message, got {job.TYPE}")
             except DecodeError as exc:
                 counters["bad_messages"] += 1
-                log.warning("worker %s dropped a bad message: %s", worker_id, exc)
+                warn.warn("bad messages", "worker %s dropped a bad message: %s", worker_id, exc)
                 continue
             result = handlers.run_job(handler, job, worker_id)
+            result = dataclasses.replace(result, token=job.token)
             counters["jobs"] += 1
             counters["failed"] += result.TYPE == "job_failed"
             session.put(keys.results, result.encode())
-            session.put(keys.ready, ready)
+            session.put(keys.ready, ready())
             last_ready = time.monotonic()
         token.undeclare()
         sub.undeclare()
@@ -93,59 +158,14 @@ def serve(config: WorkerConfig, stop: threading.Event | None = None) -> dict:
     return counters
 
 
-def _install_stop_signals(stop: threading.Event) -> None:
-    def _handler(_signum: int, _frame: object) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGTERM, _handler)
-    signal.signal(signal.SIGINT, _handler)
-
-
-def process_main(config: WorkerConfig) -> None:
-    """Entry point of a spawned worker process: stop cleanly on SIGTERM/SIGINT."""
-    logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
-    stop = threading.Event()
-    _install_stop_signals(stop)
-    serve(config, stop)
-
-
-class Pool:
-    """``count`` worker processes started with ``spawn``; ``stop()`` ends them all."""
-
-    def __init__(self, config: WorkerConfig, count: int | None = None) -> None:
-        handlers.resolve(config.solver)  # fail early on a bad --solver
-        self.config = config
-        self.count = count or os.cpu_count() or 1
-        self.processes: list[mp.process.BaseProcess] = []
-
-    def start(self) -> Pool:
-        ctx = mp.get_context("spawn")
-        for _ in range(self.count):
-            p = ctx.Process(target=process_main, args=(self.config,), daemon=True)
-            p.start()
-            self.processes.append(p)
-        return self
-
-    def alive(self) -> int:
-        return sum(p.is_alive() for p in self.processes)
-
-    def stop(self, timeout: float = 5.0) -> None:
-        for p in self.processes:
-            if p.is_alive() and p.pid is not None:
-                try:
-                    os.kill(p.pid, signal.SIGTERM)
-                except ProcessLookupError:
-                    pass
-        deadline = time.monotonic() + timeout
-        for p in self.processes:
-            p.join(max(0.0, deadline - time.monotonic()))
-            if p.is_alive():
-                p.kill()
-                p.join(1.0)
-        self.processes = []
-
-    def __enter__(self) -> Pool:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
+def _watch_router(session, connected: bool, worker_id: str, endpoint: str) -> bool:
+    """Log when the router goes away and comes back (Zenoh reconnects by itself)."""
+    try:
+        now_connected = bool(list(session.info.routers_zid()))
+    except Exception:  # a closing session
+        return connected
+    if connected and not now_connected:
+        log.warning("worker %s lost the coordinator at %s; reconnecting", worker_id, endpoint)
+    elif now_connected and not connected:
+        log.info("worker %s reconnected to %s", worker_id, endpoint)
+    return now_connected

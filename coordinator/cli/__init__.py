@@ -6,9 +6,11 @@ Sub-apps and commands register here; the solver commands come from ``workers.cli
 
 from __future__ import annotations
 
+import sys
+
 import typer
 
-from coordinator.cli import scenario, search
+from coordinator.cli import reading, scenario, search
 from workers.cli import register as register_worker_commands
 
 app = typer.Typer(
@@ -21,3 +23,23 @@ app = typer.Typer(
 app.add_typer(scenario.app, name="scenario")
 register_worker_commands(app)
 search.register(app)
+reading.register(app)
+
+
+def main() -> None:
+    """The ``locoman`` console script: the app, with usage errors in one line too."""
+    # click's UsageError, whether typer vendors click or depends on it
+    usage_error = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+    try:
+        code = app(standalone_mode=False)
+    except usage_error as exc:
+        ctx = getattr(exc, "ctx", None)
+        if type(exc).__name__ == "NoArgsIsHelpError":  # the help is printed already
+            sys.exit(2)
+        where = f" (see {ctx.command_path} --help)" if ctx else ""
+        typer.echo(f"error: {exc.format_message()}{where}", err=True)
+        sys.exit(2)
+    except typer.Abort:
+        typer.echo("aborted", err=True)
+        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)

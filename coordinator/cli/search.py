@@ -1,9 +1,10 @@
-"""The search commands: coordinator, submit, status, solutions, export, query, run.
+"""The commands that start things: coordinator, submit, run.
 
-Thin Typer faces over ``coordinator.service``, ``coordinator.store`` and
-``coordinator.runner``. ``--db`` takes a path (default ``./locoman.db``) or any
-SQLAlchemy URL. ``submit`` writes the ``runs`` row directly; the coordinator on the
-same database picks it up within half a second.
+Thin Typer faces over ``coordinator.service`` and ``coordinator.runner``. Every
+parameter is checked (``coordinator.params``, the endpoint and its Zenoh config) before
+the database is opened, so a refused command changes nothing. ``--db`` takes a path
+(default ``./locoman.db``) or any SQLAlchemy URL. ``submit`` writes the ``runs`` row
+directly; the coordinator on the same database picks it up within half a second.
 """
 
 from __future__ import annotations
@@ -11,67 +12,68 @@ from __future__ import annotations
 import logging
 import signal
 import sys
-import time
 
-import numpy as np
 import typer
 
 from common.clitools import emit_json, guarded
-from common.errors import StoreError
-from common.messages import decode_arrays
-from common.trajectory import Trajectory
-from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, check_endpoint
-from coordinator import reports, store
-
-DB_HELP = "Database: a path (default ./locoman.db) or an SQLAlchemy URL."
-_db = typer.Option(store.DEFAULT_DB, "--db", help=DB_HELP)
-_json = typer.Option(False, "--json", help="Print one JSON document.")
+from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys
+from common.zenoh_config import check_endpoint_config
+from coordinator import params, store
+from coordinator.cli.options import (
+    ZENOH_CONFIG_HELP,
+    db_option,
+    follow,
+    interrupt,
+    json_option,
+    print_solutions,
+    run_line,
+)
+from coordinator.lease import DEFAULT_STALE_AFTER_S
 
 
 def register(app: typer.Typer) -> None:
     """Add the search commands to ``app``."""
-    for fn in (coordinator, submit, status, solutions, export, query, run):
+    for fn in (coordinator, submit, run):
         app.command(fn.__name__)(fn)
-
-
-def _interrupt(_signum: int, _frame: object) -> None:
-    raise KeyboardInterrupt
-
-
-def _ro(db: str):
-    return store.make_engine(db, readonly=True)
-
-
-def _line(p: dict) -> str:
-    return (
-        f"run {p['run_id']} {p['scenario']} {p['status']:<9} iter {p['iterations']}/"
-        f"{p['budget']}  feasible {p['feasible']}  pruned {p['pruned']}  in flight "
-        f"{p['jobs_in_flight']}  validated {p['validated']}/{p['solutions']}  "
-        f"elapsed {p['elapsed_s']:.1f}s"
-    )
 
 
 @guarded
 def coordinator(
-    db: str = _db,
+    db: str = db_option,
     listen: str = typer.Option(DEFAULT_ENDPOINT, help="Zenoh endpoint the router listens on."),
     cluster: str = typer.Option(DEFAULT_CLUSTER, help="Cluster name: keys locoman/<cluster>/…"),
-    lease_kin: float = typer.Option(120.0, help="Lease of a kinematic job [s]."),
-    lease_to: float = typer.Option(1800.0, help="Lease of a trajectory job [s]."),
-    max_attempts: int = typer.Option(3, min=1, help="Attempts per job before it fails."),
+    lease_kin: float = typer.Option(120.0, help="Lease of a kinematic job [s], > 0."),
+    lease_to: float = typer.Option(1800.0, help="Lease of a trajectory job [s], > 0."),
+    max_attempts: int = typer.Option(3, help="Attempts per job before it fails (1..100)."),
+    db_lease: float = typer.Option(
+        DEFAULT_STALE_AFTER_S,
+        help="Seconds without a heartbeat after which another coordinator may take this "
+        "database over (1..3600).",
+    ),
+    zenoh_config: str = typer.Option(None, help=ZENOH_CONFIG_HELP),
 ) -> None:
     """Run the coordinator in the foreground (Ctrl-C stops it; runs resume on restart)."""
     from coordinator.service import Coordinator
 
+    lease_s = params.coordinator_params(lease_kin, lease_to, max_attempts, db_lease)
+    check_endpoint_config(listen, "listen", zenoh_config)
+    Keys(cluster)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
-    check_endpoint(listen)
     coord = Coordinator(
-        db, listen, cluster, lease_s={"kin": lease_kin, "to": lease_to}, max_attempts=max_attempts
+        db,
+        listen,
+        cluster,
+        lease_s=lease_s,
+        max_attempts=max_attempts,
+        db_lease_s=db_lease,
+        zenoh_config=zenoh_config,
     )
-    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
     coord.open()
     typer.echo(
-        f"coordinator: db {store.db_url(db)}, listening on {listen}, cluster {cluster}", err=True
+        f"coordinator {coord.lease.holder}: db {store.db_url(db)}, listening on {listen}, "
+        f"cluster {cluster}",
+        err=True,
     )
     try:
         coord.serve()
@@ -86,17 +88,22 @@ def submit(
     scenario: str = typer.Argument(..., help="Scenario name (scenario1) or path to a .toml."),
     iterations: int = typer.Option(None, help="Iteration budget (default: the scenario's)."),
     depth: int = typer.Option(None, help="Depth limit (default: the scenario's)."),
-    seed: int = typer.Option(None, help="Seed of the expansion order (default: scenario's)."),
-    db: str = _db,
+    seed: int = typer.Option(
+        None, help="Seed of the expansion order, 0..2**63-1 (default: scenario's)."
+    ),
+    db: str = db_option,
     wait: bool = typer.Option(False, "--wait", help="Wait until the run ends, show progress."),
-    json_: bool = _json,
+    json_: bool = json_option,
 ) -> None:
     """Queue a search run in the database and print its id (a coordinator runs it)."""
     from coordinator.service import submit_run
 
+    run_params = params.run_params(scenario, iterations, depth, seed)
     engine = store.open_store(db)
-    run_id = submit_run(engine, scenario, iterations=iterations, depth=depth, seed=seed)
-    engine.dispose()
+    try:
+        run_id = submit_run(engine, run_params)
+    finally:
+        engine.dispose()
     if not wait:
         if json_:
             emit_json({"run_id": run_id})
@@ -104,153 +111,41 @@ def submit(
             typer.echo(run_id)
         return
     typer.echo(f"submitted run {run_id}", err=True)
-    p = _follow(db, run_id, live=not json_)
+    p = follow(db, run_id, live=not json_)
     if json_:
         emit_json(p)
     else:
-        _print_solutions(db, run_id)
-
-
-def _follow(db: str, run_id: int, live: bool) -> dict:
-    engine = _ro(db)
-    try:
-        while True:
-            with engine.connect() as conn:
-                p = reports.progress(conn, run_id)
-            if live:
-                sys.stderr.write("\r" + _line(p))
-                sys.stderr.flush()
-            if p["status"] not in ("queued", "running"):
-                if live:
-                    sys.stderr.write(f"\n{p['reason']}\n")
-                return p
-            time.sleep(0.5)
-    finally:
-        engine.dispose()
-
-
-@guarded
-def status(
-    run_id: int = typer.Argument(None, metavar="[RUN]", help="Run id (default: every run)."),
-    db: str = _db,
-    json_: bool = _json,
-    watch: bool = typer.Option(False, "--watch", help="Refresh the line until the run ends."),
-) -> None:
-    """Progress of a run: iterations, feasible/pruned nodes, jobs in flight, solutions."""
-    if run_id is not None and watch and not json_:
-        _follow(db, run_id, live=True)
-        return
-    engine = _ro(db)
-    with engine.connect() as conn:
-        ids = (
-            [run_id]
-            if run_id is not None
-            else store.run_ids(conn, ("queued", "running", "done", "exhausted"))
-        )
-        runs = [reports.progress(conn, i) for i in ids]
-    engine.dispose()
-    if json_:
-        emit_json(runs[0] if run_id is not None else runs)
-        return
-    for p in runs:
-        typer.echo(_line(p))
-
-
-def _print_solutions(db: str, run_id: int) -> None:
-    engine = _ro(db)
-    with engine.connect() as conn:
-        sols = reports.list_solutions(conn, run_id)
-    engine.dispose()
-    typer.echo(f"run {run_id}: {sum(s['converged'] for s in sols)} validated of {len(sols)}")
-    for s in sols:
-        mark = "validated" if s["converged"] else "failed   "
-        typer.echo(
-            f"  #{s['id']:<4} {mark} J {s['cost']:.4g} (kin {s['j_kin'] or 0:.3g}, "
-            f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s"
-        )
-        for k, mode in enumerate(s["modes"]):
-            typer.echo(f"        c{k}: {mode}")
-
-
-@guarded
-def solutions(
-    run_id: int = typer.Argument(..., metavar="RUN", help="Run id."),
-    db: str = _db,
-    json_: bool = _json,
-) -> None:
-    """Trajectory-optimisation results of a run, validated first, best J first."""
-    if json_:
-        engine = _ro(db)
-        with engine.connect() as conn:
-            emit_json(reports.list_solutions(conn, run_id))
-        engine.dispose()
-        return
-    _print_solutions(db, run_id)
-
-
-@guarded
-def export(
-    solution_id: int = typer.Argument(..., help="Solution id (see locoman solutions)."),
-    file: str = typer.Argument(..., help="Output .npz file (the trajectory contract)."),
-    db: str = _db,
-) -> None:
-    """Write a solution's trajectory to an .npz file (t, q, v, h, object_pose, ...)."""
-    engine = _ro(db)
-    with engine.connect() as conn:
-        sol = store.get_solution(conn, solution_id)
-        run = store.get_run(conn, sol["run_id"])
-    engine.dispose()
-    if sol["trajectory"] is None:
-        raise StoreError(f"solution {solution_id} has no trajectory (status {sol['status']})")
-    arrays = decode_arrays(sol["trajectory"])
-    arrays.setdefault("scenario", np.array(run["scenario_text"]))
-    if not file.endswith(".npz"):
-        raise StoreError(f"{file}: the export file must end in .npz")
-    Trajectory.from_arrays(arrays).save(file)  # checks the .npz contract on the way out
-    typer.echo(f"wrote {file} ({', '.join(sorted(arrays))})")
-
-
-@guarded
-def query(
-    sql: str = typer.Argument(..., help="One read-only SQL statement (SELECT/WITH/EXPLAIN)."),
-    db: str = _db,
-    json_: bool = _json,
-) -> None:
-    """Run a read-only SQL query on the search database (writes are refused)."""
-    columns, rows = reports.readonly_query(db, sql)
-    if json_:
-        emit_json([dict(zip(columns, r, strict=True)) for r in rows])
-        return
-    typer.echo("\t".join(columns))
-    for r in rows:
-        typer.echo("\t".join("" if v is None else str(v) for v in r))
+        print_solutions(db, run_id)
 
 
 @guarded
 def run(
     scenario: str = typer.Argument(..., help="Scenario name (scenario1) or path to a .toml."),
     iterations: int = typer.Option(None, help="Iteration budget (default: the scenario's)."),
-    seed: int = typer.Option(None, help="Seed of the expansion order (default: scenario's)."),
+    seed: int = typer.Option(
+        None, help="Seed of the expansion order, 0..2**63-1 (default: scenario's)."
+    ),
     depth: int = typer.Option(None, help="Depth limit (default: the scenario's)."),
     workers: int = typer.Option(None, min=1, help="Worker processes (default: CPU count)."),
-    db: str = _db,
+    db: str = db_option,
     solver: str = typer.Option(
         "real", help="real | instant | sleep:S (the last two only for tests and benchmarks)."
     ),
-    json_: bool = _json,
+    json_: bool = json_option,
 ) -> None:
     """Embedded search: local coordinator + workers, submit, progress, summary, stop."""
     from coordinator.runner import run_embedded
     from workers.handlers import resolve
 
     resolve(solver)
+    params.run_params(scenario, iterations, depth, seed)  # refuse before touching --db
 
     def show(p: dict) -> None:
         if not json_:
-            sys.stderr.write("\r" + _line(p))
+            sys.stderr.write("\r" + run_line(p))
             sys.stderr.flush()
 
-    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
     try:
         summary = run_embedded(
             scenario,
@@ -279,4 +174,4 @@ def run(
         f"kin {summary['kin_time_s']:.1f}s, TO {summary['to_time_s']:.1f}s, "
         f"wall {summary['elapsed_s']:.1f}s, {summary['workers']} workers"
     )
-    _print_solutions(db, summary["run_id"])
+    print_solutions(db, summary["run_id"])

@@ -10,7 +10,8 @@ from common.transport import open_client
 from coordinator import store
 from coordinator.service import submit_run
 from tests.coordinator.conftest import wait_for
-from workers.service import Pool, WorkerConfig
+from workers.pool import Pool
+from workers.service import WorkerConfig
 
 
 def _pool(c, solver, count):
@@ -56,15 +57,27 @@ def test_instant_run_completes_with_invariants(coordinator):
 
 
 def test_lease_expiry_requeues_and_late_result_is_ignored(coordinator):
-    """An expired lease requeues the job to another worker; the late duplicate is ignored."""
-    c = coordinator(lease_s={"kin": 0.4}, max_attempts=5)
+    """An expired lease requeues the job to another worker; the frozen holder's late result
+    is rejected."""
+    c = coordinator(lease_s={"kin": 2.0}, max_attempts=5)
     run_id = submit_run(c.engine, "scenario1", iterations=1, depth=1, seed=0)
-    with _pool(c, "sleep:1.2", 2):
-        _run_to_end(c, run_id)
-        wait_for(lambda: c.scheduler.stats["ignored_results"] >= 1, 10, step=lambda: c.step(0.05))
+    with _pool(c, "sleep:0.5", 2):
+        wait_for(
+            lambda: any(j["status"] == "leased" for j in _jobs(c, run_id)),
+            20,
+            step=lambda: c.step(0.05),
+        )
+        frozen = next(j for j in _jobs(c, run_id) if j["status"] == "leased")["worker"]
+        pid = int(frozen.split("-")[-2])
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            _run_to_end(c, run_id)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        wait_for(lambda: c.scheduler.stats["rejected_results"] >= 1, 10, step=lambda: c.step(0.05))
     (job,) = _jobs(c, run_id)
-    assert job["status"] == "done" and job["attempts"] >= 2
-    assert c.scheduler.stats["leases_expired"] >= 1
+    assert job["status"] == "done" and job["attempts"] == 2 and job["worker"] != frozen
+    assert c.scheduler.stats["leases_expired"] == 1
     assert len(_check_tree(c, run_id)) == 2
 
 
@@ -88,7 +101,7 @@ def test_sigkilled_worker_costs_one_retry_and_no_node(coordinator):
 
 
 def test_bad_and_duplicate_wire_messages_are_counted_not_fatal(coordinator):
-    """Garbage on the results key and a duplicate result are counted; the run goes on."""
+    """Garbage on the results key and a replayed result are counted; the run goes on."""
     c = coordinator()
     run_id = submit_run(c.engine, "scenario1", iterations=6, seed=1)
     client = open_client(c.listen)
@@ -110,13 +123,14 @@ def test_bad_and_duplicate_wire_messages_are_counted_not_fatal(coordinator):
                     iterations=0,
                     status="dup",
                     max_violation=0.0,
+                    token="0" * 32,
                 ).encode(),
             )
             _run_to_end(c, run_id)
     finally:
         client.close()
     assert c.scheduler.stats["bad_messages"] == 1
-    assert c.scheduler.stats["ignored_results"] >= 1
+    assert c.scheduler.stats["rejected_results"] >= 1
     rows = _check_tree(c, run_id)
     assert len(rows) == 7 and all(r["kin_status"] != "dup" for r in rows)
 

@@ -30,6 +30,7 @@ def _job(kind="kin", job_id=1):
         scenario_name=sc.name,
         scenario_text=sc.text,
         prefix=prefix,
+        token="t0k3n",
     )
 
 
@@ -59,7 +60,7 @@ def test_instant_handler_is_deterministic():
 
 
 def test_worker_loop_over_loopback():
-    """A worker sends Ready, answers a job on its own key, and survives a bad message."""
+    """A worker sends Ready, answers a job on its own key with its token, survives a bad message."""
     ep, keys = free_local_endpoint(), Keys("wt")
     router = open_router(ep)
     got: queue.SimpleQueue = queue.SimpleQueue()
@@ -90,6 +91,7 @@ def test_worker_loop_over_loopback():
             if not isinstance(msg, Ready):
                 break
         assert isinstance(msg, KinResult) and msg.job_id == 42 and msg.worker == "w1"
+        assert msg.token == "t0k3n"
     finally:
         stop.set()
         thread.join(10)

@@ -5,8 +5,11 @@ from __future__ import annotations
 import typer
 
 from common.clitools import guarded
-from common.errors import TransportError
-from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, WORKER_KINDS, check_endpoint
+from common.errors import ConnectError, ParameterError, TransportError
+from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, WORKER_KINDS, Keys
+from common.zenoh_config import check_endpoint_config
+
+MAX_CONNECT_TIMEOUT_S = 7 * 24 * 3600.0
 
 
 def register(app: typer.Typer) -> None:
@@ -25,38 +28,66 @@ def worker(
         help="real (default) | instant | sleep:SECONDS; the "
         "last two exist only for tests and benchmarks.",
     ),
+    zenoh_config: str = typer.Option(
+        None,
+        help="Zenoh's own JSON5 config (TLS root CA, user/password); mode, endpoint and "
+        "scouting stay ours. See deploy/README.md.",
+    ),
+    connect_timeout: float = typer.Option(
+        60.0,
+        help="Keep retrying to reach the coordinator for this long [s] (backoff 0.5 s "
+        "doubling to 8 s), then exit non-zero.",
+    ),
 ) -> None:
-    """Run workers in the foreground (spawned processes; Ctrl-C stops them all)."""
+    """Run workers in the foreground (spawned processes; Ctrl-C stops them all).
+
+    A worker that dies is respawned (at most 5 times a minute per process)."""
+    import logging
     import signal
     import threading
 
     from workers import handlers
-    from workers.service import Pool, WorkerConfig, serve
+    from workers.pool import Pool
+    from workers.service import WorkerConfig, serve
 
     if kind not in WORKER_KINDS:
         raise TransportError(f"--kind {kind!r}: valid kinds are {', '.join(WORKER_KINDS)}")
-    check_endpoint(connect)
+    if not 0 <= connect_timeout <= MAX_CONNECT_TIMEOUT_S:
+        raise ParameterError(
+            f"--connect-timeout must be in 0..{MAX_CONNECT_TIMEOUT_S:g} s, got {connect_timeout}"
+        )
+    check_endpoint_config(connect, "connect", zenoh_config)
+    Keys(cluster)
     handlers.resolve(solver)
-    config = WorkerConfig(connect=connect, cluster=cluster, kind=kind, solver=solver)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
+    config = WorkerConfig(
+        connect=connect,
+        cluster=cluster,
+        kind=kind,
+        solver=solver,
+        zenoh_config=zenoh_config,
+        connect_timeout_s=connect_timeout,
+    )
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     if count == 1:  # in this process: its pid is the worker's (handy for kill tests)
-        stop = threading.Event()
-        signal.signal(signal.SIGTERM, lambda *_: stop.set())
         try:
             serve(config, stop)
         except KeyboardInterrupt:
             pass
         return
-
-    def _interrupt(_signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _interrupt)
     pool = Pool(config, count).start()
-    typer.echo(f"worker: {pool.count} {kind} workers ({solver}) connected to {connect}", err=True)
+    typer.echo(
+        f"worker: started {pool.count} {kind} workers ({solver}); they connect to {connect}",
+        err=True,
+    )
     try:
-        for p in pool.processes:
-            p.join()
+        ended = pool.serve(stop)
     except KeyboardInterrupt:
-        pass
+        ended = "stopped"
     finally:
         pool.stop()
+    if ended == "gave up":
+        raise ConnectError(f"the workers gave up connecting to {connect}; see their messages")
+    if ended != "stopped":
+        raise ConnectError("every worker process ended; see their messages above")

@@ -1,0 +1,71 @@
+"""Options and output helpers shared by the search commands (``search``, ``reading``)."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import typer
+
+from coordinator import reports, store
+
+DB_HELP = "Database: a path (default ./locoman.db) or an SQLAlchemy URL."
+ZENOH_CONFIG_HELP = (
+    "Zenoh's own JSON5 config (TLS, user/password, access control); "
+    "mode, endpoints and scouting stay ours. See deploy/README.md."
+)
+db_option = typer.Option(store.DEFAULT_DB, "--db", help=DB_HELP)
+json_option = typer.Option(False, "--json", help="Print one JSON document.")
+
+
+def interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def reader(db: str):
+    """A read-only engine: readers never need write access to the database."""
+    return store.open_reader(db)
+
+
+def run_line(p: dict) -> str:
+    return (
+        f"run {p['run_id']} {p['scenario']} {p['status']:<9} iter {p['iterations']}/"
+        f"{p['budget']}  feasible {p['feasible']}  pruned {p['pruned']}  in flight "
+        f"{p['jobs_in_flight']}  validated {p['validated']}/{p['solutions']}  "
+        f"elapsed {p['elapsed_s']:.1f}s"
+    )
+
+
+def follow(db: str, run_id: int, live: bool) -> dict:
+    """Poll a run until it ends (``submit --wait``, ``status RUN --watch``)."""
+    engine = reader(db)
+    try:
+        while True:
+            with engine.connect() as conn:
+                p = reports.progress(conn, run_id)
+            if live:
+                sys.stderr.write("\r" + run_line(p))
+                sys.stderr.flush()
+            if p["status"] not in ("queued", "running"):
+                if live:
+                    sys.stderr.write(f"\n{p['reason']}\n")
+                return p
+            time.sleep(0.5)
+    finally:
+        engine.dispose()
+
+
+def print_solutions(db: str, run_id: int) -> None:
+    engine = reader(db)
+    with engine.connect() as conn:
+        sols = reports.list_solutions(conn, run_id)
+    engine.dispose()
+    typer.echo(f"run {run_id}: {sum(s['converged'] for s in sols)} validated of {len(sols)}")
+    for s in sols:
+        mark = "validated" if s["converged"] else "failed   "
+        typer.echo(
+            f"  #{s['id']:<4} {mark} J {s['cost']:.4g} (kin {s['j_kin'] or 0:.3g}, "
+            f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s"
+        )
+        for k, mode in enumerate(s["modes"]):
+            typer.echo(f"        c{k}: {mode}")

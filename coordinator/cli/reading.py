@@ -1,0 +1,175 @@
+"""The commands that only read: status, workers, solutions, export, query.
+
+They open the database read-only (``coordinator.db``: ``mode=ro``, or ``immutable=1``
+in a directory they cannot write), so they work without write access and cannot
+change it. ``--json`` prints one complete document; blobs appear as their size and
+sha256 (or base64 with ``query --blobs``).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from common.clitools import blob_json, emit_json, guarded
+from common.errors import StoreError
+from common.messages import decode_arrays
+from common.trajectory import Trajectory
+from coordinator import reports, store
+from coordinator.cli.options import (
+    db_option,
+    follow,
+    json_option,
+    print_solutions,
+    reader,
+    run_line,
+)
+from coordinator.schema import RUN_STATUSES
+
+
+def register(app: typer.Typer) -> None:
+    """Add the read-only commands to ``app``."""
+    for fn in (status, workers, solutions, export, query):
+        app.command(fn.__name__)(fn)
+
+
+def _coordinator_line(c: dict | None, n_workers: int) -> str:
+    if c is None:
+        return "coordinator: none has run on this database yet"
+    if c["released_at"] is not None:
+        state = f"stopped {time.time() - c['released_at']:.0f} s ago"
+    elif c["live"]:
+        state = f"live, heartbeat {c['heartbeat_age_s']:.1f} s ago, {n_workers} workers"
+    else:
+        state = f"not heartbeating for {c['heartbeat_age_s']:.0f} s (stale)"
+    counters = c["counters"]
+    wire = ", ".join(
+        f"{k.replace('_', ' ')} {counters.get(k, 0)}"
+        for k in ("bad_messages", "rejected_results", "ready_not_live", "bad_liveliness")
+    )
+    return (
+        f"coordinator {c['holder']} ({c['purpose']}, host {c['host']}, pid {c['pid']}): "
+        f"{state}; {wire}"
+    )
+
+
+@guarded
+def status(
+    run_id: int = typer.Argument(None, metavar="[RUN]", help="Run id (default: every run)."),
+    db: str = db_option,
+    json_: bool = json_option,
+    watch: bool = typer.Option(False, "--watch", help="Refresh the line until the run ends."),
+) -> None:
+    """Runs (iterations, nodes, jobs, solutions) and the coordinator with its counters."""
+    if run_id is not None and watch and not json_:
+        follow(db, run_id, live=True)
+        return
+    engine = reader(db)
+    with engine.connect() as conn:
+        ids = [run_id] if run_id is not None else store.run_ids(conn, RUN_STATUSES)
+        runs = [reports.progress(conn, i) for i in ids]
+        coord = reports.coordinator_status(conn)
+        live_workers = reports.worker_list(conn)
+    engine.dispose()
+    if json_:
+        if run_id is not None:
+            emit_json({**runs[0], "coordinator": coord})
+        else:
+            emit_json({"runs": runs, "coordinator": coord, "workers": live_workers})
+        return
+    for p in runs:
+        typer.echo(run_line(p) + (f"  ({p['reason']})" if p["status"] == "failed" else ""))
+    typer.echo(_coordinator_line(coord, len(live_workers)))
+
+
+@guarded
+def workers(
+    db: str = db_option,
+    all_: bool = typer.Option(False, "--all", help="Also list workers that left."),
+    json_: bool = json_option,
+) -> None:
+    """Workers connected to the coordinator of this database: kind, host, pid, job, counts."""
+    engine = reader(db)
+    with engine.connect() as conn:
+        rows = reports.worker_list(conn, include_gone=all_)
+    engine.dispose()
+    if json_:
+        emit_json(rows)
+        return
+    typer.echo("id\tkind\thost\tpid\tstatus\tcurrent_job\tjobs_done\tjobs_failed\tbad_messages")
+    for w in rows:
+        cells = [w["id"], w["kind"], w["host"], w["pid"], w["status"], w["current_job"]]
+        cells += [w["jobs_done"], w["jobs_failed"], w["bad_messages"]]
+        typer.echo("\t".join("" if c is None else str(c) for c in cells))
+
+
+@guarded
+def solutions(
+    run_id: int = typer.Argument(..., metavar="RUN", help="Run id."),
+    db: str = db_option,
+    json_: bool = json_option,
+) -> None:
+    """Trajectory-optimisation results of a run, validated first, best J first."""
+    if json_:
+        engine = reader(db)
+        with engine.connect() as conn:
+            sols = reports.list_solutions(conn, run_id)
+        engine.dispose()
+        emit_json(sols)
+        return
+    print_solutions(db, run_id)
+
+
+@guarded
+def export(
+    solution_id: int = typer.Argument(..., help="Solution id (see locoman solutions)."),
+    file: str = typer.Argument(..., help="Output .npz file (the trajectory contract)."),
+    db: str = db_option,
+) -> None:
+    """Write a solution's trajectory to an .npz file (t, q, v, h, object_pose, ...)."""
+    if not file.endswith(".npz"):
+        raise StoreError(f"{file}: the export file must end in .npz")
+    if not Path(file).resolve().parent.is_dir():
+        raise StoreError(f"{file}: directory {Path(file).parent} does not exist")
+    engine = reader(db)
+    with engine.connect() as conn:
+        sol = store.get_solution(conn, solution_id)
+        run = store.get_run(conn, sol["run_id"])
+    engine.dispose()
+    if sol["trajectory"] is None:
+        raise StoreError(f"solution {solution_id} has no trajectory (status {sol['status']})")
+    arrays = decode_arrays(sol["trajectory"])
+    arrays.setdefault("scenario", np.array(run["scenario_text"]))
+    Trajectory.from_arrays(arrays).save(file)  # checks the .npz contract on the way out
+    typer.echo(f"wrote {file} ({', '.join(sorted(arrays))})")
+
+
+def _cell(v: object) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bytes | bytearray | memoryview):
+        b = blob_json(v)
+        return f"<blob {b['bytes']} bytes sha256:{b['sha256'][:16]}>"
+    return str(v)
+
+
+@guarded
+def query(
+    sql: str = typer.Argument(..., help="One read-only SQL statement (SELECT/WITH/EXPLAIN)."),
+    db: str = db_option,
+    json_: bool = json_option,
+    blobs: bool = typer.Option(
+        False, "--blobs", help="With --json: blobs in full (base64), not size + sha256."
+    ),
+) -> None:
+    """Run a read-only SQL query on the search database (writes are refused)."""
+    columns, rows = reports.readonly_query(db, sql)
+    if json_:
+        emit_json([dict(zip(columns, r, strict=True)) for r in rows], blobs=blobs)
+        return
+    typer.echo("\t".join(columns))
+    for r in rows:
+        typer.echo("\t".join(_cell(v) for v in r))

@@ -1,0 +1,154 @@
+"""The tables of a search database (described column by column in the README).
+
+``runs``, ``nodes``, ``jobs``, ``solutions`` hold the search; ``lease`` holds the one
+coordinator that may write it (``coordinator.lease``) and ``workers`` what that
+coordinator knows about its workers (``coordinator.registry``). ``create_all`` adds
+missing tables to an older database; no existing column changes.
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import (
+    Boolean,
+    Column,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    LargeBinary,
+    MetaData,
+    String,
+    Table,
+    Text,
+)
+
+RUN_STATUSES = ("queued", "running", "done", "exhausted", "failed")
+
+metadata = MetaData()
+
+runs = Table(
+    "runs",
+    metadata,
+    Column("id", Integer, primary_key=True),
+    Column("scenario", String, nullable=False),
+    Column("scenario_text", Text, nullable=False),
+    Column("iterations", Integer, nullable=False),
+    Column("depth", Integer, nullable=False),
+    Column("beta", Float, nullable=False),
+    Column("seed", Integer, nullable=False),
+    Column("status", String, nullable=False, default="queued"),
+    Column("reason", Text),
+    Column("iterations_done", Integer, nullable=False, default=0),
+    Column("expansions_failed", Integer, nullable=False, default=0),
+    Column("rng_state", Text),
+    Column("created_at", Float, nullable=False),
+    Column("started_at", Float),
+    Column("finished_at", Float),
+)
+
+nodes = Table(
+    "nodes",
+    metadata,
+    Column("id", Integer, primary_key=True),
+    Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),
+    Column("parent_id", Integer, ForeignKey("nodes.id")),
+    Column("depth", Integer, nullable=False),
+    Column("mode", Text, nullable=False),
+    Column("prefix", Text, nullable=False),
+    Column("status", String, nullable=False),
+    Column("terminal", Boolean, nullable=False, default=False),
+    Column("goal", Boolean, nullable=False, default=False),
+    Column("exhausted", Boolean, nullable=False, default=False),
+    Column("visits", Integer, nullable=False, default=0),
+    Column("cost_sum", Float, nullable=False, default=0.0),
+    Column("j_kin", Float),
+    Column("j_to", Float),
+    Column("successor_order", Text, nullable=False, default="[]"),
+    Column("next_successor", Integer, nullable=False, default=0),
+    Column("configurations", LargeBinary),
+    Column("kin_job_id", Integer),
+    Column("kin_solve_time_s", Float),
+    Column("kin_iterations", Integer),
+    Column("kin_status", String),
+    Column("max_violation", Float),
+    Column("reason", Text),
+    Column("created_at", Float, nullable=False),
+    Index("ix_nodes_run_prefix", "run_id", "prefix", unique=True),
+    Index("ix_nodes_parent", "parent_id"),
+)
+
+jobs = Table(
+    "jobs",
+    metadata,
+    Column("id", Integer, primary_key=True),
+    Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),
+    Column("node_id", Integer, ForeignKey("nodes.id"), nullable=False),
+    Column("kind", String, nullable=False),
+    Column("prefix", Text, nullable=False),
+    Column("status", String, nullable=False, default="queued"),
+    Column("attempts", Integer, nullable=False, default=0),
+    Column("worker", String),
+    Column("lease_until", Float),
+    Column("created_at", Float, nullable=False),
+    Column("leased_at", Float),
+    Column("finished_at", Float),
+    Column("solve_time_s", Float),
+    Column("child_id", Integer, ForeignKey("nodes.id")),
+    Column("error", Text),
+    Index("ix_jobs_status", "status", "run_id"),
+)
+
+solutions = Table(
+    "solutions",
+    metadata,
+    Column("id", Integer, primary_key=True),
+    Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),
+    Column("node_id", Integer, ForeignKey("nodes.id"), nullable=False),
+    Column("job_id", Integer, ForeignKey("jobs.id"), nullable=False, unique=True),
+    Column("converged", Boolean, nullable=False),
+    Column("valid", Boolean, nullable=False),
+    Column("j_res", Float),
+    Column("j_jerk", Float),
+    Column("j_to", Float),
+    Column("durations", Text, nullable=False, default="[]"),
+    Column("solve_time_s", Float),
+    Column("iterations", Integer),
+    Column("status", String),
+    Column("residuals", Text, nullable=False, default="{}"),
+    Column("trajectory", LargeBinary),
+    Column("created_at", Float, nullable=False),
+)
+
+lease = Table(
+    "lease",
+    metadata,
+    Column("id", Integer, primary_key=True),  # always 1: one coordinator per database
+    Column("holder", String, nullable=False),
+    Column("host", String, nullable=False),
+    Column("pid", Integer, nullable=False),
+    Column("purpose", String, nullable=False),
+    Column("listen", String),
+    Column("cluster", String),
+    Column("stale_after_s", Float, nullable=False),
+    Column("started_at", Float, nullable=False),
+    Column("heartbeat_at", Float, nullable=False),
+    Column("released_at", Float),
+    Column("counters", Text, nullable=False, default="{}"),
+)
+
+workers = Table(
+    "workers",
+    metadata,
+    Column("id", String, primary_key=True),
+    Column("kind", String, nullable=False),
+    Column("host", String),
+    Column("pid", Integer),
+    Column("status", String, nullable=False),  # live | gone
+    Column("current_job", Integer),
+    Column("jobs_done", Integer, nullable=False, default=0),
+    Column("jobs_failed", Integer, nullable=False, default=0),
+    Column("bad_messages", Integer, nullable=False, default=0),
+    Column("joined_at", Float, nullable=False),
+    Column("left_at", Float),
+    Column("last_seen", Float, nullable=False),
+)
