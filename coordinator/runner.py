@@ -43,7 +43,10 @@ def run_embedded(
     endpoint = free_local_endpoint()
     cluster = f"run-{os.getpid()}"
     pool = Pool(
-        WorkerConfig(connect=endpoint, cluster=cluster, kind="any", solver=solver), count=workers
+        WorkerConfig(
+            connect=endpoint, cluster=cluster, kind="any", solver=solver, log_level="WARNING"
+        ),
+        count=workers,
     )
     coordinator = Coordinator(db, endpoint, cluster, owned_only=True, purpose="locoman run")
     coordinator.open()

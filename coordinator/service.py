@@ -182,6 +182,9 @@ class Coordinator:
             self.session = None
         if self.lease is not None:
             try:
+                if self.scheduler is not None:
+                    with self.lease.begin() as conn:
+                        self.scheduler.registry.reset(conn)
                 self.lease.release(self.counters)
             except Exception as exc:  # lost or unwritable: the next one takes it over
                 log.warning("could not release the database lease: %s", one_line(exc))

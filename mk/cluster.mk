@@ -8,11 +8,12 @@ SCENARIO ?= scenario1
 
 .PHONY: cluster-local run
 
-## cluster-local: coordinator + one worker per core in the foreground; Ctrl-C stops all
+## cluster-local: coordinator + one worker per core in the foreground; Ctrl-C stops all.
+## No sleep between the two: workers retry connecting (with backoff) until the coordinator
+## listens, and give up (non-zero exit) only after --connect-timeout.
 cluster-local: $(VENV)/.installed
 	@trap 'kill -TERM $$workers $$coord 2>/dev/null; wait' INT TERM; \
 	$(LOCOMAN) coordinator --db $(CLUSTER_DB) --listen $(CLUSTER_LISTEN) & coord=$$!; \
-	sleep 1; \
 	$(LOCOMAN) worker --count $(CLUSTER_WORKERS) --connect $(CLUSTER_LISTEN) & workers=$$!; \
 	echo "cluster-local: coordinator + $(CLUSTER_WORKERS) workers; in another shell:"; \
 	echo "  $(LOCOMAN) submit $(SCENARIO) --wait --db $(CLUSTER_DB)"; \

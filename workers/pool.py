@@ -34,7 +34,7 @@ DEFAULT_WINDOW_S = 60.0
 
 def process_main(config: WorkerConfig) -> None:
     """Entry point of a spawned worker process: stop cleanly on SIGTERM/SIGINT."""
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
+    logging.basicConfig(level=config.log_level, format="%(asctime)s %(name)s: %(message)s")
     stop = threading.Event()
 
     def _handler(_signum: int, _frame: object) -> None:

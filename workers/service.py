@@ -55,6 +55,7 @@ class WorkerConfig:
     worker_id: str | None = None
     zenoh_config: str | None = None
     connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S
+    log_level: str = "INFO"
 
 
 def new_worker_id() -> str:

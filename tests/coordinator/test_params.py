@@ -1,0 +1,87 @@
+"""Validation at the door: run and coordinator parameters, and runs that cannot start."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from common.errors import LocomanError, ParameterError, ScenarioError
+from common.robot.urdf import joint_names
+from coordinator import params, store
+from coordinator.params import SEED_RANGE
+
+
+@pytest.mark.parametrize("seed", [SEED_RANGE[0], SEED_RANGE[1]])
+def test_seed_range_edges_are_accepted(seed):
+    """0 and 2**63 - 1 are valid seeds (numpy's PCG64 takes them, SQLite stores them)."""
+    import numpy as np
+
+    assert params.run_params("scenario1", seed=seed).seed == seed
+    np.random.Generator(np.random.PCG64(seed))
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"seed": -1},
+        {"seed": 2**63},
+        {"seed": 99999999999999999999999},
+        {"iterations": 0},
+        {"iterations": 10**7 + 1},
+        {"depth": 0},
+        {"depth": 33},
+        {"beta": float("nan")},
+        {"beta": -1.0},
+    ],
+)
+def test_out_of_range_run_parameters_are_refused(kwargs):
+    """Each out-of-range run parameter is a ParameterError naming the option's range."""
+    with pytest.raises(ParameterError, match=r"must be"):
+        params.run_params("scenario1", **kwargs)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [(-1, 1800, 3, 15), (120, 0, 3, 15), (float("inf"), 1, 3, 15), (1, 1, 0, 15), (1, 1, 3, 0.5)],
+)
+def test_out_of_range_coordinator_parameters_are_refused(args):
+    """Job leases must be > 0 and finite, attempts 1..100, the DB lease 1..3600 s."""
+    with pytest.raises(ParameterError):
+        params.coordinator_params(*args)
+
+
+def test_locked_joints_are_checked_against_the_robot_model(tmp_path):
+    """An unknown locked joint is refused naming the field and the valid joints."""
+    text = re.sub(
+        r"(?m)^locked_joints = .*$",
+        'locked_joints = ["no_such_joint"]',
+        params.run_params("scenario1").scenario.text,
+    )
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match="robot.locked_joints.*no_such_joint.*left_hip"):
+        params.run_params(path)
+
+
+def test_urdf_joints_are_the_pinocchio_joints():
+    """The URDF's movable joints (read without pinocchio) are the model's joints."""
+    from common.robot import load_robot
+
+    assert joint_names() == load_robot().joint_names
+
+
+def test_a_run_that_cannot_start_is_failed_and_the_others_go_on(coordinator):
+    """A queued row with seed -1 (written by an older version) is marked failed with its
+    reason on pickup; a good run queued after it starts."""
+    c = coordinator()
+    with c.engine.begin() as conn:
+        good = params.run_params("scenario1", iterations=3)
+        bad_id = store.insert_run(conn, "scenario1", good.scenario.text, 3, 3, 1.0, -1)
+        good_id = store.insert_run(conn, "scenario1", good.scenario.text, 3, 3, 1.0, 0)
+    c.pickup()
+    with c.engine.begin() as conn:
+        bad, ok = store.get_run(conn, bad_id), store.get_run(conn, good_id)
+    assert bad["status"] == "failed" and "--seed must be an integer" in bad["reason"]
+    assert ok["status"] == "running" and good_id in c.scheduler.searches
+    assert isinstance(ParameterError("x"), LocomanError)

@@ -1,0 +1,79 @@
+"""One coordinator per database, with real processes: refusal, takeover, `run` beside it."""
+
+from __future__ import annotations
+
+import signal
+
+from common.transport import free_local_endpoint
+from tests.e2e.cluster import Proc, invariants, lease_row, locoman, progress, wait_until
+
+
+def _db_state(db):
+    from tests.e2e.cluster import read
+
+    def counts(conn):
+        return {
+            t: conn.exec_driver_sql(f"SELECT count(*) FROM {t}").scalar()
+            for t in ("runs", "nodes", "jobs", "solutions")
+        }
+
+    return read(db, counts)
+
+
+def test_second_coordinator_and_run_are_refused_naming_the_holder(tmp_path):
+    """Beside a live coordinator, a second one and `locoman run` exit 2 in one line naming
+    it, and the database's rows stay as they were."""
+    db = str(tmp_path / "own.db")
+    first = Proc("coordinator", "--db", db, "--listen", free_local_endpoint(), "--cluster", "o1")
+    try:
+        line = first.wait_line(r"coordinator \w+: db ")
+        holder = line.split()[1].rstrip(":")
+        queued = locoman("submit", "scenario1", "--iterations", "5", "--db", db)
+        assert queued.returncode == 0, queued.stderr
+        before = _db_state(db)
+        second = locoman("coordinator", "--db", db, "--listen", free_local_endpoint())
+        embedded = locoman("run", "scenario1", "--db", db, "--solver", "instant", "--workers", "1")
+        for out in (second, embedded):
+            assert out.returncode == 2, out.stderr
+            assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr
+            assert holder in out.stderr and f"pid {first.p.pid}" in out.stderr
+        assert _db_state(db) == before
+    finally:
+        assert first.stop() == 0, first.stderr
+    assert lease_row(db)["released_at"] is not None
+
+
+def test_killed_coordinator_is_taken_over_and_the_run_completes(tmp_path):
+    """SIGKILL the coordinator mid-run: a new one is refused until the lease is stale
+    (--db-lease 2), then takes it over, logs whose it was, and finishes the run."""
+    db, ep = str(tmp_path / "take.db"), free_local_endpoint()
+    common = ("--db", db, "--listen", ep, "--cluster", "o2", "--db-lease", "2")
+    first = Proc("coordinator", *common)
+    workers = Proc(
+        "worker", "--count", "2", "--connect", ep, "--cluster", "o2", "--solver", "sleep:0.05"
+    )
+    second = None
+    try:
+        holder = first.wait_line(r"coordinator \w+: db ").split()[1].rstrip(":")
+        out = locoman("submit", "scenario1", "--iterations", "30", "--seed", "4", "--db", db)
+        run_id = int(out.stdout)
+        wait_until(lambda: progress(db, run_id)["iterations"] >= 5, 60, "5 iterations")
+        first.p.send_signal(signal.SIGKILL)
+        first.p.wait(10)
+        refused = 0
+        while True:  # what systemd's Restart=on-failure does
+            second = Proc("coordinator", *common)
+            line = second.wait_line(r"coordinator \w+: db |error: ")
+            if not line.startswith("error: "):
+                break
+            assert second.p.wait(10) == 2 and holder in line
+            refused += 1
+        second.wait_line(rf"took over the stale lease of coordinator {holder}")
+        wait_until(lambda: progress(db, run_id)["status"] == "done", 90, "run done")
+    finally:
+        for p in (workers, second, first):
+            if p is not None:
+                p.stop()
+    assert refused >= 1  # the lease was still live right after the kill
+    rows = invariants(db, run_id)
+    assert progress(db, run_id)["iterations"] == 30 and len(rows) == 31
