@@ -109,12 +109,11 @@ class Registry:
         if worker is None:
             return None
         now = time.time()
-        changed = (worker.host, worker.pid, worker.bad_messages) != (
-            msg.host,
-            msg.pid,
-            msg.bad_messages,
-        )
-        if changed or now - worker.last_seen_written >= LAST_SEEN_PERIOD_S:
+        moved = (worker.host, worker.pid) != (msg.host, msg.pid)
+        counted = worker.bad_messages != msg.bad_messages
+        since = now - worker.last_seen_written
+        # a flood of credits (spoofed or not) costs at most one write a second per worker
+        if (moved or counted) and since >= 1.0 or since >= LAST_SEEN_PERIOD_S:
             worker.host, worker.pid, worker.bad_messages = msg.host, msg.pid, msg.bad_messages
             worker.last_seen_written = now
             with conn_factory() as conn:

@@ -77,3 +77,42 @@ def test_killed_coordinator_is_taken_over_and_the_run_completes(tmp_path):
     assert refused >= 1  # the lease was still live right after the kill
     rows = invariants(db, run_id)
     assert progress(db, run_id)["iterations"] == 30 and len(rows) == 31
+
+
+def test_run_advances_only_its_own_run(tmp_path):
+    """`run` on a database with an interrupted run (running, leased jobs) finishes its own
+    run and leaves the other one exactly as it was."""
+    from common.transport import free_local_endpoint as ep
+    from coordinator.runner import run_embedded
+    from coordinator.service import Coordinator, submit_run
+    from tests.coordinator.conftest import wait_for
+    from tests.e2e.cluster import read
+    from workers.pool import Pool
+    from workers.service import WorkerConfig
+
+    db = tmp_path / "two.db"
+    c = Coordinator(db, ep(), "old").open()
+    old = submit_run(c.engine, "scenario1", iterations=30, seed=2)
+    c.pickup()
+    with Pool(WorkerConfig(connect=c.listen, cluster="old", solver="sleep:0.05"), 2):
+        wait_for(lambda: c.scheduler.searches[old].iterations >= 5, 30, step=lambda: c.step(0.05))
+    c.session.close()  # abrupt: leased jobs stay leased, the lease is released below
+    c.session = None
+    c.close()
+
+    def snapshot(conn):
+        q = conn.exec_driver_sql
+        return (
+            q(f"SELECT status, iterations_done, rng_state FROM runs WHERE id = {old}").all(),
+            q(f"SELECT id, visits, cost_sum, next_successor FROM nodes WHERE run_id = {old}").all(),
+            q(f"SELECT id, status, attempts, worker FROM jobs WHERE run_id = {old}").all(),
+        )
+
+    before = read(db, snapshot)
+    assert before[0][0][0] == "running" and any(j[1] == "leased" for j in before[2])
+    summary = run_embedded(
+        "scenario1", iterations=8, workers=1, db=db, solver="instant", timeout_s=60
+    )
+    assert summary["run_id"] != old and summary["iterations"] == 8
+    assert read(db, snapshot) == before
+    invariants(db, summary["run_id"])
