@@ -11,7 +11,7 @@ import json
 import time
 from pathlib import Path
 
-from sqlalchemy import Connection, case, func, select
+from sqlalchemy import Connection, case, func, inspect, select
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from common.errors import StoreError
@@ -128,9 +128,13 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
     return out
 
 
+def _has_table(conn: Connection, name: str) -> bool:
+    return inspect(conn).has_table(name)
+
+
 def coordinator_status(conn: Connection) -> dict | None:
     """The lease row as ``status`` shows it: who, where, live or not, and its counters."""
-    row = leases.read(conn)
+    row = leases.read(conn) if _has_table(conn, "lease") else None
     if row is None:
         return None
     now = time.time()
@@ -153,7 +157,9 @@ def coordinator_status(conn: Connection) -> dict | None:
 def worker_list(conn: Connection, include_gone: bool = False) -> list[dict]:
     """Workers known to the coordinator holding the database; live ones only, unless
     ``include_gone``. With no live coordinator no worker is reported live."""
-    live = leases.is_live(leases.read(conn))
+    if not _has_table(conn, "workers"):  # a database from before the workers table
+        return []
+    live = leases.is_live(leases.read(conn) if _has_table(conn, "lease") else None)
     stmt = select(workers).order_by(workers.c.joined_at, workers.c.id)
     out = []
     for row in conn.execute(stmt).mappings():

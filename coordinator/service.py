@@ -97,12 +97,12 @@ class Coordinator:
         return self
 
     def _open_rest(self) -> None:
+        self.session = open_router(self.listen, self.zenoh_config)  # a busy port: no change
         if not self.owned_only:
             with self.lease.begin() as conn:
                 requeued = store.requeue_all_leased(conn)
             if requeued:
                 log.info("requeued %d leased jobs from a previous coordinator", requeued)
-        self.session = open_router(self.listen, self.zenoh_config)
         self.scheduler = Scheduler(
             self.engine,
             self.session,

@@ -66,3 +66,22 @@ def test_query_is_read_only(engine, tmp_path):
         assert conn.exec_driver_sql("SELECT count(*) FROM nodes").scalar() == 1
     with pytest.raises(StoreError, match="no database"):
         reports.readonly_query(str(tmp_path / "missing.db"), "SELECT 1")
+
+
+def test_readers_accept_a_database_from_before_the_lease(tmp_path):
+    """`status`/`workers` read a database that has no lease and workers tables yet."""
+    from coordinator.service import submit_run
+
+    db = tmp_path / "old.db"
+    engine = store.open_store(db)
+    submit_run(engine, "scenario1", iterations=3)
+    with engine.begin() as conn:
+        conn.exec_driver_sql("DROP TABLE lease")
+        conn.exec_driver_sql("DROP TABLE workers")
+    engine.dispose()
+    reader = store.open_reader(db)
+    with reader.connect() as conn:
+        assert reports.coordinator_status(conn) is None
+        assert reports.worker_list(conn, include_gone=True) == []
+        assert reports.progress(conn, 1)["status"] == "queued"
+    reader.dispose()
