@@ -30,7 +30,9 @@ def test_second_coordinator_and_run_are_refused_naming_the_holder(tmp_path):
         holder = line.split()[1].rstrip(":")
         queued = locoman("submit", "scenario1", "--iterations", "5", "--db", db)
         assert queued.returncode == 0, queued.stderr
-        before = _db_state(db)
+        run_id = int(queued.stdout)
+        wait_until(lambda: progress(db, run_id)["status"] == "running", 20, "run picked up")
+        before = _db_state(db)  # no workers: nothing changes from here on but the lease
         second = locoman("coordinator", "--db", db, "--listen", free_local_endpoint())
         embedded = locoman("run", "scenario1", "--db", db, "--solver", "instant", "--workers", "1")
         for out in (second, embedded):
@@ -45,9 +47,9 @@ def test_second_coordinator_and_run_are_refused_naming_the_holder(tmp_path):
 
 def test_killed_coordinator_is_taken_over_and_the_run_completes(tmp_path):
     """SIGKILL the coordinator mid-run: a new one is refused until the lease is stale
-    (--db-lease 2), then takes it over, logs whose it was, and finishes the run."""
+    (--db-lease 4), then takes it over, logs whose it was, and finishes the run."""
     db, ep = str(tmp_path / "take.db"), free_local_endpoint()
-    common = ("--db", db, "--listen", ep, "--cluster", "o2", "--db-lease", "2")
+    common = ("--db", db, "--listen", ep, "--cluster", "o2", "--db-lease", "4")
     first = Proc("coordinator", *common)
     workers = Proc(
         "worker", "--count", "2", "--connect", ep, "--cluster", "o2", "--solver", "sleep:0.05"
