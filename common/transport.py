@@ -1,4 +1,4 @@
-"""Zenoh session configuration and the key expressions of the job queue (DESIGN.md).
+"""Zenoh session configuration and the key expressions of the job queue.
 
 Everything lives under ``locoman/<cluster>/``:
 
