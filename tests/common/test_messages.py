@@ -205,6 +205,19 @@ def test_every_field_of_every_type_fuzzed(cls, data):
     _decodes_or_refuses(msgpack.packb(body, use_bin_type=True), cls)
 
 
+@pytest.mark.parametrize("cls", MESSAGE_TYPES, ids=lambda c: c.TYPE)
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_every_type_with_arbitrary_field_values(cls, data):
+    """The right version, type and field names with arbitrary msgpack values in every field:
+    DecodeError or a message of that type, never another exception."""
+    names = [f.name for f in dataclasses.fields(cls)]
+    shallow = st.one_of(scalars, array_like, st.lists(scalars, max_size=3))
+    body = data.draw(st.fixed_dictionaries({n: shallow for n in names}))
+    body.update(v=VERSION, type=cls.TYPE)
+    _decodes_or_refuses(msgpack.packb(body, use_bin_type=True), cls)
+
+
 _KIN = KinResult(
     job_id=1,
     attempt=1,
