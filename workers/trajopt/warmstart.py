@@ -19,6 +19,7 @@ from common.geometry import object_surface
 from common.modes import Prefix
 from common.robot.body import GRAVITY
 from common.scenario import Scenario
+from workers.trajopt.placement import shape_placements
 from workers.trajopt.throw import holders, shape_throws
 
 #: Default stage duration guess [s], clipped into the scenario's bounds.
@@ -130,8 +131,9 @@ def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
     configs, T, vel, paths = shape_throws(scenario, prefix, configs, model, T, flying,
                                           free_T=durations is None, knots=knots)
     qref, oref = interpolate_configs(model, configs, knots, flying, T, vel)
+    paths.update(shape_placements(scenario, prefix, model, qref, oref, knots, skip=paths))
     carry(scenario, prefix, model, qref, oref, knots, skip=paths)
-    for k, (qs, poses) in paths.items():  # a carry to a release, tracked by IK
+    for k, (qs, poses) in paths.items():  # a carry to a release or onto the table, by IK
         qref[k * knots:(k + 1) * knots + 1], oref[k * knots:(k + 1) * knots + 1] = qs, poses
     N = K * knots
     dt = np.repeat(T / knots, knots)
