@@ -1,8 +1,9 @@
-"""Read-side reports over the search tree: run progress, solution lists, read-only SQL.
+"""Read-side reports over the search tree: run progress, solution lists, read-only SQL,
+the coordinator holding the database and its workers.
 
-What ``locoman status``, ``locoman solutions``, ``locoman query`` and ``locoman report``
-print, and the trajectories ``locoman export``/``show``/``plot`` read; the repository
-functions that write live in ``coordinator.store``.
+What ``locoman status``, ``locoman solutions``, ``locoman workers``, ``locoman query``
+and ``locoman report`` print, and the trajectories ``locoman export``/``show``/``plot``
+read; the repository functions that write live in ``coordinator.store``.
 """
 
 from __future__ import annotations
@@ -12,13 +13,22 @@ import time
 from pathlib import Path
 
 import numpy as np
-from sqlalchemy import Connection, case, func, select
+from sqlalchemy import Connection, case, func, inspect, select
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from common.errors import StoreError
 from common.messages import decode_arrays
 from common.trajectory import Trajectory
-from coordinator.store import get_run, get_solution, jobs, make_engine, nodes, solutions
+from coordinator import lease as leases
+from coordinator.store import (
+    get_run,
+    get_solution,
+    jobs,
+    make_engine,
+    nodes,
+    solutions,
+    workers,
+)
 
 
 def progress(conn: Connection, run_id: int) -> dict:
@@ -179,6 +189,49 @@ def run_report(conn: Connection, run_id: int) -> dict:
         "solve_times": solve_times(conn, run_id),
         "solutions": list_solutions(conn, run_id),
     }
+
+
+def _has_table(conn: Connection, name: str) -> bool:
+    return inspect(conn).has_table(name)
+
+
+def coordinator_status(conn: Connection) -> dict | None:
+    """The lease row as ``status`` shows it: who, where, live or not, and its counters."""
+    row = leases.read(conn) if _has_table(conn, "lease") else None
+    if row is None:
+        return None
+    now = time.time()
+    return {
+        "holder": row["holder"],
+        "host": row["host"],
+        "pid": row["pid"],
+        "purpose": row["purpose"],
+        "listen": row["listen"],
+        "cluster": row["cluster"],
+        "live": leases.is_live(row, now),
+        "started_at": row["started_at"],
+        "heartbeat_age_s": now - row["heartbeat_at"],
+        "released_at": row["released_at"],
+        "stale_after_s": row["stale_after_s"],
+        "counters": json.loads(row["counters"] or "{}"),
+    }
+
+
+def worker_list(conn: Connection, include_gone: bool = False) -> list[dict]:
+    """Workers known to the coordinator holding the database; live ones only, unless
+    ``include_gone``. With no live coordinator no worker is reported live."""
+    if not _has_table(conn, "workers"):  # a database from before the workers table
+        return []
+    live = leases.is_live(leases.read(conn) if _has_table(conn, "lease") else None)
+    stmt = select(workers).order_by(workers.c.joined_at, workers.c.id)
+    out = []
+    for row in conn.execute(stmt).mappings():
+        w = dict(row)
+        if not live and w["status"] == "live":
+            w["status"] = "unknown"  # its coordinator is gone: nobody watches its token
+        if include_gone or w["status"] == "live":
+            out.append(w)
+    return out
 
 
 _READ_ONLY = ("select", "with", "explain", "values")

@@ -16,9 +16,8 @@ from common.clitools import guarded
 from common.errors import LocomanError, StoreError
 from common.trajectory import Trajectory
 from coordinator import reports, store
+from coordinator.cli.options import db_option, reader
 
-DB_HELP = "Database: a path (default ./locoman.db) or an SQLAlchemy URL."
-_db = typer.Option(store.DEFAULT_DB, "--db", help=DB_HELP)
 TARGET_HELP = "A solution id (see locoman solutions) or a trajectory file (.npz)."
 
 
@@ -57,7 +56,7 @@ def _load(target: str, db: str) -> tuple[Trajectory, str, str]:
         traj = Trajectory.load(path)
         return traj, path.stem, f"{path.name} · {traj.scenario_obj().name}"
     sid = _solution_id(target)
-    engine = store.make_engine(db, readonly=True)
+    engine = reader(db)
     try:
         with engine.connect() as conn:
             traj = reports.solution_trajectory(conn, sid)
@@ -70,7 +69,7 @@ def _load(target: str, db: str) -> tuple[Trajectory, str, str]:
 
 
 def _best(run_id: int, n: int, db: str) -> list[tuple[Trajectory, str, str]]:
-    engine = store.make_engine(db, readonly=True)
+    engine = reader(db)
     try:
         with engine.connect() as conn:
             rows = [s for s in reports.list_solutions(conn, run_id) if s["converged"]]
@@ -104,7 +103,7 @@ def show(
         min=1,
         help="The argument is a RUN id: one page with its N best validated solutions.",
     ),
-    db: str = _db,
+    db: str = db_option,
 ) -> None:
     """Write one self-contained HTML page that plays the behaviour offline (meshcat)."""
     _suffix(out, (".html",), "playback")
@@ -129,7 +128,7 @@ def plot(
     out: Path = typer.Option(  # noqa: B008
         None, "--out", "-o", help="Output .png or .svg (default: solution-ID.png, FILE.png)."
     ),
-    db: str = _db,
+    db: str = db_option,
 ) -> None:
     """Plot contact forces (normal, tangential), box height and speed, CoM height, modes."""
     _suffix(out, (".png", ".svg"), "plot")
@@ -147,11 +146,11 @@ def report(
     best: int = typer.Option(
         5, "--best", min=0, help="Playbacks and plots for the N best validated solutions."
     ),
-    db: str = _db,
+    db: str = db_option,
 ) -> None:
     """Write an HTML report of a run: tree per depth, solve times, ranked solutions."""
     writer = _viewer("report")
-    engine = store.make_engine(db, readonly=True)
+    engine = reader(db)
     try:
         with engine.connect() as conn:
             rows = reports.run_report(conn, run_id)

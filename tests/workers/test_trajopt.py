@@ -12,7 +12,6 @@ from common.modes import Prefix
 from common.scenario import load_scenario
 from common.trajectory import Trajectory
 from tests.common.test_modes import LIFT
-from workers.trajopt import solve_sequence
 
 FLIGHT = ("left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,"
           "box_bottom=free")
@@ -95,7 +94,9 @@ def test_bad_sequence_is_one_line_exit_2():
 
 
 def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
-    """The warm start meets the integration rows to 1e-9; ``violations`` ranks row blocks."""
+    """The warm start meets the integration rows to 1e-9 on every interval but the last
+    (where the end-at-rest bounds clip v_N and the box twist to 0); ``violations`` ranks
+    row blocks."""
     from workers.kinematic import solve_prefix
     from workers.trajopt import build
     from workers.trajopt.diagnose import violations
@@ -104,8 +105,13 @@ def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
     prefix = Prefix.parse(";".join(LIFT), sc)
     problem = build(sc, prefix, solve_prefix(sc, prefix).configurations)
     report = violations(problem)
+    tr, b = problem.transcription, problem.bounds
+    _, g = tr.residual(b.x0, b.p)
+    g = np.array(g).ravel()
     for block in ("int_q", "int_v", "int_obj", "int_twist"):
-        assert report.get(f"dynamics:{block}", (0.0, 0))[0] < 1e-9
+        for i in range(tr.N - 1):
+            r = tr.grow("dynamics", i, block)
+            assert np.max(np.abs(g[r] - b.lbg[r])) < 1e-9, (block, i)
     worst = [v[0] for v in report.values()]
     assert worst == sorted(worst, reverse=True) and worst[0] > 0.0
 
@@ -177,7 +183,9 @@ def test_end_state_momentum_and_palm_cones_are_physical(which, request):
     for name in ("integrated_momentum", "integrated_angular_momentum",
                  "object_integrated_momentum", "object_integrated_angular_momentum"):
         assert r.residuals[name] <= tol[name], name
-    assert tol["integrated_momentum"] == pytest.approx(0.05 * 33.34 * 9.81, rel=1e-3)
+    from common.robot import load_robot
+
+    assert tol["integrated_momentum"] == pytest.approx(0.05 * load_robot().mass * 9.81, rel=1e-6)
     assert _palm_cone_excess(traj) <= 1e-6
     if which == "lift_solution":  # placed: the box is set down at rest
         assert np.max(np.abs(traj.object_twist[-1])) <= 1e-3
