@@ -105,6 +105,7 @@ class TrajectoryResult:
     failures: list[str] = field(default_factory=list)
     timings: dict = field(default_factory=dict)  # build / derive / compile / load [s]
     x: np.ndarray | None = field(default=None, repr=False)
+    lam: tuple | None = field(default=None, repr=False)  # (λ_g, λ_x) at x
 
     def to_dict(self) -> dict:
         """JSON-ready summary (the CLI's ``--json`` keys, plus timings and failures)."""
@@ -157,7 +158,7 @@ def solve(problem: TrajoptProblem, free_durations: bool = True) -> TrajectoryRes
     fixed = _run(problem, x0, free=False)
     if not free_durations or not fixed.converged:
         return fixed
-    free = _run(problem, fixed.x, free=True)
+    free = _run(problem, fixed.x, free=True, lam=fixed.lam)
     phases = dict(phase1_iterations=fixed.iterations, phase1_s=fixed.solve_time_s,
                   phase2_iterations=free.iterations, phase2_s=free.solve_time_s,
                   phase2_status=free.status)
@@ -168,8 +169,9 @@ def solve(problem: TrajoptProblem, free_durations: bool = True) -> TrajectoryRes
     return best
 
 
-def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool) -> TrajectoryResult:
-    """One IPOPT solve from ``x0`` (durations free or held at x0's), validated."""
+def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> TrajectoryResult:
+    """One IPOPT solve from ``x0`` (durations free or held at x0's), validated; with
+    ``lam`` = (λ_g, λ_x) of a previous solve, IPOPT starts warm from them too."""
     from workers.validate import validate
 
     tr, b = problem.transcription, problem.bounds
@@ -178,9 +180,11 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool) -> TrajectoryResul
         lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(x0[tr.tcol()], b.lbx[tr.tcol()],
                                                   b.ubx[tr.tcol()])
     t0 = time.perf_counter()
-    sol = tr.solver(x0=np.clip(x0, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=b.lbg, ubg=b.ubg)
+    solver, warm = (tr.solver, {}) if lam is None else (
+        tr.warm_solver, {"lam_g0": lam[0], "lam_x0": lam[1]})
+    sol = solver(x0=np.clip(x0, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=b.lbg, ubg=b.ubg, **warm)
     solve_s = time.perf_counter() - t0
-    stats = tr.solver.stats()
+    stats = solver.stats()
     iters = int(stats.get("iter_count", -1))
     status = str(stats.get("return_status", "unknown"))
     x, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
@@ -201,6 +205,7 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool) -> TrajectoryResul
         durations=[float(t) for t in T], trajectory=traj, solve_time_s=solve_s,
         iterations=iters, status=status, residuals=residuals,
         failures=failures, timings=timings, x=x,
+        lam=(np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()),
     )
 
 

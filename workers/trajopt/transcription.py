@@ -26,6 +26,14 @@ from workers.trajopt.components import Pieces
 from workers.trajopt.derivatives import PieceFns, piece_functions
 
 N_COLLISION_CHUNKS = 2
+#: IPOPT options of a solve that starts from a previous solution and its multipliers.
+WARM_START = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-5,
+    "ipopt.warm_start_bound_push": 1e-6,
+    "ipopt.warm_start_slack_bound_push": 1e-6,
+    "ipopt.warm_start_mult_bound_push": 1e-6,
+}
 
 
 @dataclass
@@ -43,6 +51,7 @@ class Transcription:
     row_offset: dict = field(default_factory=dict)  # piece name -> first row
     timings: dict = field(default_factory=dict)
     residual: ca.Function | None = None  # (x, p) -> (f, g), for diagnostics
+    warm_solver: ca.Function | None = None  # the same NLP, IPOPT started from a solution
 
     @property
     def N(self) -> int:
@@ -219,8 +228,11 @@ def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
         "ipopt.fixed_variable_treatment": "make_parameter",
     }
     opts.update(ipopt_options or {})
-    solver = ca.nlpsol(f"trajopt_K{K}", "ipopt", {"x": x, "p": p, "f": f_obj, "g": g}, opts)
+    nlp = {"x": x, "p": p, "f": f_obj, "g": g}
+    solver = ca.nlpsol(f"trajopt_K{K}", "ipopt", nlp, opts)
+    warm = ca.nlpsol(f"trajopt_K{K}_warm", "ipopt", nlp, {**opts, **WARM_START})
     timing.update(pieces_s=t_pieces, assemble_s=time.perf_counter() - t1,
                   build_s=time.perf_counter() - t0)
     residual = ca.Function("nlp_fg", [x, p], [f_obj, g], ["x", "p"], ["f", "g"])
-    return Transcription(K, knots, pcs, fns, solver, nvar, ng, npar, offsets, timing, residual)
+    return Transcription(K, knots, pcs, fns, solver, nvar, ng, npar, offsets, timing, residual,
+                         warm)
