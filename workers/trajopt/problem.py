@@ -152,7 +152,6 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     sigs = [np.array([g[2] for g in pcs.chunk_groups(ch, len(chunks))])
             for ch in range(len(chunks))]
     still = {"robot", "object"} <= resting  # knot N repeats knot N − 1 (fewer exemptions)
-    planes = set(range(N + 1))  # knots whose separating plane no row uses: held fixed
     for j in range(1, N if still else N + 1):
         cur = prefix.modes[j // n if j < N else K]
         prev = prefix.modes[(j - 1) // n]
@@ -170,8 +169,7 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
         if not (on_table or set_down):
             rng("separation", j, "box", COLLISION_MARGIN, INF)
             rng("separation", j, "table", 0.0, INF)
-            rng("separation", j, "normal", -INF, 1.0)
-            planes.remove(j)
+        rng("separation", j, "normal", -INF, 1.0)
     # terminal -------------------------------------------------------------------------
     g = scenario.goal
     rng("terminal", N, "goal", [g.region_x[0], g.region_y[0]], [g.region_x[1], g.region_y[1]])
@@ -192,9 +190,10 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     U[:, pcs.us("a")], U[:, pcs.us("acc")] = ws.a, ws.acc
     for k in range(len(scenario.active)):
         U[:, pcs.us("w", k)] = ws.wrenches[:, k] / WRENCH_SCALE
-    for j in planes:
-        c = tr.xcol(j, "plane")
-        lbx[c] = ubx[c] = X[j, pcs.xs("plane")]
+    # the plane at knot 0 is fixed (x_0 is); a plane no row uses elsewhere stays free
+    # (holding those fixed cost the lift 267 instead of 181 iterations, the throw 370/338)
+    c = tr.xcol(0, "plane")
+    lbx[c] = ubx[c] = X[0, pcs.xs("plane")]
     x0 = np.concatenate([X.ravel(), U.ravel(), ws.durations])
     x0 = np.clip(x0, lbx, ubx)
     return Bounds(lbx, ubx, lbg, ubg, p, x0)
