@@ -205,7 +205,7 @@ def consistent_interfaces(a: Mode, b: Mode) -> tuple[str, ...]:
     """Interfaces k whose relative pose must be kept from c_i=a to c_{i+1}=b.
 
     (9a) a kept contact and (9b) a released one; a partner switch counts as a release
-    plus a make (DESIGN.md), so the old contact also holds at the transition
+    plus a make, so the old contact also holds at the transition
     configuration q_{i+1}. Hence: every interface in contact in ``a``.
     """
     return tuple(s.interface for s in a.states if not s.free)

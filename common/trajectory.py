@@ -1,6 +1,6 @@
 """The trajectory file (``.npz``) of problem (10): one immutable ``Trajectory``.
 
-Fields, shapes and frames follow DESIGN.md "Contracts → Trajectory file" exactly;
+Fields, shapes and frames follow the trajectory-file contract (docs/trajectory.md) exactly;
 ``docs/trajectory.md`` documents them and the discretisation they obey. N is the
 number of intervals (N+1 knots), K the number of stages (K+1 modes c_0..c_K, c_K
 holding at the last knot). Interval i runs from ``t[i]`` to ``t[i+1]`` and belongs
@@ -52,7 +52,7 @@ BASE_NQ = 7
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
-    """A solution of problem (10) in the DESIGN.md file layout (arrays are read-only).
+    """A solution of problem (10) in the trajectory-file layout (arrays are read-only).
 
     Attributes:
         t: knot times [s], (N+1,), strictly increasing.

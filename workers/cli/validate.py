@@ -23,7 +23,7 @@ def register(app: typer.Typer) -> None:
 
 @guarded
 def validate(
-    file: Annotated[Path, typer.Argument(help="Trajectory file (.npz, DESIGN.md contract).")],
+    file: Annotated[Path, typer.Argument(help="Trajectory file (.npz, see docs/trajectory.md).")],
     json_out: bool = typer.Option(False, "--json", help="Print the report as JSON."),
 ) -> None:
     """Check a trajectory against physics and its scenario (docs/trajectory.md)."""

@@ -228,7 +228,7 @@ def jerk(traj: Trajectory) -> float:
 
 
 def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
-    """The solution in the DESIGN.md trajectory-file layout."""
+    """The solution in the trajectory-file layout (docs/trajectory.md)."""
     tr, sc, ws = problem.transcription, problem.scenario, problem.warm
     pcs, N = tr.pieces, tr.N
     model = pcs.robot.model

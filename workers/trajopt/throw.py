@@ -9,7 +9,7 @@ preceded by a holding stage k−1, this module picks
 * the landing point in X_goal and the flight time T_k [s] of the ballistic arc
   p(t) = p_rel + v₀ t + ½ g t² that needs the smallest release speed |v₀| [m/s]
   while the box clears the table's front edge, lands with v_z ≤ 0 and slides to a
-  stop on the top (v_x² / (2 μ g) within the remaining top, DESIGN.md);
+  stop on the top (v_x² / (2 μ g) within the remaining top);
 * a release configuration: the kinematic one, moved by damped least-squares IK
   (pinocchio) so that the box keeps its landing orientation in the hands' grasp of
   c_{k−1} and the feet stay where they stand;

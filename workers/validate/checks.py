@@ -35,7 +35,7 @@ def validate(
     """Check ``traj`` against physics and its scenario; see docs/trajectory.md.
 
     Args:
-        traj: the trajectory (file contract of DESIGN.md).
+        traj: the trajectory (file contract of docs/trajectory.md).
         scenario: defaults to the scenario embedded in ``traj``.
         robot: defaults to ``load_robot(scenario.robot.locked_joints)``.
         tolerance_overrides: check name → absolute tolerance, replacing the defaults.

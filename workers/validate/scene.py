@@ -65,7 +65,7 @@ def _remaining(x: np.ndarray, u: np.ndarray, half: tuple[float, float]) -> float
 
 
 def check_goal(s: Scene, rec: Recorder) -> None:
-    """X_goal at knot N (DESIGN.md): bottom on the goal surface, upright, in the region,
+    """X_goal at knot N: bottom on the goal surface, upright, in the region,
     no upward velocity, and a horizontal speed that friction stops on the surface."""
     sc, traj = s.scenario, s.traj
     goal, n = sc.goal, traj.n_intervals
