@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from common.messages import JobFailed, KinResult, Ready
+from common.messages import JobFailed, Ready
 from common.transport import open_client
 from coordinator import store
 from coordinator.service import submit_run
 from tests.coordinator.conftest import wait_for
+from tests.e2e.fuzzwire import forged_kin
 from workers.pool import Pool
 from workers.service import WorkerConfig
 
@@ -29,22 +30,6 @@ def _tree(c, run_id):
     return [(r["prefix"], r["status"], r["visits"], r["cost_sum"]) for r in rows], jobs
 
 
-def _forged_kin(job, worker, attempt, token):
-    return KinResult(
-        job_id=job["id"],
-        attempt=attempt,
-        worker=worker,
-        feasible=True,
-        j_kin=0.0,
-        configurations=(),
-        solve_time_s=0.0,
-        iterations=0,
-        status="forged",
-        max_violation=0.0,
-        token=token,
-    )
-
-
 def test_forged_result_with_the_wrong_token_changes_nothing(coordinator):
     """A result with the right job id, attempt and worker but a wrong token is rejected;
     the tree and the jobs stay as they were, the real result is applied later."""
@@ -56,7 +41,7 @@ def test_forged_result_with_the_wrong_token_changes_nothing(coordinator):
             wait_for(lambda: _leased(c, run_id) is not None, 20, step=lambda: c.step(0.05))
             job = _leased(c, run_id)
             before = _tree(c, run_id)
-            forged = _forged_kin(job, job["worker"], job["attempts"], "f" * 32)
+            forged = forged_kin(job["id"], job["worker"], "f" * 32, attempt=job["attempts"])
             client.put(c.keys.results, forged.encode())
             wait_for(
                 lambda: c.scheduler.stats["rejected_wrong_token"] == 1,

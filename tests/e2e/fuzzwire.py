@@ -147,3 +147,20 @@ def bad(rng: random.Random, key: str) -> bytes:
             return data
         if not isinstance(msg, EXPECTED[key]):
             return data
+
+
+def forged_kin(job_id: int, worker: str, token: str, attempt: int = 1) -> KinResult:
+    """A well-formed kinematic result claiming success: what a forger would post."""
+    return KinResult(
+        job_id=job_id,
+        attempt=attempt,
+        worker=worker,
+        feasible=True,
+        j_kin=0.0,
+        configurations=(),
+        solve_time_s=0.0,
+        iterations=0,
+        status="forged",
+        max_violation=0.0,
+        token=token,
+    )

@@ -7,10 +7,10 @@ import random
 
 import zenoh
 
-from common.messages import KinResult, Ready
+from common.messages import Ready
 from common.transport import free_local_endpoint, open_client
 from tests.e2e.cluster import Proc, invariants, locoman, progress, wait_until
-from tests.e2e.fuzzwire import bad
+from tests.e2e.fuzzwire import bad, forged_kin
 
 PER_KEY = 10_000
 BATCH = 500
@@ -62,19 +62,7 @@ def test_live_fuzz_kills_nothing_and_every_message_is_counted(tmp_path):
                 sent[name] += BATCH
         running = progress(db, run_id)["iterations"] < 40
         for i in range(FORGED):
-            forged = KinResult(
-                job_id=1 + i % 60,
-                attempt=1,
-                worker=rng.choice(ids),
-                feasible=True,
-                j_kin=0.0,
-                configurations=(),
-                solve_time_s=0.0,
-                iterations=0,
-                status="forged",
-                max_violation=0.0,
-                token=f"{rng.getrandbits(128):032x}",
-            )
+            forged = forged_kin(1 + i % 60, rng.choice(ids), f"{rng.getrandbits(128):032x}")
             client.put(keys["results"], forged.encode(), congestion_control=block)
         for i in range(GHOST_READIES):
             ghost = Ready(worker=f"ghost-{i}", kind="any", host="h", pid=1, bad_messages=0)

@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from common.errors import TransportError
-from common.messages import KinResult
 from common.transport import open_session
 from tests.e2e.cluster import Proc, invariants, locoman
+from tests.e2e.fuzzwire import forged_kin
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
 
@@ -91,19 +91,7 @@ def test_tls_cluster_completes_and_needs_the_password(tls_setup, tmp_path):
                 )
                 s.put(
                     "locoman/sec/results",
-                    KinResult(
-                        job_id=1,
-                        attempt=1,
-                        worker="x",
-                        feasible=True,
-                        j_kin=0.0,
-                        configurations=(),
-                        solve_time_s=0.0,
-                        iterations=0,
-                        status="forged",
-                        max_violation=0.0,
-                        token="0" * 32,
-                    ).encode(),
+                    forged_kin(1, "x", "0" * 32).encode(),
                 )
                 s.close()
         plain = locoman(
