@@ -5,11 +5,11 @@ from __future__ import annotations
 import os
 import signal
 
-from common.messages import KinResult
 from common.transport import open_client
 from coordinator import store
 from coordinator.service import submit_run
 from tests.coordinator.conftest import wait_for
+from tests.e2e.fuzzwire import forged_kin
 from workers.pool import Pool
 from workers.service import WorkerConfig
 
@@ -112,19 +112,7 @@ def test_bad_and_duplicate_wire_messages_are_counted_not_fatal(coordinator):
             client.put(c.keys.results, b"\x93not msgpack at all")
             client.put(
                 c.keys.results,
-                KinResult(
-                    job_id=done["id"],
-                    attempt=1,
-                    worker="intruder",
-                    feasible=True,
-                    j_kin=0.0,
-                    configurations=(),
-                    solve_time_s=0.0,
-                    iterations=0,
-                    status="dup",
-                    max_violation=0.0,
-                    token="0" * 32,
-                ).encode(),
+                forged_kin(done["id"], "intruder", "0" * 32).encode(),
             )
             _run_to_end(c, run_id)
     finally:

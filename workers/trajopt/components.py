@@ -203,20 +203,24 @@ class Pieces:
         m, I = P["box_mass"], ca.diag(P["box_inertia"])  # noqa: E741
         R = lie.quat_to_rot(pose[3:7])
         v, w = twist[:3], twist[3:]
-        F, T = m * ca.DM(GRAVITY), ca.DM.zeros(3)
-        for wr, pt in wrenches:
-            F, T = F + wr[:3], T + wr[3:] + ca.cross(pt - pose[:3], wr[:3])
+        F, T = self._box_wrench(pose, wrenches, P)
         return ca.vertcat(m * (acc[:3] + ca.cross(w, v)) - R.T @ F,
                           I @ acc[3:] + ca.cross(w, I @ w) - R.T @ T)
+
+    @staticmethod
+    def _box_wrench(pose, wrenches, P):
+        """Total wrench on the box (Σf + mg [N]; Σ τ + (p − x) × f about its centre [N·m])."""
+        F, T = P["box_mass"] * ca.DM(GRAVITY), ca.DM.zeros(3)
+        for wr, pt in wrenches:
+            F, T = F + wr[:3], T + wr[3:] + ca.cross(pt - pose[:3], wr[:3])
+        return F, T
 
     def _box_balance(self, pose_a, pose_b, ta, tb, dt, wrenches, P):
         """Integrated momentum balance of the box over an interval, world frame [N, N·m]:
         (m(R_b v_b − R_a v_a); R_b I ω_b − R_a I ω_a)/dt − (Σf + mg; Σ τ + (p − x_a) × f)."""
         m, I = P["box_mass"], ca.diag(P["box_inertia"])  # noqa: E741
         Ra, Rb = lie.quat_to_rot(pose_a[3:7]), lie.quat_to_rot(pose_b[3:7])
-        F, T = m * ca.DM(GRAVITY), ca.DM.zeros(3)
-        for wr, pt in wrenches:
-            F, T = F + wr[:3], T + wr[3:] + ca.cross(pt - pose_a[:3], wr[:3])
+        F, T = self._box_wrench(pose_a, wrenches, P)
         dp = m * (Rb @ tb[:3] - Ra @ ta[:3]) / dt
         dl = (Rb @ (I @ tb[3:]) - Ra @ (I @ ta[3:])) / dt
         return ca.vertcat(dp - F, dl - T)
