@@ -59,16 +59,35 @@ def run(name: str, seq: list[str], repeats: int, cold_repeats: int = 1) -> dict:
             times.append(r.solve_time_s)
             iters.append(r.iterations)
             conv.append(r.converged)
-            phases.append({k: r.timings.get(k) for k in (
-                "phase", "phase1_iterations", "phase1_s", "phase2_iterations", "phase2_s",
-                "phase2_status")})
-        out[label] = {"median_solve_s": statistics.median(times), "solve_s": times,
-                      "median_iterations": statistics.median(iters), "phases": phases,
-                      "iterations": iters, "converged": conv, "status": r.status,
-                      "j_res": r.j_res, "problem_build_s": build_s, "valid": r.valid,
-                      "failures": r.failures, "durations": r.durations,
-                      "timings": {k: v for k, v in r.timings.items() if k != "cache_hit"},
-                      "figures": physical_figures(r.trajectory) if r.trajectory else None}
+            phases.append(
+                {
+                    k: r.timings.get(k)
+                    for k in (
+                        "phase",
+                        "phase1_iterations",
+                        "phase1_s",
+                        "phase2_iterations",
+                        "phase2_s",
+                        "phase2_status",
+                    )
+                }
+            )
+        out[label] = {
+            "median_solve_s": statistics.median(times),
+            "solve_s": times,
+            "median_iterations": statistics.median(iters),
+            "phases": phases,
+            "iterations": iters,
+            "converged": conv,
+            "status": r.status,
+            "j_res": r.j_res,
+            "problem_build_s": build_s,
+            "valid": r.valid,
+            "failures": r.failures,
+            "durations": r.durations,
+            "timings": {k: v for k, v in r.timings.items() if k != "cache_hit"},
+            "figures": physical_figures(r.trajectory) if r.trajectory else None,
+        }
     return out
 
 
@@ -76,10 +95,15 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--only", choices=("lift", "throw"), default=None)
-    ap.add_argument("--cold-repeats", type=int, default=1,
-                    help="solves from the standing pose (0: skip)")
-    ap.add_argument("--record-before", nargs=2, metavar=("FILE", "NAME"),
-                    help="store FILE.npz's figures as NAME's 'before' and exit")
+    ap.add_argument(
+        "--cold-repeats", type=int, default=1, help="solves from the standing pose (0: skip)"
+    )
+    ap.add_argument(
+        "--record-before",
+        nargs=2,
+        metavar=("FILE", "NAME"),
+        help="store FILE.npz's figures as NAME's 'before' and exit",
+    )
     args = ap.parse_args()
     before = json.loads(BEFORE.read_text()) if BEFORE.exists() else {}
     if args.record_before:
@@ -100,9 +124,11 @@ def main() -> None:
         for label in ("warm", "cold"):
             if label in r:
                 c = r[label]
-                print(f"{seq:15s} {label}: median solve {c['median_solve_s']:.1f} s, median "
-                      f"{c['median_iterations']:.0f} iterations, converged {c['converged']}, "
-                      f"T = {[round(t, 3) for t in c['durations']]} s")
+                print(
+                    f"{seq:15s} {label}: median solve {c['median_solve_s']:.1f} s, median "
+                    f"{c['median_iterations']:.0f} iterations, converged {c['converged']}, "
+                    f"T = {[round(t, 3) for t in c['durations']]} s"
+                )
         after, old = (r.get("warm") or {}).get("figures") or {}, before.get(seq, {})
         for key in after:
             print(f"    {key:28s} before {_fmt(old.get(key))}  after {_fmt(after[key])}")

@@ -184,8 +184,9 @@ def _goal(f: Fields, interfaces: tuple[Interface, ...], allowed) -> Goal:
     if not support:
         raise f.fail("support", "needs at least one interface; valid: " + ", ".join(robot))
     at_rest = f.boolean("robot_at_rest", default=True)
-    return Goal(interface, partner, f.interval("region_x"), f.interval("region_y"),
-                tuple(support), at_rest)
+    return Goal(
+        interface, partner, f.interval("region_x"), f.interval("region_y"), tuple(support), at_rest
+    )
 
 
 def _search(f: Fields) -> SearchSettings:

@@ -41,7 +41,8 @@ def test_scenario2_goal_modes_all_stand():
     assert out.returncode == 0, out.stderr
     sc = load_scenario("scenario2")
     standing = [
-        m for m in all_modes(sc)
+        m
+        for m in all_modes(sc)
         if m["box_bottom"].partner == "tabletop"
         and not (m["left_foot"].free and m["right_foot"].free)
     ]
@@ -53,8 +54,10 @@ def test_unknown_support_interface_is_one_line_exit_2(tmp_path):
     """`[goal] support = ["nose"]` exits 2 with one line listing the valid interfaces."""
     from common.scenario import resolve
 
-    text = resolve("scenario1").read_text().replace(
-        'support = ["left_foot", "right_foot"]', 'support = ["nose"]'
+    text = (
+        resolve("scenario1")
+        .read_text()
+        .replace('support = ["left_foot", "right_foot"]', 'support = ["nose"]')
     )
     path = tmp_path / "nose.toml"
     path.write_text(text)

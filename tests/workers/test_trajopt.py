@@ -13,16 +13,15 @@ from common.scenario import load_scenario
 from common.trajectory import Trajectory
 from tests.common.test_modes import LIFT
 
-FLIGHT = ("left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,"
-          "box_bottom=free")
+FLIGHT = (
+    "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free"
+)
 THROW = [LIFT[0], LIFT[2], FLIGHT, LIFT[0].replace("box_bottom=floor", "box_bottom=tabletop")]
 
 
 @pytest.fixture(scope="module")
 def lift(lift_solution):
     return lift_solution
-
-
 
 
 @pytest.mark.slow
@@ -79,8 +78,16 @@ def test_throw_converges_validates_and_flies(throw_solution):
     pairs = [p for p in collision_pairs(["robot_object"], robot.collision)]
     c, h = table_box(sc)
     for i in np.flatnonzero(flight)[1:]:
-        d = coal_distances(robot.model, traj.q[i], traj.object_pose[i],
-                           np.asarray(sc.box.size) / 2, c, h, pairs, robot.collision)
+        d = coal_distances(
+            robot.model,
+            traj.q[i],
+            traj.object_pose[i],
+            np.asarray(sc.box.size) / 2,
+            c,
+            h,
+            pairs,
+            robot.collision,
+        )
         assert d.min() > 0.0
 
 
@@ -127,8 +134,9 @@ def test_trajopt_cli_json_and_out_file(tmp_path):
     from workers.validate.kinematics import Scene
 
     path = tmp_path / "lift.npz"
-    out = CliRunner().invoke(app, ["trajopt", "scenario1", "--sequence", ";".join(LIFT),
-                                   "--out", str(path), "--json"])
+    out = CliRunner().invoke(
+        app, ["trajopt", "scenario1", "--sequence", ";".join(LIFT), "--out", str(path), "--json"]
+    )
     d = json.loads(out.output)
     assert set(d) == set(JSON_KEYS)
     assert out.exit_code == 0 and d["converged"] and d["valid"], d
@@ -180,8 +188,12 @@ def test_end_state_momentum_and_palm_cones_are_physical(which, request):
     assert np.max(np.abs(traj.v[-1])) <= 1e-3
     last = Prefix.parse(";".join(traj.modes), sc).last
     assert not (last["left_foot"].free and last["right_foot"].free)
-    for name in ("integrated_momentum", "integrated_angular_momentum",
-                 "object_integrated_momentum", "object_integrated_angular_momentum"):
+    for name in (
+        "integrated_momentum",
+        "integrated_angular_momentum",
+        "object_integrated_momentum",
+        "object_integrated_angular_momentum",
+    ):
         assert r.residuals[name] <= tol[name], name
     from common.robot import load_robot
 

@@ -8,8 +8,17 @@ import typer
 
 from common.clitools import emit_json, guarded
 
-JSON_KEYS = ("converged", "valid", "j_res", "j_jerk", "durations", "solve_time_s", "iterations",
-             "status", "residuals")
+JSON_KEYS = (
+    "converged",
+    "valid",
+    "j_res",
+    "j_jerk",
+    "durations",
+    "solve_time_s",
+    "iterations",
+    "status",
+    "residuals",
+)
 
 
 def register(app: typer.Typer) -> None:

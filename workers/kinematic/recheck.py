@@ -157,5 +157,9 @@ def _unlaunched_flights(scenario: Scenario, prefix: Prefix, configs, out: Rechec
         if not support or held or any(_box_contacts(scenario, prefix.modes[i])):
             continue
         p0, p1 = np.asarray(configs[i][1][:3]), np.asarray(configs[i + 1][1][:3])
-        out.record("unlaunched_flight", max(p1[2] - p0[2], np.linalg.norm(p1[:2] - p0[:2])),
-                   TOL_POS, f"q_{i}->q_{i + 1}")
+        out.record(
+            "unlaunched_flight",
+            max(p1[2] - p0[2], np.linalg.norm(p1[:2] - p0[:2])),
+            TOL_POS,
+            f"q_{i}->q_{i + 1}",
+        )

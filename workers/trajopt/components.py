@@ -70,9 +70,18 @@ class Pieces:
         self.combos = combos(scenario)
         self.coll = CollisionModel(self.sym)
         self.pairs = collision_pairs(spheres=self.coll.spheres)
-        self.sizes = {"box_half": 3, "box_mass": 1, "box_inertia": 3, "table_c": 3,
-                      "table_h": 3, "mu": len(self.combos), "patch": 2 * len(self.active),
-                      "goal": 4, "mu_top": 1, "weights": 3}
+        self.sizes = {
+            "box_half": 3,
+            "box_mass": 1,
+            "box_inertia": 3,
+            "table_c": 3,
+            "table_h": 3,
+            "mu": len(self.combos),
+            "patch": 2 * len(self.active),
+            "goal": 4,
+            "mu_top": 1,
+            "weights": 3,
+        }
         self.nx = 2 * self.nv + 22
         self.nu = self.nv + 6 * len(self.active) + 6
         self.nref = self.nq + 7
@@ -82,10 +91,14 @@ class Pieces:
     def xs(self, name: str) -> slice:
         """Slice of a knot state."""
         nv = self.nv
-        return {"dq": slice(0, nv), "v": slice(nv, 2 * nv), "h": slice(2 * nv, 2 * nv + 6),
-                "dobj": slice(2 * nv + 6, 2 * nv + 12),
-                "twist": slice(2 * nv + 12, 2 * nv + 18),
-                "plane": slice(2 * nv + 18, 2 * nv + 22)}[name]
+        return {
+            "dq": slice(0, nv),
+            "v": slice(nv, 2 * nv),
+            "h": slice(2 * nv, 2 * nv + 6),
+            "dobj": slice(2 * nv + 6, 2 * nv + 12),
+            "twist": slice(2 * nv + 12, 2 * nv + 18),
+            "plane": slice(2 * nv + 18, 2 * nv + 22),
+        }[name]
 
     def us(self, name: str, k: int = 0) -> slice:
         """Slice of an interval control (``w``: wrench of active interface index k)."""
@@ -97,23 +110,29 @@ class Pieces:
         return slice(nv + nw, nv + nw + 6)  # object acceleration
 
     def symbols(self):
-        return {"xa": ca.SX.sym("xa", self.nx), "xb": ca.SX.sym("xb", self.nx),
-                "x": ca.SX.sym("x", self.nx), "u": ca.SX.sym("u", self.nu),
-                "dt": ca.SX.sym("dt"), "ra": ca.SX.sym("ra", self.nref),
-                "rb": ca.SX.sym("rb", self.nref), "r": ca.SX.sym("r", self.nref),
-                "gp": ca.SX.sym("gp", self.ngp)}
+        return {
+            "xa": ca.SX.sym("xa", self.nx),
+            "xb": ca.SX.sym("xb", self.nx),
+            "x": ca.SX.sym("x", self.nx),
+            "u": ca.SX.sym("u", self.nu),
+            "dt": ca.SX.sym("dt"),
+            "ra": ca.SX.sym("ra", self.nref),
+            "rb": ca.SX.sym("rb", self.nref),
+            "r": ca.SX.sym("r", self.nref),
+            "gp": ca.SX.sym("gp", self.ngp),
+        }
 
     def split_gp(self, gp):
         out, o = {}, 0
         for name in GP_FIELDS:
-            out[name] = gp[o:o + self.sizes[name]]
+            out[name] = gp[o : o + self.sizes[name]]
             o += self.sizes[name]
         return out
 
     def knot(self, x, ref):
         """(q [nq], object pose [7]) of a knot state and its reference."""
-        q = self.sym.integrate()(ref[:self.nq], x[self.xs("dq")])
-        oref, d = ref[self.nq:], x[self.xs("dobj")]
+        q = self.sym.integrate()(ref[: self.nq], x[self.xs("dq")])
+        oref, d = ref[self.nq :], x[self.xs("dobj")]
         pose = ca.vertcat(oref[:3] + d[:3], lie.quat_mul(oref[3:7], lie.exp3_quat(d[3:6])))
         return q, pose
 
@@ -129,8 +148,10 @@ class Pieces:
         if iface.body == "table":
             return P["table_c"] + sign * P["table_h"][axis] * unit, ca.DM(FACE_AXES[iface.face])
         Rb = lie.quat_to_rot(pose[3:7])
-        return (pose[:3] + Rb @ (sign * P["box_half"][axis] * unit),
-                Rb @ ca.DM(FACE_AXES[iface.face]))
+        return (
+            pose[:3] + Rb @ (sign * P["box_half"][axis] * unit),
+            Rb @ ca.DM(FACE_AXES[iface.face]),
+        )
 
     def on_object(self, name: str) -> bool:
         """Whether robot interface ``name`` touches the box (its partners are box faces).
@@ -153,8 +174,7 @@ class Pieces:
             layout[rname] = (o, r.shape[0])
             o += r.shape[0]
         g = ca.vertcat(*[r for _, r in rows])
-        fn = ca.Function(f"to_{name}", [S[v] for v in vs] + [S[p] for p in ps], [g],
-                         {"cse": True})
+        fn = ca.Function(f"to_{name}", [S[v] for v in vs] + [S[p] for p in ps], [g], {"cse": True})
         return Piece(name, over, vs, ps, fn, layout)
 
     # ------------------------------------------------------------------ pieces
@@ -170,8 +190,12 @@ class Pieces:
         W = self.wrenches(u)
         F, T, obj = self._external_wrench(qa, pose_a, W, P)
         rows = [
-            ("int_q", ca.vertcat(qb[0:3] - qpred[0:3], rot_residual(qpred[3:7], qb[3:7]),
-                                 qb[7:] - qpred[7:])),
+            (
+                "int_q",
+                ca.vertcat(
+                    qb[0:3] - qpred[0:3], rot_residual(qpred[3:7], qb[3:7]), qb[7:] - qpred[7:]
+                ),
+            ),
             ("int_v", vb - xa[self.xs("v")] - dt * u[self.us("a")]),
             ("int_obj", ca.vertcat(pose_b[:3] - p_pred, rot_residual(quat_pred, pose_b[3:7]))),
             ("int_twist", tb - ta - dt * u[self.us("acc")]),
@@ -179,8 +203,9 @@ class Pieces:
             ("newton_euler", self._newton_euler(pose_a, ta, u[self.us("acc")], obj, P)),
             ("box_balance", self._box_balance(pose_a, pose_b, ta, tb, dt, obj, P)),
         ]
-        return self.make_piece("dynamics", "interval", ("xa", "xb", "u", "dt"), ("ra", "rb", "gp"),
-                           S, rows)
+        return self.make_piece(
+            "dynamics", "interval", ("xa", "xb", "u", "dt"), ("ra", "rb", "gp"), S, rows
+        )
 
     def _external_wrench(self, qa, pose_a, W, P):
         """Robot's total external wrench (Σf + Mg; Σ(p − c) × f + τ about the CoM) at a knot,
@@ -204,8 +229,9 @@ class Pieces:
         R = lie.quat_to_rot(pose[3:7])
         v, w = twist[:3], twist[3:]
         F, T = self._box_wrench(pose, wrenches, P)
-        return ca.vertcat(m * (acc[:3] + ca.cross(w, v)) - R.T @ F,
-                          I @ acc[3:] + ca.cross(w, I @ w) - R.T @ T)
+        return ca.vertcat(
+            m * (acc[:3] + ca.cross(w, v)) - R.T @ F, I @ acc[3:] + ca.cross(w, I @ w) - R.T @ T
+        )
 
     @staticmethod
     def _box_wrench(pose, wrenches, P):
@@ -240,16 +266,23 @@ class Pieces:
                 jtw = ca.Function("jtw", [sym.q, w], [ca.gradient(ca.dot(w, nu), sym.v)])
                 gen = gen + jtw(qa, W[k])
         tau = sym.rnea()(qa, xa[self.xs("v")], u[self.us("a")]) - gen
-        return self.make_piece("rnea", "interval", ("xa", "u"), ("ra",), S,
-                           [("rnea_base", tau[:6]), ("torque", tau[6:])])
+        return self.make_piece(
+            "rnea",
+            "interval",
+            ("xa", "u"),
+            ("ra",),
+            S,
+            [("rnea_base", tau[:6]), ("torque", tau[6:])],
+        )
 
     def momentum(self) -> Piece:
         """h_i = A_G(q_i) v_i at every knot [kg m/s, kg m²/s]."""
         S = self.symbols()
         q, _ = self.knot(S["x"], S["r"])
         h = self.sym.centroidal_momentum()(q, S["x"][self.xs("v")])
-        return self.make_piece("momentum", "knot", ("x",), ("r",), S,
-                           [("momentum", S["x"][self.xs("h")] - h)])
+        return self.make_piece(
+            "momentum", "knot", ("x",), ("r",), S, [("momentum", S["x"][self.xs("h")] - h)]
+        )
 
     def contacts(self) -> Piece:
         """Sticking, geometry and the contact wrench cone (``contact_rows``)."""
@@ -271,16 +304,28 @@ class Pieces:
         S = self.symbols()
         x, P = S["x"], self.split_gp(S["gp"])
         q, pose = self.knot(x, S["r"])
-        rows = [(f"geom:{c}", geometry_rows(self, k, p, q, pose, P))
-                for c, (k, p) in enumerate(self.combos)]
+        rows = [
+            (f"geom:{c}", geometry_rows(self, k, p, q, pose, P))
+            for c, (k, p) in enumerate(self.combos)
+        ]
         vel = lie.quat_to_rot(pose[3:7]) @ x[self.xs("twist")][:3]
         stop = ca.dot(vel[:2], vel[:2]) / (2 * P["mu_top"] * 9.81)  # horizontal speed
         lo = P["table_c"][:2] - P["table_h"][:2] + P["box_half"][:2]
         hi = P["table_c"][:2] + P["table_h"][:2] - P["box_half"][:2]
-        rows += [("goal", pose[:2]),
-                 ("landing", ca.vertcat(vel[2], hi[0] - pose[0] - stop, pose[0] - lo[0] - stop,
-                                        hi[1] - pose[1] - stop, pose[1] - lo[1] - stop)),
-                 ("spin", x[self.xs("twist")][3:])]
+        rows += [
+            ("goal", pose[:2]),
+            (
+                "landing",
+                ca.vertcat(
+                    vel[2],
+                    hi[0] - pose[0] - stop,
+                    pose[0] - lo[0] - stop,
+                    hi[1] - pose[1] - stop,
+                    pose[1] - lo[1] - stop,
+                ),
+            ),
+            ("spin", x[self.xs("twist")][3:]),
+        ]
         return self.make_piece("terminal", "terminal", ("x",), ("r", "gp"), S, rows)
 
     def cost(self) -> Piece:
@@ -297,17 +342,21 @@ class Pieces:
         S = self.symbols()
         xa, xb, u, dt, P = S["xa"], S["xb"], S["u"], S["dt"], self.split_gp(S["gp"])
         a, acc = u[self.us("a")], u[self.us("acc")]
-        wn = u[self.nv:self.nv + 6 * len(self.active)]
+        wn = u[self.nv : self.nv + 6 * len(self.active)]
         dqj = xa[self.xs("dq")][6:]
         w_reg, w_post, w_mom = P["weights"][0], P["weights"][1], P["weights"][2]
         qa, pose_a = self.knot(xa, S["ra"])
         F, T, _ = self._external_wrench(qa, pose_a, self.wrenches(u), P)
         e = (xb[self.xs("h")] - xa[self.xs("h")]) / dt - ca.vertcat(F, T)
         s = 1e-3 * self.robot.mass * float(np.linalg.norm(GRAVITY))
-        c = w_reg * dt * (ca.dot(a, a) / 100 + ca.dot(wn, wn) + ca.dot(acc, acc) / 100) \
-            + w_post * ca.dot(dqj, dqj) + w_mom * dt * ca.dot(e, e) / s ** 2
-        return self.make_piece("cost", "interval", ("xa", "xb", "u", "dt"), ("ra", "gp"), S,
-                           [("cost", c)])
+        c = (
+            w_reg * dt * (ca.dot(a, a) / 100 + ca.dot(wn, wn) + ca.dot(acc, acc) / 100)
+            + w_post * ca.dot(dqj, dqj)
+            + w_mom * dt * ca.dot(e, e) / s**2
+        )
+        return self.make_piece(
+            "cost", "interval", ("xa", "xb", "u", "dt"), ("ra", "gp"), S, [("cost", c)]
+        )
 
     # ------------------------------------------------------------------ numbers
     def global_params(self, scenario: Scenario) -> np.ndarray:
@@ -325,8 +374,17 @@ class Pieces:
             else:
                 patch += list(passive_patch(scenario, iface))
         g = scenario.goal
-        return np.concatenate([
-            half, [b.mass], list(b.inertia), [*t.center_xy, t.top / 2], np.array(t.size) / 2,
-            mu, patch, [*g.region_x, *g.region_y], [scenario.interface(g.partner).friction],
-            [ts.w_regularisation, W_POSTURE, W_MOMENTUM],
-        ]).astype(float)
+        return np.concatenate(
+            [
+                half,
+                [b.mass],
+                list(b.inertia),
+                [*t.center_xy, t.top / 2],
+                np.array(t.size) / 2,
+                mu,
+                patch,
+                [*g.region_x, *g.region_y],
+                [scenario.interface(g.partner).friction],
+                [ts.w_regularisation, W_POSTURE, W_MOMENTUM],
+            ]
+        ).astype(float)

@@ -67,8 +67,9 @@ def _derive(piece: Piece):
     return jac, hess, np.array([jr, jc]), np.array([hr, hc])
 
 
-def piece_functions(pieces: list[Piece], compile_: bool = True,
-                    cache_dir: str | os.PathLike | None = None) -> tuple[list[PieceFns], dict]:
+def piece_functions(
+    pieces: list[Piece], compile_: bool = True, cache_dir: str | os.PathLike | None = None
+) -> tuple[list[PieceFns], dict]:
     """Value/Jacobian/Hessian functions of every piece; timings [s] of derive / compile."""
     d = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     d.mkdir(parents=True, exist_ok=True)
@@ -84,8 +85,10 @@ def piece_functions(pieces: list[Piece], compile_: bool = True,
         if compile_ and meta.exists() and all(s.exists() for s in sos):
             t = time.perf_counter()
             m = np.load(meta)
-            fns = [ca.external(f"{pc.fn.name()}{sfx}", str(s))
-                   for sfx, s in zip(("", "_jac", "_hess"), sos, strict=True)]
+            fns = [
+                ca.external(f"{pc.fn.name()}{sfx}", str(s))
+                for sfx, s in zip(("", "_jac", "_hess"), sos, strict=True)
+            ]
             out[n] = PieceFns(pc, *fns, m["jac_rc"], m["hess_rc"], sizes, rows)
             timing["load_s"] += time.perf_counter() - t
             continue
@@ -107,8 +110,10 @@ def piece_functions(pieces: list[Piece], compile_: bool = True,
             fut.result()
         for n, _key, meta, sos in todo:
             pf = out[n]
-            pf.g, pf.jac, pf.hess = (ca.external(f.name(), str(s)) if s.exists() else f
-                                     for f, s in zip((pf.g, pf.jac, pf.hess), sos, strict=True))
+            pf.g, pf.jac, pf.hess = (
+                ca.external(f.name(), str(s)) if s.exists() else f
+                for f, s in zip((pf.g, pf.jac, pf.hess), sos, strict=True)
+            )
             if not all(s.exists() for s in sos):
                 continue
             tmp = meta.with_suffix(f".{os.getpid()}.tmp.npz")

@@ -48,16 +48,21 @@ def onto_table(scenario: Scenario, prefix, k: int) -> bool:
     """Whether stage k carries the box (held, no support) to a mode with it on the table."""
     hands, _, support = holders(scenario, prefix.modes[k])
     nxt = prefix.modes[k + 1]
-    return bool(hands) and not support and any(
-        not st.free
-        and scenario.interface(st.interface).body == "object"
-        and scenario.interface(st.partner).body == "table"
-        for st in nxt.states
+    return (
+        bool(hands)
+        and not support
+        and any(
+            not st.free
+            and scenario.interface(st.interface).body == "object"
+            and scenario.interface(st.partner).body == "table"
+            for st in nxt.states
+        )
     )
 
 
-def shape_placements(scenario: Scenario, prefix, model, qref, oref, knots: int,
-                     skip=()) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+def shape_placements(
+    scenario: Scenario, prefix, model, qref, oref, knots: int, skip=()
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """{stage k: (q (knots+1, nq), box pose (knots+1, 7))} for every placing carry."""
     data = model.createData()
     out = {}
@@ -76,8 +81,9 @@ def shape_placements(scenario: Scenario, prefix, model, qref, oref, knots: int,
         for j in range(1, knots + 1):
             M = box_path(start, end, j / knots)
             guess = pin.interpolate(model, q, qref[j0 + j], 0.5)
-            q, _ = release_configuration(model, guess, {**{f: M * g for f, g in grasp.items()},
-                                                        **feet}, iters=60)
+            q, _ = release_configuration(
+                model, guess, {**{f: M * g for f, g in grasp.items()}, **feet}, iters=60
+            )
             qs.append(q)
             poses.append(pin.SE3ToXYZQUAT(M))
         out[k] = (np.array(qs), np.array(poses))

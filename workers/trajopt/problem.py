@@ -67,8 +67,7 @@ def _new_contact(prefix: Prefix, k: int, name: str) -> bool:
     return not (prev == cur and cur.type == "stick")
 
 
-def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
-                    ws: WarmStart) -> Bounds:
+def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: WarmStart) -> Bounds:
     """Bounds, parameters and x0 for ``prefix`` on the transcription ``tr``."""
     pcs, N, n, K = tr.pieces, tr.N, tr.knots, tr.K
     model = pcs.robot.model
@@ -127,8 +126,11 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
         eq("momentum", j, "momentum")
     # contacts -----------------------------------------------------------------------
     # bodies that do not move over the last interval (v_N = 0 or ν_N = 0, or fixed)
-    resting = {"floor", "table"} | ({"robot"} if scenario.goal.robot_at_rest else set()) | (
-        {"object"} if how is Arrival.PLACED else set())
+    resting = (
+        {"floor", "table"}
+        | ({"robot"} if scenario.goal.robot_at_rest else set())
+        | ({"object"} if how is Arrival.PLACED else set())
+    )
     for c, (name, partner) in enumerate(pcs.combos):
         px, py = patch_limits(scenario, name, partner)
         # over the last interval a contact between two resting bodies is kept by the
@@ -149,8 +151,9 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
     # collision ------------------------------------------------------------------------
     cidx = {cb: c for c, cb in enumerate(pcs.combos)}
     chunks = [f.piece.name for f in tr.fns if f.piece.name.startswith("collision")]
-    sigs = [np.array([g[2] for g in pcs.chunk_groups(ch, len(chunks))])
-            for ch in range(len(chunks))]
+    sigs = [
+        np.array([g[2] for g in pcs.chunk_groups(ch, len(chunks))]) for ch in range(len(chunks))
+    ]
     still = {"robot", "object"} <= resting  # knot N repeats knot N − 1 (fewer exemptions)
     for j in range(1, N if still else N + 1):
         cur = prefix.modes[j // n if j < N else K]
@@ -160,8 +163,10 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix,
             exempt = sigs[ch][:, on].any(axis=1) if on else np.zeros(len(sigs[ch]), bool)
             rows = tr.grow(name, j, "collision")
             lbg[rows] = np.where(exempt, -INF, COLLISION_MARGIN)
-        on_table = any(scenario.interface(a).body == "object"
-                       and scenario.interface(b).body == "table" for a, b in touching(prev, cur))
+        on_table = any(
+            scenario.interface(a).body == "object" and scenario.interface(b).body == "table"
+            for a, b in touching(prev, cur)
+        )
         # a placed box stops in the last interval: at knot N − 1 it already rests where
         # c_K's contact puts it at knot N (twist_N = 0), so the plane rows would be
         # degenerate there (eight corners on one plane); the terminal geometry holds it

@@ -38,8 +38,7 @@ def structure_key(scenario: Scenario, K: int, knots: int, compile_: bool) -> tup
     """What a transcription depends on: interfaces, allowed contacts, robot, K, knots."""
     ifaces = tuple((i.name, i.active, i.body, i.frame, i.face) for i in scenario.interfaces)
     allowed = tuple(sorted(scenario.allowed.items()))
-    return (ifaces, allowed, scenario.robot.urdf, scenario.robot.locked_joints, K, knots,
-            compile_)
+    return (ifaces, allowed, scenario.robot.urdf, scenario.robot.locked_joints, K, knots, compile_)
 
 
 def ipopt_options(scenario: Scenario) -> dict:
@@ -61,8 +60,11 @@ def ipopt_options(scenario: Scenario) -> dict:
         # lift from 291 + 63 to 223 + 41 (2026-12-16; 1e-4 and adaptive μ were slower)
         "ipopt.mu_init": 1e-3,
         "ipopt.print_level": int(os.environ.get("LOCOMAN_IPOPT_PRINT", "0")),
-        **({"ipopt.print_timing_statistics": "yes", "ipopt.max_iter": 20}
-           if os.environ.get("LOCOMAN_IPOPT_TIMING") else {}),
+        **(
+            {"ipopt.print_timing_statistics": "yes", "ipopt.max_iter": 20}
+            if os.environ.get("LOCOMAN_IPOPT_TIMING")
+            else {}
+        ),
     }
 
 
@@ -110,10 +112,16 @@ class TrajectoryResult:
     def to_dict(self) -> dict:
         """JSON-ready summary (the CLI's ``--json`` keys, plus timings and failures)."""
         return {
-            "converged": self.converged, "valid": self.valid, "j_res": self.j_res,
-            "j_jerk": self.j_jerk, "durations": self.durations,
-            "solve_time_s": self.solve_time_s, "iterations": self.iterations,
-            "status": self.status, "residuals": self.residuals, "failures": self.failures,
+            "converged": self.converged,
+            "valid": self.valid,
+            "j_res": self.j_res,
+            "j_jerk": self.j_jerk,
+            "durations": self.durations,
+            "solve_time_s": self.solve_time_s,
+            "iterations": self.iterations,
+            "status": self.status,
+            "residuals": self.residuals,
+            "failures": self.failures,
             "timings": self.timings,
         }
 
@@ -124,8 +132,13 @@ class TrajectoryResult:
         return None if self.trajectory is None else validate(self.trajectory, scenario)
 
 
-def build(scenario: Scenario, sequence: Prefix, kinematic_configurations,
-          durations=None, compile_: bool = True) -> TrajoptProblem:
+def build(
+    scenario: Scenario,
+    sequence: Prefix,
+    kinematic_configurations,
+    durations=None,
+    compile_: bool = True,
+) -> TrajoptProblem:
     """Problem (10) for ``sequence`` warm-started from c_0..c_K's configurations.
 
     The start x_init is always the scenario's (standing robot, box at its initial
@@ -133,8 +146,10 @@ def build(scenario: Scenario, sequence: Prefix, kinematic_configurations,
     """
     t0 = time.perf_counter()
     if len(kinematic_configurations) != sequence.depth + 1:
-        raise ValueError(f"need {sequence.depth + 1} configurations (c_0..c_K), got "
-                         f"{len(kinematic_configurations)}")
+        raise ValueError(
+            f"need {sequence.depth + 1} configurations (c_0..c_K), got "
+            f"{len(kinematic_configurations)}"
+        )
     from workers.kinematic import initial_configuration
 
     tr = transcription(scenario, sequence.depth, compile_)
@@ -159,9 +174,13 @@ def solve(problem: TrajoptProblem, free_durations: bool = True) -> TrajectoryRes
     if not free_durations or not fixed.converged:
         return fixed
     free = _run(problem, fixed.x, free=True, lam=fixed.lam)
-    phases = dict(phase1_iterations=fixed.iterations, phase1_s=fixed.solve_time_s,
-                  phase2_iterations=free.iterations, phase2_s=free.solve_time_s,
-                  phase2_status=free.status)
+    phases = dict(
+        phase1_iterations=fixed.iterations,
+        phase1_s=fixed.solve_time_s,
+        phase2_iterations=free.iterations,
+        phase2_s=free.solve_time_s,
+        phase2_status=free.status,
+    )
     best = free if free.converged else fixed
     best.iterations = phases["phase1_iterations"] + phases["phase2_iterations"]
     best.solve_time_s = phases["phase1_s"] + phases["phase2_s"]
@@ -177,19 +196,25 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     tr, b = problem.transcription, problem.bounds
     lbx, ubx = b.lbx.copy(), b.ubx.copy()
     if not free:
-        lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(x0[tr.tcol()], b.lbx[tr.tcol()],
-                                                  b.ubx[tr.tcol()])
+        lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(x0[tr.tcol()], b.lbx[tr.tcol()], b.ubx[tr.tcol()])
     t0 = time.perf_counter()
-    solver, warm = (tr.solver, {}) if lam is None else (
-        tr.warm_solver, {"lam_g0": lam[0], "lam_x0": lam[1]})
+    solver, warm = (
+        (tr.solver, {}) if lam is None else (tr.warm_solver, {"lam_g0": lam[0], "lam_x0": lam[1]})
+    )
     sol = solver(x0=np.clip(x0, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=b.lbg, ubg=b.ubg, **warm)
     solve_s = time.perf_counter() - t0
     stats = solver.stats()
     iters = int(stats.get("iter_count", -1))
     status = str(stats.get("return_status", "unknown"))
     x, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
-    j_res = float(max(np.max(b.lbg - g, initial=0.0), np.max(g - b.ubg, initial=0.0),
-                      np.max(lbx - x, initial=0.0), np.max(x - ubx, initial=0.0)))
+    j_res = float(
+        max(
+            np.max(b.lbg - g, initial=0.0),
+            np.max(g - b.ubg, initial=0.0),
+            np.max(lbx - x, initial=0.0),
+            np.max(x - ubx, initial=0.0),
+        )
+    )
     traj = None
     valid, residuals, failures = False, {}, []
     if np.all(np.isfinite(x)):
@@ -200,17 +225,26 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     T = x[tr.tcol()]
     timings = dict(tr.timings, problem_build_s=problem.build_s)
     return TrajectoryResult(
-        converged=ok and valid, valid=valid, j_res=j_res,
+        converged=ok and valid,
+        valid=valid,
+        j_res=j_res,
         j_jerk=jerk(traj) if traj is not None else float("inf"),
-        durations=[float(t) for t in T], trajectory=traj, solve_time_s=solve_s,
-        iterations=iters, status=status, residuals=residuals,
-        failures=failures, timings=timings, x=x,
+        durations=[float(t) for t in T],
+        trajectory=traj,
+        solve_time_s=solve_s,
+        iterations=iters,
+        status=status,
+        residuals=residuals,
+        failures=failures,
+        timings=timings,
+        x=x,
         lam=(np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()),
     )
 
 
-def solve_sequence(scenario: Scenario, prefix: Prefix, configurations=None,
-                   free_durations: bool = True, **kw) -> TrajectoryResult:
+def solve_sequence(
+    scenario: Scenario, prefix: Prefix, configurations=None, free_durations: bool = True, **kw
+) -> TrajectoryResult:
     """``build`` + ``solve``; without configurations, solve problem (8) for them first."""
     if configurations is None:
         from workers.kinematic import solve_prefix
@@ -233,8 +267,8 @@ def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
     pcs, N = tr.pieces, tr.N
     model = pcs.robot.model
     data = model.createData()
-    X = x[:pcs.nx * (N + 1)].reshape(N + 1, pcs.nx)
-    U = x[pcs.nx * (N + 1):pcs.nx * (N + 1) + pcs.nu * N].reshape(N, pcs.nu)
+    X = x[: pcs.nx * (N + 1)].reshape(N + 1, pcs.nx)
+    U = x[pcs.nx * (N + 1) : pcs.nx * (N + 1) + pcs.nu * N].reshape(N, pcs.nu)
     T = x[tr.tcol()]
     q = np.array([pin.integrate(model, ws.qref[j], X[j, pcs.xs("dq")]) for j in range(N + 1)])
     v = X[:, pcs.xs("v")].copy()
@@ -244,8 +278,9 @@ def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
         R = pin.Quaternion(*ws.oref[j, [6, 3, 4, 5]]).toRotationMatrix() @ pin.exp3(d[3:])
         quat = pin.Quaternion(R).coeffs()
         pose[j] = np.concatenate([ws.oref[j, :3] + d[:3], quat])
-    h = np.array([pin.computeCentroidalMomentum(model, data, q[j], v[j]).vector
-                  for j in range(N + 1)])
+    h = np.array(
+        [pin.computeCentroidalMomentum(model, data, q[j], v[j]).vector for j in range(N + 1)]
+    )
     na = len(sc.active)
     W = np.stack([U[:, pcs.us("w", k)] * WRENCH_SCALE for k in range(na)], axis=1)
     P = np.zeros((N, na, 3))
@@ -256,8 +291,18 @@ def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
     dt = np.repeat(T / tr.knots, tr.knots)
     t = np.concatenate([[0.0], np.cumsum(dt)])
     return Trajectory(
-        t=t, q=q, v=v, h=h, object_pose=pose, object_twist=X[:, pcs.xs("twist")].copy(),
-        wrenches=W, contact_points=P, interfaces=tuple(sc.active),
-        mode_index=np.arange(N) // tr.knots, modes=tuple(m.format() for m in problem.prefix.modes),
-        durations=T, scenario=sc.text, joint_names=pcs.robot.joint_names,
+        t=t,
+        q=q,
+        v=v,
+        h=h,
+        object_pose=pose,
+        object_twist=X[:, pcs.xs("twist")].copy(),
+        wrenches=W,
+        contact_points=P,
+        interfaces=tuple(sc.active),
+        mode_index=np.arange(N) // tr.knots,
+        modes=tuple(m.format() for m in problem.prefix.modes),
+        durations=T,
+        scenario=sc.text,
+        joint_names=pcs.robot.joint_names,
     )

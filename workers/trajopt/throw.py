@@ -64,15 +64,19 @@ def _arc_ok(scenario: Scenario, p0, v0, T, half) -> bool:
     c, h = table_box(scenario)
     for t in np.linspace(0.0, T, 25)[1:-1]:
         p = p0 + v0 * t + 0.5 * GRAVITY * t * t
-        over = (p[0] + half[0] > c[0] - h[0] - 0.2 * EDGE_CLEARANCE
-                and p[0] - half[0] < c[0] + h[0] and abs(p[1]) - half[1] < c[1] + h[1])
+        over = (
+            p[0] + half[0] > c[0] - h[0] - 0.2 * EDGE_CLEARANCE
+            and p[0] - half[0] < c[0] + h[0]
+            and abs(p[1]) - half[1] < c[1] + h[1]
+        )
         if over and p[2] - half[2] < 2 * c[2] + EDGE_CLEARANCE * (t < T * 0.8):
             return False
     return True
 
 
-def plan_flight(scenario: Scenario, p_release, half, z_land: float, mu: float,
-                durations=None) -> Flight | None:
+def plan_flight(
+    scenario: Scenario, p_release, half, z_land: float, mu: float, durations=None
+) -> Flight | None:
     """The landing point in X_goal and flight time [s] (from ``durations`` if given)
     of least release speed, or None if no arc clears the table."""
     lo, hi = scenario.trajopt.stage_duration
@@ -88,8 +92,11 @@ def plan_flight(scenario: Scenario, p_release, half, z_land: float, mu: float,
             vland = v0 + GRAVITY * T
             # the box lands wholly on the top with room to slide to a stop either way
             # (the terminal rows of problem (10))
-            room = min(c[0] + h[0] - half[0] - x, x - (c[0] - h[0] + half[0]),
-                       c[1] + h[1] - half[1] - abs(y))
+            room = min(
+                c[0] + h[0] - half[0] - x,
+                x - (c[0] - h[0] + half[0]),
+                c[1] + h[1] - half[1] - abs(y),
+            )
             if vland[2] > 0 or vland[:2] @ vland[:2] / (2 * mu * -GRAVITY[2]) > room:
                 continue
             if not _arc_ok(scenario, p0, v0, T, half):
@@ -105,8 +112,9 @@ def _frame_error(model, data, fid: int, target: pin.SE3):
     return J, err
 
 
-def release_configuration(model, q_guess, targets: dict[int, pin.SE3], iters: int = 200,
-                          tol: float = 1e-5) -> tuple[np.ndarray, float]:
+def release_configuration(
+    model, q_guess, targets: dict[int, pin.SE3], iters: int = 200, tol: float = 1e-5
+) -> tuple[np.ndarray, float]:
     """Damped least-squares IK [rad]: every frame id of ``targets`` at its pose."""
     data = model.createData()
     q = np.asarray(q_guess, dtype=float).copy()
@@ -143,8 +151,17 @@ def holders(scenario: Scenario, mode) -> tuple[list[str], list[str], bool]:
     return hands, stand, support
 
 
-def track_hold(model, q_grasp, box_grasp: pin.SE3, box_release: pin.SE3, v0, T: float,
-               knots: int, hands: dict, stand: dict):
+def track_hold(
+    model,
+    q_grasp,
+    box_grasp: pin.SE3,
+    box_release: pin.SE3,
+    v0,
+    T: float,
+    knots: int,
+    hands: dict,
+    stand: dict,
+):
     """Knots 0..knots of the stage that carries the box to its release.
 
     The box centre runs p_g + (3s² − 2s³)(p_r − p_g) + T s⁴(s − 1) v₀ (it leaves at
@@ -169,8 +186,9 @@ def track_hold(model, q_grasp, box_grasp: pin.SE3, box_release: pin.SE3, v0, T: 
     return np.array(qs), np.array(poses)
 
 
-def shape_throws(scenario: Scenario, prefix, configs, model, T, flying,
-                 free_T: bool = True, knots: int = 8):
+def shape_throws(
+    scenario: Scenario, prefix, configs, model, T, flying, free_T: bool = True, knots: int = 8
+):
     """Throw-ready configurations, durations [s] and knot velocities for the warm start.
 
     Returns ``(configs, T, vel, paths)``; ``vel[k] = (robot v (nv,) [rad/s], box v (3,)
@@ -189,8 +207,11 @@ def shape_throws(scenario: Scenario, prefix, configs, model, T, flying,
         if not hands or support:
             continue
         (q_g, o_g), (q_r, o_r), (q_l, o_l) = configs[k - 1], configs[k], configs[k + 1]
-        land = [prefix.modes[k + 1][n] for n in scenario.active
-                if scenario.interface(n).body == "object" and not prefix.modes[k + 1][n].free]
+        land = [
+            prefix.modes[k + 1][n]
+            for n in scenario.active
+            if scenario.interface(n).body == "object" and not prefix.modes[k + 1][n].free
+        ]
         mu = scenario.interface(land[0].partner).friction if land else 1e3
         pin.framesForwardKinematics(model, data, q_g)
         M_g = pin.XYZQUATToSE3(np.asarray(o_g, dtype=float))
@@ -204,8 +225,9 @@ def shape_throws(scenario: Scenario, prefix, configs, model, T, flying,
             _, err = release_configuration(model, q_r, {**targets, **stand_at})
             if err > 1e-3:  # the grasp cannot hold the box there
                 continue
-            flight = plan_flight(scenario, p_rel, half, float(o_l[2]), mu,
-                                 None if free_T else [T[k]])
+            flight = plan_flight(
+                scenario, p_rel, half, float(o_l[2]), mu, None if free_T else [T[k]]
+            )
             if flight is not None and (best is None or flight.speed < best[0].speed):
                 best = (flight, M_r)
         if best is None:

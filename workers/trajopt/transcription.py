@@ -111,15 +111,22 @@ def _scatter(entries, n_local, nrow, ncol, triu=False):
     return sp, ca.DM(S_sp, F[order])
 
 
-def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
-                        ipopt_options: dict | None = None) -> Transcription:
+def build_transcription(
+    scenario, K: int, knots: int, compile_: bool = True, ipopt_options: dict | None = None
+) -> Transcription:
     """Build (or load from the disk cache) the NLP of problem (10) for K stages."""
     t0 = time.perf_counter()
     pcs = Pieces(scenario)
-    plist = [pcs.dynamics(), pcs.rnea(), pcs.momentum(), pcs.contacts(),
-             *[pcs.collision(c, N_COLLISION_CHUNKS) for c in range(N_COLLISION_CHUNKS)],
-             pcs.separation(),
-             pcs.terminal(), pcs.cost()]
+    plist = [
+        pcs.dynamics(),
+        pcs.rnea(),
+        pcs.momentum(),
+        pcs.contacts(),
+        *[pcs.collision(c, N_COLLISION_CHUNKS) for c in range(N_COLLISION_CHUNKS)],
+        pcs.separation(),
+        pcs.terminal(),
+        pcs.cost(),
+    ]
     t_pieces = time.perf_counter() - t0
     fns, timing = piece_functions(plist, compile_)
     t1 = time.perf_counter()
@@ -129,12 +136,12 @@ def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
     npar = nref * (N + 1) + ngp + 1
     dims = (nx, nu, N, K, knots)
     x, p = ca.MX.sym("x", nvar), ca.MX.sym("p", npar)
-    X = ca.reshape(x[:nx * (N + 1)], nx, N + 1)
-    U = ca.reshape(x[nx * (N + 1):nx * (N + 1) + nu * N], nu, N)
-    T = x[nvar - K:]
+    X = ca.reshape(x[: nx * (N + 1)], nx, N + 1)
+    U = ca.reshape(x[nx * (N + 1) : nx * (N + 1) + nu * N], nu, N)
+    T = x[nvar - K :]
     DT = ca.horzcat(*[ca.repmat(T[k] / knots, 1, knots) for k in range(K)])
-    Ref = ca.reshape(p[:nref * (N + 1)], nref, N + 1)
-    gp, w_T = p[nref * (N + 1):npar - 1], p[npar - 1]
+    Ref = ca.reshape(p[: nref * (N + 1)], nref, N + 1)
+    gp, w_T = p[nref * (N + 1) : npar - 1], p[npar - 1]
     lam_f, lam_g_sym = ca.MX.sym("lam_f"), None
     M = {"interval": N, "knot": N + 1, "terminal": 1}
 
@@ -142,8 +149,17 @@ def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
         if over == "terminal":
             table = {"x": X[:, N], "r": Ref[:, N], "gp": gp}
         else:
-            table = {"xa": X[:, :N], "xb": X[:, 1:], "u": U, "dt": DT, "x": X,
-                     "ra": Ref[:, :N], "rb": Ref[:, 1:], "r": Ref, "gp": gp}
+            table = {
+                "xa": X[:, :N],
+                "xb": X[:, 1:],
+                "u": U,
+                "dt": DT,
+                "x": X,
+                "ra": Ref[:, :N],
+                "rb": Ref[:, 1:],
+                "r": Ref,
+                "gp": gp,
+            }
         return [table[v] for v in (*pc.vars, *pc.params)]
 
     cons = [f for f in fns if f.piece.name != "cost"]
@@ -205,7 +221,7 @@ def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
             lam = ca.repmat(lam_f, 1, N)
         else:
             m = M[f.piece.over]
-            seg = lam_g_sym[offsets[f.piece.name]:offsets[f.piece.name] + f.rows * m]
+            seg = lam_g_sym[offsets[f.piece.name] : offsets[f.piece.name] + f.rows * m]
             lam = ca.reshape(seg, f.rows, m)
         hes_e += [(r, c, fa, li + base) for r, c, fa, li in entries(f, "hess", None)]
         hes_local.append(mapped(f.hess, f, [lam]))
@@ -215,8 +231,13 @@ def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
     opts = {
         "grad_f": ca.Function("nlp_grad_f", [x, p], [f_obj, grad], ["x", "p"], ["f", "grad_f_x"]),
         "jac_g": ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"]),
-        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g_sym], [H],
-                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        "hess_lag": ca.Function(
+            "nlp_hess_l",
+            [x, p, lam_f, lam_g_sym],
+            [H],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        ),
         "calc_lam_p": False,
         "calc_lam_x": False,
         "no_nlp_grad": True,
@@ -231,8 +252,10 @@ def build_transcription(scenario, K: int, knots: int, compile_: bool = True,
     nlp = {"x": x, "p": p, "f": f_obj, "g": g}
     solver = ca.nlpsol(f"trajopt_K{K}", "ipopt", nlp, opts)
     warm = ca.nlpsol(f"trajopt_K{K}_warm", "ipopt", nlp, {**opts, **WARM_START})
-    timing.update(pieces_s=t_pieces, assemble_s=time.perf_counter() - t1,
-                  build_s=time.perf_counter() - t0)
+    timing.update(
+        pieces_s=t_pieces, assemble_s=time.perf_counter() - t1, build_s=time.perf_counter() - t0
+    )
     residual = ca.Function("nlp_fg", [x, p], [f_obj, g], ["x", "p"], ["f", "g"])
-    return Transcription(K, knots, pcs, fns, solver, nvar, ng, npar, offsets, timing, residual,
-                         warm)
+    return Transcription(
+        K, knots, pcs, fns, solver, nvar, ng, npar, offsets, timing, residual, warm
+    )

@@ -94,8 +94,7 @@ def interpolate_configs(model, configs, knots: int, flying=(), durations=None, v
     return qref, np.array(os_)
 
 
-def carry(scenario: Scenario, prefix: Prefix, model, qref, oref, knots: int,
-          skip=()) -> None:
+def carry(scenario: Scenario, prefix: Prefix, model, qref, oref, knots: int, skip=()) -> None:
     """In a stage where hands hold the box off any support, the box rides with the
     first holding hand (its grasp pose from the stage's first knot), so the warm start
     keeps that sticking contact exactly (``oref`` is changed in place). Stages in
@@ -116,25 +115,35 @@ def carry(scenario: Scenario, prefix: Prefix, model, qref, oref, knots: int,
             oref[j] = pin.SE3ToXYZQUAT(data.oMf[fid] * grasp)
 
 
-def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
-               durations=None) -> WarmStart:
+def warm_start(
+    scenario: Scenario, prefix: Prefix, configs, robot, knots: int, durations=None
+) -> WarmStart:
     """Interpolate ``configs`` [(q, object pose)] for c_0..c_K into a full initial guess."""
     model = robot.model
     data = model.createData()
     K = prefix.depth
     lo, hi = scenario.trajopt.stage_duration
     T = np.clip(np.full(K, T_GUESS) if durations is None else np.asarray(durations, float), lo, hi)
-    flying = [k for k in range(K) if not any(
-        not st.free and (scenario.interface(st.interface).body == "object"
-                         or scenario.interface(st.partner).body == "object")
-        for st in prefix.modes[k].states)]
-    configs, T, vel, paths = shape_throws(scenario, prefix, configs, model, T, flying,
-                                          free_T=durations is None, knots=knots)
+    flying = [
+        k
+        for k in range(K)
+        if not any(
+            not st.free
+            and (
+                scenario.interface(st.interface).body == "object"
+                or scenario.interface(st.partner).body == "object"
+            )
+            for st in prefix.modes[k].states
+        )
+    ]
+    configs, T, vel, paths = shape_throws(
+        scenario, prefix, configs, model, T, flying, free_T=durations is None, knots=knots
+    )
     qref, oref = interpolate_configs(model, configs, knots, flying, T, vel)
     paths.update(shape_placements(scenario, prefix, model, qref, oref, knots, skip=paths))
     carry(scenario, prefix, model, qref, oref, knots, skip=paths)
     for k, (qs, poses) in paths.items():  # a carry to a release or onto the table, by IK
-        qref[k * knots:(k + 1) * knots + 1], oref[k * knots:(k + 1) * knots + 1] = qs, poses
+        qref[k * knots : (k + 1) * knots + 1], oref[k * knots : (k + 1) * knots + 1] = qs, poses
     N = K * knots
     dt = np.repeat(T / knots, knots)
     v = np.zeros((N + 1, model.nv))
@@ -145,8 +154,9 @@ def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
     # v_N is the last difference (the integration rule holds at the last interval too)
     a = np.diff(v, axis=0) / dt[:, None]
     acc = np.diff(tw, axis=0) / dt[:, None]
-    h = np.array([pin.computeCentroidalMomentum(model, data, qref[i], v[i]).vector
-                  for i in range(N + 1)])
+    h = np.array(
+        [pin.computeCentroidalMomentum(model, data, qref[i], v[i]).vector for i in range(N + 1)]
+    )
     W = np.zeros((N, len(scenario.active), 6))
     m_box, M = scenario.box.mass, robot.mass
     for i in range(N):
@@ -164,8 +174,19 @@ def warm_start(scenario: Scenario, prefix: Prefix, configs, robot, knots: int,
             elif iface.body == "object" and not mode[name].free:  # the box's support
                 W[i, c, 2] = m_box * -GRAVITY[2]
     for i in range(N):
-        W[i] = balance(scenario, robot, data, prefix.modes[i // knots], qref[i], v[i], a[i],
-                       oref[i], tw[i], acc[i], W[i])
+        W[i] = balance(
+            scenario,
+            robot,
+            data,
+            prefix.modes[i // knots],
+            qref[i],
+            v[i],
+            a[i],
+            oref[i],
+            tw[i],
+            acc[i],
+            W[i],
+        )
     return WarmStart(qref, oref, v, h, tw, a, acc, W, T)
 
 
@@ -200,13 +221,18 @@ def balance(scenario, robot, data, mode, q, v, a, pose, twist, acc, W):
             A[9:12, blk][:, 3:] = sgn * R.T
     tau = pin.rnea(model, data, q, v, a)[:6]
     vb, wb = twist[:3], twist[3:]
-    b = np.concatenate([tau, box.mass * (acc[:3] + np.cross(wb, vb)) - R.T @ (box.mass * GRAVITY),
-                        Ib @ acc[3:] + np.cross(wb, Ib @ wb)])
+    b = np.concatenate(
+        [
+            tau,
+            box.mass * (acc[:3] + np.cross(wb, vb)) - R.T @ (box.mass * GRAVITY),
+            Ib @ acc[3:] + np.cross(wb, Ib @ wb),
+        ]
+    )
     w0 = np.concatenate([W[k] for k in on])
     delta = np.linalg.lstsq(A, b - A @ w0, rcond=None)[0]
     out = W.copy()
     for col, k in enumerate(on):
-        out[k] = w0[6 * col:6 * col + 6] + delta[6 * col:6 * col + 6]
+        out[k] = w0[6 * col : 6 * col + 6] + delta[6 * col : 6 * col + 6]
     return out
 
 

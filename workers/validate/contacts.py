@@ -85,8 +85,14 @@ def check_wrenches(s: Scene, rec: Recorder, force_floor: float) -> None:
     box as a sole on the floor). CoP and torsion excesses are divided by
     max(f_n, ``force_floor`` [N]): metres of CoP outside the patch, and [N·m/N]."""
     traj, sc = s.traj, s.scenario
-    for check in ("free_wrench", "contact_point", "normal_force", "friction_cone",
-                  "center_of_pressure", "torsion"):
+    for check in (
+        "free_wrench",
+        "contact_point",
+        "normal_force",
+        "friction_cone",
+        "center_of_pressure",
+        "torsion",
+    ):
         rec.touch(check)
     for i in range(traj.n_intervals):
         mode = s.modes[int(traj.mode_index[i])]

@@ -61,8 +61,13 @@ MINIMUM_CHECKS = ("collision",)
 
 def tolerances(robot_weight: float, object_weight: float) -> dict[str, float]:
     """Absolute tolerances for a robot of weight Mg [N] and a box of weight mg [N]."""
-    scale = {"Mg": robot_weight, "mg": object_weight, "Mg·s": robot_weight / 9.81,
-             "Mg·m": robot_weight, "mg·m": object_weight}
+    scale = {
+        "Mg": robot_weight,
+        "mg": object_weight,
+        "Mg·s": robot_weight / 9.81,
+        "Mg·m": robot_weight,
+        "mg·m": object_weight,
+    }
     return {k: tol * scale.get(unit, 1.0) for k, (tol, unit) in TOLERANCES.items()}
 
 
@@ -86,8 +91,9 @@ class ValidationReport:
             "valid": self.valid,
             "residuals": dict(self.residuals),
             # an informative check (tolerance inf) has none: JSON null
-            "tolerances": {k: (None if v == float("inf") else v)
-                           for k, v in self.tolerances.items()},
+            "tolerances": {
+                k: (None if v == float("inf") else v) for k, v in self.tolerances.items()
+            },
             "failures": list(self.failures),
         }
 
