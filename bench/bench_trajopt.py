@@ -10,6 +10,12 @@ largest integrated momentum drift of the robot and the box [N, N·m], the final 
 and robot speeds, beside the same figures of the pre-change solver recorded in
 ``bench/results/trajopt_before.json`` (``--record-before FILE.npz NAME`` adds one).
 Run: ``.venv/bin/python bench/bench_trajopt.py [--only lift|throw] [--repeats 3]``.
+
+``--compare`` solves every sequence with the previous solver settings (``BASELINE``:
+the IPOPT options that changed, applied over today's) and with today's, alternating
+baseline / new per repeat so both see the same machine, and prints per sequence the
+median solve times, their ratio, iterations and the cost per iteration; it writes
+``bench/results/trajopt_compare.json``.
 """
 
 from __future__ import annotations
@@ -35,6 +41,10 @@ from workers.trajopt import build, solve  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 BEFORE = OUT.with_name("trajopt_before.json")
+COMPARE = OUT.with_name("trajopt_compare.json")
+#: The solver settings before this change (IPOPT options over today's ``ipopt_options``).
+BASELINE = {"ipopt.constr_mult_init_max": 1000.0}
+SEQUENCES = {"lift_and_place": ("scenario1", LIFT), "throw": ("scenario2", THROW)}
 
 
 def run(name: str, seq: list[str], repeats: int, cold_repeats: int = 1) -> dict:
@@ -91,8 +101,49 @@ def run(name: str, seq: list[str], repeats: int, cold_repeats: int = 1) -> dict:
     return out
 
 
+def compare(names: list[str], repeats: int) -> dict:
+    """Baseline and new settings on the same sequences and warm starts, interleaved."""
+    out = {}
+    for seq in names:
+        name, steps = SEQUENCES[seq]
+        sc = load_scenario(name)
+        prefix = Prefix.parse(";".join(steps), sc)
+        configs = solve_prefix(sc, prefix).configurations
+        runs = {"baseline": [], "new": []}
+        for _ in range(repeats):
+            for label, opts in (("baseline", BASELINE), ("new", None)):
+                r = solve(build(sc, prefix, configs, options=opts))
+                runs[label].append(
+                    {
+                        "solve_s": r.solve_time_s,
+                        "iterations": r.iterations,
+                        "converged": r.converged,
+                        "phase1_iterations": r.timings.get("phase1_iterations"),
+                        "phase2_iterations": r.timings.get("phase2_iterations"),
+                        "phase1_s": r.timings.get("phase1_s"),
+                        "phase2_s": r.timings.get("phase2_s"),
+                    }
+                )
+                print(f"  {seq} {label}: {r.solve_time_s:.1f} s, {r.iterations} it", flush=True)
+        summary = {}
+        for label, rs in runs.items():
+            t = statistics.median(x["solve_s"] for x in rs)
+            it = statistics.median(x["iterations"] for x in rs)
+            summary[label] = {
+                "median_solve_s": t,
+                "median_iterations": it,
+                "s_per_iteration": statistics.median(x["solve_s"] / x["iterations"] for x in rs),
+                "converged_valid": sum(x["converged"] for x in rs) / len(rs),
+                "runs": rs,
+            }
+        summary["ratio"] = summary["baseline"]["median_solve_s"] / summary["new"]["median_solve_s"]
+        out[seq] = summary
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument("--compare", action="store_true", help="baseline vs new settings, side by side")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--only", choices=("lift", "throw"), default=None)
     ap.add_argument(
@@ -112,6 +163,22 @@ def main() -> None:
         path, name = args.record_before
         before[name] = physical_figures(Trajectory.load(path))
         BEFORE.write_text(json.dumps(before, indent=2))
+        return
+    if args.compare:
+        names = [n for n in SEQUENCES if args.only is None or n.startswith(args.only)]
+        res = {"baseline_options": BASELINE, **compare(names, args.repeats)}
+        COMPARE.parent.mkdir(parents=True, exist_ok=True)
+        COMPARE.write_text(json.dumps(res, indent=2))
+        for seq in names:
+            r = res[seq]
+            b, n = r["baseline"], r["new"]
+            print(
+                f"{seq:15s} baseline {b['median_solve_s']:6.1f} s {b['median_iterations']:4.0f} it "
+                f"{b['s_per_iteration']:.3f} s/it ok {b['converged_valid']:.0%} | new "
+                f"{n['median_solve_s']:6.1f} s {n['median_iterations']:4.0f} it "
+                f"{n['s_per_iteration']:.3f} s/it ok {n['converged_valid']:.0%} "
+                f"| ratio {r['ratio']:.2f}x"
+            )
         return
     res = {}
     if args.only in (None, "lift"):

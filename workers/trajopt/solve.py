@@ -59,6 +59,11 @@ def ipopt_options(scenario: Scenario) -> dict:
         # instead of 0.1 took the throw from 319 + 123 to 220 + 68 iterations and the
         # lift from 291 + 63 to 223 + 41 (2026-12-16; 1e-4 and adaptive μ were slower)
         "ipopt.mu_init": 1e-3,
+        # start the constraint multipliers at 0 instead of IPOPT's least-squares estimate:
+        # from a warm start far from the manifold the estimate is large and makes the
+        # Lagrangian's Hessian indefinite (inertia correction up to 10^1.7 and steps of
+        # 1 %); measured 2026-12-16: throw phase 1 312 → 218 iterations, lift 117 → 112
+        "ipopt.constr_mult_init_max": 0.0,
         "ipopt.print_level": int(os.environ.get("LOCOMAN_IPOPT_PRINT", "0")),
         **(
             {"ipopt.print_timing_statistics": "yes", "ipopt.max_iter": 20}
@@ -68,12 +73,19 @@ def ipopt_options(scenario: Scenario) -> dict:
     }
 
 
-def transcription(scenario: Scenario, K: int, compile_: bool = True) -> Transcription:
-    """The process-wide cached NLP for K stages (built, or loaded from disk, once)."""
+def transcription(
+    scenario: Scenario, K: int, compile_: bool = True, options: dict | None = None
+) -> Transcription:
+    """The process-wide cached NLP for K stages (built, or loaded from disk, once).
+
+    ``options`` override single IPOPT options (the benchmark's baseline uses it).
+    """
     knots = scenario.trajopt.knots_per_stage
-    key = structure_key(scenario, K, knots, compile_)
+    extra = tuple(sorted((options or {}).items()))
+    key = (*structure_key(scenario, K, knots, compile_), extra)
     if key not in _CACHE:
-        _CACHE[key] = build_transcription(scenario, K, knots, compile_, ipopt_options(scenario))
+        opts = {**ipopt_options(scenario), **dict(extra)}
+        _CACHE[key] = build_transcription(scenario, K, knots, compile_, opts)
     return _CACHE[key]
 
 
@@ -138,11 +150,13 @@ def build(
     kinematic_configurations,
     durations=None,
     compile_: bool = True,
+    options: dict | None = None,
 ) -> TrajoptProblem:
     """Problem (10) for ``sequence`` warm-started from c_0..c_K's configurations.
 
     The start x_init is always the scenario's (standing robot, box at its initial
     pose, at rest); ``kinematic_configurations[0]`` is only checked for its length.
+    ``options``: IPOPT options that override ``ipopt_options`` (their own cached NLP).
     """
     t0 = time.perf_counter()
     if len(kinematic_configurations) != sequence.depth + 1:
@@ -152,7 +166,7 @@ def build(
         )
     from workers.kinematic import initial_configuration
 
-    tr = transcription(scenario, sequence.depth, compile_)
+    tr = transcription(scenario, sequence.depth, compile_, options)
     configs = [initial_configuration(scenario), *list(kinematic_configurations)[1:]]
     ws = warm_start(scenario, sequence, configs, tr.pieces.robot, tr.knots, durations)
     bounds = sequence_bounds(tr, scenario, sequence, ws)

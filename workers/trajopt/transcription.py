@@ -29,7 +29,8 @@ N_COLLISION_CHUNKS = 2
 #: IPOPT options of a solve that starts from a previous solution and its multipliers.
 WARM_START = {
     "ipopt.warm_start_init_point": "yes",
-    "ipopt.mu_init": 1e-5,
+    # 1e-5 → 1e-4 (2026-12-16, from the same phase-1 solutions): lift 79 → 47, throw 117 → 58
+    "ipopt.mu_init": 1e-4,
     "ipopt.warm_start_bound_push": 1e-6,
     "ipopt.warm_start_slack_bound_push": 1e-6,
     "ipopt.warm_start_mult_bound_push": 1e-6,
