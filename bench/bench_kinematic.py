@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from common.modes import Prefix, successors
-from common.scenario import load_scenario
+from common.modes import Prefix, initial_mode, successors
+from common.scenario_files import load_scenario
 from workers.kinematic import build, solve
 from workers.kinematic.problem import get_nlp
 
@@ -53,7 +53,7 @@ def main() -> None:
 
     rows = []
     frontier = {1: [], 2: [], 3: []}
-    root = Prefix((sc.initial_mode,))
+    root = Prefix((initial_mode(sc),))
     init_cfg = None
     quota = {1: None, 2: int(args.prefixes * 0.4), 3: args.prefixes}
 

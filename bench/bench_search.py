@@ -58,7 +58,7 @@ def false_negatives(db: Path, run_id: int, limit: int) -> dict:
 
     from common.messages import decode_configurations
     from common.modes import Prefix, is_goal_mode
-    from common.scenario import parse_scenario
+    from common.scenario_files import parse_scenario
     from workers.trajopt import solve_sequence
 
     engine = make_engine(db, readonly=True)

@@ -27,7 +27,7 @@ from figures import physical_figures  # noqa: E402
 
 from common.modes import Prefix  # noqa: E402
 from common.robot import load_robot  # noqa: E402
-from common.scenario import load_scenario  # noqa: E402
+from common.scenario_files import load_scenario  # noqa: E402
 from tests.common.test_modes import LIFT  # noqa: E402
 from tests.workers.test_trajopt import THROW  # noqa: E402
 from workers.kinematic import solve_prefix  # noqa: E402

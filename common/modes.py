@@ -160,11 +160,17 @@ class Prefix:
         return prefix
 
 
+@lru_cache(maxsize=32)
+def initial_mode(scenario: Scenario) -> Mode:
+    """c_init, parsed from the scenario's ``initial.mode`` text form."""
+    return Mode.parse(scenario.initial_mode_text, scenario)
+
+
 def check_sequence(prefix: Prefix, scenario: Scenario) -> None:
     """Raise unless the prefix starts at c_init and each c_{k+1} ∈ Γ(c_k)."""
-    if prefix.modes[0] != scenario.initial_mode:
+    if prefix.modes[0] != initial_mode(scenario):
         raise ModeError(
-            f"mode 0 is not the scenario's initial mode {scenario.initial_mode.format()!r}"
+            f"mode 0 is not the scenario's initial mode {initial_mode(scenario).format()!r}"
         )
     limit = scenario.search.max_changes
     for k, (a, b) in enumerate(itertools.pairwise(prefix.modes)):
@@ -214,7 +220,7 @@ def consistent_interfaces(a: Mode, b: Mode) -> tuple[str, ...]:
 def describe(scenario: Scenario) -> dict:
     """The mode graph at a glance: what ``locoman scenario show --json`` prints."""
     modes = all_modes(scenario)
-    init = scenario.initial_mode
+    init = initial_mode(scenario)
     return {
         "name": scenario.name,
         "description": scenario.description,

@@ -1,27 +1,23 @@
-"""Scenario files -> an immutable, validated ``Scenario`` (paper Sec. II-B, Table I, Sec. IV).
+"""The scenario value types: an immutable, validated ``Scenario`` (paper Sec. II-B, Table I).
 
 A scenario names the robot, the object (a box), the environment (floor, table),
 the interfaces I with the active subset I^act, the allowed contacts per active
 interface with their contact types Θ, the initial mode c_init, the goal (X_goal
 and the discrete goal) and the search and solver settings. The file format is
-documented key by key in the README. Units: [m], [kg], [rad], [s], [N].
+documented key by key in the README. Units: [m], [kg], [rad], [s], [N]. Reading and
+checking a file is ``common.scenario_files``; c_init is ``common.modes.initial_mode``.
 """
 
 from __future__ import annotations
 
-import os
-import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
-from pathlib import Path
 
-from common.errors import ModeError, ScenarioError
-from common.fields import Fields
+from common.errors import ScenarioError
 
 CONTACT_TYPES = ("stick", "slide")
 BODIES = ("robot", "object", "floor", "table")
 FACES = ("+x", "-x", "+y", "-y", "+z", "-z")
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
 
 @dataclass(frozen=True)
@@ -166,57 +162,3 @@ class Scenario:
             f"{self.source}: unknown interface {name!r}; valid: "
             + ", ".join(i.name for i in self.interfaces)
         )
-
-    @cached_property
-    def initial_mode(self):
-        """c_init, parsed from the file's ``initial.mode`` text form."""
-        from common.modes import Mode
-
-        return Mode.parse(self.initial_mode_text, self)
-
-
-def scenario_names() -> list[str]:
-    """Names of the scenario files shipped in ``scenarios/`` (or ``$LOCOMAN_SCENARIOS``)."""
-    folder = Path(os.environ.get("LOCOMAN_SCENARIOS", SCENARIO_DIR))
-    if not folder.is_dir():
-        raise ScenarioError(f"LOCOMAN_SCENARIOS={folder}: no such directory")
-    return sorted(p.stem for p in folder.glob("*.toml"))
-
-
-def resolve(name_or_path: str | os.PathLike) -> Path:
-    """A scenario name (``scenario1``) or a path to a ``.toml`` file -> the file's path."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise ScenarioError(f"{path}: no such scenario file")
-        return path
-    folder = Path(os.environ.get("LOCOMAN_SCENARIOS", SCENARIO_DIR))
-    candidate = folder / f"{name_or_path}.toml"
-    if not candidate.is_file():
-        raise ScenarioError(
-            f"unknown scenario {str(name_or_path)!r}; valid: {', '.join(scenario_names())}"
-            " (or a path to a .toml file)"
-        )
-    return candidate
-
-
-def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
-    """Load and validate a scenario by name or path; raises ``ScenarioError`` in one line."""
-    path = resolve(name_or_path)
-    return parse_scenario(path.read_text(encoding="utf-8"), source=str(path))
-
-
-def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
-    """Parse TOML text into a ``Scenario``; every check names ``source`` and the field."""
-    from common.scenario_schema import read_scenario
-
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
-    scenario = read_scenario(Fields(table, source), text)
-    try:
-        scenario.initial_mode  # noqa: B018 - validates c_init against the interfaces
-    except ModeError as exc:
-        raise ScenarioError(f"{source}: initial.mode: {exc}") from None
-    return scenario

@@ -193,7 +193,7 @@ class Trajectory:
 
     @cached_property
     def _scenario_obj(self):
-        from common.scenario import parse_scenario
+        from common.scenario_files import parse_scenario
 
         return parse_scenario(self.scenario, source="<trajectory scenario>")
 

@@ -18,14 +18,18 @@ supplies everything else; see ``common.zenoh_config``.
 
 from __future__ import annotations
 
-import json
 import re
 import socket
 
 from common.errors import TransportError
 from common.wire import NAME
+from common.zenoh_config import (  # noqa: F401 - check_endpoint, config_json re-exported
+    DEFAULT_ENDPOINT,
+    check_endpoint,
+    config_json,
+    load_config,
+)
 
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 DEFAULT_CLUSTER = "default"
 WORKER_KINDS = ("kin", "to", "any")
 
@@ -75,34 +79,6 @@ class Keys:
         return parts[0], parts[1]
 
 
-def check_endpoint(endpoint: str) -> str:
-    """Accept ``tcp/HOST:PORT`` (or udp/tls/quic/unixsock-stream); raise a clear error otherwise."""
-    if not isinstance(endpoint, str) or not re.match(
-        r"^(tcp|udp|tls|quic|ws)/[^:]+:\d+$|"
-        r"^unixsock-stream/.+$",
-        endpoint,
-    ):
-        raise TransportError(
-            f"invalid Zenoh endpoint {endpoint!r}; expected e.g. {DEFAULT_ENDPOINT}"
-        )
-    return endpoint
-
-
-def config_json(
-    mode: str, listen: list[str] | None = None, connect: list[str] | None = None
-) -> str:
-    """The JSON5 config of a session: scouting and gossip off, explicit endpoints only."""
-    if mode not in ("router", "client", "peer"):
-        raise TransportError(f"unknown Zenoh mode {mode!r}")
-    config = {
-        "mode": mode,
-        "listen": {"endpoints": [check_endpoint(e) for e in listen or []]},
-        "connect": {"endpoints": [check_endpoint(e) for e in connect or []]},
-        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-    }
-    return json.dumps(config)
-
-
 def open_session(
     mode: str,
     listen: list[str] | None = None,
@@ -111,8 +87,6 @@ def open_session(
 ):
     """Open a Zenoh session; any failure becomes a one-line ``TransportError``."""
     import zenoh
-
-    from common.zenoh_config import load_config
 
     config = load_config(mode, listen or [], connect or [], zenoh_config)
     try:

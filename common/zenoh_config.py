@@ -17,10 +17,13 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 from typing import Any
 
 from common.errors import TransportError
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 SECURE = ("tls/", "quic/")
 TLS = "transport/link/tls/"
@@ -83,11 +86,37 @@ def check_secure(endpoints: list[str], role: str, config: Any, path: str | None)
             )
 
 
+def check_endpoint(endpoint: str) -> str:
+    """Accept ``tcp/HOST:PORT`` (or udp/tls/quic/unixsock-stream); raise a clear error otherwise."""
+    if not isinstance(endpoint, str) or not re.match(
+        r"^(tcp|udp|tls|quic|ws)/[^:]+:\d+$|"
+        r"^unixsock-stream/.+$",
+        endpoint,
+    ):
+        raise TransportError(
+            f"invalid Zenoh endpoint {endpoint!r}; expected e.g. {DEFAULT_ENDPOINT}"
+        )
+    return endpoint
+
+
+def config_json(
+    mode: str, listen: list[str] | None = None, connect: list[str] | None = None
+) -> str:
+    """The JSON5 config of a session: scouting and gossip off, explicit endpoints only."""
+    if mode not in ("router", "client", "peer"):
+        raise TransportError(f"unknown Zenoh mode {mode!r}")
+    config = {
+        "mode": mode,
+        "listen": {"endpoints": [check_endpoint(e) for e in listen or []]},
+        "connect": {"endpoints": [check_endpoint(e) for e in connect or []]},
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+    }
+    return json.dumps(config)
+
+
 def load_config(mode: str, listen: list[str], connect: list[str], path: str | None = None):
     """The ``zenoh.Config`` of a session: ``path`` (if any) under our four keys."""
     import zenoh
-
-    from common.transport import check_endpoint
 
     if mode not in ("router", "client", "peer"):
         raise TransportError(f"unknown Zenoh mode {mode!r}; valid: router, client, peer")
@@ -104,8 +133,6 @@ def load_config(mode: str, listen: list[str], connect: list[str], path: str | No
         "scouting/gossip/enabled": False,
     }
     if config is None:
-        from common.transport import config_json
-
         return zenoh.Config.from_json5(config_json(mode, listen, connect))
     for key, value in ours.items():
         try:
@@ -120,8 +147,6 @@ def load_config(mode: str, listen: list[str], connect: list[str], path: str | No
 def check_endpoint_config(endpoint: str, role: str, path: str | None) -> str:
     """What the CLI checks before it starts anything: the endpoint's syntax and, for
     ``tls/``/``quic/``, the config keys it needs. Returns the endpoint."""
-    from common.transport import check_endpoint
-
     check_endpoint(endpoint)
     config = read_file(path) if path else None
     check_secure([endpoint], role, config, path)

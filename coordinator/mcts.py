@@ -34,8 +34,9 @@ import numpy as np
 from sqlalchemy import Connection
 
 from common.messages import Configurations, decode_configurations, encode_configurations
-from common.modes import Mode, is_goal_mode, successors
-from common.scenario import Scenario, parse_scenario
+from common.modes import Mode, initial_mode, is_goal_mode, successors
+from common.scenario import Scenario
+from common.scenario_files import parse_scenario
 from coordinator import store
 from coordinator.tree import Expansion, TreeNode
 
@@ -89,7 +90,7 @@ class Search:
         return search
 
     def _create_root(self, conn: Connection) -> None:
-        mode = self.scenario.initial_mode
+        mode = initial_mode(self.scenario)
         row = dict(
             run_id=self.run_id,
             parent_id=None,

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from common.errors import ParameterError, ScenarioError
 from common.robot.urdf import check_locked_joints
-from common.scenario import Scenario, load_scenario, parse_scenario
+from common.scenario import Scenario
+from common.scenario_files import load_scenario, parse_scenario
 from coordinator.lease import STALE_AFTER_RANGE
 
 SEED_RANGE = (0, 2**63 - 1)

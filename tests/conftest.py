@@ -9,7 +9,7 @@ import pytest
 def lift_solution():
     """(scenario, TrajectoryResult) of scenario 1's two-handed lift-and-place, solved once."""
     from common.modes import Prefix
-    from common.scenario import load_scenario
+    from common.scenario_files import load_scenario
     from tests.common.test_modes import LIFT
     from workers.trajopt import solve_sequence
 
@@ -21,7 +21,7 @@ def lift_solution():
 def throw_solution():
     """(scenario, TrajectoryResult) of scenario 2's two-handed throw, solved once."""
     from common.modes import Prefix
-    from common.scenario import load_scenario
+    from common.scenario_files import load_scenario
     from tests.workers.test_trajopt import THROW
     from workers.trajopt import solve_sequence
 

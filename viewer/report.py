@@ -20,7 +20,7 @@ import numpy as np
 
 from common.errors import LocomanError
 from common.modes import Mode
-from common.scenario import parse_scenario
+from common.scenario_files import parse_scenario
 from common.trajectory import Trajectory
 from viewer.page import Playback, write_show
 from viewer.plot import write_plot

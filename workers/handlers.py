@@ -23,7 +23,8 @@ import numpy as np
 from common.errors import SolverError
 from common.messages import Job, JobFailed, KinResult, Result, ToResult
 from common.modes import Prefix, is_goal_mode
-from common.scenario import Scenario, parse_scenario
+from common.scenario import Scenario
+from common.scenario_files import parse_scenario
 
 Handler = Callable[[Job, str], Result]
 

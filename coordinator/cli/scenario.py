@@ -6,7 +6,7 @@ import typer
 
 from common.clitools import emit_json, guarded
 from common.modes import describe
-from common.scenario import load_scenario, scenario_names
+from common.scenario_files import load_scenario, scenario_names
 
 app = typer.Typer(
     help="Inspect scenario files and their contact-mode graphs.", no_args_is_help=True

@@ -6,7 +6,7 @@ import pytest
 
 from common.end_state import Arrival, arrival, drift_bounds
 from common.modes import Prefix
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 from tests.common.test_modes import LIFT
 
 FLIGHT = (

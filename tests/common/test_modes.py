@@ -14,10 +14,11 @@ from common.modes import (
     all_modes,
     consistent_interfaces,
     describe,
+    initial_mode,
     is_goal_mode,
     successors,
 )
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 
 S1 = load_scenario("scenario1")
 MODES = all_modes(S1)
@@ -66,8 +67,8 @@ def test_gamma_is_symmetric_for_sticking(a, b):
 def test_mode_counts():
     """Scenario 1: 2·2·2·2·3 = 48 distinct modes, 36 successors of c_init (≤ 3 changes)."""
     assert len(set(MODES)) == 48
-    assert len(successors(S1.initial_mode, S1)) == 36
-    assert S1.initial_mode not in successors(S1.initial_mode, S1)
+    assert len(successors(initial_mode(S1), S1)) == 36
+    assert initial_mode(S1) not in successors(initial_mode(S1), S1)
 
 
 def test_eq2_is_enforced():

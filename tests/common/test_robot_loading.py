@@ -65,7 +65,7 @@ def test_palm_patch_lies_on_the_rubber_hands_flat_face():
     face as measured from the meshes (10–90 % area extents, to 1 mm)."""
     from common.robot.hands import flat_face
     from common.robot.loading import CONTACT_PATCHES, PALM_HALF_Z, PALM_X
-    from common.scenario import load_scenario
+    from common.scenario_files import load_scenario
 
     for hand in ("left_rubber_hand", "right_rubber_hand"):
         face = flat_face(hand)

@@ -6,7 +6,7 @@ import pytest
 
 from common.errors import ScenarioError
 from common.modes import all_modes, is_goal_mode
-from common.scenario import load_scenario, parse_scenario, resolve, scenario_names
+from common.scenario_files import load_scenario, parse_scenario, resolve, scenario_names
 
 BASE = resolve("scenario1").read_text()
 

@@ -7,7 +7,8 @@ import pytest
 
 from common.errors import TrajectoryError
 from common.messages import decode_arrays, encode_arrays
-from common.scenario import load_scenario
+from common.modes import initial_mode
+from common.scenario_files import load_scenario
 from common.trajectory import FIELDS, Trajectory, load
 
 
@@ -20,7 +21,7 @@ def make(scenario, n=6, k=2, seed=0) -> Trajectory:
     """A random trajectory with contract shapes (not physical)."""
     rng = np.random.default_rng(seed)
     ni = len(scenario.active)
-    mode = scenario.initial_mode.format()
+    mode = initial_mode(scenario).format()
     return Trajectory(
         t=np.cumsum(np.r_[0.0, rng.uniform(0.05, 0.1, n)]),
         q=rng.normal(size=(n + 1, 36)),

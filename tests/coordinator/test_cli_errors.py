@@ -64,7 +64,7 @@ def world(tmp_path_factory):
     )
     assert out.returncode == 0, out.stderr
     assert _run(["submit", "scenario1", "--db", str(db)]).returncode == 0
-    text = Path("scenarios/scenario1.toml").read_text()
+    text = Path("common/scenarios/scenario1.toml").read_text()
     (root / "lj.toml").write_text(
         re.sub(r"(?m)^locked_joints = .*$", 'locked_joints = ["no_such_joint"]', text)
     )

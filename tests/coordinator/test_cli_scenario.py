@@ -35,7 +35,7 @@ def test_show_json_reports_48_modes():
 def test_scenario2_goal_modes_all_stand():
     """`scenario show scenario2 --json` counts only goal modes with a foot on the floor."""
     from common.modes import all_modes, is_goal_mode
-    from common.scenario import load_scenario
+    from common.scenario_files import load_scenario
 
     out = run("scenario", "show", "scenario2", "--json")
     assert out.returncode == 0, out.stderr
@@ -52,7 +52,7 @@ def test_scenario2_goal_modes_all_stand():
 
 def test_unknown_support_interface_is_one_line_exit_2(tmp_path):
     """`[goal] support = ["nose"]` exits 2 with one line listing the valid interfaces."""
-    from common.scenario import resolve
+    from common.scenario_files import resolve
 
     text = (
         resolve("scenario1")

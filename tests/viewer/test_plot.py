@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from common.modes import Mode
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 from common.trajectory import Trajectory
 from coordinator.cli import app
 from tests.workers.test_validate import resting

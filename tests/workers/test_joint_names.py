@@ -8,7 +8,7 @@ import pytest
 
 from common.errors import TrajectoryError
 from common.robot import load_robot
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 from common.trajectory import Trajectory
 from tests.workers.test_validate import resting
 from workers.validate import validate

@@ -13,7 +13,7 @@ import pytest
 from common.geometry import quat_to_matrix, table_box
 from common.modes import Prefix
 from common.robot import coal_distances, collision_pairs, load_robot
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 from workers.kinematic import build, solve, solve_prefix
 
 FEET = "left_foot=floor:stick,right_foot=floor:stick"

@@ -9,7 +9,8 @@ import pytest
 
 from common.errors import SolverError
 from common.messages import Job, JobFailed, KinResult, Ready, decode
-from common.scenario import load_scenario
+from common.modes import initial_mode
+from common.scenario_files import load_scenario
 from common.transport import Keys, free_local_endpoint, open_router
 from workers import handlers
 from workers.service import WorkerConfig, serve
@@ -18,9 +19,9 @@ from workers.service import WorkerConfig, serve
 def _job(kind="kin", job_id=1):
     sc = load_scenario("scenario1")
     prefix = (
-        sc.initial_mode.format()
+        initial_mode(sc).format()
         + ";"
-        + sc.initial_mode.format().replace("left_hand=free", "left_hand=box_left:stick")
+        + initial_mode(sc).format().replace("left_hand=free", "left_hand=box_left:stick")
     )
     return Job(
         job_id=job_id,

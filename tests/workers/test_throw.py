@@ -8,7 +8,7 @@ import pytest
 from common.geometry import table_box
 from common.modes import Prefix
 from common.robot.body import GRAVITY
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 from tests.workers.test_trajopt import THROW
 from workers.kinematic import initial_configuration
 from workers.trajopt.throw import plan_flight, shape_throws

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from common.modes import Prefix
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 from common.trajectory import Trajectory
 from tests.common.test_modes import LIFT
 

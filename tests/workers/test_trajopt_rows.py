@@ -9,7 +9,7 @@ import pytest
 
 from common.geometry import table_box
 from common.robot.primitives import coal_box_distance
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 
 
 @pytest.fixture(scope="module")

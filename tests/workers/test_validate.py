@@ -15,7 +15,7 @@ import pytest
 
 from common.geometry import object_surface
 from common.robot import load_robot
-from common.scenario import load_scenario
+from common.scenario_files import load_scenario
 from common.trajectory import Trajectory
 from workers.validate import TOLERANCES, validate
 

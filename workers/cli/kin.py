@@ -22,7 +22,7 @@ def kin(
 ) -> None:
     """Check a prefix's kinematic feasibility (eq. 8, 9a, 9b) and print J_kin (eq. 14)."""
     from common.modes import Prefix
-    from common.scenario import load_scenario
+    from common.scenario_files import load_scenario
     from workers.kinematic import solve_prefix
 
     sc = load_scenario(scenario)

@@ -46,7 +46,7 @@ def trajopt(
     2 on a bad scenario or sequence.
     """
     from common.modes import Prefix
-    from common.scenario import load_scenario
+    from common.scenario_files import load_scenario
     from workers.trajopt import solve_sequence
 
     sc = load_scenario(scenario)

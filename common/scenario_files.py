@@ -1,14 +1,24 @@
-"""The scenario file schema: reads a TOML table into the ``Scenario`` dataclasses.
+"""Scenario files: find, read and check a TOML file into the ``common.scenario`` types.
 
-Kept apart from ``common.scenario`` so that the value objects stay short; every
-key read here is documented in the README's "Scenario files" section.
+The shipped scenarios are package data (``common/scenarios/*.toml``, found with
+``importlib.resources``, so an installed ``locoman`` has them outside a checkout);
+``$LOCOMAN_SCENARIOS`` names another folder. ``scenario_digest`` is the SHA-256 of a
+file's text: jobs name their scenario by it. Every key read here is documented in the
+README's "Scenario files" section.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import tomllib
+from importlib import resources
+from pathlib import Path
 
+from common.errors import ModeError, ScenarioError
 from common.fields import Fields
+from common.modes import initial_mode
 from common.scenario import (
     BODIES,
     CONTACT_TYPES,
@@ -37,6 +47,61 @@ TOP_KEYS = (
     "search",
     "solver",
 )
+
+
+def shipped_dir() -> Path:
+    """The folder of the scenario files installed with the package."""
+    return Path(str(resources.files("common") / "scenarios"))
+
+
+def scenario_digest(text: str) -> str:
+    """SHA-256 (hex) of a scenario's text: how jobs and worker caches name a scenario."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def scenario_names() -> list[str]:
+    """Names of the scenario files shipped with the package (or ``$LOCOMAN_SCENARIOS``)."""
+    folder = Path(os.environ.get("LOCOMAN_SCENARIOS") or shipped_dir())
+    if not folder.is_dir():
+        raise ScenarioError(f"LOCOMAN_SCENARIOS={folder}: no such directory")
+    return sorted(p.stem for p in folder.glob("*.toml"))
+
+
+def resolve(name_or_path: str | os.PathLike) -> Path:
+    """A scenario name (``scenario1``) or a path to a ``.toml`` file -> the file's path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"{path}: no such scenario file")
+        return path
+    folder = Path(os.environ.get("LOCOMAN_SCENARIOS") or shipped_dir())
+    candidate = folder / f"{name_or_path}.toml"
+    if not candidate.is_file():
+        raise ScenarioError(
+            f"unknown scenario {str(name_or_path)!r}; valid: {', '.join(scenario_names())}"
+            " (or a path to a .toml file)"
+        )
+    return candidate
+
+
+def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
+    """Load and validate a scenario by name or path; raises ``ScenarioError`` in one line."""
+    path = resolve(name_or_path)
+    return parse_scenario(path.read_text(encoding="utf-8"), source=str(path))
+
+
+def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
+    """Parse TOML text into a ``Scenario``; every check names ``source`` and the field."""
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    scenario = read_scenario(Fields(table, source), text)
+    try:
+        initial_mode(scenario)  # validates c_init against the interfaces
+    except ModeError as exc:
+        raise ScenarioError(f"{source}: initial.mode: {exc}") from None
+    return scenario
 
 
 def read_scenario(f: Fields, text: str) -> Scenario:
