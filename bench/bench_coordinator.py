@@ -20,12 +20,14 @@ import time
 from pathlib import Path
 
 from common.messages import Job
+from common.results import TrajectoryResult
 from common.transport import free_local_endpoint
 from coordinator import store
-from coordinator.mcts import Search
+from coordinator.recorder import RunRecorder
 from coordinator.service import Coordinator, submit_run
 from workers import handlers
 from workers.pool import Pool
+from workers.scenarios import w_jerk
 from workers.service import WorkerConfig
 
 OUT = Path(__file__).parent / "results" / "coordinator.json"
@@ -36,53 +38,35 @@ def overhead(iterations: int = 250) -> dict:
         engine = store.open_store(Path(tmp) / "b.db")
         run_id = submit_run(engine, "scenario1", iterations=iterations, seed=0)
         with engine.begin() as conn:
-            search = Search.load(conn, run_id)
+            run = RunRecorder.load(conn, run_id)
         instant = handlers.resolve("instant")
         times = []
         while True:
             t0 = time.perf_counter()
             with engine.begin() as conn:
-                exp = search.select(conn)
-            if exp is None:
+                row = run.select(conn)
+            if row is None:
                 break
             t1 = time.perf_counter()
             job = Job(
-                job_id=exp.job_id,
+                job_id=row["id"],
                 run_id=run_id,
                 kind="kin",
                 attempt=1,
-                scenario_name=search.scenario_name,
-                scenario_text=search.scenario_text,
-                prefix=exp.prefix,
-                configurations=exp.parent.configurations,
+                scenario_digest=run.scenario_digest,
+                scenario_name=run.scenario_name,
+                scenario_text=run.scenario_text,
+                prefix=row["prefix"],
+                configurations=run.warm_start(row),
             )
             res = instant(job, "bench")
             t2 = time.perf_counter()
             with engine.begin() as conn:
-                row = dict(
-                    conn.execute(store.jobs.select().where(store.jobs.c.id == exp.job_id))
-                    .mappings()
-                    .one()
-                )
-                store.finish_job(conn, exp.job_id, "done", solve_time_s=0.0)
-                search.record_kin(conn, row, res.feasible, res.j_kin, res.configurations, {})
-                for to_id in search.new_jobs:
-                    store.finish_job(conn, to_id, "done")
-                    search.record_to(
-                        conn,
-                        {
-                            "node_id": row["node_id"],
-                            **dict(
-                                conn.execute(store.jobs.select().where(store.jobs.c.id == to_id))
-                                .mappings()
-                                .one()
-                            ),
-                        },
-                        True,
-                        0.0,
-                        1.0,
-                    )
-                search.new_jobs.clear()
+                store.finish_job(conn, row["id"], "done", solve_time_s=0.0)
+                for to_job in run.kin_done(conn, row, res.result):
+                    store.finish_job(conn, to_job["id"], "done")
+                    result = TrajectoryResult(True, True, 0.0, 1.0, [0.5], None)
+                    run.to_done(conn, to_job, result.with_j_to(w_jerk(run.scenario)))
             times.append((t1 - t0) + (time.perf_counter() - t2))
         engine.dispose()
     ms = sorted(t * 1e3 for t in times)

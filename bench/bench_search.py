@@ -25,11 +25,11 @@ from coordinator.runner import run_embedded
 from coordinator.store import make_engine
 
 METRICS_SQL = {
-    "validated": "SELECT count(*) FROM solutions WHERE run_id = :r AND converged",
+    "validated": "SELECT count(*) FROM solutions WHERE run_id = :r AND validated",
     "to_solves": "SELECT count(*) FROM solutions WHERE run_id = :r",
     "first_solution_s": (
         "SELECT min(s.created_at) - (SELECT started_at FROM runs WHERE id = :r) "
-        "FROM solutions s WHERE s.run_id = :r AND s.converged"
+        "FROM solutions s WHERE s.run_id = :r AND s.validated"
     ),
     "total_s": "SELECT finished_at - started_at FROM runs WHERE id = :r",
     "kin_total_s": "SELECT sum(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'kin'",
@@ -56,9 +56,9 @@ def false_negatives(db: Path, run_id: int, limit: int) -> dict:
     """Solve (10) for pruned goal-reaching prefixes; FN rate = converged / tried."""
     from sqlalchemy import text
 
-    from common.messages import decode_configurations
     from common.modes import Prefix, is_goal_mode
     from common.scenario_files import parse_scenario
+    from coordinator.codec import decode_configurations
     from workers.trajopt import solve_sequence
 
     engine = make_engine(db, readonly=True)
@@ -119,7 +119,7 @@ def main() -> None:
                 row["false_negatives"] = false_negatives(
                     db, summary["run_id"], args.false_negatives
                 )
-            best = [s for s in summary.get("solution_list", []) if s["converged"]][:5]
+            best = [s for s in summary.get("solution_list", []) if s["validated"]][:5]
             row["best"] = [s["modes"] for s in best]  # list_solutions order: best J first
             runs.append(row)
             print(json.dumps({k: v for k, v in row.items() if k != "best"}))

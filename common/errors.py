@@ -47,3 +47,7 @@ class ConnectError(TransportError):
 
 class ParameterError(LocomanError):
     """A run or coordinator parameter is out of its range (the message gives the range)."""
+
+
+class MissingScenario(LocomanError):
+    """A job named a scenario digest this worker does not hold (and carried no text)."""

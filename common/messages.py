@@ -2,46 +2,51 @@
 
 Every message is a frozen dataclass with ``encode() -> bytes`` and a module-level
 ``decode(bytes)`` that returns the right class. On the wire a message is a msgpack
-map with ``v`` (schema version), ``type`` and its fields, each checked by a codec of
-``common.wire`` (numpy arrays included). ``decode`` raises ``DecodeError`` and nothing
-else, whatever the bytes: a process that reads the wire cannot be killed by a message.
+map with ``v`` (schema version), ``type`` and its fields; each field's checker comes
+from its declaration (``common.wire.schema``), numpy arrays included. ``decode`` raises
+``DecodeError`` and nothing else, whatever the bytes: a process that reads the wire
+cannot be killed by a message.
 
 Flow (one iteration): a worker sends ``Ready`` (a pull credit), the coordinator answers
 with a ``Job`` on that worker's own key carrying an unguessable lease ``token``, the
 worker replies with ``KinResult`` (problem 8), ``ToResult`` (problem 10) or
 ``JobFailed``, echoing job id, attempt, its worker id and the token; the coordinator
-applies a result only when all four match the open lease.
+applies a result only when all four match the open lease. A result's ``result`` is
+the solver's own result dataclass (``common.results``).
+
+A job names its scenario by ``scenario_digest`` (SHA-256 of the TOML text); the text
+itself travels only in the first job a worker gets for that digest. A worker that does
+not hold a digest answers ``JobFailed`` with an error starting ``MISSING_SCENARIO``,
+and the coordinator sends the text with the retry.
 """
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import msgpack
-import numpy as np
 
 from common import wire
 from common.errors import DecodeError
+from common.results import Configurations, KinematicResult, TrajectoryResult
 
-VERSION = 2
-"""2: lease tokens on jobs and results, host/pid/bad_messages on ``Ready`` (issue 14)."""
+VERSION = 3
+"""3: results carry the solver's result dataclass, jobs a scenario digest (issue 13)."""
 
-Configurations = tuple[tuple[np.ndarray, np.ndarray], ...]
-"""[(q_i (nq,), object_pose_i (7,)), ...] of problem (8), one pair per mode, q_0 first."""
+MISSING_SCENARIO = "MissingScenario"
+"""How the error of a ``JobFailed`` starts when the worker lacked the job's scenario."""
 
 _REGISTRY: dict[str, type[Message]] = {}
 _host = wire.check_short_str(255)
+_digest = wire.check_short_str(64)
 
 
 @dataclass(frozen=True, eq=False)
 class Message:
-    """Base: field checkers in ``FIELDS``, wire name in ``TYPE``, equality that knows numpy."""
+    """Base: wire name in ``TYPE``, fields (and their checkers) in the dataclass."""
 
     TYPE: ClassVar[str] = ""
-    FIELDS: ClassVar[dict[str, Callable[[Any, str], Any]]] = {}
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -49,32 +54,19 @@ class Message:
             _REGISTRY[cls.TYPE] = cls
 
     def encode(self) -> bytes:
-        body = {"v": VERSION, "type": self.TYPE}
-        for f in dataclasses.fields(self):
-            body[f.name] = wire.to_wire(getattr(self, f.name))
+        body = {"v": VERSION, "type": self.TYPE, **wire.body_to_wire(self)}
         return msgpack.packb(body, use_bin_type=True)
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        return all(
-            wire.equal(getattr(self, f.name), getattr(other, f.name))
-            for f in dataclasses.fields(self)
-        )
+        return all(wire.equal(getattr(self, n), getattr(other, n)) for n in wire.schema(type(self)))
 
     __hash__ = None  # type: ignore[assignment]
 
     @classmethod
     def from_wire(cls, body: dict) -> Message:
-        if not all(isinstance(k, str) for k in body):
-            raise DecodeError(f"{cls.TYPE}: every field name must be a string")
-        names = [f.name for f in dataclasses.fields(cls)]
-        missing = sorted(set(names) - body.keys())
-        extra = sorted(body.keys() - set(names) - {"v", "type"})
-        if missing or extra:
-            shown = [e[:40] for e in extra[:5]]
-            raise DecodeError(f"{cls.TYPE}: missing fields {missing} / unknown fields {shown}")
-        return cls(**{n: cls.FIELDS[n](body[n], f"{cls.TYPE}.{n}") for n in names})
+        return wire.body_from_wire(cls, body, cls.TYPE, skip=("v", "type"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,16 +77,9 @@ class Ready(Message):
     many undecodable messages it has dropped so far."""
 
     TYPE: ClassVar[str] = "ready"
-    FIELDS: ClassVar = {
-        "worker": wire.check_name,
-        "kind": wire.check_kind,
-        "host": _host,
-        "pid": wire.check_int,
-        "bad_messages": wire.check_int,
-    }
-    worker: str
-    kind: str
-    host: str = ""
+    worker: str = wire.wired(wire.check_name)
+    kind: str = wire.wired(wire.check_kind)
+    host: str = wire.wired(_host, default="")
     pid: int = 0
     bad_messages: int = 0
 
@@ -103,100 +88,47 @@ class Ready(Message):
 class Job(Message):
     """One solve: ``kind`` 'kin' = problem (8) for ``prefix`` warm-started from the parent's
     configurations; 'to' = problem (10) seeded with the prefix's kinematic configurations.
+    ``scenario_text`` is None when the worker already holds ``scenario_digest``.
     ``token`` is the lease's secret; the result must carry it back."""
 
     TYPE: ClassVar[str] = "job"
-    FIELDS: ClassVar = {
-        "job_id": wire.check_int,
-        "run_id": wire.check_int,
-        "kind": wire.check_kind,
-        "attempt": wire.check_int,
-        "scenario_name": wire.check_str,
-        "scenario_text": wire.check_str,
-        "prefix": wire.check_str,
-        "configurations": wire.optional(wire.check_configs),
-        "token": wire.check_token,
-    }
     job_id: int
     run_id: int
-    kind: str
-    attempt: int
-    scenario_name: str
-    scenario_text: str
-    prefix: str
-    configurations: Configurations | None = None
-    token: str = ""
+    kind: str = wire.wired(wire.check_kind)
+    attempt: int = 0
+    scenario_digest: str = wire.wired(_digest, default="")
+    scenario_name: str = ""
+    scenario_text: str | None = None
+    prefix: str = ""
+    configurations: Configurations | None = wire.wired(
+        wire.optional(wire.check_configs), default=None
+    )
+    token: str = wire.wired(wire.check_token, default="")
 
 
 @dataclass(frozen=True, eq=False)
 class KinResult(Message):
-    """Result of problem (8): feasibility, J_kin of eq. (14), one configuration per mode."""
+    """Result of problem (8) for job ``job_id``: the solver's ``KinematicResult``."""
 
     TYPE: ClassVar[str] = "kin_result"
-    FIELDS: ClassVar = {
-        "job_id": wire.check_int,
-        "attempt": wire.check_int,
-        "worker": wire.check_name,
-        "feasible": wire.check_bool,
-        "j_kin": wire.check_float,
-        "configurations": wire.check_configs,
-        "solve_time_s": wire.check_float,
-        "iterations": wire.check_int,
-        "status": wire.check_str,
-        "max_violation": wire.check_float,
-        "reason": wire.optional(wire.check_str),
-        "token": wire.check_token,
-    }
     job_id: int
     attempt: int
-    worker: str
-    feasible: bool
-    j_kin: float
-    configurations: Configurations
-    solve_time_s: float
-    iterations: int
-    status: str
-    max_violation: float
-    reason: str | None = None
-    token: str = ""
+    worker: str = wire.wired(wire.check_name)
+    result: KinematicResult = wire.wired(wire.check_body(KinematicResult))
+    token: str = wire.wired(wire.check_token, default="")
 
 
 @dataclass(frozen=True, eq=False)
 class ToResult(Message):
-    """Result of problem (10): ``converged`` = solver succeeded and validator accepted;
-    J_res, J_jerk of eq. (15); ``trajectory`` holds the .npz contract arrays or None."""
+    """Result of problem (10) for job ``job_id``: the solver's ``TrajectoryResult`` (with
+    J_TO set, the trajectory in the file contract's arrays or None)."""
 
     TYPE: ClassVar[str] = "to_result"
-    FIELDS: ClassVar = {
-        "job_id": wire.check_int,
-        "attempt": wire.check_int,
-        "worker": wire.check_name,
-        "converged": wire.check_bool,
-        "valid": wire.check_bool,
-        "j_res": wire.check_float,
-        "j_jerk": wire.check_float,
-        "durations": wire.check_floats,
-        "trajectory": wire.optional(wire.check_arrays),
-        "solve_time_s": wire.check_float,
-        "iterations": wire.check_int,
-        "status": wire.check_str,
-        "residuals": wire.check_str_floats,
-        "token": wire.check_token,
-    }
     job_id: int
     attempt: int
-    worker: str
-    converged: bool
-    valid: bool
-    j_res: float
-    j_jerk: float
-    durations: tuple[float, ...]
-    trajectory: dict[str, np.ndarray] | None
-    solve_time_s: float
-    iterations: int
-    status: str
-    residuals: dict[str, float]
-    token: str = ""
+    worker: str = wire.wired(wire.check_name)
+    result: TrajectoryResult = wire.wired(wire.check_body(TrajectoryResult))
+    token: str = wire.wired(wire.check_token, default="")
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,20 +136,12 @@ class JobFailed(Message):
     """The handler raised (or returned garbage): ``error`` is the one-line reason."""
 
     TYPE: ClassVar[str] = "job_failed"
-    FIELDS: ClassVar = {
-        "job_id": wire.check_int,
-        "attempt": wire.check_int,
-        "worker": wire.check_name,
-        "error": wire.check_str,
-        "elapsed_s": wire.check_float,
-        "token": wire.check_token,
-    }
     job_id: int
     attempt: int
-    worker: str
-    error: str
-    elapsed_s: float
-    token: str = ""
+    worker: str = wire.wired(wire.check_name)
+    error: str = ""
+    elapsed_s: float = 0.0
+    token: str = wire.wired(wire.check_token, default="")
 
 
 Result = KinResult | ToResult | JobFailed
@@ -250,32 +174,3 @@ def _decode(data: bytes) -> Message:
         shown = kind[:40] if isinstance(kind, str) else type(kind).__name__
         raise DecodeError(f"unknown message type {shown!r}; valid: " + ", ".join(sorted(_REGISTRY)))
     return cls.from_wire(body)
-
-
-# ---------------------------------------------------------------- blobs for the store
-def encode_configurations(configurations: Configurations) -> bytes:
-    """Configurations -> msgpack bytes (the ``nodes.configurations`` column)."""
-    return msgpack.packb(wire.to_wire(list(configurations)), use_bin_type=True)
-
-
-def decode_configurations(blob: bytes) -> Configurations:
-    """Inverse of ``encode_configurations``; ``DecodeError`` on a bad blob."""
-    try:
-        body = msgpack.unpackb(bytes(blob), raw=False)
-    except Exception as exc:
-        raise DecodeError(f"configurations blob: {exc}") from None
-    return wire.check_configs(body, "configurations")
-
-
-def encode_arrays(arrays: dict[str, np.ndarray]) -> bytes:
-    """A name -> array map -> msgpack bytes (the ``solutions.trajectory`` column)."""
-    return msgpack.packb(wire.to_wire(dict(arrays)), use_bin_type=True)
-
-
-def decode_arrays(blob: bytes) -> dict[str, np.ndarray]:
-    """Inverse of ``encode_arrays``; ``DecodeError`` on a bad blob."""
-    try:
-        body = msgpack.unpackb(bytes(blob), raw=False)
-    except Exception as exc:
-        raise DecodeError(f"arrays blob: {exc}") from None
-    return wire.check_arrays(body, "trajectory")

@@ -1,16 +1,25 @@
-"""Field codecs of the wire messages: numpy arrays, checked scalars, names, equality.
+"""Field codecs of the wire messages: numpy arrays, checked scalars, names, equality,
+and the wire schema of a dataclass derived from its fields (``schema``).
 
 A numpy array travels as a map ``{"__nd__": 1, "dtype": str, "shape": [...], "data":
 bytes}`` (numeric, bool and fixed-width string dtypes only). Every checker takes the
 decoded msgpack value and a ``where`` (``"kin_result.configurations[0].q"``) and either
 returns the Python value or raises ``DecodeError`` naming ``where``; none of them lets
 any other exception out, whatever the input (tests/common/test_messages.py fuzzes them).
+
+A message or a result travels as the map of its dataclass fields: ``schema(cls)`` takes
+the checker of each field from its type (``bool``, ``int``, ``float``, ``str`` and
+``X | None`` of those) or from ``wired(check)`` in its declaration; a ``local()``
+field stays in the process. So the fields are declared once, in the dataclass.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import re
+import typing
 from collections.abc import Callable
 from typing import Any
 
@@ -165,8 +174,124 @@ def check_arrays(v: Any, where: str) -> dict[str, np.ndarray]:
     return {check_str(k, where): array_from_wire(a, f"{where}.{k}") for k, a in v.items()}
 
 
+def check_strs(v: Any, where: str) -> tuple[str, ...]:
+    if not isinstance(v, list | tuple):
+        raise DecodeError(f"{where}: expected a list of strings")
+    return tuple(check_str(x, f"{where}[{i}]") for i, x in enumerate(v))
+
+
+def check_scalars(v: Any, where: str) -> dict[str, bool | int | float | str]:
+    """A map of name -> scalar (solver timings: seconds, counts, a status)."""
+    if not isinstance(v, dict):
+        raise DecodeError(f"{where}: expected a map of name -> scalar")
+    out = {}
+    for k, x in v.items():
+        check_str(k, where)
+        if isinstance(x, str | bool):
+            out[k] = x
+        elif isinstance(x, int):
+            out[k] = check_int(x, f"{where}.{k}")
+        else:
+            out[k] = check_float(x, f"{where}.{k}")
+    return out
+
+
+# ---------------------------------------------------------------- schemas of dataclasses
+def wired(
+    check: Callable[[Any, str], Any], encode: Callable[[Any], Any] | None = None, **kw: Any
+) -> Any:
+    """A dataclass field whose wire checker (and optionally encoder) is ``check``."""
+    return dataclasses.field(metadata={"check": check, "encode": encode}, **kw)
+
+
+def local(**kw: Any) -> Any:
+    """A dataclass field that never goes on the wire (it keeps its default on decode)."""
+    return dataclasses.field(metadata={"wire": False}, repr=False, **kw)
+
+
+_SCALARS: dict[Any, Callable[[Any, str], Any]] = {
+    bool: check_bool,
+    int: check_int,
+    float: check_float,
+    str: check_str,
+}
+
+
+def _checker(hint: Any) -> Callable[[Any, str], Any] | None:
+    if hint in _SCALARS:
+        return _SCALARS[hint]
+    args = typing.get_args(hint)
+    if len(args) == 2 and type(None) in args:
+        inner = _checker(next(a for a in args if a is not type(None)))
+        return optional(inner) if inner is not None else None
+    return None
+
+
+@functools.cache
+def schema(cls: type) -> dict[str, tuple[Callable[[Any, str], Any], Callable[[Any], Any]]]:
+    """Field name -> (checker, encoder) of every wire field of the dataclass ``cls``."""
+    hints = typing.get_type_hints(cls)
+    out = {}
+    for f in dataclasses.fields(cls):
+        if not f.metadata.get("wire", True):
+            continue
+        check = f.metadata.get("check") or _checker(hints[f.name])
+        if check is None:
+            raise TypeError(f"{cls.__name__}.{f.name}: no wire checker for {hints[f.name]}")
+        encode = f.metadata.get("encode")
+        out[f.name] = (
+            check,
+            (lambda v, e=encode: to_wire(e(v) if v is not None else v)) if encode else to_wire,
+        )
+    return out
+
+
+def body_to_wire(obj: Any) -> dict:
+    """A dataclass instance -> the map of its wire fields."""
+    return {name: enc(getattr(obj, name)) for name, (_, enc) in schema(type(obj)).items()}
+
+
+def body_from_wire(cls: type, body: Any, where: str, skip: tuple[str, ...] = ()) -> Any:
+    """The map of ``cls``'s wire fields (exactly those, plus ``skip``) -> an instance."""
+    if not isinstance(body, dict):
+        raise DecodeError(f"{where}: expected a map, got {type(body).__name__}")
+    if not all(isinstance(k, str) for k in body):
+        raise DecodeError(f"{where}: every field name must be a string")
+    fields = schema(cls)
+    missing = sorted(fields.keys() - body.keys())
+    extra = sorted(body.keys() - fields.keys() - set(skip))
+    if missing or extra:
+        shown = [e[:40] for e in extra[:5]]
+        raise DecodeError(f"{where}: missing fields {missing} / unknown fields {shown}")
+    return cls(**{n: check(body[n], f"{where}.{n}") for n, (check, _) in fields.items()})
+
+
+def check_body(cls: type) -> Callable[[Any, str], Any]:
+    """The checker of a field holding a ``cls`` instance (a nested map on the wire)."""
+
+    def inner(v: Any, where: str) -> Any:
+        return body_from_wire(cls, v, where)
+
+    return inner
+
+
+def wire_equality(cls: type) -> type:
+    """Class decorator: ``==`` over the wire fields with ``equal`` (numpy-aware), unhashable."""
+
+    def __eq__(self: Any, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(equal(getattr(self, n), getattr(other, n)) for n in schema(type(self)))
+
+    cls.__eq__ = __eq__  # type: ignore[method-assign]
+    cls.__hash__ = None  # type: ignore[assignment]
+    return cls
+
+
 # ---------------------------------------------------------------- encoding, equality
 def to_wire(v: Any) -> Any:
+    if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        return body_to_wire(v)
     if isinstance(v, np.ndarray):
         return array_to_wire(v)
     if isinstance(v, dict):

@@ -10,6 +10,10 @@ SQLite database is refused. Readers never write: they open ``file:…?mode=ro`` 
 ``query_only``, or ``immutable=1`` when the directory is not writable and no ``-wal``
 file is present (a WAL database without its ``-shm`` cannot be opened ``mode=ro``
 there; without a ``-wal`` file the main file holds every committed change).
+
+Schema version: a new SQLite file gets ``PRAGMA user_version = SCHEMA_VERSION``; a file
+with another version (an older unstamped one reads 0) is refused by writers and readers
+alike with one line naming both versions, before anything is written.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from sqlalchemy.engine import URL, make_url
 from sqlalchemy.exc import ArgumentError, SQLAlchemyError
 
 from common.errors import StoreError
-from coordinator.schema import metadata
+from coordinator.schema import SCHEMA_VERSION, metadata
 
 DEFAULT_DB = "locoman.db"
 SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -116,13 +120,42 @@ def _sqlite_events(engine: Engine, readonly: bool) -> None:
         conn.exec_driver_sql("BEGIN" if readonly else "BEGIN IMMEDIATE")
 
 
+def schema_version(conn: Connection) -> int | None:
+    """The file's ``user_version``; None for an empty file (no tables yet) or not SQLite."""
+    if conn.dialect.name != "sqlite":
+        return None
+    if conn.exec_driver_sql("SELECT count(*) FROM sqlite_master WHERE type = 'table'").scalar():
+        return int(conn.exec_driver_sql("PRAGMA user_version").scalar())
+    return None
+
+
+def check_version(conn: Connection, where: str) -> None:
+    """Refuse a database written by another schema version (one ``StoreError`` line)."""
+    found = schema_version(conn)
+    if found is not None and found != SCHEMA_VERSION:
+        age = "an older" if found < SCHEMA_VERSION else "a newer"
+        raise StoreError(
+            f"--db {where}: schema version {found} is {age} layout than this locoman's "
+            f"{SCHEMA_VERSION}; use a new database file"
+        )
+
+
 def create_schema(engine: Engine) -> None:
-    """Create missing tables (idempotent); a database that refuses is one ``StoreError``."""
+    """Create missing tables (idempotent) and stamp the version; a database of another
+    version, or one that refuses, is one ``StoreError``."""
     try:
-        metadata.create_all(engine)
+        with engine.begin() as conn:
+            check_version(conn, _shown(engine))
+            metadata.create_all(conn)
+            if conn.dialect.name == "sqlite":
+                conn.exec_driver_sql(f"PRAGMA user_version = {SCHEMA_VERSION}")
     except SQLAlchemyError as exc:
         orig = getattr(exc, "orig", None) or exc
         raise StoreError(f"cannot use database {engine.url}: {orig}") from None
+
+
+def _shown(engine: Engine) -> str:
+    return engine.url.database or str(engine.url)
 
 
 def open_store(db: str | Path | None = None) -> Engine:
@@ -134,4 +167,15 @@ def open_store(db: str | Path | None = None) -> Engine:
 
 def open_reader(db: str | Path | None = None) -> Engine:
     """A read-only engine (readers work without write access to the database)."""
-    return make_engine(db, readonly=True)
+    engine = make_engine(db, readonly=True)
+    try:
+        with engine.connect() as conn:
+            check_version(conn, str(db or DEFAULT_DB))
+    except SQLAlchemyError as exc:
+        engine.dispose()
+        orig = getattr(exc, "orig", None) or exc
+        raise StoreError(f"cannot read database {db_url(db)}: {orig}") from None
+    except StoreError:
+        engine.dispose()
+        raise
+    return engine

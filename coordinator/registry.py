@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from sqlalchemy import Connection, delete, insert, update
 
 from common.messages import Ready
+from common.statuses import WorkerStatus
 from coordinator.schema import workers as table
 
 log = logging.getLogger("locoman.coordinator")
@@ -42,6 +43,7 @@ class WorkerState:
     bad_messages: int = 0
     jobs_done: int = 0
     last_seen_written: float = 0.0
+    scenarios: set[str] = field(default_factory=set)  # digests it was sent and holds
 
 
 class Registry:
@@ -60,8 +62,8 @@ class Registry:
         """Coordinator start: rows of an earlier coordinator's workers are not live now."""
         conn.execute(
             update(table)
-            .where(table.c.status == "live")
-            .values(status="gone", current_job=None, left_at=time.time())
+            .where(table.c.status == WorkerStatus.LIVE)
+            .values(status=WorkerStatus.GONE, current_job=None, left_at=time.time())
         )
 
     def join(self, conn: Connection, kind: str, worker_id: str) -> WorkerState | None:
@@ -75,7 +77,7 @@ class Registry:
             insert(table).values(
                 id=worker_id,
                 kind=kind,
-                status="live",
+                status=WorkerStatus.LIVE,
                 jobs_done=0,
                 jobs_failed=0,
                 bad_messages=0,
@@ -95,7 +97,7 @@ class Registry:
         conn.execute(
             update(table)
             .where(table.c.id == worker_id)
-            .values(status="gone", current_job=None, left_at=now, last_seen=now)
+            .values(status=WorkerStatus.GONE, current_job=None, left_at=now, last_seen=now)
         )
         job = f", its job {worker.job_id} goes back to the queue" if worker.job_id else ""
         log.info(

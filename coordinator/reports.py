@@ -17,9 +17,9 @@ from sqlalchemy import Connection, case, func, inspect, select
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from common.errors import StoreError
-from common.messages import decode_arrays
 from common.trajectory import Trajectory
 from coordinator import lease as leases
+from coordinator.codec import decode_arrays
 from coordinator.store import (
     get_run,
     get_solution,
@@ -50,7 +50,7 @@ def progress(conn: Connection, run_id: int) -> dict:
         ).all()
     }
     n_sol, n_ok = conn.execute(
-        select(func.count(), func.sum(case((solutions.c.converged, 1), else_=0))).where(
+        select(func.count(), func.sum(case((solutions.c.validated, 1), else_=0))).where(
             solutions.c.run_id == run_id
         )
     ).one()
@@ -86,7 +86,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
         select(
             solutions.c.id,
             solutions.c.node_id,
-            solutions.c.converged,
+            solutions.c.validated,
             solutions.c.valid,
             solutions.c.j_res,
             solutions.c.j_jerk,
@@ -94,6 +94,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             solutions.c.durations,
             solutions.c.solve_time_s,
             solutions.c.status,
+            solutions.c.solver,
             nodes.c.j_kin,
             nodes.c.prefix,
             solutions.c.trajectory.is_not(None),
@@ -106,7 +107,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
         (
             sid,
             node_id,
-            converged,
+            validated,
             valid,
             j_res,
             j_jerk,
@@ -114,6 +115,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             durations,
             solve_time,
             status,
+            solver,
             j_kin,
             prefix,
             has_traj,
@@ -122,7 +124,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             {
                 "id": sid,
                 "node_id": node_id,
-                "converged": bool(converged),
+                "validated": bool(validated),
                 "valid": bool(valid),
                 "j_kin": j_kin,
                 "j_res": j_res,
@@ -132,11 +134,12 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
                 "durations": json.loads(durations),
                 "solve_time_s": solve_time,
                 "status": status,
+                "solver": solver,
                 "modes": prefix.split(";"),
                 "has_trajectory": bool(has_traj),
             }
         )
-    out.sort(key=lambda s: (not s["converged"], s["cost"], s["id"]))
+    out.sort(key=lambda s: (not s["validated"], s["cost"], s["id"]))
     return out
 
 

@@ -6,8 +6,8 @@ it carries that lease's token (compared in constant time). Anything else — an 
 job id, a late result of an earlier attempt, another worker's result, a forged or
 missing token — is rejected with a reason the scheduler counts and logs.
 
-``record`` writes an accepted result: the job row (``done`` exactly once), the tree
-(``Search.record_kin``/``record_to``) and, for a TO job, the ``solutions`` row.
+``record`` applies an accepted result: the job row (``done`` exactly once), then the
+run's recorder (``coordinator.recorder``: tree, node and solution rows).
 """
 
 from __future__ import annotations
@@ -17,9 +17,10 @@ import secrets
 
 from sqlalchemy import Connection
 
-from common.messages import KinResult, Result, ToResult, encode_arrays
+from common.messages import KinResult, Result, ToResult
+from common.statuses import JobStatus
 from coordinator import store
-from coordinator.mcts import Search
+from coordinator.recorder import RunRecorder
 
 TOKEN_BYTES = 16  # 128 bits from the OS's CSPRNG, 32 hex characters on the wire
 
@@ -32,7 +33,7 @@ def mismatch(job: dict | None, msg: Result) -> str | None:
     """None if ``msg`` comes from the holder of ``job``'s open lease; else the reason."""
     if job is None:
         return "unknown_job"
-    if job["status"] != "leased" or not job.get("token"):
+    if job["status"] != JobStatus.LEASED or not job.get("token"):
         return "not_leased"
     if job["worker"] != msg.worker:
         return "wrong_worker"
@@ -43,36 +44,13 @@ def mismatch(job: dict | None, msg: Result) -> str | None:
     return None
 
 
-def record(conn: Connection, search: Search, job: dict, msg: KinResult | ToResult) -> bool:
-    """Apply an accepted result; False if the job had already left queued/leased."""
-    if not store.finish_job(conn, job["id"], "done", solve_time_s=msg.solve_time_s):
-        return False
+def record(conn: Connection, run: RunRecorder, job: dict, msg: KinResult | ToResult):
+    """Apply an accepted result; the new job rows it queued, or None if the job had
+    already left queued/leased."""
+    result = msg.result
+    if not store.finish_job(conn, job["id"], JobStatus.DONE, solve_time_s=result.solve_time_s):
+        return None
     if isinstance(msg, KinResult):
-        stats = dict(
-            kin_solve_time_s=msg.solve_time_s,
-            kin_iterations=msg.iterations,
-            kin_status=msg.status,
-            max_violation=msg.max_violation,
-            reason=msg.reason,
-        )
-        search.record_kin(conn, job, msg.feasible, msg.j_kin, msg.configurations, stats)
-        return True
-    j_to = search.record_to(conn, job, msg.converged, msg.j_res, msg.j_jerk)
-    store.insert_solution(
-        conn,
-        run_id=job["run_id"],
-        node_id=job["node_id"],
-        job_id=job["id"],
-        converged=msg.converged,
-        valid=msg.valid,
-        j_res=msg.j_res,
-        j_jerk=msg.j_jerk,
-        j_to=j_to,
-        durations=list(msg.durations),
-        solve_time_s=msg.solve_time_s,
-        iterations=msg.iterations,
-        status=msg.status,
-        residuals=msg.residuals,
-        trajectory=encode_arrays(msg.trajectory) if msg.trajectory else None,
-    )
-    return True
+        return run.kin_done(conn, job, result)
+    run.to_done(conn, job, result)
+    return []

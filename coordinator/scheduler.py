@@ -10,7 +10,8 @@ Zenoh has no competing consumers, so the coordinator chooses the worker:
    ``attempts + 1``, ``lease_until``), commits, then publishes the ``Job`` with a fresh
    128-bit lease token on that worker's own key ``locoman/<c>/jobs/<id>``. TO jobs go
    first (to/any workers), then requeued kin jobs, then a new selection by the run's
-   ``Search`` (round robin).
+   tree (``coordinator.recorder``, round robin). The job names its scenario by digest;
+   the text goes along only while the worker is not known to hold it.
 3. A result on ``locoman/<c>/results`` is applied only if job id, attempt, worker and
    token match the open lease (``coordinator.results``); anything else is counted and
    logged, never applied. ``finish_job`` moves a job out of queued/leased exactly once.
@@ -26,6 +27,7 @@ loop: a bad one is counted (``stats``) and logged at most once per 10 s per kind
 from __future__ import annotations
 
 import logging
+import math
 import queue
 import time
 from collections import Counter
@@ -36,11 +38,12 @@ from typing import Any
 from sqlalchemy import Connection, Engine
 
 from common.errors import DecodeError, LeaseError, StoreError
-from common.messages import Job, JobFailed, KinResult, Ready, ToResult, decode
+from common.messages import MISSING_SCENARIO, Job, JobFailed, KinResult, Ready, ToResult, decode
 from common.ratelog import RateLimitedLog
+from common.statuses import JobKind, JobStatus
 from common.transport import Keys
 from coordinator import results, store
-from coordinator.mcts import Search
+from coordinator.recorder import RunRecorder
 from coordinator.registry import Registry, WorkerState
 
 log = logging.getLogger("locoman.scheduler")
@@ -52,7 +55,7 @@ _EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, JobFailed)}
 
 
 class Scheduler:
-    """Leases jobs of the registered ``Search`` runs to idle workers and records results."""
+    """Leases jobs of the registered runs to idle workers and records their results."""
 
     def __init__(
         self,
@@ -72,7 +75,7 @@ class Scheduler:
         self.clock = clock
         self.events: queue.SimpleQueue = queue.SimpleQueue()
         self.registry = Registry()
-        self.searches: dict[int, Search] = {}
+        self.searches: dict[int, RunRecorder] = {}
         self.jobs: dict[int, dict] = {}  # active (queued/leased) job rows (+ "token")
         self.stats: Counter = Counter()
         self.finished: list[int] = []
@@ -113,10 +116,10 @@ class Scheduler:
         self._subs = []
 
     # ------------------------------------------------------------ runs
-    def add_run(self, run_id: int) -> Search:
+    def add_run(self, run_id: int) -> RunRecorder:
         """Start (or resume) a run: its tree and its active jobs come from the store."""
         with self.begin() as conn:
-            search = Search.load(conn, run_id)
+            search = RunRecorder.load(conn, run_id)
             active = store.active_jobs(conn, run_id)
         for job in active:
             self.jobs[job["id"]] = job
@@ -190,7 +193,7 @@ class Scheduler:
                 return
             self.stats["workers_lost"] += 1
             job = self.jobs.get(worker.job_id) if worker.job_id is not None else None
-            if job is not None and job["status"] == "leased" and job["worker"] == worker_id:
+            if job is not None and job["status"] == JobStatus.LEASED and job["worker"] == worker_id:
                 self._attempt_failed(conn, job, f"worker {worker_id} disappeared (liveliness lost)")
 
     def _on_ready(self, msg: Ready) -> None:
@@ -223,47 +226,57 @@ class Scheduler:
             )
             return
         search = self.searches[job["run_id"]]
+        self._note_scenario(job, msg, search.scenario_digest)
         with self.begin() as conn:
             if isinstance(msg, JobFailed):
                 self.registry.finished(conn, msg.worker, failed=True)
                 self._attempt_failed(conn, job, msg.error)
                 return
-            expected = KinResult if job["kind"] == "kin" else ToResult
-            if not isinstance(msg, expected):
+            problem = _unusable(job, msg)
+            if problem is not None:
                 self.registry.finished(conn, msg.worker, failed=True)
-                self._attempt_failed(conn, job, f"worker sent {msg.TYPE} for a {job['kind']} job")
+                self._attempt_failed(conn, job, problem)
                 return
-            if not results.record(conn, search, job, msg):
+            new_jobs = results.record(conn, search, job, msg)
+            if new_jobs is None:
                 self.stats["rejected_results"] += 1
                 self.stats["rejected_not_leased"] += 1
                 return
             self.registry.finished(conn, msg.worker, failed=False)
-            self._adopt_new_jobs(conn, search)
+        for row in new_jobs:
+            self.jobs[row["id"]] = row
         self.jobs.pop(job["id"], None)
         self.stats[f"{job['kind']}_done"] += 1
 
-    def _adopt_new_jobs(self, conn: Connection, search: Search) -> None:
-        for job_id in search.new_jobs:
-            row = conn.execute(store.jobs.select().where(store.jobs.c.id == job_id))
-            self.jobs[job_id] = dict(row.mappings().one())
-        search.new_jobs.clear()
+    def _note_scenario(self, job: dict, msg: KinResult | ToResult | JobFailed, digest: str) -> None:
+        """What the worker now holds: the digest it was sent, unless it says it lacks it."""
+        worker = self.registry.get(msg.worker)
+        if worker is None:
+            return
+        if isinstance(msg, JobFailed) and msg.error.startswith(MISSING_SCENARIO):
+            worker.scenarios.discard(digest)
+            self.stats["scenario_resent"] += 1
+        elif job.get("sent_text"):
+            worker.scenarios.add(digest)
 
     def _attempt_failed(self, conn: Connection, job: dict, error: str) -> None:
         """Requeue, or fail for good after ``max_attempts`` (the run goes on)."""
         self.registry.released(conn, job["id"])
         if job["attempts"] < self.max_attempts:
             store.requeue_job(conn, job["id"], error)
-            job.update(status="queued", worker=None, lease_until=None, error=error, token=None)
+            job.update(
+                status=JobStatus.QUEUED, worker=None, lease_until=None, error=error, token=None
+            )
             self.stats["requeued"] += 1
             return
         reason = f"failed after {job['attempts']} attempts: {error}"
-        if not store.finish_job(conn, job["id"], "failed", error=reason):
+        if not store.finish_job(conn, job["id"], JobStatus.FAILED, error=reason):
             return
         search = self.searches[job["run_id"]]
-        if job["kind"] == "kin":
-            search.record_kin_failed(conn, job, reason)
+        if job["kind"] == JobKind.KIN:
+            search.kin_failed(conn, job, reason)
         else:
-            search.record_to_failed(conn, job, reason)
+            search.to_failed(conn, job, reason)
         self.jobs.pop(job["id"], None)
         self.stats["failed"] += 1
         log.warning("job %s (%s) %s", job["id"], job["kind"], reason)
@@ -274,7 +287,9 @@ class Scheduler:
         expired = [
             j
             for j in self.jobs.values()
-            if j["status"] == "leased" and j["lease_until"] is not None and j["lease_until"] < now
+            if j["status"] == JobStatus.LEASED
+            and j["lease_until"] is not None
+            and j["lease_until"] < now
         ]
         for job in expired:
             worker = self.registry.get(job["worker"])
@@ -294,12 +309,12 @@ class Scheduler:
             self._lease(worker, job)
 
     def _next_job(self, worker: WorkerState) -> dict | None:
-        queued = [j for j in self.jobs.values() if j["status"] == "queued"]
+        queued = [j for j in self.jobs.values() if j["status"] == JobStatus.QUEUED]
         for kind in CAN_DO[worker.kind]:
             mine = [j for j in queued if j["kind"] == kind]
             if mine:
                 return min(mine, key=lambda j: j["id"])
-            if kind == "kin":
+            if kind == JobKind.KIN:
                 return self._new_expansion()
         return None
 
@@ -308,17 +323,12 @@ class Scheduler:
         for k in range(len(run_ids)):
             search = self.searches[run_ids[(self._rr + k) % len(run_ids)]]
             with self.begin() as conn:
-                expansion = search.select(conn)
-                if expansion is None:
-                    continue
-                job = (
-                    conn.execute(store.jobs.select().where(store.jobs.c.id == expansion.job_id))
-                    .mappings()
-                    .one()
-                )
+                job = search.select(conn)
+            if job is None:
+                continue
             self._rr = (self._rr + k + 1) % len(run_ids)
-            self.jobs[expansion.job_id] = dict(job)
-            return self.jobs[expansion.job_id]
+            self.jobs[job["id"]] = job
+            return job
         return None
 
     def _lease(self, worker: WorkerState, job: dict) -> None:
@@ -328,27 +338,31 @@ class Scheduler:
             if not store.lease_job(conn, job["id"], worker.id, until):
                 return
             self.registry.leased(conn, worker, job["id"])
+        search = self.searches[job["run_id"]]
+        send_text = search.scenario_digest not in worker.scenarios
         job.update(
-            status="leased",
+            status=JobStatus.LEASED,
             worker=worker.id,
             lease_until=until,
             attempts=job["attempts"] + 1,
             token=token,
+            sent_text=send_text,
         )
-        search = self.searches[job["run_id"]]
         message = Job(
             job_id=job["id"],
             run_id=job["run_id"],
             kind=job["kind"],
             attempt=job["attempts"],
+            scenario_digest=search.scenario_digest,
             scenario_name=search.scenario_name,
-            scenario_text=search.scenario_text,
+            scenario_text=search.scenario_text if send_text else None,
             prefix=job["prefix"],
             configurations=search.warm_start(job),
             token=token,
         )
         self.session.put(self.keys.jobs_for(worker.id), message.encode())
         self.stats["leased"] += 1
+        self.stats["scenario_texts_sent"] += send_text
 
     # ------------------------------------------------------------ runs ending
     def _close_finished(self) -> None:
@@ -363,3 +377,15 @@ class Scheduler:
             del self.searches[run_id]
             self.finished.append(run_id)
             log.info("run %s %s: %s", run_id, status, reason)
+
+
+def _unusable(job: dict, msg: KinResult | ToResult) -> str | None:
+    """Why an accepted result cannot be applied (the attempt fails), or None."""
+    expected = KinResult if job["kind"] == JobKind.KIN else ToResult
+    if not isinstance(msg, expected):
+        return f"worker sent {msg.TYPE} for a {job['kind']} job"
+    if isinstance(msg, ToResult) and not (
+        msg.result.j_to is not None and math.isfinite(msg.result.j_to)
+    ):
+        return "worker sent a trajectory result without a finite J_TO"
+    return None

@@ -1,9 +1,14 @@
-"""The tables of a search database (described column by column in the README).
+"""The tables of a search database (described column by column in docs/architecture.md).
 
 ``runs``, ``nodes``, ``jobs``, ``solutions`` hold the search; ``lease`` holds the one
 coordinator that may write it (``coordinator.lease``) and ``workers`` what that
-coordinator knows about its workers (``coordinator.registry``). ``create_all`` adds
-missing tables to an older database; no existing column changes.
+coordinator knows about its workers (``coordinator.registry``).
+
+The columns holding a solver's result are named after the fields of its result type
+(``common.results``): ``nodes`` carries every ``KinematicResult`` field (``status``
+as ``kin_status``, the node's own ``status`` being the tree's), ``solutions`` every
+``TrajectoryResult`` wire field. ``SCHEMA_VERSION`` is stamped in SQLite's
+``PRAGMA user_version``; ``coordinator.db`` refuses a file of another version.
 """
 
 from __future__ import annotations
@@ -22,7 +27,14 @@ from sqlalchemy import (
     Text,
 )
 
-RUN_STATUSES = ("queued", "running", "done", "exhausted", "failed")
+from common.statuses import JobStatus, RunStatus
+
+SCHEMA_VERSION = 2
+"""1 (unstamped, ``user_version`` 0): before issue 13; 2: result-named columns, ``validated``."""
+
+RUN_STATUSES = tuple(RunStatus)
+KIN_COLUMN = {"status": "kin_status"}
+"""``KinematicResult`` fields stored under another column name in ``nodes``."""
 
 metadata = MetaData()
 
@@ -36,7 +48,7 @@ runs = Table(
     Column("depth", Integer, nullable=False),
     Column("beta", Float, nullable=False),
     Column("seed", Integer, nullable=False),
-    Column("status", String, nullable=False, default="queued"),
+    Column("status", String, nullable=False, default=RunStatus.QUEUED),
     Column("reason", Text),
     Column("iterations_done", Integer, nullable=False, default=0),
     Column("expansions_failed", Integer, nullable=False, default=0),
@@ -65,13 +77,19 @@ nodes = Table(
     Column("j_to", Float),
     Column("successor_order", Text, nullable=False, default="[]"),
     Column("next_successor", Integer, nullable=False, default=0),
-    Column("configurations", LargeBinary),
     Column("kin_job_id", Integer),
-    Column("kin_solve_time_s", Float),
-    Column("kin_iterations", Integer),
+    # the KinematicResult of the expansion (common.results), field by field
+    Column("feasible", Boolean),
+    Column("configurations", LargeBinary),
+    Column("solve_time_s", Float),
+    Column("iterations", Integer),
     Column("kin_status", String),
     Column("max_violation", Float),
     Column("reason", Text),
+    Column("attempts", Integer),
+    Column("warm", Boolean),
+    Column("residuals", Text),
+    Column("solver", String),
     Column("created_at", Float, nullable=False),
     Index("ix_nodes_run_prefix", "run_id", "prefix", unique=True),
     Index("ix_nodes_parent", "parent_id"),
@@ -85,7 +103,7 @@ jobs = Table(
     Column("node_id", Integer, ForeignKey("nodes.id"), nullable=False),
     Column("kind", String, nullable=False),
     Column("prefix", Text, nullable=False),
-    Column("status", String, nullable=False, default="queued"),
+    Column("status", String, nullable=False, default=JobStatus.QUEUED),
     Column("attempts", Integer, nullable=False, default=0),
     Column("worker", String),
     Column("lease_until", Float),
@@ -105,17 +123,21 @@ solutions = Table(
     Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),
     Column("node_id", Integer, ForeignKey("nodes.id"), nullable=False),
     Column("job_id", Integer, ForeignKey("jobs.id"), nullable=False, unique=True),
-    Column("converged", Boolean, nullable=False),
+    # the TrajectoryResult (common.results), field by field
+    Column("validated", Boolean, nullable=False),
     Column("valid", Boolean, nullable=False),
     Column("j_res", Float),
     Column("j_jerk", Float),
     Column("j_to", Float),
     Column("durations", Text, nullable=False, default="[]"),
+    Column("trajectory", LargeBinary),
     Column("solve_time_s", Float),
     Column("iterations", Integer),
     Column("status", String),
     Column("residuals", Text, nullable=False, default="{}"),
-    Column("trajectory", LargeBinary),
+    Column("failures", Text, nullable=False, default="[]"),
+    Column("timings", Text, nullable=False, default="{}"),
+    Column("solver", String, nullable=False, default="ipopt"),
     Column("created_at", Float, nullable=False),
 )
 

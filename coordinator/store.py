@@ -1,7 +1,8 @@
 """Repository functions over the search tables (``coordinator.schema``), SQLAlchemy Core.
 
 The caller owns the connection: every function takes a ``Connection`` that is inside a
-transaction (``with engine.begin() as conn``). Results are recorded idempotently by job
+transaction (``with engine.begin() as conn``). Status values are the ``StrEnum``s of
+``common.statuses``. Results are recorded idempotently by job
 id: a job leaves ``queued``/``leased`` exactly once (conditional UPDATE) and a solution
 row is ``INSERT ... ON CONFLICT (job_id) DO NOTHING``. Engines live in
 ``coordinator.db``; the names below are re-exported for the callers of this module.
@@ -9,13 +10,13 @@ row is ``INSERT ... ON CONFLICT (job_id) DO NOTHING``. Engines live in
 
 from __future__ import annotations
 
-import json
 import time
 from typing import Any
 
 from sqlalchemy import Connection, Table, insert, select, update
 
 from common.errors import StoreError
+from common.statuses import ACTIVE_JOB, JobStatus, RunStatus
 from coordinator.db import (  # noqa: F401 - re-exported
     DEFAULT_DB,
     create_schema,
@@ -26,6 +27,7 @@ from coordinator.db import (  # noqa: F401 - re-exported
 )
 from coordinator.schema import (  # noqa: F401 - re-exported
     RUN_STATUSES,
+    SCHEMA_VERSION,
     jobs,
     lease,
     metadata,
@@ -35,7 +37,7 @@ from coordinator.schema import (  # noqa: F401 - re-exported
     workers,
 )
 
-ACTIVE = ("queued", "leased")
+ACTIVE = ACTIVE_JOB
 
 
 def insert_ignore(conn: Connection, table: Table, values: dict, conflict: list[str]) -> bool:
@@ -77,7 +79,7 @@ def insert_run(
             depth=depth,
             beta=beta,
             seed=seed,
-            status="queued",
+            status=RunStatus.QUEUED,
             created_at=time.time(),
         )
         .returning(runs.c.id)
@@ -104,16 +106,17 @@ def update_run(conn: Connection, run_id: int, **values: Any) -> None:
 def fail_run(conn: Connection, run_id: int, reason: str) -> None:
     """A run that cannot start (or go on): ``failed`` with its reason, its jobs closed."""
     now = time.time()
-    update_run(conn, run_id, status="failed", reason=reason, finished_at=now)
+    update_run(conn, run_id, status=RunStatus.FAILED, reason=reason, finished_at=now)
     conn.execute(
         update(jobs)
         .where(jobs.c.run_id == run_id, jobs.c.status.in_(ACTIVE))
-        .values(status="failed", error=reason, finished_at=now, lease_until=None)
+        .values(status=JobStatus.FAILED, error=reason, finished_at=now, lease_until=None)
     )
 
 
 # ---------------------------------------------------------------- jobs
-def insert_job(conn: Connection, run_id: int, node_id: int, kind: str, prefix: str) -> int:
+def insert_job(conn: Connection, run_id: int, node_id: int, kind: str, prefix: str) -> dict:
+    """A ``queued`` job; returns its row."""
     row = conn.execute(
         insert(jobs)
         .values(
@@ -121,22 +124,22 @@ def insert_job(conn: Connection, run_id: int, node_id: int, kind: str, prefix: s
             node_id=node_id,
             kind=kind,
             prefix=prefix,
-            status="queued",
+            status=JobStatus.QUEUED,
             attempts=0,
             created_at=time.time(),
         )
-        .returning(jobs.c.id)
+        .returning(*jobs.c)
     )
-    return int(row.scalar_one())
+    return dict(row.mappings().one())
 
 
 def lease_job(conn: Connection, job_id: int, worker: str, lease_until: float) -> bool:
     """queued -> leased to ``worker`` (attempts + 1); False if the job was not queued."""
     res = conn.execute(
         update(jobs)
-        .where(jobs.c.id == job_id, jobs.c.status == "queued")
+        .where(jobs.c.id == job_id, jobs.c.status == JobStatus.QUEUED)
         .values(
-            status="leased",
+            status=JobStatus.LEASED,
             attempts=jobs.c.attempts + 1,
             worker=worker,
             lease_until=lease_until,
@@ -151,7 +154,7 @@ def requeue_job(conn: Connection, job_id: int, error: str | None) -> bool:
     res = conn.execute(
         update(jobs)
         .where(jobs.c.id == job_id, jobs.c.status.in_(ACTIVE))
-        .values(status="queued", worker=None, lease_until=None, error=error)
+        .values(status=JobStatus.QUEUED, worker=None, lease_until=None, error=error)
     )
     return res.rowcount == 1
 
@@ -193,8 +196,10 @@ def requeue_all_leased(conn: Connection) -> int:
     """Coordinator restart: every leased job goes back to queued (its worker is unknown)."""
     res = conn.execute(
         update(jobs)
-        .where(jobs.c.status == "leased")
-        .values(status="queued", worker=None, lease_until=None, error="coordinator restarted")
+        .where(jobs.c.status == JobStatus.LEASED)
+        .values(
+            status=JobStatus.QUEUED, worker=None, lease_until=None, error="coordinator restarted"
+        )
     )
     return res.rowcount
 
@@ -209,7 +214,7 @@ def update_node(conn: Connection, node_id: int, **values: Any) -> None:
     conn.execute(update(nodes).where(nodes.c.id == node_id).values(**values))
 
 
-def backup(conn: Connection, node_ids: list[int], cost: float, visits: int) -> None:
+def backpropagate(conn: Connection, node_ids: list[int], cost: float, visits: int) -> None:
     """Backpropagation (eq. 13): add ``visits`` and ``cost`` to every node on the path."""
     conn.execute(
         update(nodes)
@@ -225,12 +230,16 @@ def run_nodes(conn: Connection, run_id: int) -> list[dict]:
 
 # ---------------------------------------------------------------- solutions
 def insert_solution(conn: Connection, **values: Any) -> bool:
-    """Idempotent by ``job_id`` (ON CONFLICT DO NOTHING)."""
+    """Idempotent by ``job_id`` (ON CONFLICT DO NOTHING); JSON columns as text already."""
     values.setdefault("created_at", time.time())
-    for key in ("durations", "residuals"):
-        if not isinstance(values.get(key, ""), str):
-            values[key] = json.dumps(values[key])
     return insert_ignore(conn, solutions, values, ["job_id"])
+
+
+def get_job(conn: Connection, job_id: int) -> dict:
+    row = conn.execute(select(jobs).where(jobs.c.id == job_id)).mappings().first()
+    if row is None:
+        raise StoreError(f"unknown job {job_id}")
+    return dict(row)
 
 
 def get_solution(conn: Connection, solution_id: int) -> dict:

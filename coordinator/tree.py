@@ -1,23 +1,30 @@
-"""In-memory tree nodes of the MCTS (prefixes s_d, eq. 11) and selected expansions."""
+"""In-memory tree nodes of the MCTS (prefixes s_d, eq. 11) and the tree's decisions.
+
+The tree (``coordinator.mcts``) answers with decisions — ``Expand`` (queue a kin job
+for this child prefix) and ``Recorded`` (what a result changed: the new or updated
+node, the path whose visits and costs moved, the nodes that became exhausted, whether
+a TO job is due) — and ``coordinator.recorder`` turns them into rows.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from common.messages import Configurations
-from common.modes import Mode
+from common.modes import Mode, Prefix
+from common.results import Configurations
+from common.statuses import NodeStatus
 
 
 @dataclass(eq=False)
 class TreeNode:
-    """In-memory mirror of one ``nodes`` row plus in-flight bookkeeping."""
+    """One node: its prefix, MCTS statistics and in-flight bookkeeping. ``id`` is the
+    store's (None until the recorder has written the node)."""
 
-    id: int
+    id: int | None
+    seq: int  # creation order within the tree: the tie-break of eq. (17)
     parent: TreeNode | None
-    depth: int
-    mode: Mode
-    prefix: str
-    status: str
+    prefix: Prefix
+    status: NodeStatus
     terminal: bool
     goal: bool
     visits: int = 0
@@ -28,9 +35,18 @@ class TreeNode:
     next_successor: int = 0
     configurations: Configurations | None = None
     exhausted: bool = False
+    reason: str | None = None
     children: list[TreeNode] = field(default_factory=list)
     pending: int = 0  # in-flight expansions of this node's own successors
     in_flight: int = 0  # in-flight expansions at or below this node (virtual loss)
+
+    @property
+    def depth(self) -> int:
+        return self.prefix.depth
+
+    @property
+    def mode(self) -> Mode:
+        return self.prefix.last
 
     @property
     def untried(self) -> bool:
@@ -46,9 +62,24 @@ class TreeNode:
 
 
 @dataclass(frozen=True)
-class Expansion:
-    """A selected expansion: the queued kin job for ``prefix`` below ``parent``."""
+class Expand:
+    """Decision: expand ``parent`` with the child ``prefix`` (queue its kin job)."""
 
-    job_id: int
     parent: TreeNode
-    prefix: str
+    prefix: Prefix
+
+
+@dataclass(frozen=True)
+class Recorded:
+    """Decision: a result is in. ``node`` is the new child (kin) or the TO node; every
+    node of ``path`` gained ``visits`` and ``cost``; ``exhausted`` lists the nodes that
+    just became exhausted; ``queue_to``: ``node`` reached the goal, queue its TO job;
+    ``drew``: the generator advanced (its state must be saved)."""
+
+    node: TreeNode
+    path: list[TreeNode]
+    cost: float
+    visits: int
+    exhausted: list[TreeNode] = field(default_factory=list)
+    queue_to: bool = False
+    drew: bool = False

@@ -111,7 +111,7 @@ def render_index(report: dict, played: set[int]) -> str:
             )
         seq = esc(sequence_label(s["modes"], report["scenario_text"]))
         sol_rows.append(
-            [str(rank), f"#{s['id']}", "validated" if s["converged"] else "failed",
+            [str(rank), f"#{s['id']}", "validated" if s["validated"] else "failed",
              _num(s["cost"]), _num(s["j_kin"]), _num(s["j_to"]), _num(s["j_res"], ".2e"),
              _num(s["solve_time_s"], ".1f"), f'<span title="{esc(chr(10).join(s["modes"]))}">'
              f"{seq}</span>", links]

@@ -63,9 +63,9 @@ def print_solutions(db: str, run_id: int) -> None:
     with engine.connect() as conn:
         sols = reports.list_solutions(conn, run_id)
     engine.dispose()
-    typer.echo(f"run {run_id}: {sum(s['converged'] for s in sols)} validated of {len(sols)}")
+    typer.echo(f"run {run_id}: {sum(s['validated'] for s in sols)} validated of {len(sols)}")
     for s in sols:
-        mark = "validated" if s["converged"] else "failed   "
+        mark = "validated" if s["validated"] else "failed   "
         typer.echo(
             f"  #{s['id']:<4} {mark} J {s['cost']:.4g} (kin {s['j_kin'] or 0:.3g}, "
             f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s"

@@ -72,7 +72,7 @@ def _best(run_id: int, n: int, db: str) -> list[tuple[Trajectory, str, str]]:
     engine = reader(db)
     try:
         with engine.connect() as conn:
-            rows = [s for s in reports.list_solutions(conn, run_id) if s["converged"]]
+            rows = [s for s in reports.list_solutions(conn, run_id) if s["validated"]]
             rows = [s for s in rows if s["has_trajectory"]][:n]
             out = [
                 (reports.solution_trajectory(conn, s["id"]), str(s["id"]),
@@ -154,7 +154,7 @@ def report(
     try:
         with engine.connect() as conn:
             rows = reports.run_report(conn, run_id)
-            chosen = [s for s in rows["solutions"] if s["converged"] and s["has_trajectory"]]
+            chosen = [s for s in rows["solutions"] if s["validated"] and s["has_trajectory"]]
             trajectories = {
                 s["id"]: reports.solution_trajectory(conn, s["id"]) for s in chosen[:best]
             }

@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from common import wire
 from common.errors import DecodeError
 from common.messages import (
     MESSAGE_TYPES,
@@ -21,11 +22,9 @@ from common.messages import (
     Ready,
     ToResult,
     decode,
-    decode_arrays,
-    decode_configurations,
-    encode_arrays,
-    encode_configurations,
 )
+from common.results import KinematicResult, TrajectoryResult
+from common.trajectory import Trajectory
 
 text = st.text(max_size=30)
 names = st.from_regex(r"\A[A-Za-z0-9_.-]{1,40}\Z")
@@ -47,6 +46,55 @@ arrays = st.dictionaries(
     max_size=4,
 )
 
+SMALL_TRAJECTORY = Trajectory(
+    t=np.array([0.0, 0.5, 1.0]),
+    q=np.zeros((3, 8)),
+    v=np.zeros((3, 7)),
+    h=np.zeros((3, 6)),
+    object_pose=np.zeros((3, 7)),
+    object_twist=np.zeros((3, 6)),
+    wrenches=np.zeros((2, 1, 6)),
+    contact_points=np.zeros((2, 1, 3)),
+    interfaces=("a",),
+    mode_index=np.array([0, 1]),
+    modes=("m0", "m1", "m2"),
+    durations=np.array([0.5, 0.5]),
+    scenario="name = 'x'",
+    joint_names=("j",),
+)
+kinematic_results = st.builds(
+    KinematicResult,
+    feasible=st.booleans(),
+    j_kin=floats,
+    configurations=configs,
+    solve_time_s=floats,
+    iterations=ints,
+    status=text,
+    max_violation=floats,
+    reason=st.none() | text,
+    attempts=ints,
+    warm=st.booleans(),
+    residuals=st.dictionaries(text, floats, max_size=3),
+    solver=text,
+)
+trajectory_results = st.builds(
+    TrajectoryResult,
+    validated=st.booleans(),
+    valid=st.booleans(),
+    j_res=floats,
+    j_jerk=floats,
+    durations=st.lists(floats, max_size=4).map(tuple),
+    trajectory=st.sampled_from([None, SMALL_TRAJECTORY]),
+    solve_time_s=floats,
+    iterations=ints,
+    status=text,
+    residuals=st.dictionaries(text, floats, max_size=3),
+    failures=st.lists(text, max_size=3).map(tuple),
+    timings=st.dictionaries(text, st.one_of(floats, ints, text, st.booleans()), max_size=3),
+    j_to=st.none() | floats,
+    solver=text,
+)
+
 BY_TYPE = dict(
     ready=st.builds(
         Ready,
@@ -62,8 +110,9 @@ BY_TYPE = dict(
         run_id=ints,
         kind=st.sampled_from(["kin", "to"]),
         attempt=ints,
+        scenario_digest=st.text(alphabet="0123456789abcdef", max_size=64),
         scenario_name=text,
-        scenario_text=text,
+        scenario_text=st.none() | text,
         prefix=text,
         configurations=st.none() | configs,
         token=tokens,
@@ -73,14 +122,7 @@ BY_TYPE = dict(
         job_id=ints,
         attempt=ints,
         worker=names,
-        feasible=st.booleans(),
-        j_kin=floats,
-        configurations=configs,
-        solve_time_s=floats,
-        iterations=ints,
-        status=text,
-        max_violation=floats,
-        reason=st.none() | text,
+        result=kinematic_results,
         token=tokens,
     ),
     to_result=st.builds(
@@ -88,16 +130,7 @@ BY_TYPE = dict(
         job_id=ints,
         attempt=ints,
         worker=names,
-        converged=st.booleans(),
-        valid=st.booleans(),
-        j_res=floats,
-        j_jerk=floats,
-        durations=st.lists(floats, max_size=4).map(tuple),
-        trajectory=st.none() | arrays,
-        solve_time_s=floats,
-        iterations=ints,
-        status=text,
-        residuals=st.dictionaries(text, floats, max_size=3),
+        result=trajectory_results,
         token=tokens,
     ),
     job_failed=st.builds(
@@ -160,19 +193,6 @@ def test_round_trip(msg):
     assert decode(msg.encode()) == msg
 
 
-@settings(max_examples=50, deadline=None)
-@given(configs, arrays)
-def test_blob_round_trip(c, a):
-    """The store's configuration and trajectory blobs round-trip."""
-    back = decode_configurations(encode_configurations(c))
-    assert len(back) == len(c) and all(
-        np.array_equal(x[0], y[0]) for x, y in zip(back, c, strict=True)
-    )
-    b = decode_arrays(encode_arrays(a))
-    assert b.keys() == a.keys()
-    assert all(b[k].dtype == a[k].dtype and b[k].tobytes() == a[k].tobytes() for k in a)
-
-
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=200))
 def test_arbitrary_bytes_raise_only_decode_error(data):
@@ -222,13 +242,7 @@ _KIN = KinResult(
     job_id=1,
     attempt=1,
     worker="w",
-    feasible=True,
-    j_kin=0.1,
-    configurations=((np.zeros(3), np.zeros(7)),),
-    solve_time_s=0.0,
-    iterations=1,
-    status="ok",
-    max_violation=0.0,
+    result=KinematicResult(True, 0.1, ((np.zeros(3), np.zeros(7)),), iterations=1, status="ok"),
     token="t",
 )
 
@@ -249,7 +263,7 @@ _KIN = KinResult(
 def test_hostile_arrays_are_refused(change, needle):
     """The array headers that used to kill a process (<U0, 2**62, 70 dims, inf) are refused."""
     body = _body(_KIN)
-    body["configurations"][0][0].update(change)
+    body["result"]["configurations"][0][0].update(change)
     with pytest.raises(DecodeError, match=needle):
         decode(msgpack.packb(body, use_bin_type=True))
 
@@ -295,4 +309,44 @@ def test_ints_beyond_64_bits_are_refused():
 def test_encoding_refuses_object_arrays():
     """Object arrays cannot be encoded (no pickle on the wire or in the store)."""
     with pytest.raises(TypeError):
-        encode_arrays({"x": np.array([object()])})
+        wire.to_wire({"x": np.array([object()])})
+
+
+@pytest.mark.parametrize("cls", [KinematicResult, TrajectoryResult], ids=lambda c: c.__name__)
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_every_result_field_fuzzed(cls, data):
+    """A result body with one field replaced, dropped or an extra key: DecodeError or a
+    message of that type."""
+    msg = data.draw(BY_TYPE["kin_result" if cls is KinematicResult else "to_result"])
+    body = _body(msg)
+    field = data.draw(st.sampled_from(sorted(body["result"])))
+    action = data.draw(st.sampled_from(["replace", "drop", "extra"]))
+    if action == "replace":
+        body["result"][field] = data.draw(wire_values)
+    elif action == "drop":
+        del body["result"][field]
+    else:
+        body["result"][data.draw(scalars.filter(lambda k: not isinstance(k, float)))] = 1
+    _decodes_or_refuses(msgpack.packb(body, use_bin_type=True), type(msg))
+
+
+def test_wire_schema_is_the_dataclass_fields():
+    """A result's wire fields are its dataclass fields minus the local (solver-only) ones."""
+    for cls, local in ((KinematicResult, set()), (TrajectoryResult, {"x", "lam"})):
+        names = {f.name for f in dataclasses.fields(cls)}
+        assert set(wire.schema(cls)) == names - local
+    assert set(wire.schema(Job)) == {f.name for f in dataclasses.fields(Job)}
+
+
+def test_solver_field_travels():
+    """The ``solver`` of both results crosses the wire (default "ipopt")."""
+    assert KinematicResult(True, 0.0, ()).solver == "ipopt"
+    msg = ToResult(
+        job_id=1,
+        attempt=1,
+        worker="w",
+        result=TrajectoryResult(True, True, 0, 0, [1.0], SMALL_TRAJECTORY, solver="other"),
+    )
+    back = decode(msg.encode())
+    assert back.result.solver == "other" and back.result.trajectory == SMALL_TRAJECTORY

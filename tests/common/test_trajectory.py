@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from common.errors import TrajectoryError
-from common.messages import decode_arrays, encode_arrays
 from common.modes import initial_mode
 from common.scenario_files import load_scenario
 from common.trajectory import FIELDS, Trajectory, load
+from coordinator.codec import decode_arrays, encode_arrays
 
 
 @pytest.fixture(scope="module")

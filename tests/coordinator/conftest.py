@@ -8,10 +8,12 @@ import time
 import numpy as np
 import pytest
 
+from common.results import KinematicResult, TrajectoryResult
 from common.transport import free_local_endpoint
 from coordinator import store
-from coordinator.mcts import Search
+from coordinator.recorder import RunRecorder
 from coordinator.service import Coordinator, submit_run
+from workers.scenarios import w_jerk
 
 
 def pseudo(prefix: str) -> tuple[bool, float]:
@@ -24,44 +26,52 @@ def fake_configs(prefix: str) -> tuple:
     return tuple((np.zeros(3), np.array([0, 0, 0, 0, 0, 0, 1.0])) for _ in prefix.split(";"))
 
 
-def complete_kin(engine, search: Search, job_id: int) -> None:
-    """Fake worker: finish one kin job and record it in the search."""
+def kin_result(prefix: str) -> KinematicResult:
+    """The fake problem (8) result of ``prefix``."""
+    feasible, j_kin = pseudo(prefix)
+    return KinematicResult(feasible, j_kin, fake_configs(prefix), status="fake")
+
+
+def to_result(w_jerk: float) -> TrajectoryResult:
+    """A fake validated problem (10) result: J_res = 0.01, J_jerk = 10, J_TO set."""
+    result = TrajectoryResult(True, True, 0.01, 10.0, [0.5], None, status="fake")
+    return result.with_j_to(w_jerk)
+
+
+def complete_kin(engine, run: RunRecorder, job_id: int) -> None:
+    """Fake worker: finish one kin job (and any TO job it queues) and record it."""
     with engine.begin() as conn:
-        job = conn.execute(store.jobs.select().where(store.jobs.c.id == job_id)).mappings().one()
+        job = store.get_job(conn, job_id)
         assert store.finish_job(conn, job_id, "done", solve_time_s=0.0)
-        feasible, j_kin = pseudo(job["prefix"])
-        search.record_kin(conn, dict(job), feasible, j_kin, fake_configs(job["prefix"]), {})
-        for to_id in search.new_jobs:  # fake TO worker: converge with J_res = 0.01
-            to_job = conn.execute(store.jobs.select().where(store.jobs.c.id == to_id))
-            assert store.finish_job(conn, to_id, "done")
-            search.record_to(conn, dict(to_job.mappings().one()), True, 0.01, 10.0)
-        search.new_jobs.clear()
+        for to_job in run.kin_done(conn, job, kin_result(job["prefix"])):
+            assert store.finish_job(conn, to_job["id"], "done")
+            run.to_done(conn, to_job, to_result(w_jerk(run.scenario)))
 
 
-def select(engine, search: Search):
+def select(engine, run: RunRecorder) -> dict | None:
     with engine.begin() as conn:
-        return search.select(conn)
+        return run.select(conn)
 
 
-def new_search(engine, iterations=50, depth=3, seed=0) -> Search:
+def new_run(engine, iterations=50, depth=3, seed=0) -> RunRecorder:
     run_id = submit_run(engine, "scenario1", iterations=iterations, depth=depth, seed=seed)
     with engine.begin() as conn:
-        return Search.load(conn, run_id)
+        return RunRecorder.load(conn, run_id)
 
 
-def drive(engine, search: Search, parallel: int = 1, rng=None) -> None:
+def drive(engine, run: RunRecorder, parallel: int = 1, rng=None) -> None:
     """Run the search to its end with ``parallel`` expansions in flight (fake workers)."""
     pending: list[int] = []
     while True:
         while len(pending) < parallel:
-            exp = select(engine, search)
-            if exp is None:
+            job = select(engine, run)
+            if job is None:
                 break
-            pending.append(exp.job_id)
+            pending.append(job["id"])
         if not pending:
             return
         k = int(rng.integers(len(pending))) if rng is not None else 0
-        complete_kin(engine, search, pending.pop(k))
+        complete_kin(engine, run, pending.pop(k))
 
 
 @pytest.fixture

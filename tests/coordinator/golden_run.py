@@ -56,7 +56,7 @@ def dump(conn, run_id: int) -> dict:
     ).mappings()
     solutions = []
     for s in sols:
-        validated = s["validated"] if "validated" in s else s["converged"]
+        validated = s["validated"]
         solutions.append(
             {
                 "prefix": by_id[s["node_id"]],

@@ -1,38 +1,74 @@
-"""MCTS over prefixes (eq. 11-17) with a fake, in-process job completion."""
+"""MCTS over prefixes (eq. 11-17), in memory: no database, no store module."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 
-from common.modes import all_modes, is_goal_mode, successors
-from coordinator import store
-from coordinator.mcts import INFEASIBLE_COST, Search
-from tests.coordinator.conftest import complete_kin, drive, new_search, select
+from common.modes import Prefix, all_modes, initial_mode, is_goal_mode, successors
+from common.results import INFEASIBLE_COST, KinematicResult
+from common.scenario_files import load_scenario
+from common.statuses import NodeStatus
+from coordinator.mcts import Search
+from tests.coordinator.conftest import kin_result
+
+S1 = load_scenario("scenario1")
 
 
-def _tree(engine, run_id):
-    with engine.begin() as conn:
-        return [
-            (n["prefix"], n["status"], n["visits"], round(n["cost_sum"], 9))
-            for n in store.run_nodes(conn, run_id)
-        ]
+def _search(iterations=50, depth=3, seed=0) -> Search:
+    search = Search(S1, budget=iterations, depth_limit=depth, beta=S1.search.beta, seed=seed)
+    ids = itertools.count(1)
+    search.index(search.start(), next(ids))
+    search.ids = ids  # the "store" of these tests: ids in creation order
+    return search
 
 
-def _job(conn, job_id: int) -> dict:
-    """The jobs row ``job_id`` as a dict."""
-    return dict(conn.execute(store.jobs.select().where(store.jobs.c.id == job_id)).mappings().one())
+def _complete(search: Search, expand, result: KinematicResult | None = None):
+    rec = search.record_kin(
+        expand.parent, expand.prefix, result or kin_result(expand.prefix.format())
+    )
+    search.index(rec.node, next(search.ids))
+    if rec.queue_to:
+        search.record_to(rec.node, 0.01)
+    return rec
 
 
-def test_selection_follows_eq17(engine):
+def _drive(search: Search, parallel: int = 1, rng=None) -> None:
+    pending = []
+    while True:
+        while len(pending) < parallel and (e := search.select()) is not None:
+            pending.append(e)
+        if not pending:
+            return
+        _complete(search, pending.pop(int(rng.integers(len(pending))) if rng is not None else 0))
+
+
+def _tree(search: Search) -> list[tuple]:
+    out = []
+    for node in sorted(search.nodes.values(), key=lambda n: n.id):
+        out.append((node.prefix.format(), node.status, node.visits, round(node.cost_sum, 9)))
+    return out
+
+
+def test_select_extends_the_parent_prefix_by_a_successor():
+    """An expansion's prefix is the parent's prefix plus one mode of Γ(c_d)."""
+    search = _search()
+    expand = search.select()
+    assert expand.parent is search.root
+    assert expand.prefix.modes[:-1] == search.root.prefix.modes
+    assert expand.prefix.last in successors(initial_mode(S1), S1)
+    assert isinstance(expand.prefix, Prefix) and search.root.in_flight == 1
+
+
+def test_selection_follows_eq17():
     """Once the root is fully expanded the next expansion descends into argmin of eq. (17)."""
-    search = new_search(engine, iterations=500, depth=2)
-    width = len(successors(search.root.mode, search.scenario))
-    for _ in range(width):
-        complete_kin(engine, search, select(engine, search).job_id)
+    search = _search(iterations=500, depth=2)
+    for _ in range(len(successors(search.root.mode, S1))):
+        _complete(search, search.select())
     root = search.root
-    feasible = [c for c in root.children if c.status == "feasible"]
+    feasible = [c for c in root.children if c.status == NodeStatus.FEASIBLE]
 
     def eq17(c):
         return c.cost_sum / c.visits - search.beta * math.sqrt(
@@ -40,118 +76,84 @@ def test_selection_follows_eq17(engine):
         )
 
     best = min(feasible, key=lambda c: (eq17(c), c.id))
-    assert select(engine, search).parent is best
+    assert search.select().parent is best
 
 
-def test_virtual_loss_spreads_parallel_selections(engine):
+def test_virtual_loss_spreads_parallel_selections():
     """With tied children, W selections in flight go to W different subtrees."""
-    search = new_search(engine, iterations=500, depth=2)
-    width = len(successors(search.root.mode, search.scenario))
-    for _ in range(width):
-        complete_kin(engine, search, select(engine, search).job_id)
+    search = _search(iterations=500, depth=2)
+    for _ in range(len(successors(search.root.mode, S1))):
+        _complete(search, search.select())
     for c in search.root.children:  # tie every child's mean cost
         c.cost_sum = 0.5 * c.visits
-    parents = [select(engine, search).parent.id for _ in range(4)]
+    parents = [search.select().parent.id for _ in range(4)]
     assert len(set(parents)) == 4
     assert search.root.in_flight == 4
 
 
-def test_exhaustion_ends_the_run_early(engine):
+def test_exhaustion_ends_the_run_early():
     """Depth 1: after |Γ(c_init)| expansions the root is exhausted and the run says so."""
-    search = new_search(engine, iterations=1000, depth=1)
-    drive(engine, search)
-    width = len(successors(search.root.mode, search.scenario))
+    search = _search(iterations=1000, depth=1)
+    _drive(search)
     assert search.exhausted and search.finished
-    assert search.iterations == width
-    assert select(engine, search) is None
+    assert search.iterations == len(successors(search.root.mode, S1))
+    assert search.select() is None
     status, reason = search.end_reason()
     assert status == "exhausted" and "exhausted" in reason
 
 
-def test_same_seed_same_tree(tmp_path):
+def test_same_seed_same_tree():
     """The expansion order is drawn from the seeded generator: same seed, same tree."""
     trees = []
-    for k, seed in enumerate((7, 7, 8)):
-        eng = store.open_store(tmp_path / f"r{k}.db")
-        search = new_search(eng, iterations=60, depth=3, seed=seed)
-        drive(eng, search)
-        trees.append(_tree(eng, search.run_id))
-        eng.dispose()
+    for seed in (7, 7, 8):
+        search = _search(iterations=60, depth=3, seed=seed)
+        _drive(search)
+        trees.append(_tree(search))
     assert trees[0] == trees[1]
     assert trees[0] != trees[2]
 
 
-def test_visit_invariants_with_parallel_out_of_order_results(engine):
+def test_visit_invariants_with_parallel_out_of_order_results():
     """Root visits = completed iterations; a node's visits ≥ the sum of its children's."""
-    search = new_search(engine, iterations=120, depth=3)
-    drive(engine, search, parallel=3, rng=np.random.default_rng(1))
+    search = _search(iterations=120, depth=3)
+    _drive(search, parallel=3, rng=np.random.default_rng(1))
     assert search.finished and search.iterations == 120
-    with engine.begin() as conn:
-        rows = store.run_nodes(conn, search.run_id)
-    root = next(r for r in rows if r["parent_id"] is None)
-    assert root["visits"] == 120
-    for r in rows:
-        kids = [c["visits"] for c in rows if c["parent_id"] == r["id"]]
-        assert r["visits"] >= sum(kids)
+    assert search.root.visits == 120
+    for node in search.nodes.values():
+        assert node.visits >= sum(c.visits for c in node.children)
 
 
-def test_tree_reloads_identically_from_the_store(engine):
-    """Search.load rebuilds visits, costs and in-flight counts from the database."""
-    search = new_search(engine, iterations=80, depth=3)
-    for _ in range(30):
-        complete_kin(engine, search, select(engine, search).job_id)
-    inflight = [select(engine, search) for _ in range(3)]
-    with engine.begin() as conn:
-        again = Search.load(conn, search.run_id)
-    assert again.root.in_flight == 3 and again.iterations == search.iterations
-    for node_id, node in search.nodes.items():
-        other = again.nodes[node_id]
-        assert (other.visits, other.cost_sum, other.exhausted, other.next_successor) == (
-            node.visits,
-            node.cost_sum,
-            node.exhausted,
-            node.next_successor,
-        )
-    assert {e.parent.id for e in inflight} <= set(again.nodes)
-
-
-def test_infeasible_child_backs_up_the_penalty(engine):
+def test_infeasible_child_backpropagates_the_penalty():
     """An infeasible child adds one visit of cost 1.0 along the path (no progress)."""
-    search = new_search(engine, iterations=10, depth=3)
-    exp = select(engine, search)
-    with engine.begin() as conn:
-        job = _job(conn, exp.job_id)
-        child = search.record_kin(conn, job, False, float("nan"), None, {})
-    assert child.status == "infeasible" and child.exhausted
+    search = _search(iterations=10)
+    expand = search.select()
+    rec = search.record_kin(expand.parent, expand.prefix, KinematicResult(False, float("nan"), ()))
+    assert rec.node.status == NodeStatus.INFEASIBLE and rec.node.exhausted
+    assert rec.path == [search.root] and rec.cost == INFEASIBLE_COST and rec.visits == 1
     assert search.root.visits == 1 and search.root.cost_sum == INFEASIBLE_COST
 
 
-def test_to_correction_adds_cost_not_visits(engine):
-    """A goal-reaching child queues a TO job; its J_TO (eq. 15) is added to cost_sum only."""
-    search = new_search(engine, iterations=10, depth=3)
-    exp = select(engine, search)
-    with engine.begin() as conn:
-        job = _job(conn, exp.job_id)
-        goal = next(m for m in all_modes(search.scenario) if is_goal_mode(m, search.scenario))
-        job["prefix"] = job["prefix"].rsplit(";", 1)[0] + ";" + goal.format()
-        child = search.record_kin(conn, job, True, 0.0, None, {})
-        assert child.goal and child.terminal and search.to_pending == 1
-        to_job = dict(
-            conn.execute(store.jobs.select().where(store.jobs.c.id == search.new_jobs.pop()))
-            .mappings()
-            .one()
-        )
-        j_to = search.record_to(conn, to_job, True, 0.25, 1000.0)
-    assert math.isclose(j_to, 0.25 + search.w_jerk * 1000.0)
-    assert search.root.visits == 1 and math.isclose(search.root.cost_sum, j_to)
-    assert child.visits == 1 and search.to_pending == 0
+def test_to_correction_adds_cost_not_visits():
+    """A goal-reaching child asks for a TO job; its J_TO is added to cost_sum only."""
+    search = _search(iterations=10)
+    expand = search.select()
+    goal = next(m for m in all_modes(S1) if is_goal_mode(m, S1))
+    rec = search.record_kin(
+        expand.parent, search.root.prefix.extend(goal), KinematicResult(True, 0.0, ())
+    )
+    child = rec.node
+    assert rec.queue_to and child.goal and child.terminal and search.to_pending == 1
+    visits, cost = search.root.visits, search.root.cost_sum
+    to = search.record_to(child, 0.25)
+    assert to.visits == 0 and to.path == [search.root, child]
+    assert search.root.visits == visits and math.isclose(search.root.cost_sum, cost + 0.25)
+    assert child.j_to == 0.25 and search.to_pending == 0
 
 
-def test_box_in_the_goal_region_off_the_table_is_not_a_goal(engine):
-    """J_kin = 0 without the goal mode (a box in flight over X_goal) queues no TO job."""
-    search = new_search(engine, iterations=10, depth=3)
-    exp = select(engine, search)
-    with engine.begin() as conn:
-        job = _job(conn, exp.job_id)
-        child = search.record_kin(conn, job, True, 0.0, None, {})
-    assert not child.goal and search.to_pending == 0 and not search.new_jobs
+def test_failed_expansion_spends_budget_without_a_visit():
+    """A kin job failed for good: a failed child, no visit, one unit of budget spent."""
+    search = _search(iterations=3)
+    expand = search.select()
+    rec = search.record_kin_failed(expand.parent, expand.prefix, "boom")
+    assert rec.node.status == NodeStatus.FAILED and rec.node.reason == "boom"
+    assert search.root.visits == 0 and search.failed == 1 and search.budget_left == 2

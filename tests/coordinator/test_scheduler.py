@@ -56,6 +56,17 @@ def test_instant_run_completes_with_invariants(coordinator):
     assert c.scheduler.stats["to_done"] >= 1
 
 
+def test_scenario_text_goes_once_per_worker(coordinator):
+    """Jobs name the scenario by digest: each worker gets its text with its first job only."""
+    c = coordinator()
+    run_id = submit_run(c.engine, "scenario1", iterations=15, seed=1)
+    with _pool(c, "instant", 1):
+        _run_to_end(c, run_id)
+    assert c.scheduler.stats["leased"] >= 15
+    assert c.scheduler.stats["scenario_texts_sent"] == 1
+    assert c.scheduler.stats["scenario_resent"] == 0
+
+
 def test_lease_expiry_requeues_and_late_result_is_ignored(coordinator):
     """An expired lease requeues the job to another worker; the frozen holder's late result
     is rejected."""

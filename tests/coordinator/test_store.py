@@ -6,7 +6,7 @@ import pytest
 
 from common.errors import StoreError
 from coordinator import reports, store
-from tests.coordinator.conftest import new_search, select
+from tests.coordinator.conftest import new_run, select
 
 
 def test_sqlite_pragmas(engine):
@@ -18,37 +18,37 @@ def test_sqlite_pragmas(engine):
 
 def test_duplicate_result_changes_nothing(engine):
     """A job leaves queued/leased once; a repeated finish or solution insert is a no-op."""
-    search = new_search(engine, iterations=5)
-    exp = select(engine, search)
+    run = new_run(engine, iterations=5)
+    job_id = select(engine, run)["id"]
     with engine.begin() as conn:
-        assert store.lease_job(conn, exp.job_id, "w", 1e12)
-        assert not store.lease_job(conn, exp.job_id, "w2", 1e12)
-        assert store.finish_job(conn, exp.job_id, "done", solve_time_s=1.0)
+        assert store.lease_job(conn, job_id, "w", 1e12)
+        assert not store.lease_job(conn, job_id, "w2", 1e12)
+        assert store.finish_job(conn, job_id, "done", solve_time_s=1.0)
         before = store.active_jobs(conn)
-        assert not store.finish_job(conn, exp.job_id, "failed", error="late")
+        assert not store.finish_job(conn, job_id, "failed", error="late")
         row = dict(
-            run_id=search.run_id,
-            node_id=search.root.id,
-            job_id=exp.job_id,
-            converged=True,
+            run_id=run.run_id,
+            node_id=run.search.root.id,
+            job_id=job_id,
+            validated=True,
             valid=True,
             j_res=0.0,
             j_jerk=0.0,
-            durations=[1.0],
-            residuals={},
+            durations="[1.0]",
+            residuals="{}",
         )
         assert store.insert_solution(conn, **row)
-        assert not store.insert_solution(conn, **{**row, "converged": False})
-        job = conn.execute(store.jobs.select().where(store.jobs.c.id == exp.job_id)).mappings()
+        assert not store.insert_solution(conn, **{**row, "validated": False})
+        job = conn.execute(store.jobs.select().where(store.jobs.c.id == job_id)).mappings()
         assert dict(job.one())["status"] == "done"
         assert store.active_jobs(conn) == before
         sols = conn.execute(store.solutions.select()).mappings().all()
-    assert len(sols) == 1 and sols[0]["converged"]
+    assert len(sols) == 1 and sols[0]["validated"]
 
 
 def test_query_is_read_only(engine, tmp_path):
     """`locoman query` reads, and refuses any statement that would write."""
-    new_search(engine, iterations=5)
+    new_run(engine, iterations=5)
     db = str(tmp_path / "t.db")
     cols, rows = reports.readonly_query(db, "SELECT count(*) AS n FROM nodes")
     assert cols == ["n"] and rows == [(1,)]

@@ -18,6 +18,7 @@ import numpy as np
 
 from common.errors import DecodeError
 from common.messages import VERSION, Job, JobFailed, KinResult, Ready, ToResult, decode
+from common.results import KinematicResult, TrajectoryResult
 
 EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, JobFailed), "jobs": (Job,)}
 
@@ -29,6 +30,7 @@ TEMPLATES = [
         run_id=1,
         kind="kin",
         attempt=1,
+        scenario_digest="d" * 64,
         scenario_name="s",
         scenario_text="t",
         prefix="p",
@@ -39,29 +41,16 @@ TEMPLATES = [
         job_id=1,
         attempt=1,
         worker="w",
-        feasible=True,
-        j_kin=0.5,
-        configurations=((np.zeros(3), np.zeros(7)),),
-        solve_time_s=0.0,
-        iterations=0,
-        status="ok",
-        max_violation=0.0,
+        result=KinematicResult(True, 0.5, ((np.zeros(3), np.zeros(7)),), status="ok"),
         token="t" * 32,
     ),
     ToResult(
         job_id=1,
         attempt=1,
         worker="w",
-        converged=True,
-        valid=True,
-        j_res=0.0,
-        j_jerk=0.0,
-        durations=(0.5,),
-        trajectory={"t": np.zeros(3)},
-        solve_time_s=0.0,
-        iterations=0,
-        status="ok",
-        residuals={"a": 0.0},
+        result=TrajectoryResult(
+            True, True, 0.0, 0.0, [0.5], None, status="ok", residuals={"a": 0.0}, j_to=0.0
+        ),
         token="t" * 32,
     ),
     JobFailed(job_id=1, attempt=1, worker="w", error="e", elapsed_s=0.0, token="t" * 32),
@@ -116,6 +105,10 @@ def _mutated(rng: random.Random) -> bytes:
     else:
         if "configurations" in body:
             body["configurations"] = [[rng.choice(HOSTILE_ARRAYS), _ARR]]
+        elif "result" in body and "configurations" in body["result"]:
+            body["result"]["configurations"] = [[rng.choice(HOSTILE_ARRAYS), _ARR]]
+        elif "result" in body:
+            body["result"][rng.choice(sorted(body["result"]))] = _value(rng)
         else:
             body["job_id"] = rng.choice([2**64 - 1, -(2**63), "1", 1.5, None])
     return msgpack.packb(body, use_bin_type=True)
@@ -155,12 +148,6 @@ def forged_kin(job_id: int, worker: str, token: str, attempt: int = 1) -> KinRes
         job_id=job_id,
         attempt=attempt,
         worker=worker,
-        feasible=True,
-        j_kin=0.0,
-        configurations=(),
-        solve_time_s=0.0,
-        iterations=0,
-        status="forged",
-        max_violation=0.0,
+        result=KinematicResult(True, 0.0, (), status="forged"),
         token=token,
     )

@@ -87,7 +87,7 @@ def test_cluster_across_processes(tmp_path):
                 check=True,
             ).stdout
         )
-        best = next(s for s in sols if s["converged"])
+        best = next(s for s in sols if s["validated"])
         npz = tmp_path / "best.npz"
         subprocess.run(
             [LOCOMAN, "export", str(best["id"]), str(npz), "--db", db],
@@ -156,7 +156,7 @@ def test_scenario1_with_real_solvers(tmp_path):
     rows, run, sols = _invariants(db, summary["run_id"])
     assert run["status"] in ("done", "exhausted")
     assert any(r["status"] == "feasible" for r in rows)
-    assert all(s["valid"] for s in sols if s["converged"])
+    assert all(s["valid"] for s in sols if s["validated"])
     time.sleep(0)
 
 

@@ -37,7 +37,7 @@ def finished(tmp_path_factory):
     with engine.connect() as conn:
         sols = reports.list_solutions(conn, summary["run_id"])
     engine.dispose()
-    assert sum(s["converged"] for s in sols) >= 2, sols
+    assert sum(s["validated"] for s in sols) >= 2, sols
     return db, summary["run_id"], sols
 
 
@@ -63,7 +63,7 @@ def test_every_link_resolves_to_a_written_file(report_dir, finished):
         assert (report_dir / parts.path).is_file(), link
         if parts.fragment.startswith("solution="):
             assert f'"key": "{parts.fragment.split("=", 1)[1]}"' in played, link
-    validated = [s for s in finished[2] if s["converged"]][:3]
+    validated = [s for s in finished[2] if s["validated"]][:3]
     assert {f"plot-{s['id']}.png" for s in validated} <= {Path(x).name for x in parser.links}
 
 
@@ -82,7 +82,7 @@ def test_show_best_n_is_one_page_with_n_solutions(finished, tmp_path):
     args = ["show", str(run_id), "--best", "2", "--db", str(db), "--out", str(out)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
-    best = [str(s["id"]) for s in sols if s["converged"]][:2]
+    best = [str(s["id"]) for s in sols if s["validated"]][:2]
     with open_page(out) as page:
         assert page.js("locoman.keys") == best
         page.js(f"locoman.select('{best[1]}')")

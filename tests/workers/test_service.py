@@ -2,22 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 import queue
 import threading
 
 import pytest
 
 from common.errors import SolverError
-from common.messages import Job, JobFailed, KinResult, Ready, decode
+from common.messages import MISSING_SCENARIO, Job, JobFailed, KinResult, Ready, decode
 from common.modes import initial_mode
-from common.scenario_files import load_scenario
+from common.scenario_files import load_scenario, scenario_digest
 from common.transport import Keys, free_local_endpoint, open_router
-from workers import handlers
+from workers import fakes, handlers, scenarios
 from workers.service import WorkerConfig, serve
 
 
-def _job(kind="kin", job_id=1):
+def _job(kind="kin", job_id=1, with_text=True, text=None):
     sc = load_scenario("scenario1")
+    text = sc.text if text is None else text
     prefix = (
         initial_mode(sc).format()
         + ";"
@@ -28,8 +30,9 @@ def _job(kind="kin", job_id=1):
         run_id=1,
         kind=kind,
         attempt=1,
+        scenario_digest=scenario_digest(text),
         scenario_name=sc.name,
-        scenario_text=sc.text,
+        scenario_text=text if with_text else None,
         prefix=prefix,
         token="t0k3n",
     )
@@ -58,6 +61,40 @@ def test_instant_handler_is_deterministic():
     a = handlers.run_job(handlers.resolve("instant"), _job(), "w")
     b = handlers.run_job(handlers.resolve("instant"), _job(), "w")
     assert isinstance(a, KinResult) and a == b
+
+
+def test_scenarios_are_parsed_once_per_digest():
+    """A worker parses a scenario's text once; later jobs name it by digest only."""
+    scenarios.forget()
+    before = scenarios.parses
+    first = handlers.run_job(handlers.resolve("instant"), _job(job_id=1), "w")
+    again = handlers.run_job(handlers.resolve("instant"), _job(job_id=2, with_text=False), "w")
+    assert isinstance(first, KinResult) and isinstance(again, KinResult)
+    assert scenarios.parses == before + 1
+
+
+def test_a_missing_digest_is_a_missing_scenario_failure():
+    """A digest the worker never got, without text: JobFailed naming MISSING_SCENARIO."""
+    scenarios.forget()
+    text = load_scenario("scenario1").text + "\n# another digest\n"
+    out = handlers.run_job(handlers.resolve("instant"), _job(with_text=False, text=text), "w")
+    assert isinstance(out, JobFailed) and out.error.startswith(MISSING_SCENARIO)
+    ok = handlers.run_job(handlers.resolve("instant"), _job(text=text), "w")
+    assert isinstance(ok, KinResult)
+
+
+def test_text_must_match_its_digest():
+    """Scenario text that does not hash to the job's digest is refused, not cached."""
+    scenarios.forget()
+    job = dataclasses.replace(_job(), scenario_digest="0" * 64)
+    out = handlers.run_job(handlers.resolve("instant"), job, "w")
+    assert isinstance(out, JobFailed) and "digest" in out.error
+
+
+def test_fake_solvers_live_apart_from_the_real_handlers():
+    """instant/sleep resolve through workers.fakes; the real handlers module has none."""
+    assert handlers.resolve("instant") is fakes.instant
+    assert not any(name.startswith("_instant") for name in vars(handlers))
 
 
 def test_worker_loop_over_loopback():

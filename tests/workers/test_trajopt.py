@@ -12,6 +12,7 @@ from common.modes import Prefix
 from common.scenario_files import load_scenario
 from common.trajectory import Trajectory
 from tests.common.test_modes import LIFT
+from workers.validate import validate
 
 FLIGHT = (
     "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free"
@@ -140,6 +141,7 @@ def test_trajopt_cli_json_and_out_file(tmp_path):
     d = json.loads(out.output)
     assert set(d) == set(JSON_KEYS)
     assert out.exit_code == 0 and d["converged"] and d["valid"], d
+    assert d["validated"] and d["solver"] == "ipopt" and d["j_to"] is not None
     assert CliRunner().invoke(app, ["validate", str(path)]).exit_code == 0
     traj = Trajectory.load(path)
     assert np.max(np.abs(traj.object_twist[-1])) <= 1e-3
@@ -184,7 +186,7 @@ def test_end_state_momentum_and_palm_cones_are_physical(which, request):
     0.05·M·g per interval (robot and box), every palm wrench inside its patch's cone."""
     sc, r = request.getfixturevalue(which)
     assert r.converged, (r.status, r.failures)
-    traj, tol = r.trajectory, r.check(sc).tolerances
+    traj, tol = r.trajectory, validate(r.trajectory, sc).tolerances
     assert np.max(np.abs(traj.v[-1])) <= 1e-3
     last = Prefix.parse(";".join(traj.modes), sc).last
     assert not (last["left_foot"].free and last["right_foot"].free)

@@ -9,6 +9,7 @@ import typer
 from common.clitools import emit_json, guarded
 
 JSON_KEYS = (
+    "validated",
     "converged",
     "valid",
     "j_res",
@@ -18,6 +19,8 @@ JSON_KEYS = (
     "iterations",
     "status",
     "residuals",
+    "j_to",
+    "solver",
 )
 
 
@@ -47,11 +50,13 @@ def trajopt(
     """
     from common.modes import Prefix
     from common.scenario_files import load_scenario
+    from workers.scenarios import w_jerk
     from workers.trajopt import solve_sequence
 
     sc = load_scenario(scenario)
     prefix = Prefix.parse(sequence, sc)
     result = solve_sequence(sc, prefix, free_durations=not fixed_durations)
+    result.with_j_to(w_jerk(sc))
     if out is not None and result.trajectory is not None:
         result.trajectory.save(out)
     if json_:

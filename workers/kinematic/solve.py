@@ -9,56 +9,16 @@ the standing pose, warm starts from the parent's configurations, come first).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from common.modes import Prefix
+from common.results import KinematicResult
 from common.scenario import Scenario
 from workers.kinematic.problem import Config, KinematicProblem, build, initial_configuration
 from workers.kinematic.recheck import recheck
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-
-
-@dataclass
-class KinematicResult:
-    """Outcome of problem (8) for one prefix.
-
-    ``configurations``: (q [nq], object pose [7]) per mode, q_0 first. ``j_kin``: eq. (14),
-    the distance [m] of the box at q_d to X_goal divided by that distance at q_0
-    (1 = no progress, 0 = in X_goal). ``reason`` says why a prefix is infeasible.
-    """
-
-    feasible: bool
-    j_kin: float
-    configurations: list[Config]
-    solve_time_s: float
-    iterations: int
-    status: str
-    max_violation: float
-    reason: str | None = None
-    attempts: int = 1
-    warm: bool = False
-    residuals: dict[str, float] = field(default_factory=dict)
-
-    def to_dict(self) -> dict:
-        """The JSON form of ``locoman kin --json``."""
-        return {
-            "feasible": self.feasible,
-            "j_kin": self.j_kin,
-            "solve_time_s": self.solve_time_s,
-            "iterations": self.iterations,
-            "status": self.status,
-            "max_violation": self.max_violation,
-            "reason": self.reason,
-            "attempts": self.attempts,
-            "warm": self.warm,
-            "residuals": self.residuals,
-            "configurations": [
-                {"q": q.tolist(), "object_pose": o.tolist()} for q, o in self.configurations
-            ],
-        }
 
 
 def goal_distance(scenario: Scenario, obj) -> float:

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from common.modes import Prefix
+from common.results import TrajectoryResult
 from common.scenario import Scenario
 from common.trajectory import Trajectory
 from workers.trajopt.constants import WRENCH_SCALE
@@ -88,48 +89,6 @@ class TrajoptProblem:
     bounds: Bounds
     build_s: float
     x0: np.ndarray | None = None  # override of the initial guess (e.g. a previous solution)
-
-
-@dataclass
-class TrajectoryResult:
-    """Outcome of problem (10) for one sequence; ``converged`` = IPOPT success AND valid."""
-
-    converged: bool
-    valid: bool
-    j_res: float
-    j_jerk: float
-    durations: list[float]
-    trajectory: Trajectory | None
-    solve_time_s: float
-    iterations: int
-    status: str
-    residuals: dict = field(default_factory=dict)
-    failures: list[str] = field(default_factory=list)
-    timings: dict = field(default_factory=dict)  # build / derive / compile / load [s]
-    x: np.ndarray | None = field(default=None, repr=False)
-    lam: tuple | None = field(default=None, repr=False)  # (λ_g, λ_x) at x
-
-    def to_dict(self) -> dict:
-        """JSON-ready summary (the CLI's ``--json`` keys, plus timings and failures)."""
-        return {
-            "converged": self.converged,
-            "valid": self.valid,
-            "j_res": self.j_res,
-            "j_jerk": self.j_jerk,
-            "durations": self.durations,
-            "solve_time_s": self.solve_time_s,
-            "iterations": self.iterations,
-            "status": self.status,
-            "residuals": self.residuals,
-            "failures": self.failures,
-            "timings": self.timings,
-        }
-
-    def check(self, scenario: Scenario | None = None):
-        """Re-run the validator on the trajectory (``None`` if there is none)."""
-        from workers.validate import validate
-
-        return None if self.trajectory is None else validate(self.trajectory, scenario)
 
 
 def build(
@@ -225,7 +184,7 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     T = x[tr.tcol()]
     timings = dict(tr.timings, problem_build_s=problem.build_s)
     return TrajectoryResult(
-        converged=ok and valid,
+        validated=ok and valid,
         valid=valid,
         j_res=j_res,
         j_jerk=jerk(traj) if traj is not None else float("inf"),

@@ -1,0 +1,150 @@
+"""The result of each solver, from the solve to the database row.
+
+``KinematicResult`` (problem 8) and ``TrajectoryResult`` (problem 10) are what the
+solvers in ``workers`` return, the body of the ``KinResult``/``ToResult`` wire messages
+(their wire schema is derived from these fields, ``common.wire.schema``) and what the
+coordinator's recorder writes: the ``nodes`` and ``solutions`` columns carry these
+field names. Fields declared ``local()`` (solver internals) stay in the worker.
+
+J_TO (eq. 15) is the worker's to compute (``j_to``): J_res + w_jerk·J_jerk for a
+validated trajectory with finite costs, else ``INFEASIBLE_COST``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from common import wire
+from common.errors import DecodeError, TrajectoryError
+from common.trajectory import Trajectory
+
+INFEASIBLE_COST = 1.0
+"""J of a prefix that makes no progress: J_kin is scaled to O(1), so 1.0 reads as 'none'."""
+
+Config = tuple[np.ndarray, np.ndarray]
+Configurations = tuple[Config, ...]
+"""[(q_i (nq,), object_pose_i (7,)), ...] of problem (8), one pair per mode, q_0 first."""
+
+
+def check_trajectory(v, where: str) -> Trajectory:
+    """A trajectory on the wire: the file contract's arrays, checked by ``Trajectory``."""
+    arrays = wire.check_arrays(v, where)
+    try:
+        return Trajectory.from_arrays(arrays)
+    except TrajectoryError as exc:
+        raise DecodeError(f"{where}: {exc}") from None
+
+
+@wire.wire_equality
+@dataclass(eq=False)
+class KinematicResult:
+    """Outcome of problem (8) for one prefix.
+
+    ``configurations``: (q [nq], object pose [7]) per mode, q_0 first. ``j_kin``: eq. (14),
+    the distance [m] of the box at q_d to X_goal divided by that distance at q_0
+    (1 = no progress, 0 = in X_goal). ``reason`` says why a prefix is infeasible.
+    ``solver``: the NLP solver that produced it.
+    """
+
+    feasible: bool
+    j_kin: float
+    configurations: Configurations = wire.wired(wire.check_configs)
+    solve_time_s: float = 0.0
+    iterations: int = 0
+    status: str = ""
+    max_violation: float = 0.0
+    reason: str | None = None
+    attempts: int = 1
+    warm: bool = False
+    residuals: dict[str, float] = wire.wired(wire.check_str_floats, default_factory=dict)
+    solver: str = "ipopt"
+
+    def to_dict(self) -> dict:
+        """The JSON form of ``locoman kin --json``."""
+        return {
+            "feasible": self.feasible,
+            "j_kin": self.j_kin,
+            "solve_time_s": self.solve_time_s,
+            "iterations": self.iterations,
+            "status": self.status,
+            "max_violation": self.max_violation,
+            "reason": self.reason,
+            "attempts": self.attempts,
+            "warm": self.warm,
+            "residuals": self.residuals,
+            "solver": self.solver,
+            "configurations": [
+                {"q": np.asarray(q).tolist(), "object_pose": np.asarray(o).tolist()}
+                for q, o in self.configurations
+            ],
+        }
+
+
+@wire.wire_equality
+@dataclass(eq=False)
+class TrajectoryResult:
+    """Outcome of problem (10) for one sequence.
+
+    ``validated`` = the solver succeeded AND ``workers.validate`` accepted the exported
+    trajectory (``valid``: the validator's verdict alone). J_res: the largest constraint
+    violation at the end of the solve; J_jerk: eq. (15)'s jerk term; ``j_to``: J_TO of
+    eq. (15), set by the worker (``with_j_to``). ``x``/``lam``: the solver's last primal
+    and dual point, kept in the worker for warm starts.
+    """
+
+    validated: bool
+    valid: bool
+    j_res: float
+    j_jerk: float
+    durations: list[float] = wire.wired(wire.check_floats)
+    trajectory: Trajectory | None = wire.wired(
+        wire.optional(check_trajectory), encode=Trajectory.to_arrays
+    )
+    solve_time_s: float = 0.0
+    iterations: int = 0
+    status: str = ""
+    residuals: dict = wire.wired(wire.check_str_floats, default_factory=dict)
+    failures: list[str] = wire.wired(wire.check_strs, default_factory=list)
+    timings: dict = wire.wired(wire.check_scalars, default_factory=dict)
+    x: np.ndarray | None = wire.local(default=None)
+    lam: tuple | None = wire.local(default=None)  # (λ_g, λ_x) at x
+    j_to: float | None = None
+    solver: str = "ipopt"
+
+    @property
+    def converged(self) -> bool:
+        """The older name of ``validated``."""
+        return self.validated
+
+    def with_j_to(self, w_jerk: float) -> TrajectoryResult:
+        """Set ``j_to`` by eq. (15) (the penalty unless validated with finite costs)."""
+        self.j_to = j_to(self.validated, self.j_res, self.j_jerk, w_jerk)
+        return self
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the CLI's ``--json`` keys, plus timings and failures)."""
+        return {
+            "validated": self.validated,
+            "converged": self.validated,
+            "valid": self.valid,
+            "j_res": self.j_res,
+            "j_jerk": self.j_jerk,
+            "j_to": self.j_to,
+            "durations": list(self.durations),
+            "solve_time_s": self.solve_time_s,
+            "iterations": self.iterations,
+            "status": self.status,
+            "residuals": self.residuals,
+            "failures": list(self.failures),
+            "timings": self.timings,
+            "solver": self.solver,
+        }
+
+
+def j_to(validated: bool, j_res: float, j_jerk: float, w_jerk: float) -> float:
+    """J_TO of eq. (15): J_res + w_jerk·J_jerk, or ``INFEASIBLE_COST`` if not validated."""
+    ok = validated and math.isfinite(j_res) and math.isfinite(j_jerk)
+    return j_res + w_jerk * j_jerk if ok else INFEASIBLE_COST

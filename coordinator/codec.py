@@ -1,0 +1,58 @@
+"""The store's blob and JSON columns: configurations, trajectories, lists and maps.
+
+``nodes.configurations`` holds the (q, object pose) pairs of problem (8) and
+``solutions.trajectory`` the trajectory file contract's arrays, both msgpack with the
+wire's numpy encoding (``common.wire``). The ``*_json`` helpers serve the text columns
+(``durations``, ``residuals``, ``failures``, ``timings``). A bad blob raises
+``DecodeError``.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import msgpack
+import numpy as np
+
+from common import wire
+from common.errors import DecodeError
+from common.results import Configurations
+from common.trajectory import Trajectory
+
+
+def encode_configurations(configurations: Configurations) -> bytes:
+    """Configurations -> msgpack bytes (the ``nodes.configurations`` column)."""
+    return msgpack.packb(wire.to_wire(list(configurations)), use_bin_type=True)
+
+
+def decode_configurations(blob: bytes) -> Configurations:
+    """Inverse of ``encode_configurations``; ``DecodeError`` on a bad blob."""
+    return wire.check_configs(_unpack(blob, "configurations"), "configurations")
+
+
+def encode_arrays(arrays: dict[str, np.ndarray]) -> bytes:
+    """A name -> array map -> msgpack bytes."""
+    return msgpack.packb(wire.to_wire(dict(arrays)), use_bin_type=True)
+
+
+def decode_arrays(blob: bytes) -> dict[str, np.ndarray]:
+    """Inverse of ``encode_arrays``; ``DecodeError`` on a bad blob."""
+    return wire.check_arrays(_unpack(blob, "arrays"), "trajectory")
+
+
+def encode_trajectory(trajectory: Trajectory) -> bytes:
+    """A trajectory -> the ``solutions.trajectory`` blob (its file-contract arrays)."""
+    return encode_arrays(trajectory.to_arrays())
+
+
+def to_json(value: Any) -> str:
+    """A list or map column value -> its JSON text (tuples as lists)."""
+    return json.dumps(value if isinstance(value, dict) else list(value))
+
+
+def _unpack(blob: bytes, what: str) -> Any:
+    try:
+        return msgpack.unpackb(bytes(blob), raw=False)
+    except Exception as exc:
+        raise DecodeError(f"{what} blob: {exc}") from None
