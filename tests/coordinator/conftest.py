@@ -2,40 +2,16 @@
 
 from __future__ import annotations
 
-import hashlib
 import time
 
-import numpy as np
 import pytest
 
-from common.results import KinematicResult, TrajectoryResult
 from common.transport import free_local_endpoint
 from coordinator import store
 from coordinator.recorder import RunRecorder
 from coordinator.service import Coordinator, submit_run
+from tests.coordinator.fakes import kin_result, to_result
 from workers.scenarios import w_jerk
-
-
-def pseudo(prefix: str) -> tuple[bool, float]:
-    """Deterministic fake of problem (8): (feasible, J_kin) from the prefix text."""
-    h = int(hashlib.sha256(prefix.encode()).hexdigest()[:8], 16)
-    return h % 4 != 0, 0.1 + (h % 800) / 1000
-
-
-def fake_configs(prefix: str) -> tuple:
-    return tuple((np.zeros(3), np.array([0, 0, 0, 0, 0, 0, 1.0])) for _ in prefix.split(";"))
-
-
-def kin_result(prefix: str) -> KinematicResult:
-    """The fake problem (8) result of ``prefix``."""
-    feasible, j_kin = pseudo(prefix)
-    return KinematicResult(feasible, j_kin, fake_configs(prefix), status="fake")
-
-
-def to_result(w_jerk: float) -> TrajectoryResult:
-    """A fake validated problem (10) result: J_res = 0.01, J_jerk = 10, J_TO set."""
-    result = TrajectoryResult(True, True, 0.01, 10.0, [0.5], None, status="fake")
-    return result.with_j_to(w_jerk)
 
 
 def complete_kin(engine, run: RunRecorder, job_id: int) -> None:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import itertools
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -12,9 +15,10 @@ from common.results import INFEASIBLE_COST, KinematicResult
 from common.scenario_files import load_scenario
 from common.statuses import NodeStatus
 from coordinator.mcts import Search
-from tests.coordinator.conftest import kin_result
+from tests.coordinator.fakes import kin_result
 
 S1 = load_scenario("scenario1")
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _search(iterations=50, depth=3, seed=0) -> Search:
@@ -157,3 +161,14 @@ def test_failed_expansion_spends_budget_without_a_visit():
     rec = search.record_kin_failed(expand.parent, expand.prefix, "boom")
     assert rec.node.status == NodeStatus.FAILED and rec.node.reason == "boom"
     assert search.root.visits == 0 and search.failed == 1 and search.budget_left == 2
+
+
+def test_the_tree_runs_without_sqlalchemy():
+    """The tree module and these tests import neither SQLAlchemy nor a store module."""
+    code = (
+        "import sys, tests.coordinator.test_mcts as t; t.test_same_seed_same_tree(); "
+        "bad = [m for m in sys.modules if m.startswith('sqlalchemy') or m in "
+        "('coordinator.store', 'coordinator.db', 'coordinator.schema', 'coordinator.recorder')]; "
+        "assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
