@@ -36,7 +36,7 @@ import numpy as np
 from common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
 from common.results import INFEASIBLE_COST, KinematicResult
 from common.scenario import Scenario
-from common.statuses import NodeStatus
+from common.statuses import NodeStatus, RunStatus
 from coordinator.tree import Expand, Recorded, TreeNode
 
 VIRTUAL_LOSS = 1.0
@@ -132,11 +132,11 @@ class Search:
 
     def end_reason(self) -> tuple[str, str]:
         if self.exhausted and self.iterations + self.failed < self.budget:
-            return "exhausted", (
+            return RunStatus.EXHAUSTED, (
                 f"root exhausted after {self.iterations} iterations: every "
                 f"prefix up to depth {self.depth_limit} expanded or pruned"
             )
-        return "done", f"iteration budget of {self.budget} spent"
+        return RunStatus.DONE, f"iteration budget of {self.budget} spent"
 
     # ------------------------------------------------------------ selection (eq. 17)
     def score(self, parent: TreeNode, child: TreeNode) -> float:

@@ -17,6 +17,7 @@ from sqlalchemy import Connection, case, func, inspect, select
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from common.errors import StoreError
+from common.statuses import JobKind, JobStatus, NodeStatus, WorkerStatus
 from common.trajectory import Trajectory
 from coordinator import lease as leases
 from coordinator.codec import decode_arrays
@@ -66,16 +67,16 @@ def progress(conn: Connection, run_id: int) -> dict:
         "depth": run["depth"],
         "seed": run["seed"],
         "expansions_failed": run["expansions_failed"],
-        "feasible": counts.get("feasible", 0),
-        "pruned": counts.get("infeasible", 0),
-        "jobs_in_flight": sum(n for (_, s), (n, _) in jobs_by.items() if s == "leased"),
-        "jobs_queued": sum(n for (_, s), (n, _) in jobs_by.items() if s == "queued"),
-        "jobs_failed": sum(n for (_, s), (n, _) in jobs_by.items() if s == "failed"),
+        "feasible": counts.get(NodeStatus.FEASIBLE, 0),
+        "pruned": counts.get(NodeStatus.INFEASIBLE, 0),
+        "jobs_in_flight": sum(n for (_, s), (n, _) in jobs_by.items() if s == JobStatus.LEASED),
+        "jobs_queued": sum(n for (_, s), (n, _) in jobs_by.items() if s == JobStatus.QUEUED),
+        "jobs_failed": sum(n for (_, s), (n, _) in jobs_by.items() if s == JobStatus.FAILED),
         "solutions": n_sol,
         "validated": int(n_ok or 0),
         "elapsed_s": (end - start) if start else 0.0,
-        "kin_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == "kin"),
-        "to_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == "to"),
+        "kin_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.KIN),
+        "to_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.TO),
     }
 
 
@@ -159,9 +160,9 @@ def tree_by_depth(conn: Connection, run_id: int) -> list[dict]:
         select(
             nodes.c.depth,
             func.count(),
-            func.sum(case((nodes.c.status == "feasible", 1), else_=0)),
-            func.sum(case((nodes.c.status == "infeasible", 1), else_=0)),
-            func.sum(case((nodes.c.status == "failed", 1), else_=0)),
+            func.sum(case((nodes.c.status == NodeStatus.FEASIBLE, 1), else_=0)),
+            func.sum(case((nodes.c.status == NodeStatus.INFEASIBLE, 1), else_=0)),
+            func.sum(case((nodes.c.status == NodeStatus.FAILED, 1), else_=0)),
             func.sum(case((nodes.c.goal, 1), else_=0)),
         )
         .where(nodes.c.run_id == run_id, nodes.c.parent_id.is_not(None))
@@ -175,7 +176,7 @@ def tree_by_depth(conn: Connection, run_id: int) -> list[dict]:
 def solve_times(conn: Connection, run_id: int) -> dict[str, list[float]]:
     """Solver time [s] of every finished job, per kind (``kin``, ``to``)."""
     stmt = select(jobs.c.kind, jobs.c.solve_time_s).where(
-        jobs.c.run_id == run_id, jobs.c.status == "done", jobs.c.solve_time_s.is_not(None)
+        jobs.c.run_id == run_id, jobs.c.status == JobStatus.DONE, jobs.c.solve_time_s.is_not(None)
     )
     out: dict[str, list[float]] = {"kin": [], "to": []}
     for kind, t in conn.execute(stmt).all():
@@ -230,9 +231,9 @@ def worker_list(conn: Connection, include_gone: bool = False) -> list[dict]:
     out = []
     for row in conn.execute(stmt).mappings():
         w = dict(row)
-        if not live and w["status"] == "live":
-            w["status"] = "unknown"  # its coordinator is gone: nobody watches its token
-        if include_gone or w["status"] == "live":
+        if not live and w["status"] == WorkerStatus.LIVE:
+            w["status"] = WorkerStatus.UNKNOWN  # its coordinator is gone: nobody watches its token
+        if include_gone or w["status"] == WorkerStatus.LIVE:
             out.append(w)
     return out
 

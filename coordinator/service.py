@@ -25,6 +25,7 @@ from sqlalchemy import Engine
 
 from common.clitools import one_line
 from common.errors import LeaseError
+from common.statuses import RunStatus
 from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys, open_router
 from coordinator import lease, params, store
 from coordinator.scheduler import DEFAULT_MAX_ATTEMPTS, Scheduler
@@ -113,7 +114,7 @@ class Coordinator:
         )
         if not self.owned_only:
             with self.engine.begin() as conn:
-                running = store.run_ids(conn, ("running",))
+                running = store.run_ids(conn, (RunStatus.RUNNING,))
             for run_id in running:
                 if self.adopt(run_id):
                     log.info("resumed run %d", run_id)
@@ -147,7 +148,7 @@ class Coordinator:
         if self.owned_only:
             return []
         with self.engine.begin() as conn:
-            queued = store.run_ids(conn, ("queued",))
+            queued = store.run_ids(conn, (RunStatus.QUEUED,))
         started = []
         for run_id in queued:
             if self.adopt(run_id):

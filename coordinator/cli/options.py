@@ -8,6 +8,7 @@ from contextlib import nullcontext
 
 import typer
 
+from common.statuses import RunStatus
 from coordinator import reports, store
 from coordinator.cli.progress import RunProgress
 
@@ -48,7 +49,7 @@ def follow(db: str, run_id: int, live: bool) -> dict:
                     p = reports.progress(conn, run_id)
                 if bar is not None:
                     bar.update(p)
-                if p["status"] not in ("queued", "running"):
+                if p["status"] not in (RunStatus.QUEUED, RunStatus.RUNNING):
                     break
                 time.sleep(0.5)
         if live:

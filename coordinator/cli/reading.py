@@ -15,6 +15,7 @@ import typer
 
 from common.clitools import blob_json, emit_json, guarded
 from common.errors import StoreError
+from common.statuses import RunStatus
 from coordinator import reports, store
 from coordinator.cli.options import (
     db_option,
@@ -78,7 +79,7 @@ def status(
             emit_json({"runs": runs, "coordinator": coord, "workers": live_workers})
         return
     for p in runs:
-        typer.echo(run_line(p) + (f"  ({p['reason']})" if p["status"] == "failed" else ""))
+        typer.echo(run_line(p) + (f"  ({p['reason']})" if p["status"] == RunStatus.FAILED else ""))
     typer.echo(_coordinator_line(coord, len(live_workers)))
 
 
