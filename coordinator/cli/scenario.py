@@ -16,7 +16,7 @@ app = typer.Typer(
 @app.command("list")
 @guarded
 def list_() -> None:
-    """List the scenarios shipped in scenarios/ (or $LOCOMAN_SCENARIOS)."""
+    """List the scenarios shipped with locoman (or those in $LOCOMAN_SCENARIOS)."""
     for name in scenario_names():
         typer.echo(name)
 
