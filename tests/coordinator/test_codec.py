@@ -5,26 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from common.errors import DecodeError
 from coordinator import codec
-
-vec = hnp.arrays(np.float64, st.integers(0, 6), elements=st.floats(-1e6, 1e6))
-pose = hnp.arrays(np.float64, 7, elements=st.floats(-1e3, 1e3))
-configs = st.lists(st.tuples(vec, pose), max_size=4).map(tuple)
-arrays = st.dictionaries(
-    st.text(min_size=1, max_size=8),
-    st.one_of(
-        hnp.arrays(
-            st.sampled_from([np.float64, np.int32, np.bool_]),
-            hnp.array_shapes(max_dims=3, max_side=4),
-        ),
-        hnp.arrays(np.dtype("<U6"), st.integers(0, 3)),
-    ),
-    max_size=4,
-)
+from tests.common.test_messages import arrays, configs
 
 
 @settings(max_examples=50, deadline=None)
