@@ -182,9 +182,7 @@ class RunRecorder:
         return prefix
 
     def _write(self, conn: Connection, rec: Recorded) -> None:
-        if rec.path:
-            ids = [n.id for n in rec.path]
-            store.backpropagate(conn, ids, rec.cost, rec.visits)
+        store.backpropagate(conn, [(n.id, n.visits, n.cost_sum) for n in rec.path])
 
     def _write_exhausted(self, conn: Connection, rec: Recorded) -> None:
         for node in rec.exhausted:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from sqlalchemy import Connection, Table, insert, select, update
+from sqlalchemy import Connection, Table, bindparam, insert, select, update
 
 from common.errors import StoreError
 from common.statuses import ACTIVE_JOB, JobStatus, RunStatus
@@ -214,13 +214,16 @@ def update_node(conn: Connection, node_id: int, **values: Any) -> None:
     conn.execute(update(nodes).where(nodes.c.id == node_id).values(**values))
 
 
-def backpropagate(conn: Connection, node_ids: list[int], cost: float, visits: int) -> None:
-    """Backpropagation (eq. 13): add ``visits`` and ``cost`` to every node on the path."""
-    conn.execute(
-        update(nodes)
-        .where(nodes.c.id.in_(node_ids))
-        .values(visits=nodes.c.visits + visits, cost_sum=nodes.c.cost_sum + cost)
-    )
+def backpropagate(conn: Connection, stats: list[tuple[int, int, float]]) -> None:
+    """Backpropagation (eq. 13) written: (node id, visits, cost_sum) of each node on the
+    path, as the tree computed them (the tree is the one place that adds them up)."""
+    if stats:
+        conn.execute(
+            update(nodes)
+            .where(nodes.c.id == bindparam("node"))
+            .values(visits=bindparam("visits"), cost_sum=bindparam("cost_sum")),
+            [{"node": i, "visits": v, "cost_sum": c} for i, v, c in stats],
+        )
 
 
 def run_nodes(conn: Connection, run_id: int) -> list[dict]:
