@@ -13,7 +13,7 @@ Zenoh has no competing consumers, so the coordinator chooses the worker:
    tree (``coordinator.recorder``, round robin). The job names its scenario by digest;
    the text goes along only while the worker is not known to hold it.
 3. A result on ``locoman/<c>/results`` is applied only if job id, attempt, worker and
-   token match the open lease (``coordinator.results``); anything else is counted and
+   token match the open lease (``coordinator.gate``); anything else is counted and
    logged, never applied. ``finish_job`` moves a job out of queued/leased exactly once.
 4. A lease that expires or a liveliness DELETE puts the job back to ``queued``; a
    ``JobFailed`` from the leaseholder does the same; after ``max_attempts`` attempts the
@@ -42,7 +42,7 @@ from common.messages import MISSING_SCENARIO, Job, JobFailed, KinResult, Ready, 
 from common.ratelog import RateLimitedLog
 from common.statuses import JobKind, JobStatus
 from common.transport import Keys
-from coordinator import results, store
+from coordinator import gate, store
 from coordinator.recorder import RunRecorder
 from coordinator.registry import Registry, WorkerState
 
@@ -212,7 +212,7 @@ class Scheduler:
     # ------------------------------------------------------------ results
     def _on_result(self, msg: KinResult | ToResult | JobFailed) -> None:
         job = self.jobs.get(msg.job_id)
-        reason = results.mismatch(job, msg)
+        reason = gate.mismatch(job, msg)
         if reason is not None:
             self.stats["rejected_results"] += 1
             self.stats[f"rejected_{reason}"] += 1
@@ -237,7 +237,7 @@ class Scheduler:
                 self.registry.finished(conn, msg.worker, failed=True)
                 self._attempt_failed(conn, job, problem)
                 return
-            new_jobs = results.record(conn, search, job, msg)
+            new_jobs = gate.record(conn, search, job, msg)
             if new_jobs is None:
                 self.stats["rejected_results"] += 1
                 self.stats["rejected_not_leased"] += 1
@@ -333,7 +333,7 @@ class Scheduler:
 
     def _lease(self, worker: WorkerState, job: dict) -> None:
         until = self.clock() + self.lease_s[job["kind"]]
-        token = results.new_token()
+        token = gate.new_token()
         with self.begin() as conn:
             if not store.lease_job(conn, job["id"], worker.id, until):
                 return
