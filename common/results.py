@@ -119,6 +119,10 @@ class TrajectoryResult:
         """The older name of ``validated``."""
         return self.validated
 
+    @converged.setter
+    def converged(self, value: bool) -> None:
+        self.validated = value
+
     def with_j_to(self, w_jerk: float) -> TrajectoryResult:
         """Set ``j_to`` by eq. (15) (the penalty unless validated with finite costs)."""
         self.j_to = j_to(self.validated, self.j_res, self.j_jerk, w_jerk)
