@@ -67,6 +67,29 @@ def test_scenario_text_goes_once_per_worker(coordinator):
     assert c.scheduler.stats["scenario_resent"] == 0
 
 
+def test_a_worker_missing_the_scenario_gets_the_text_with_the_retry(coordinator):
+    """If the coordinator wrongly believes a worker holds the digest, the worker answers
+    MissingScenario and the retry carries the text; the run completes."""
+    c = coordinator()
+    run_id = submit_run(c.engine, "scenario1", iterations=5, seed=1)
+    c.pickup()
+    digest = c.scheduler.searches[run_id].scenario_digest
+    join = c.scheduler.registry.join
+
+    def believed_holding(conn, kind, worker_id):
+        worker = join(conn, kind, worker_id)
+        if worker is not None:
+            worker.scenarios.add(digest)
+        return worker
+
+    c.scheduler.registry.join = believed_holding
+    with _pool(c, "instant", 1):
+        _run_to_end(c, run_id)
+    assert c.scheduler.stats["scenario_resent"] == 1
+    assert c.scheduler.stats["scenario_texts_sent"] == 1 and c.scheduler.stats["requeued"] == 1
+    assert len(_check_tree(c, run_id)) == 6
+
+
 def test_lease_expiry_requeues_and_late_result_is_ignored(coordinator):
     """An expired lease requeues the job to another worker; the frozen holder's late result
     is rejected."""
