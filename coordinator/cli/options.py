@@ -8,6 +8,7 @@ from contextlib import nullcontext
 
 import typer
 
+from common.statuses import RunStatus
 from coordinator import reports, store
 from coordinator.cli.progress import RunProgress
 
@@ -48,7 +49,7 @@ def follow(db: str, run_id: int, live: bool) -> dict:
                     p = reports.progress(conn, run_id)
                 if bar is not None:
                     bar.update(p)
-                if p["status"] not in ("queued", "running"):
+                if p["status"] not in (RunStatus.QUEUED, RunStatus.RUNNING):
                     break
                 time.sleep(0.5)
         if live:
@@ -63,9 +64,9 @@ def print_solutions(db: str, run_id: int) -> None:
     with engine.connect() as conn:
         sols = reports.list_solutions(conn, run_id)
     engine.dispose()
-    typer.echo(f"run {run_id}: {sum(s['converged'] for s in sols)} validated of {len(sols)}")
+    typer.echo(f"run {run_id}: {sum(s['validated'] for s in sols)} validated of {len(sols)}")
     for s in sols:
-        mark = "validated" if s["converged"] else "failed   "
+        mark = "validated" if s["validated"] else "failed   "
         typer.echo(
             f"  #{s['id']:<4} {mark} J {s['cost']:.4g} (kin {s['j_kin'] or 0:.3g}, "
             f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s"
