@@ -34,6 +34,9 @@ from common.scenario import Scenario
 EDGE_CLEARANCE = 0.05
 #: Damping of the IK least squares.
 DAMPING = 1e-3
+#: Duration of the carry to a release = CARRY_FACTOR × lift [m] / release speed [m/s]
+#: (the two-handed throw, 2026-12-16: 4 → 218 + 58 iterations, 6 → 204 + 68, 8 → 339 + 83).
+CARRY_FACTOR = 4.0
 
 
 @dataclass(frozen=True)
@@ -236,7 +239,7 @@ def shape_throws(
         if free_T:
             T[k] = flight.duration
             lift = np.linalg.norm(flight.p_release - np.asarray(o_g[:3]))
-            T[k - 1] = np.clip(4.0 * lift / flight.speed, lo, hi)
+            T[k - 1] = np.clip(CARRY_FACTOR * lift / flight.speed, lo, hi)
         rel = {ids[n]: M_g.inverse() * data.oMf[ids[n]] for n in hands}
         qs, poses = track_hold(model, q_g, M_g, M_r, flight.v0, T[k - 1], knots, rel, stand_at)
         dt = T[k - 1] / knots
