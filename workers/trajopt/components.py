@@ -23,8 +23,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from common.contact_rules import combos
-from common.geometry import AXIS, FACE_AXES, face_frame, passive_patch
+from common.geometry import AXIS, FACE_AXES
 from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
 from common.robot.body import GRAVITY
 from common.scenario import Scenario
@@ -33,8 +32,9 @@ from workers.trajopt.collision_rows import (
     collision_piece,
     separation_piece,
 )
-from workers.trajopt.constants import GP_FIELDS, W_MOMENTUM, W_POSTURE, WRENCH_SCALE
+from workers.trajopt.constants import WRENCH_SCALE
 from workers.trajopt.contact_rows import contacts_piece, geometry_rows
+from workers.trajopt.layout import Layout, global_params
 
 
 def rot_residual(quat_pred, quat):
@@ -67,47 +67,21 @@ class Pieces:
         self.sym = SymbolicModel(self.robot.model)
         self.nq, self.nv = self.robot.nq, self.robot.nv
         self.active = scenario.active
-        self.combos = combos(scenario)
         self.coll = CollisionModel(self.sym)
         self.pairs = collision_pairs(spheres=self.coll.spheres)
-        self.sizes = {
-            "box_half": 3,
-            "box_mass": 1,
-            "box_inertia": 3,
-            "table_c": 3,
-            "table_h": 3,
-            "mu": len(self.combos),
-            "patch": 2 * len(self.active),
-            "goal": 4,
-            "mu_top": 1,
-            "weights": 3,
-        }
-        self.nx = 2 * self.nv + 22
-        self.nu = self.nv + 6 * len(self.active) + 6
-        self.nref = self.nq + 7
-        self.ngp = sum(self.sizes.values())
+        self.layout = Layout(scenario, self.nq, self.nv)
+        self.combos = self.layout.combos
+        self.nx, self.nu = self.layout.nx, self.layout.nu
+        self.nref, self.ngp = self.layout.nref, self.layout.ngp
 
     # ------------------------------------------------------------------ layout
     def xs(self, name: str) -> slice:
-        """Slice of a knot state."""
-        nv = self.nv
-        return {
-            "dq": slice(0, nv),
-            "v": slice(nv, 2 * nv),
-            "h": slice(2 * nv, 2 * nv + 6),
-            "dobj": slice(2 * nv + 6, 2 * nv + 12),
-            "twist": slice(2 * nv + 12, 2 * nv + 18),
-            "plane": slice(2 * nv + 18, 2 * nv + 22),
-        }[name]
+        """Slice of a knot state (``layout.Layout.xs``)."""
+        return self.layout.xs(name)
 
     def us(self, name: str, k: int = 0) -> slice:
-        """Slice of an interval control (``w``: wrench of active interface index k)."""
-        nv, nw = self.nv, 6 * len(self.active)
-        if name == "a":
-            return slice(0, nv)
-        if name == "w":
-            return slice(nv + 6 * k, nv + 6 * k + 6)
-        return slice(nv + nw, nv + nw + 6)  # object acceleration
+        """Slice of an interval control (``layout.Layout.us``)."""
+        return self.layout.us(name, k)
 
     def symbols(self):
         return {
@@ -122,12 +96,8 @@ class Pieces:
             "gp": ca.SX.sym("gp", self.ngp),
         }
 
-    def split_gp(self, gp):
-        out, o = {}, 0
-        for name in GP_FIELDS:
-            out[name] = gp[o : o + self.sizes[name]]
-            o += self.sizes[name]
-        return out
+    def split_gp(self, gp) -> dict:
+        return self.layout.split_gp(gp)
 
     def knot(self, x, ref):
         """(q [nq], object pose [7]) of a knot state and its reference."""
@@ -360,31 +330,5 @@ class Pieces:
 
     # ------------------------------------------------------------------ numbers
     def global_params(self, scenario: Scenario) -> np.ndarray:
-        """Numeric ``gp`` of a scenario: sizes [m], box mass [kg] / inertia, μ, patches, goal."""
-        b, t, ts = scenario.box, scenario.table, scenario.trajopt
-        half = np.asarray(b.size) / 2
-        mu = [scenario.interface(p).friction for _, p in self.combos]
-        patch = []
-        for name in self.active:
-            iface = scenario.interface(name)
-            if iface.patch is not None:
-                patch += list(iface.patch)
-            elif iface.body == "object":
-                patch += list(face_frame(iface.face, half)[2])
-            else:
-                patch += list(passive_patch(scenario, iface))
-        g = scenario.goal
-        return np.concatenate(
-            [
-                half,
-                [b.mass],
-                list(b.inertia),
-                [*t.center_xy, t.top / 2],
-                np.array(t.size) / 2,
-                mu,
-                patch,
-                [*g.region_x, *g.region_y],
-                [scenario.interface(g.partner).friction],
-                [ts.w_regularisation, W_POSTURE, W_MOMENTUM],
-            ]
-        ).astype(float)
+        """Numeric ``gp`` of a scenario (``layout.global_params``)."""
+        return global_params(self.layout, scenario)

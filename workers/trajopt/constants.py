@@ -16,15 +16,3 @@ W_POSTURE = 1e-3
 BOUND_MARGIN = 0.8
 #: Weight of the momentum-consistency penalty (see ``Pieces.cost``).
 W_MOMENTUM = 0.0
-GP_FIELDS = (
-    "box_half",
-    "box_mass",
-    "box_inertia",
-    "table_c",
-    "table_h",
-    "mu",
-    "patch",
-    "goal",
-    "mu_top",
-    "weights",
-)

@@ -184,7 +184,7 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
         rng("terminal", N, "spin", -spin, spin)
     # parameters and initial guess ---------------------------------------------------
     ref = np.hstack([ws.qref, ws.oref])
-    p = np.concatenate([ref.ravel(), pcs.global_params(scenario), [scenario.trajopt.w_time]])
+    p = pcs.layout.pack_p(N, ref, pcs.global_params(scenario), scenario.trajopt.w_time)
     X = np.zeros((N + 1, pcs.nx))
     X[:, pcs.xs("v")], X[:, pcs.xs("h")], X[:, pcs.xs("twist")] = ws.v, ws.h, ws.twist
     X[0, :] = 0.0
@@ -199,7 +199,7 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
     # (holding those fixed cost the lift 267 instead of 181 iterations, the throw 370/338)
     c = tr.xcol(0, "plane")
     lbx[c] = ubx[c] = X[0, pcs.xs("plane")]
-    x0 = np.concatenate([X.ravel(), U.ravel(), ws.durations])
+    x0 = tr.pack(X, U, ws.durations)
     x0 = np.clip(x0, lbx, ubx)
     return Bounds(lbx, ubx, lbg, ubg, p, x0)
 

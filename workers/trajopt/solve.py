@@ -240,9 +240,7 @@ def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
     pcs, N = tr.pieces, tr.N
     model = pcs.robot.model
     data = model.createData()
-    X = x[: pcs.nx * (N + 1)].reshape(N + 1, pcs.nx)
-    U = x[pcs.nx * (N + 1) : pcs.nx * (N + 1) + pcs.nu * N].reshape(N, pcs.nu)
-    T = x[tr.tcol()]
+    X, U, T = tr.unpack(x)
     q = np.array([pin.integrate(model, ws.qref[j], X[j, pcs.xs("dq")]) for j in range(N + 1)])
     v = X[:, pcs.xs("v")].copy()
     pose = np.zeros((N + 1, 7))

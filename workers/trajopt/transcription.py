@@ -2,7 +2,8 @@
 
 Decision vector ``x = [vec(X) (nx × N+1); vec(U) (nu × N); T (K)]`` with N = K·knots;
 interval i belongs to stage k(i) = i // knots and lasts dt_i = T_k / knots [s].
-Parameters ``p = [vec(Ref) (nref × N+1); gp; w_T]``: the per-knot references
+Parameters ``p`` (``layout.Layout.p_slices``: ``ref`` = vec(Ref) (nref × N+1), ``gp``,
+``w_T``): the per-knot references
 (warm start) that the tangent offsets are taken from, the scenario numbers and w_T.
 
 The NLP is assembled from the pieces (``components.py``) mapped over intervals and
@@ -72,6 +73,17 @@ class Transcription:
         s = self.pieces.us(name, k)
         return self.pieces.nx * (self.N + 1) + i * self.pieces.nu + np.arange(s.start, s.stop)
 
+    def pack(self, X: np.ndarray, U: np.ndarray, T: np.ndarray) -> np.ndarray:
+        """The decision vector from knot states X (N+1, nx), controls U (N, nu), T (K,) [s]."""
+        return np.concatenate([np.ravel(X), np.ravel(U), np.ravel(T)])
+
+    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(X (N+1, nx), U (N, nu), T (K,)) of a decision vector (``pack``'s inverse)."""
+        nx, nu, N = self.pieces.nx, self.pieces.nu, self.N
+        X = x[: nx * (N + 1)].reshape(N + 1, nx)
+        U = x[nx * (N + 1) : nx * (N + 1) + nu * N].reshape(N, nu)
+        return X, U, x[self.tcol()]
+
     def tcol(self) -> np.ndarray:
         base = self.pieces.nx * (self.N + 1) + self.pieces.nu * self.N
         return base + np.arange(self.K)
@@ -132,17 +144,18 @@ def build_transcription(
     fns, timing = piece_functions(plist, compile_)
     t1 = time.perf_counter()
     N = K * knots
-    nx, nu, nref, ngp = pcs.nx, pcs.nu, pcs.nref, pcs.ngp
+    nx, nu, nref = pcs.nx, pcs.nu, pcs.nref
     nvar = nx * (N + 1) + nu * N + K
-    npar = nref * (N + 1) + ngp + 1
+    ps = pcs.layout.p_slices(N)
+    npar = ps["w_T"].stop
     dims = (nx, nu, N, K, knots)
     x, p = ca.MX.sym("x", nvar), ca.MX.sym("p", npar)
     X = ca.reshape(x[: nx * (N + 1)], nx, N + 1)
     U = ca.reshape(x[nx * (N + 1) : nx * (N + 1) + nu * N], nu, N)
     T = x[nvar - K :]
     DT = ca.horzcat(*[ca.repmat(T[k] / knots, 1, knots) for k in range(K)])
-    Ref = ca.reshape(p[: nref * (N + 1)], nref, N + 1)
-    gp, w_T = p[nref * (N + 1) : npar - 1], p[npar - 1]
+    Ref = ca.reshape(p[ps["ref"]], nref, N + 1)
+    gp, w_T = p[ps["gp"]], p[ps["w_T"]]
     lam_f, lam_g_sym = ca.MX.sym("lam_f"), None
     M = {"interval": N, "knot": N + 1, "terminal": 1}
 
