@@ -9,7 +9,7 @@ each block on or off for this prefix's modes (``common.contact_rules``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -62,6 +62,7 @@ class KinematicProblem:
     lbg: np.ndarray
     ubg: np.ndarray
     warm: bool
+    head: list[Config] = field(default_factory=list)  # fixed q_0.. before the free ones
 
 
 def _references(scenario: Scenario, depth: int, warm_start, seed: Config | None) -> list[Config]:
@@ -91,18 +92,42 @@ def build(
     depth = prefix.depth
     if depth < 1:
         raise SolverError("problem (8) needs a prefix of depth >= 1 (q_0 is fixed)")
+    refs = _references(scenario, depth, warm_start, seed)
+    head = [initial_configuration(scenario)]
+    return _assemble(scenario, prefix, prefix.modes, head, refs, warm=bool(warm_start))
+
+
+def build_last(scenario: Scenario, prefix: Prefix, parent: list[Config]) -> KinematicProblem:
+    """Problem (8) for ``prefix`` with q_0..q_{D-1} fixed at the parent's solution ``parent``.
+
+    Only q_D is free: the depth-1 NLP with the parent's q_{D-1} in the place of q_0 and
+    the modes (c_{D-1}, c_D); q_D starts from q_{D-1}. A solution is a feasible point of
+    the full problem (8), so a prefix it certifies (with the re-check) is feasible.
+    """
+    check_sequence(prefix, scenario)
+    if len(parent) != prefix.depth:
+        raise SolverError(
+            f"build_last needs the parent's {prefix.depth} configurations, got {len(parent)}"
+        )
+    head = [(np.asarray(q, float), np.asarray(o, float)) for q, o in parent]
+    refs = [(head[-1][0].copy(), head[-1][1].copy())]
+    return _assemble(scenario, prefix, prefix.modes[-2:], head, refs, warm=True)
+
+
+def _assemble(scenario, prefix, modes, head: list[Config], refs, warm: bool) -> KinematicProblem:
+    """Parameters and bounds of the depth-``len(refs)`` NLP: ``head[-1]`` fixed as q_0,
+    ``modes`` = (mode of ``head[-1]``, modes of the free configurations)."""
+    depth = len(refs)
     nlp = get_nlp(scenario, depth)
     robot = load_robot(scenario.robot.locked_joints)
     model = robot.model
-    q0, o0 = initial_configuration(scenario)
-    refs = _references(scenario, depth, warm_start, seed)
+    q0, o0 = head[-1]
     k = scenario.kinematic
     tc, th = table_box(scenario)
-    qnom = q0.copy()
+    qnom = initial_configuration(scenario)[0]
     weights = [k.w_posture, k.w_base, 0.1, k.w_goal]
     g = scenario.goal
     goal = [*g.region_x, *g.region_y, scenario.table.top + scenario.box.size[2] / 2]
-    modes = prefix.modes
     pair_on = [
         (~exempt_pairs(scenario, robot, nlp.pairs, touching(modes[i - 1], modes[i]))).astype(float)
         for i in range(1, depth + 1)
@@ -157,5 +182,6 @@ def build(
         ubx,
         lbg,
         ubg,
-        warm=bool(warm_start),
+        warm=warm,
+        head=head,
     )

@@ -14,15 +14,18 @@ import numpy as np
 import pinocchio as pin
 
 from common.contact_rules import consist_on, exempt_pairs, patch_limits, touching
-from common.geometry import fixed_surface, object_surface, table_box
+from common.geometry import fixed_surface, object_surface, quat_to_matrix, table_box
 from common.modes import Prefix
 from common.robot import RobotModel, coal_distances, collision_pairs
+from common.robot.primitives import box_samples
 from common.scenario import Scenario
 
 #: Re-check tolerances: positions [m], rotations [rad], unit norms [-].
 TOL_POS = 1e-4
 TOL_ROT = 1e-3
 TOL_LIMIT = 1e-6
+#: A pair whose distance lower bound exceeds the margin by this much skips coal [m].
+PREFILTER_SLACK = 0.02
 
 
 @dataclass
@@ -126,11 +129,52 @@ def recheck(
             )
         mask = exempt_pairs(scenario, robot, pairs, touching(prev, cur))
         live = [pr for pr, m in zip(pairs, mask, strict=True) if not m]
-        d = coal_distances(model, q, obj, half, tc, th, live, robot.collision)
-        k = int(np.argmin(d))
-        out.record("collision_margin", margin - d[k], TOL_POS, f"{where} {live[k].a}-{live[k].b}")
+        d, name = _closest(robot, q, obj, half, tc, th, live, margin + PREFILTER_SLACK)
+        out.record("collision_margin", margin - d, TOL_POS, f"{where} {name}")
     _unlaunched_flights(scenario, prefix, configs, out)
     return out
+
+
+def _lower_bounds(robot: RobotModel, q, obj, half, tc, th, pairs) -> np.ndarray:
+    """A lower bound [m] on every pair's distance from pinocchio FK: exact for
+    sphere-sphere and sphere-floor, ``|c - box centre| - r - |half|`` against a box."""
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, np.asarray(q, dtype=float))
+    names = [s.name for s in robot.collision]
+    centres = [data.oMf[model.getFrameId(s.frame)].act(np.array(s.center)) for s in robot.collision]
+    samples = obj[:3] + box_samples(half) @ quat_to_matrix(obj[3:7]).T
+    names += [f"object:{k}" for k in range(len(samples))]
+    centres = np.vstack([*centres, samples])
+    radii = np.array([s.radius for s in robot.collision] + [0.0] * len(samples))
+    index = {n: i for i, n in enumerate(names)}
+    fixed = {"floor": -1, "object": -2, "table": -3}
+    ia = np.array([index[pr.a] for pr in pairs], dtype=int)
+    ib = np.array([fixed.get(pr.b, index.get(pr.b, 0)) for pr in pairs], dtype=int)
+    ca, ra = centres[ia], radii[ia]
+    sphere = ib >= 0
+    other = np.where(sphere[:, None], centres[np.maximum(ib, 0)], 0.0)
+    other[ib == -2], other[ib == -3] = obj[:3], tc
+    rb = np.select(
+        [sphere, ib == -2, ib == -3],
+        [radii[np.maximum(ib, 0)], np.linalg.norm(half), np.linalg.norm(th)],
+        0.0,
+    )
+    lb = np.linalg.norm(ca - other, axis=1) - ra - rb
+    return np.where(ib == -1, ca[:, 2] - ra, lb)
+
+
+def _closest(robot: RobotModel, q, obj, half, tc, th, pairs, near: float) -> tuple[float, str]:
+    """The smallest pair distance [m] and its pair: coal for every pair whose lower
+    bound is below ``near`` [m]; the others are farther than ``near`` anyway."""
+    obj = np.asarray(obj, dtype=float)
+    lb = _lower_bounds(robot, q, obj, half, tc, th, pairs)
+    close = [pr for pr, b in zip(pairs, lb, strict=True) if b < near]
+    if not close:
+        k = int(np.argmin(lb))
+        return float(lb[k]), f"{pairs[k].a}-{pairs[k].b} (lower bound)"
+    d = coal_distances(robot.model, q, obj, half, tc, th, close, robot.collision)
+    k = int(np.argmin(d))
+    return float(d[k]), f"{close[k].a}-{close[k].b}"
 
 
 def _box_contacts(scenario: Scenario, mode) -> tuple[bool, bool]:

@@ -41,6 +41,7 @@ class KinematicResult:
     attempts: int = 1
     warm: bool = False
     residuals: dict[str, float] = field(default_factory=dict)
+    solver: str = "ipopt"  # which NLP solver produced the result (``nlp_solver`` values)
 
     def to_dict(self) -> dict:
         """The JSON form of ``locoman kin --json``."""
@@ -55,6 +56,7 @@ class KinematicResult:
             "attempts": self.attempts,
             "warm": self.warm,
             "residuals": self.residuals,
+            "solver": self.solver,
             "configurations": [
                 {"q": q.tolist(), "object_pose": o.tolist()} for q, o in self.configurations
             ],
@@ -92,7 +94,7 @@ def _run(problem: KinematicProblem) -> tuple[list[Config], str, int, float]:
     stats = nlp.solver.stats()
     qs, objs = nlp.configs(sol["x"], problem.p)
     qs, objs = np.array(qs), np.array(objs)
-    configs = [initial_configuration(problem.scenario)]
+    configs = list(problem.head) or [initial_configuration(problem.scenario)]
     configs += [(qs[:, i].copy(), objs[:, i].copy()) for i in range(qs.shape[1])]
     return (
         configs,
