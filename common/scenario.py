@@ -105,7 +105,7 @@ class SearchSettings:
 
 @dataclass(frozen=True)
 class KinematicSettings:
-    """Problem (8): margins [m], posture weights, IPOPT tolerance and iteration cap."""
+    """Problem (8): margins [m], posture weights, IPOPT tolerance, iteration cap, solver."""
 
     contact_margin: float
     collision_margin: float
@@ -114,6 +114,13 @@ class KinematicSettings:
     w_goal: float
     tolerance: float
     max_iterations: int
+    nlp_solver: str = "incremental"  # one of KINEMATIC_NLP_SOLVERS
+
+
+#: ``[solver.kinematic] nlp_solver``: "incremental" solves only q_D from the parent's
+#: configurations (IPOPT on the depth-1 NLP) and falls back to "ipopt" (the joint
+#: problem (8), IPOPT + MUMPS) when it does not certify the prefix.
+KINEMATIC_NLP_SOLVERS = ("incremental", "ipopt")
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from common.scenario import (
     BODIES,
     CONTACT_TYPES,
     FACES,
+    KINEMATIC_NLP_SOLVERS,
     BoxSpec,
     Goal,
     Interface,
@@ -210,6 +211,7 @@ def _kinematic(f: Fields) -> KinematicSettings:
             "w_goal",
             "tolerance",
             "max_iterations",
+            "nlp_solver",
         )
     )
     return KinematicSettings(
@@ -220,6 +222,7 @@ def _kinematic(f: Fields) -> KinematicSettings:
         w_goal=f.number("w_goal", default=1000.0, low=0.0),
         tolerance=f.number("tolerance", low=0.0, strict_low=True),
         max_iterations=f.integer("max_iterations", low=1),
+        nlp_solver=f.string("nlp_solver", default="incremental", choices=KINEMATIC_NLP_SOLVERS),
     )
 
 

@@ -20,7 +20,7 @@ from common.modes import Prefix, check_sequence
 from common.robot import RobotModel, load_robot
 from common.scenario import Scenario
 from workers.kinematic.compiled import load_or_build
-from workers.kinematic.nlp import KinematicNLP, structure_key
+from workers.kinematic.nlp import KinematicNLP, build_nlp, structure_key
 
 Config = tuple[np.ndarray, np.ndarray]  # (q [nq], object pose [7]: p [m], quat x y z w)
 _NLPS: dict[tuple, KinematicNLP] = {}
@@ -28,11 +28,29 @@ _NLPS: dict[tuple, KinematicNLP] = {}
 NORMAL_OPPOSED = -0.5
 
 
-def get_nlp(scenario: Scenario, depth: int) -> KinematicNLP:
-    """The NLP for prefixes of ``depth`` (built on first use, then cached per process)."""
-    key = structure_key(scenario, depth)
+#: IPOPT settings of the "incremental" solver (q_D only, from the parent's q_{D-1}):
+#: measured on 50 prefixes, the never-monotone globalisation of the adaptive barrier
+#: update takes ~8 % fewer iterations; the iteration cap makes a failure cheap (the
+#: joint solve decides it).
+INCREMENTAL_OPTIONS = {
+    "ipopt.adaptive_mu_globalization": "never-monotone-mode",
+    "ipopt.max_iter": 100,
+}
+
+
+def get_nlp(scenario: Scenario, depth: int, incremental: bool = False) -> KinematicNLP:
+    """The NLP for prefixes of ``depth`` (built on first use, then cached per process);
+    ``incremental``: the depth-1 NLP with ``INCREMENTAL_OPTIONS`` (for ``build_last``)."""
+    key = (structure_key(scenario, depth), incremental)
     if key not in _NLPS:
-        _NLPS[key] = load_or_build(scenario, depth)
+        if incremental:
+            options = dict(INCREMENTAL_OPTIONS)
+            options["ipopt.max_iter"] = min(
+                options["ipopt.max_iter"], scenario.kinematic.max_iterations
+            )
+            _NLPS[key] = build_nlp(scenario, depth, options=options)
+        else:
+            _NLPS[key] = load_or_build(scenario, depth)
     return _NLPS[key]
 
 
@@ -111,14 +129,17 @@ def build_last(scenario: Scenario, prefix: Prefix, parent: list[Config]) -> Kine
         )
     head = [(np.asarray(q, float), np.asarray(o, float)) for q, o in parent]
     refs = [(head[-1][0].copy(), head[-1][1].copy())]
-    return _assemble(scenario, prefix, prefix.modes[-2:], head, refs, warm=True)
+    nlp = get_nlp(scenario, 1, incremental=True)
+    return _assemble(scenario, prefix, prefix.modes[-2:], head, refs, warm=True, nlp=nlp)
 
 
-def _assemble(scenario, prefix, modes, head: list[Config], refs, warm: bool) -> KinematicProblem:
+def _assemble(
+    scenario, prefix, modes, head: list[Config], refs, warm: bool, nlp: KinematicNLP | None = None
+) -> KinematicProblem:
     """Parameters and bounds of the depth-``len(refs)`` NLP: ``head[-1]`` fixed as q_0,
     ``modes`` = (mode of ``head[-1]``, modes of the free configurations)."""
     depth = len(refs)
-    nlp = get_nlp(scenario, depth)
+    nlp = nlp or get_nlp(scenario, depth)
     robot = load_robot(scenario.robot.locked_joints)
     model = robot.model
     q0, o0 = head[-1]

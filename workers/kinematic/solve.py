@@ -15,7 +15,13 @@ import numpy as np
 
 from common.modes import Prefix
 from common.scenario import Scenario
-from workers.kinematic.problem import Config, KinematicProblem, build, initial_configuration
+from workers.kinematic.problem import (
+    Config,
+    KinematicProblem,
+    build,
+    build_last,
+    initial_configuration,
+)
 from workers.kinematic.recheck import recheck
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -166,8 +172,40 @@ def solve(problem: KinematicProblem, retries: int = 1) -> KinematicResult:
     )
 
 
+def solve_incremental(scenario: Scenario, prefix: Prefix, parent: list[Config]) -> KinematicResult:
+    """Problem (8) with q_0..q_{D-1} fixed at the parent's solution (``build_last``): one
+    IPOPT run on the depth-1 NLP, no retry; feasible iff converged and re-checked."""
+    result = solve(build_last(scenario, prefix, parent), retries=0)
+    result.solver = "incremental"
+    return result
+
+
+def _is_parent(scenario: Scenario, prefix: Prefix, warm_start) -> bool:
+    """``warm_start`` can be a parent's solution: q_0..q_{D-1}, q_0 = x_init, depth ≥ 2."""
+    if not warm_start or prefix.depth < 2 or len(warm_start) != prefix.depth:
+        return False
+    q0, o0 = initial_configuration(scenario)
+    q, o = warm_start[0]
+    return bool(np.allclose(q, q0, atol=1e-9) and np.allclose(o, o0, atol=1e-9))
+
+
 def solve_prefix(
     scenario: Scenario, prefix: Prefix, warm_start: list[Config] | None = None
 ) -> KinematicResult:
-    """Build and solve (8) for ``prefix`` (the job queue's entry point)."""
+    """Build and solve (8) for ``prefix`` (the job queue's entry point).
+
+    ``[solver.kinematic] nlp_solver = "incremental"`` (the default) with the parent's
+    configurations as ``warm_start`` (depth ≥ 2): ``solve_incremental`` first; a prefix it
+    does not certify goes to the joint solve (``nlp_solver = "ipopt"``, warm-started), whose
+    verdict is the result's. ``solve_time_s``, ``iterations`` and ``attempts`` add up both.
+    """
+    if scenario.kinematic.nlp_solver == "incremental" and _is_parent(scenario, prefix, warm_start):
+        fast = solve_incremental(scenario, prefix, warm_start)
+        if fast.feasible:
+            return fast
+        result = solve(build(scenario, prefix, warm_start))
+        result.solve_time_s += fast.solve_time_s
+        result.iterations += fast.iterations
+        result.attempts += fast.attempts
+        return result
     return solve(build(scenario, prefix, warm_start))
