@@ -13,10 +13,9 @@ import pytest
 
 from common.errors import ScenarioError
 from common.geometry import table_box
-from common.modes import Prefix
 from common.robot import coal_distances, collision_pairs, load_robot
 from common.scenario import load_scenario, parse_scenario, resolve
-from tests.workers.test_kinematic import FLOAT, LIFT, ONE_HAND, THROW
+from tests.workers.test_kinematic import FLOAT, LIFT, ONE_HAND, THROW, prefix
 from workers.kinematic import solve_prefix
 from workers.kinematic.recheck import _closest, _lower_bounds
 
@@ -27,10 +26,6 @@ solve_module = importlib.import_module("workers.kinematic.solve")
 def with_solver(scenario, name):
     kin = dataclasses.replace(scenario.kinematic, nlp_solver=name)
     return dataclasses.replace(scenario, kinematic=kin)
-
-
-def prefix(scenario, modes):
-    return Prefix.parse(";".join(modes), scenario)
 
 
 @pytest.fixture(scope="module")
