@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from common.modes import Prefix, successors
-from common.scenario import load_scenario
+from common.modes import Prefix, initial_mode, successors
+from common.scenario_files import load_scenario
 from workers.kinematic import initial_configuration, solve_prefix
 from workers.kinematic.problem import get_nlp
 
@@ -82,7 +82,7 @@ def main() -> None:
 
     rows: list[dict] = []
     frontier: dict[int, list] = {1: [], 2: [], 3: []}
-    root = Prefix((base.initial_mode,))
+    root = Prefix((initial_mode(base),))
     loads = [_load()]
 
     def run(prefix: Prefix, parent_cfg) -> None:

@@ -14,7 +14,7 @@ import pytest
 from common.errors import ScenarioError
 from common.geometry import table_box
 from common.robot import coal_distances, collision_pairs, load_robot
-from common.scenario import load_scenario, parse_scenario, resolve
+from common.scenario_files import load_scenario, parse_scenario, resolve
 from tests.workers.test_kinematic import FLOAT, LIFT, ONE_HAND, THROW, prefix
 from workers.kinematic import solve_prefix
 from workers.kinematic.recheck import _closest, _lower_bounds

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from common.modes import Prefix
+from common.results import TrajectoryResult
 from common.scenario import Scenario
 from common.trajectory import Trajectory
 from workers.trajopt.constants import WRENCH_SCALE
@@ -59,6 +60,11 @@ def ipopt_options(scenario: Scenario) -> dict:
         # instead of 0.1 took the throw from 319 + 123 to 220 + 68 iterations and the
         # lift from 291 + 63 to 223 + 41 (2026-12-16; 1e-4 and adaptive μ were slower)
         "ipopt.mu_init": 1e-3,
+        # start the constraint multipliers at 0 instead of IPOPT's least-squares estimate:
+        # from a warm start far from the manifold the estimate is large and makes the
+        # Lagrangian's Hessian indefinite (inertia correction up to 10^1.7 and steps of
+        # 1 %); measured 2026-12-16: throw phase 1 312 → 218 iterations, lift 117 → 112
+        "ipopt.constr_mult_init_max": 0.0,
         "ipopt.print_level": int(os.environ.get("LOCOMAN_IPOPT_PRINT", "0")),
         **(
             {"ipopt.print_timing_statistics": "yes", "ipopt.max_iter": 20}
@@ -68,12 +74,19 @@ def ipopt_options(scenario: Scenario) -> dict:
     }
 
 
-def transcription(scenario: Scenario, K: int, compile_: bool = True) -> Transcription:
-    """The process-wide cached NLP for K stages (built, or loaded from disk, once)."""
+def transcription(
+    scenario: Scenario, K: int, compile_: bool = True, options: dict | None = None
+) -> Transcription:
+    """The process-wide cached NLP for K stages (built, or loaded from disk, once).
+
+    ``options`` override single IPOPT options (the benchmark's baseline uses it).
+    """
     knots = scenario.trajopt.knots_per_stage
-    key = structure_key(scenario, K, knots, compile_)
+    extra = tuple(sorted((options or {}).items()))
+    key = (*structure_key(scenario, K, knots, compile_), extra)
     if key not in _CACHE:
-        _CACHE[key] = build_transcription(scenario, K, knots, compile_, ipopt_options(scenario))
+        opts = {**ipopt_options(scenario), **dict(extra)}
+        _CACHE[key] = build_transcription(scenario, K, knots, compile_, opts)
     return _CACHE[key]
 
 
@@ -90,59 +103,19 @@ class TrajoptProblem:
     x0: np.ndarray | None = None  # override of the initial guess (e.g. a previous solution)
 
 
-@dataclass
-class TrajectoryResult:
-    """Outcome of problem (10) for one sequence; ``converged`` = IPOPT success AND valid."""
-
-    converged: bool
-    valid: bool
-    j_res: float
-    j_jerk: float
-    durations: list[float]
-    trajectory: Trajectory | None
-    solve_time_s: float
-    iterations: int
-    status: str
-    residuals: dict = field(default_factory=dict)
-    failures: list[str] = field(default_factory=list)
-    timings: dict = field(default_factory=dict)  # build / derive / compile / load [s]
-    x: np.ndarray | None = field(default=None, repr=False)
-    lam: tuple | None = field(default=None, repr=False)  # (λ_g, λ_x) at x
-
-    def to_dict(self) -> dict:
-        """JSON-ready summary (the CLI's ``--json`` keys, plus timings and failures)."""
-        return {
-            "converged": self.converged,
-            "valid": self.valid,
-            "j_res": self.j_res,
-            "j_jerk": self.j_jerk,
-            "durations": self.durations,
-            "solve_time_s": self.solve_time_s,
-            "iterations": self.iterations,
-            "status": self.status,
-            "residuals": self.residuals,
-            "failures": self.failures,
-            "timings": self.timings,
-        }
-
-    def check(self, scenario: Scenario | None = None):
-        """Re-run the validator on the trajectory (``None`` if there is none)."""
-        from workers.validate import validate
-
-        return None if self.trajectory is None else validate(self.trajectory, scenario)
-
-
 def build(
     scenario: Scenario,
     sequence: Prefix,
     kinematic_configurations,
     durations=None,
     compile_: bool = True,
+    options: dict | None = None,
 ) -> TrajoptProblem:
     """Problem (10) for ``sequence`` warm-started from c_0..c_K's configurations.
 
     The start x_init is always the scenario's (standing robot, box at its initial
     pose, at rest); ``kinematic_configurations[0]`` is only checked for its length.
+    ``options``: IPOPT options that override ``ipopt_options`` (their own cached NLP).
     """
     t0 = time.perf_counter()
     if len(kinematic_configurations) != sequence.depth + 1:
@@ -152,7 +125,7 @@ def build(
         )
     from workers.kinematic import initial_configuration
 
-    tr = transcription(scenario, sequence.depth, compile_)
+    tr = transcription(scenario, sequence.depth, compile_, options)
     configs = [initial_configuration(scenario), *list(kinematic_configurations)[1:]]
     ws = warm_start(scenario, sequence, configs, tr.pieces.robot, tr.knots, durations)
     bounds = sequence_bounds(tr, scenario, sequence, ws)
@@ -225,7 +198,7 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     T = x[tr.tcol()]
     timings = dict(tr.timings, problem_build_s=problem.build_s)
     return TrajectoryResult(
-        converged=ok and valid,
+        validated=ok and valid,
         valid=valid,
         j_res=j_res,
         j_jerk=jerk(traj) if traj is not None else float("inf"),

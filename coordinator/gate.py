@@ -1,0 +1,56 @@
+"""Results on the wire vs the open lease, and what an accepted result writes.
+
+``mismatch`` is the gate: a ``KinResult``/``ToResult``/``JobFailed`` is applied only if
+its job is leased right now, to the worker that sent it, for the attempt it names, and
+it carries that lease's token (compared in constant time). Anything else — an unknown
+job id, a late result of an earlier attempt, another worker's result, a forged or
+missing token — is rejected with a reason the scheduler counts and logs.
+
+``record`` applies an accepted result: the job row (``done`` exactly once), then the
+run's recorder (``coordinator.recorder``: tree, node and solution rows).
+"""
+
+from __future__ import annotations
+
+import hmac
+import secrets
+
+from sqlalchemy import Connection
+
+from common.messages import KinResult, Result, ToResult
+from common.statuses import JobStatus
+from coordinator import store
+from coordinator.recorder import RunRecorder
+
+TOKEN_BYTES = 16  # 128 bits from the OS's CSPRNG, 32 hex characters on the wire
+
+
+def new_token() -> str:
+    return secrets.token_hex(TOKEN_BYTES)
+
+
+def mismatch(job: dict | None, msg: Result) -> str | None:
+    """None if ``msg`` comes from the holder of ``job``'s open lease; else the reason."""
+    if job is None:
+        return "unknown_job"
+    if job["status"] != JobStatus.LEASED or not job.get("token"):
+        return "not_leased"
+    if job["worker"] != msg.worker:
+        return "wrong_worker"
+    if job["attempts"] != msg.attempt:
+        return "wrong_attempt"
+    if not hmac.compare_digest(job["token"].encode(), msg.token.encode()):
+        return "wrong_token"
+    return None
+
+
+def record(conn: Connection, run: RunRecorder, job: dict, msg: KinResult | ToResult):
+    """Apply an accepted result; the new job rows it queued, or None if the job had
+    already left queued/leased."""
+    result = msg.result
+    if not store.finish_job(conn, job["id"], JobStatus.DONE, solve_time_s=result.solve_time_s):
+        return None
+    if isinstance(msg, KinResult):
+        return run.kin_done(conn, job, result)
+    run.to_done(conn, job, result)
+    return []
