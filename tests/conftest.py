@@ -2,7 +2,22 @@
 
 from __future__ import annotations
 
+import signal
+
 import pytest
+
+
+def pytest_configure(config):
+    """Give the session a SIGINT handler when it was started with SIGINT ignored.
+
+    A shell without job control starts background commands (``make test &``, nohup)
+    with SIGINT ignored, and an ignored signal is inherited across exec: the
+    coordinators and workers the end-to-end tests start would then ignore the SIGINT
+    they are stopped with (20 s, then SIGKILL, 7 failures). A handled signal is reset to
+    the default in a child, so Python there installs its KeyboardInterrupt as usual.
+    """
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
