@@ -42,7 +42,9 @@ from workers.trajopt import build, solve  # noqa: E402
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 BEFORE = OUT.with_name("trajopt_before.json")
 COMPARE = OUT.with_name("trajopt_compare.json")
-#: The solver settings before this change (IPOPT options over today's ``ipopt_options``).
+#: The solver settings before this change, as IPOPT options over today's ``ipopt_options``
+#: (phase 1 only: phase 2's warm-start options, ``transcription.WARM_START``, are today's
+#: in both; its μ_init 1e-5 → 1e-4 was measured apart, from the same phase-1 solutions).
 BASELINE = {"ipopt.constr_mult_init_max": 1000.0}
 SEQUENCES = {"lift_and_place": ("scenario1", LIFT), "throw": ("scenario2", THROW)}
 
