@@ -22,6 +22,7 @@ import time
 
 from common.errors import ConnectError, TransportError
 from workers import handlers
+from workers.runtime import THREAD_ENV
 from workers.service import WorkerConfig, serve
 
 log = logging.getLogger("locoman.worker")
@@ -30,9 +31,6 @@ GAVE_UP = 3
 CONFIG_ERROR = 2
 DEFAULT_MAX_RESTARTS = 5
 DEFAULT_WINDOW_S = 60.0
-#: BLAS/OpenMP threads per worker process: 1, so W workers use W cores (set in the
-#: environment a spawned child starts with, before it imports numpy or CasADi).
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 def process_main(config: WorkerConfig) -> None:
@@ -76,6 +74,7 @@ class Pool:
         self._ctx = mp.get_context("spawn")
 
     def _spawn(self) -> mp.process.BaseProcess:
+        # a spawned child starts with these, before it imports numpy or CasADi
         os.environ.update(THREAD_ENV)
         p = self._ctx.Process(target=process_main, args=(self.config,), daemon=True)
         p.start()

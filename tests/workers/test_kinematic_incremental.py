@@ -17,7 +17,7 @@ from common.robot import coal_distances, collision_pairs, load_robot
 from common.scenario_files import load_scenario, parse_scenario, resolve
 from tests.workers.test_kinematic import FLOAT, LIFT, ONE_HAND, THROW, prefix
 from workers.kinematic import solve_prefix
-from workers.kinematic.recheck import _closest, _lower_bounds
+from workers.kinematic.recheck import _closest, _lower_bounds, recheck
 
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")
 solve_module = importlib.import_module("workers.kinematic.solve")
@@ -145,3 +145,21 @@ def test_worker_processes_get_one_blas_thread(monkeypatch):
     p.config, p._ctx = None, FakeContext()
     p._spawn()
     assert seen == {k: "1" for k in pool.THREAD_ENV}
+
+
+def test_recheck_from_the_last_configuration(parents):
+    """``recheck(start=D)`` passes what the full re-check passes, refuses a tampered q_D
+    (foot lifted off the floor) and refuses a start outside 1..D."""
+    robot = load_robot(S1.robot.locked_joints)
+    r = solve_prefix(S1, prefix(S1, LIFT), parent_of(parents, S1, LIFT).configurations)
+    p, cfg, margin = prefix(S1, LIFT), r.configurations, S1.kinematic.collision_margin
+    full, last = recheck(S1, robot, p, cfg, margin), recheck(S1, robot, p, cfg, margin, start=3)
+    assert full.ok and last.ok
+    assert last.max_violation <= full.max_violation + 1e-12
+    q, o = cfg[-1]
+    lifted = q.copy()
+    lifted[2] += 0.02  # the whole robot 2 cm up: both soles leave the floor
+    bad = recheck(S1, robot, p, [*cfg[:-1], (lifted, o)], margin, start=3)
+    assert not bad.ok and any("contact_distance" in f for f in bad.failures)
+    with pytest.raises(ValueError, match="start must be in 1..3"):
+        recheck(S1, robot, p, cfg, margin, start=4)

@@ -21,6 +21,7 @@ from common.robot import RobotModel, load_robot
 from common.scenario import Scenario
 from workers.kinematic.compiled import load_or_build
 from workers.kinematic.nlp import KinematicNLP, build_nlp, structure_key
+from workers.runtime import configure_solver_process
 
 Config = tuple[np.ndarray, np.ndarray]  # (q [nq], object pose [7]: p [m], quat x y z w)
 _NLPS: dict[tuple, KinematicNLP] = {}
@@ -43,6 +44,7 @@ def get_nlp(scenario: Scenario, depth: int, incremental: bool = False) -> Kinema
     ``incremental``: the depth-1 NLP with ``INCREMENTAL_OPTIONS`` (for ``build_last``)."""
     key = (structure_key(scenario, depth), incremental)
     if key not in _NLPS:
+        configure_solver_process()
         if incremental:
             options = dict(INCREMENTAL_OPTIONS)
             options["ipopt.max_iter"] = min(

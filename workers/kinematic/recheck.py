@@ -8,6 +8,7 @@ of every check against the tolerance.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,16 +78,28 @@ def _rot_angle(Ra, Rb) -> float:
 
 
 def recheck(
-    scenario: Scenario, robot: RobotModel, prefix: Prefix, configs: list[tuple], margin: float
+    scenario: Scenario,
+    robot: RobotModel,
+    prefix: Prefix,
+    configs: list[tuple],
+    margin: float,
+    start: int = 1,
 ) -> Recheck:
-    """Check configurations q_0..q_D (with object poses) against (8)-(9) numerically."""
+    """Check configurations q_start..q_D (with object poses) against (8)-(9) numerically.
+
+    Every check of q_i involves only q_{i-1}, q_i and the modes c_{i-1}, c_i (the
+    unlaunched-flight rule q_{i-1} → q_i as well), so ``start = D`` checks just what a
+    child adds to a parent whose q_1..q_{D-1} were re-checked when it entered the tree.
+    """
+    if not 1 <= start <= max(len(configs) - 1, 1):
+        raise ValueError(f"start must be in 1..{len(configs) - 1}, got {start}")
     out = Recheck()
     model = robot.model
-    pairs = collision_pairs(spheres=robot.collision)
+    pairs = _pairs(robot)
     tc, th = table_box(scenario)
     half = np.asarray(scenario.box.size) / 2
-    surf = [_surfaces(scenario, robot, q, o) for q, o in configs]
-    for i in range(1, len(configs)):
+    surf = {i: _surfaces(scenario, robot, *configs[i]) for i in range(start - 1, len(configs))}
+    for i in range(start, len(configs)):
         q, obj = configs[i]
         prev, cur = prefix.modes[i - 1], prefix.modes[i]
         where = f"q_{i}"
@@ -131,8 +144,18 @@ def recheck(
         live = [pr for pr, m in zip(pairs, mask, strict=True) if not m]
         d, name = _closest(robot, q, obj, half, tc, th, live, margin + PREFILTER_SLACK)
         out.record("collision_margin", margin - d, TOL_POS, f"{where} {name}")
-    _unlaunched_flights(scenario, prefix, configs, out)
+    _unlaunched_flights(scenario, prefix, configs, out, start)
     return out
+
+
+@functools.lru_cache(maxsize=8)
+def _sphere_pairs(spheres: tuple) -> tuple:
+    return collision_pairs(spheres=spheres)
+
+
+def _pairs(robot: RobotModel) -> tuple:
+    """``collision_pairs`` of the robot's spheres (computed once per sphere set)."""
+    return _sphere_pairs(tuple(robot.collision))
 
 
 def _lower_bounds(robot: RobotModel, q, obj, half, tc, th, pairs) -> np.ndarray:
@@ -190,13 +213,15 @@ def _box_contacts(scenario: Scenario, mode) -> tuple[bool, bool]:
     return support, robot
 
 
-def _unlaunched_flights(scenario: Scenario, prefix: Prefix, configs, out: Recheck) -> None:
+def _unlaunched_flights(
+    scenario: Scenario, prefix: Prefix, configs, out: Recheck, start: int = 1
+) -> None:
     """A box nothing launched can only fall: if c_{i−1} rests it on a support with no
     robot contact and nothing touches it in c_i, it is at rest at q_i, so from q_i to
     q_{i+1} it moves straight down (a necessary condition of the dynamics that problem
     (8) leaves out; our addition, it keeps "the box floats onto the table" prefixes
     from reaching the trajectory optimisation)."""
-    for i in range(1, min(len(configs) - 1, prefix.depth)):
+    for i in range(max(start - 1, 1), min(len(configs) - 1, prefix.depth)):
         support, held = _box_contacts(scenario, prefix.modes[i - 1])
         if not support or held or any(_box_contacts(scenario, prefix.modes[i])):
             continue

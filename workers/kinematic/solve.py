@@ -102,6 +102,8 @@ def solve(problem: KinematicProblem, retries: int = 1) -> KinematicResult:
             problem.prefix,
             configs,
             problem.scenario.kinematic.collision_margin,
+            # q_1..q_{D-1} of a fixed head are the parent's, re-checked when it entered
+            start=max(len(current.head), 1),
         )
         converged = status in SUCCESS
         if converged and check.ok:

@@ -22,6 +22,7 @@ from common.modes import Prefix
 from common.results import TrajectoryResult
 from common.scenario import Scenario
 from common.trajectory import Trajectory
+from workers.runtime import configure_solver_process
 from workers.trajopt.constants import WRENCH_SCALE
 from workers.trajopt.problem import Bounds, sequence_bounds
 from workers.trajopt.transcription import Transcription, build_transcription
@@ -81,6 +82,7 @@ def transcription(
 
     ``options`` override single IPOPT options (the benchmark's baseline uses it).
     """
+    configure_solver_process()
     knots = scenario.trajopt.knots_per_stage
     extra = tuple(sorted((options or {}).items()))
     key = (*structure_key(scenario, K, knots, compile_), extra)
