@@ -15,6 +15,10 @@ per depth, the ratio old/new, verdict agreement and J_kin differences; writes
 ``bench/results/kinematic.json``.
 
     .venv/bin/python bench/bench_kinematic.py [--prefixes 200] [--seed 0] [--scenario scenario1]
+
+``LOCOMAN_KIN_COMPILE=1`` in the environment runs the depth-1 NLP compiled (the joint
+depth-1 solve and every incremental solve; ``workers/kinematic/compiled.py``); the
+summary records it and the CPU model.
 """
 
 from __future__ import annotations
@@ -51,6 +55,17 @@ def stats(xs) -> dict:
 
 def _load() -> float:
     return os.getloadavg()[0]
+
+
+def _cpu_model() -> str:
+    """The CPU's model name (Linux), to tell runs on different machines apart."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
 
 
 def main() -> None:
@@ -143,6 +158,8 @@ def summarise(rows, args, build_s, loads) -> dict:
             "python": platform.python_version(),
             "load_1min_median": float(np.median(loads)),
             "load_1min_max": float(np.max(loads)),
+            "cpu": _cpu_model(),
+            "kin_compile": os.environ.get("LOCOMAN_KIN_COMPILE", "0"),
         },
         "by_depth": {},
     }
@@ -222,7 +239,10 @@ def report(summary: dict) -> None:
         f"|J_kin new - old| median {dj['median']}, max {dj['max']}"
     )
     m = summary["machine"]
-    print(f"load average (1 min) median {m['load_1min_median']:.2f}, max {m['load_1min_max']:.2f}")
+    print(
+        f"load average (1 min) median {m['load_1min_median']:.2f}, max {m['load_1min_max']:.2f};"
+        f" CPU {m['cpu']}; LOCOMAN_KIN_COMPILE={m['kin_compile']}"
+    )
 
 
 if __name__ == "__main__":

@@ -42,10 +42,12 @@ from workers.trajopt import build, solve  # noqa: E402
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 BEFORE = OUT.with_name("trajopt_before.json")
 COMPARE = OUT.with_name("trajopt_compare.json")
-#: The solver settings before this change, as IPOPT options over today's ``ipopt_options``
-#: (phase 1 only: phase 2's warm-start options, ``transcription.WARM_START``, are today's
-#: in both; its μ_init 1e-5 → 1e-4 was measured apart, from the same phase-1 solutions).
-BASELINE = {"ipopt.constr_mult_init_max": 1000.0}
+#: The solver settings before this change, as IPOPT options over today's: ``BASELINE``
+#: over ``ipopt_options`` (both phases), ``BASELINE_WARM`` over phase 2's
+#: ``transcription.WARM_START``. Process-wide settings (``workers.runtime``: one thread,
+#: the kept heap) apply to both arms; their effect is measured apart (docs/trajopt.md).
+BASELINE: dict = {}
+BASELINE_WARM = {"ipopt.mumps_permuting_scaling": 7}
 SEQUENCES = {"lift_and_place": ("scenario1", LIFT), "throw": ("scenario2", THROW)}
 
 
@@ -113,8 +115,8 @@ def compare(names: list[str], repeats: int) -> dict:
         configs = solve_prefix(sc, prefix).configurations
         runs = {"baseline": [], "new": []}
         for _ in range(repeats):
-            for label, opts in (("baseline", BASELINE), ("new", None)):
-                r = solve(build(sc, prefix, configs, options=opts))
+            for label, opts, warm in (("baseline", BASELINE, BASELINE_WARM), ("new", None, None)):
+                r = solve(build(sc, prefix, configs, options=opts, warm_options=warm))
                 runs[label].append(
                     {
                         "solve_s": r.solve_time_s,
@@ -168,7 +170,11 @@ def main() -> None:
         return
     if args.compare:
         names = [n for n in SEQUENCES if args.only is None or n.startswith(args.only)]
-        res = {"baseline_options": BASELINE, **compare(names, args.repeats)}
+        res = {
+            "baseline_options": BASELINE,
+            "baseline_warm_options": BASELINE_WARM,
+            **compare(names, args.repeats),
+        }
         COMPARE.parent.mkdir(parents=True, exist_ok=True)
         COMPARE.write_text(json.dumps(res, indent=2))
         for seq in names:

@@ -21,6 +21,17 @@ JSON_KEYS = (
     "residuals",
     "j_to",
     "solver",
+    "phases",
+)
+#: ``phases``: which phase's solution the result is (1 or 2), iterations and IPOPT
+#: time [s] of each phase, phase 2's IPOPT status (``workers.trajopt.solve``).
+PHASE_KEYS = (
+    "phase",
+    "phase1_iterations",
+    "phase1_s",
+    "phase2_iterations",
+    "phase2_s",
+    "phase2_status",
 )
 
 
@@ -61,6 +72,7 @@ def trajopt(
         result.trajectory.save(out)
     if json_:
         d = result.to_dict()
+        d["phases"] = {k: result.timings.get(k) for k in PHASE_KEYS}
         emit_json({k: d[k] for k in JSON_KEYS})
     else:
         verdict = "converged" if result.converged else f"not converged ({result.status})"

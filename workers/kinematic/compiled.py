@@ -4,9 +4,15 @@ A cached solver is loaded without building any CasADi expression: the entry is
 keyed by the NLP's structure, the source of the modules that define it, the CasADi
 version and the compiler flags; it holds the IPOPT problem's code-generated
 functions as a shared object (``nlpsol(..., "ipopt", "x.so")``), the ``configs``
-function (CasADi serialisation) and the block layout (JSON). Writes are atomic
-(temporary directory + ``os.replace``). Set ``LOCOMAN_KIN_COMPILE=0`` to use the
-interpreted solver (no C compiler needed).
+function (CasADi serialisation) and the block layout (JSON). IPOPT's options are
+given when the entry is loaded, so one depth-1 entry serves the joint depth-1 solve
+and the incremental one (``INCREMENTAL_OPTIONS``). Writes are atomic (temporary
+directory + ``os.replace``).
+
+``LOCOMAN_KIN_COMPILE`` selects what is compiled: unset or ``0`` nothing (the SX
+solvers, interpreted; no C compiler needed), ``1`` the depth-1 NLP (every depth-1
+prefix and every incremental solve: 3× faster solves on 2026-12-16, after ~3 min of
+gcc once per scenario structure), ``all`` every depth (gcc needs minutes per depth).
 """
 
 from __future__ import annotations
@@ -40,19 +46,33 @@ _SOURCES = (
 
 
 def entry_key(scenario: Scenario, depth: int) -> str:
-    """Digest of everything the compiled solver depends on."""
+    """Digest of everything the compiled functions depend on (not IPOPT's options)."""
     h = hashlib.sha256(repr(structure_key(scenario, depth)).encode())
     for path in sorted(str(p) for p in _SOURCES):
         h.update(Path(path).read_bytes())
     h.update(ca.__version__.encode())
     h.update(" ".join(CFLAGS).encode())
-    h.update(repr(sorted(ipopt_options(scenario).items())).encode())
     return h.hexdigest()[:20]
 
 
-def _load(folder: Path, scenario: Scenario, depth: int) -> KinematicNLP:
+def compiled_depths() -> int:
+    """The largest depth compiled under ``LOCOMAN_KIN_COMPILE`` (0: none)."""
+    value = os.environ.get("LOCOMAN_KIN_COMPILE", "0").strip().lower()
+    if value == "all":
+        return 1 << 30
+    if value in ("", "0", "1"):
+        return int(value or 0)
+    raise ValueError(f"LOCOMAN_KIN_COMPILE={value!r}; valid: 0, 1, all")
+
+
+def _options(scenario: Scenario, options: dict | None) -> dict:
+    return {**ipopt_options(scenario), **(options or {})}
+
+
+def _load(folder: Path, scenario: Scenario, depth: int, options=None) -> KinematicNLP:
     meta = json.loads((folder / "meta.json").read_text())
-    solver = ca.nlpsol(f"kin{depth}", "ipopt", str(folder / "nlp.so"), ipopt_options(scenario))
+    opts = _options(scenario, options)
+    solver = ca.nlpsol(f"kin{depth}", "ipopt", str(folder / "nlp.so"), opts)
     configs = ca.Function.load(str(folder / "configs.casadi"))
     blocks = [Block(**b) for b in meta["blocks"]]
     pairs = tuple(Pair(*p) for p in meta["pairs"])
@@ -108,25 +128,27 @@ def _store(nlp: KinematicNLP, folder: Path, cc: str) -> None:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def load_or_build(scenario: Scenario, depth: int) -> KinematicNLP:
-    """The compiled solver for ``depth`` (from the disk cache, or built and compiled now)."""
-    if os.environ.get("LOCOMAN_KIN_COMPILE", "0") != "1":
-        return build_nlp(scenario, depth)
+def load_or_build(scenario: Scenario, depth: int, options: dict | None = None) -> KinematicNLP:
+    """The solver for ``depth`` with IPOPT ``options`` over ``ipopt_options``: compiled
+    (from the disk cache, or compiled now) when ``compiled_depths()`` covers ``depth``,
+    else the interpreted SX solver."""
+    if depth > compiled_depths():
+        return build_nlp(scenario, depth, options=options)
     folder = default_cache_dir() / "kinematic" / f"kin{depth}_{entry_key(scenario, depth)}"
     if (folder / "meta.json").exists():
         try:
-            return _load(folder, scenario, depth)
+            return _load(folder, scenario, depth, options)
         except Exception as exc:  # a corrupt entry: rebuild below
             log.warning("cached kinematic solver %s unusable (%s); rebuilding", folder, exc)
             shutil.rmtree(folder, ignore_errors=True)
-    nlp = build_nlp(scenario, depth)
+    nlp = build_nlp(scenario, depth, options=options)
     cc = shutil.which(os.environ.get("CC", "gcc"))
     if cc is None:
         log.warning("no C compiler: using the interpreted kinematic solver")
         return nlp
     try:
         _store(nlp, folder, cc)
-        return _load(folder, scenario, depth)
+        return _load(folder, scenario, depth, options)
     except (subprocess.CalledProcessError, OSError, RuntimeError) as exc:
         log.warning("compiling the kinematic solver failed (%s); using it interpreted", exc)
         return nlp

@@ -20,7 +20,7 @@ from common.modes import Prefix, check_sequence
 from common.robot import RobotModel, load_robot
 from common.scenario import Scenario
 from workers.kinematic.compiled import load_or_build
-from workers.kinematic.nlp import KinematicNLP, build_nlp, structure_key
+from workers.kinematic.nlp import KinematicNLP, structure_key
 from workers.runtime import configure_solver_process
 
 Config = tuple[np.ndarray, np.ndarray]  # (q [nq], object pose [7]: p [m], quat x y z w)
@@ -50,7 +50,7 @@ def get_nlp(scenario: Scenario, depth: int, incremental: bool = False) -> Kinema
             options["ipopt.max_iter"] = min(
                 options["ipopt.max_iter"], scenario.kinematic.max_iterations
             )
-            _NLPS[key] = build_nlp(scenario, depth, options=options)
+            _NLPS[key] = load_or_build(scenario, depth, options)
         else:
             _NLPS[key] = load_or_build(scenario, depth)
     return _NLPS[key]

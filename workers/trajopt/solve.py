@@ -76,19 +76,27 @@ def ipopt_options(scenario: Scenario) -> dict:
 
 
 def transcription(
-    scenario: Scenario, K: int, compile_: bool = True, options: dict | None = None
+    scenario: Scenario,
+    K: int,
+    compile_: bool = True,
+    options: dict | None = None,
+    warm_options: dict | None = None,
 ) -> Transcription:
     """The process-wide cached NLP for K stages (built, or loaded from disk, once).
 
-    ``options`` override single IPOPT options (the benchmark's baseline uses it).
+    ``options`` override single IPOPT options of both phases, ``warm_options`` those of
+    the warm-started phase 2 (``transcription.WARM_START``; the benchmark's baseline).
     """
     configure_solver_process()
     knots = scenario.trajopt.knots_per_stage
     extra = tuple(sorted((options or {}).items()))
-    key = (*structure_key(scenario, K, knots, compile_), extra)
+    warm_extra = tuple(sorted((warm_options or {}).items()))
+    key = (*structure_key(scenario, K, knots, compile_), extra, warm_extra)
     if key not in _CACHE:
         opts = {**ipopt_options(scenario), **dict(extra)}
-        _CACHE[key] = build_transcription(scenario, K, knots, compile_, opts)
+        _CACHE[key] = build_transcription(
+            scenario, K, knots, compile_, opts, dict(warm_extra) or None
+        )
     return _CACHE[key]
 
 
@@ -112,12 +120,14 @@ def build(
     durations=None,
     compile_: bool = True,
     options: dict | None = None,
+    warm_options: dict | None = None,
 ) -> TrajoptProblem:
     """Problem (10) for ``sequence`` warm-started from c_0..c_K's configurations.
 
     The start x_init is always the scenario's (standing robot, box at its initial
     pose, at rest); ``kinematic_configurations[0]`` is only checked for its length.
-    ``options``: IPOPT options that override ``ipopt_options`` (their own cached NLP).
+    ``options``: IPOPT options that override ``ipopt_options`` (their own cached NLP);
+    ``warm_options``: the same for phase 2 only.
     """
     t0 = time.perf_counter()
     if len(kinematic_configurations) != sequence.depth + 1:
@@ -127,7 +137,7 @@ def build(
         )
     from workers.kinematic import initial_configuration
 
-    tr = transcription(scenario, sequence.depth, compile_, options)
+    tr = transcription(scenario, sequence.depth, compile_, options, warm_options)
     configs = [initial_configuration(scenario), *list(kinematic_configurations)[1:]]
     ws = warm_start(scenario, sequence, configs, tr.pieces.robot, tr.knots, durations)
     bounds = sequence_bounds(tr, scenario, sequence, ws)

@@ -35,6 +35,11 @@ WARM_START = {
     "ipopt.warm_start_bound_push": 1e-6,
     "ipopt.warm_start_slack_bound_push": 1e-6,
     "ipopt.warm_start_mult_bound_push": 1e-6,
+    # no MC64 permutation/scaling before MUMPS' LDLᵀ: with the durations free, the
+    # automatic choice made some factorisations ~5× slower (2026-12-16, from the same
+    # phase-1 solutions, phase 2 with permuting_scaling 7 → 0: lift 54 iterations
+    # 27.1-30.2 → 9.8-10.4 s, throw 79-83 iterations 11.0-12.0 s → 74 in 17.0 s)
+    "ipopt.mumps_permuting_scaling": 0,
 }
 
 
@@ -125,9 +130,15 @@ def _scatter(entries, n_local, nrow, ncol, triu=False):
 
 
 def build_transcription(
-    scenario, K: int, knots: int, compile_: bool = True, ipopt_options: dict | None = None
+    scenario,
+    K: int,
+    knots: int,
+    compile_: bool = True,
+    ipopt_options: dict | None = None,
+    warm_options: dict | None = None,
 ) -> Transcription:
-    """Build (or load from the disk cache) the NLP of problem (10) for K stages."""
+    """Build (or load from the disk cache) the NLP of problem (10) for K stages;
+    ``warm_options`` override ``WARM_START`` in the warm-started solver (phase 2)."""
     t0 = time.perf_counter()
     pcs = Pieces(scenario)
     plist = [
@@ -265,7 +276,8 @@ def build_transcription(
     opts.update(ipopt_options or {})
     nlp = {"x": x, "p": p, "f": f_obj, "g": g}
     solver = ca.nlpsol(f"trajopt_K{K}", "ipopt", nlp, opts)
-    warm = ca.nlpsol(f"trajopt_K{K}_warm", "ipopt", nlp, {**opts, **WARM_START})
+    warm_opts = {**opts, **WARM_START, **(warm_options or {})}
+    warm = ca.nlpsol(f"trajopt_K{K}_warm", "ipopt", nlp, warm_opts)
     timing.update(
         pieces_s=t_pieces, assemble_s=time.perf_counter() - t1, build_s=time.perf_counter() - t0
     )
