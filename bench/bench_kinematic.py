@@ -16,8 +16,9 @@ per depth, the ratio old/new, verdict agreement and J_kin differences; writes
 
     .venv/bin/python bench/bench_kinematic.py [--prefixes 200] [--seed 0] [--scenario scenario1]
 
-``LOCOMAN_KIN_COMPILE=1`` in the environment runs the depth-1 NLP compiled (the joint
-depth-1 solve and every incremental solve; ``workers/kinematic/compiled.py``); the
+The depth-1 NLP (the joint depth-1 solve and every incremental solve) runs compiled
+under the default ``LOCOMAN_KIN_COMPILE=1`` (``workers/kinematic/compiled.py``; on a
+cold cache the warm-up waits for gcc), interpreted with ``LOCOMAN_KIN_COMPILE=0``; the
 summary records it and the CPU model.
 """
 
@@ -89,10 +90,10 @@ def main() -> None:
     build_s = {}
     for d in (1, 2, 3):
         t0 = time.perf_counter()
-        get_nlp(base, d)
+        get_nlp(base, d, wait=True)  # a cold cache: compile before timing
         build_s[d] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    get_nlp(base, 1, incremental=True)
+    get_nlp(base, 1, incremental=True, wait=True)
     build_s["incremental"] = time.perf_counter() - t0
 
     rows: list[dict] = []
@@ -159,7 +160,7 @@ def summarise(rows, args, build_s, loads) -> dict:
             "load_1min_median": float(np.median(loads)),
             "load_1min_max": float(np.max(loads)),
             "cpu": _cpu_model(),
-            "kin_compile": os.environ.get("LOCOMAN_KIN_COMPILE", "0"),
+            "kin_compile": os.environ.get("LOCOMAN_KIN_COMPILE", "1"),
         },
         "by_depth": {},
     }

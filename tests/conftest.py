@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 
 import pytest
@@ -18,6 +19,10 @@ def pytest_configure(config):
     """
     if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    # the suite solves problem (8) interpreted (deterministic, and no ~3 min background
+    # gcc competing with the tests); tests/workers/test_kinematic_background.py covers
+    # the compiled path
+    os.environ.setdefault("LOCOMAN_KIN_COMPILE", "0")
 
 
 @pytest.fixture(scope="session")

@@ -175,23 +175,3 @@ def test_compile_setting_is_parsed(monkeypatch):
     monkeypatch.setenv("LOCOMAN_KIN_COMPILE", "2")
     with pytest.raises(ValueError, match="valid: 0, 1, all"):
         compiled_depths()
-
-
-@pytest.mark.skipif(
-    os.environ.get("LOCOMAN_KIN_COMPILE") != "1", reason="opt-in: gcc needs ~3 min on a cold cache"
-)
-def test_compiled_incremental_agrees(parents):
-    """With the depth-1 NLP compiled, the incremental solve gives the interpreted verdict
-    and configuration (to 1e-6)."""
-    from workers.kinematic.nlp import build_nlp
-    from workers.kinematic.problem import INCREMENTAL_OPTIONS, build_last
-    from workers.kinematic.solve import solve
-
-    parent = parent_of(parents, S1, LIFT)
-    p = prefix(S1, LIFT)
-    fast = solve(build_last(S1, p, parent.configurations), retries=0)
-    problem = build_last(S1, p, parent.configurations)
-    problem.nlp = build_nlp(S1, 1, options=dict(INCREMENTAL_OPTIONS))
-    slow = solve(problem, retries=0)
-    assert fast.feasible == slow.feasible
-    assert np.allclose(fast.configurations[-1][0], slow.configurations[-1][0], atol=1e-6)

@@ -9,10 +9,11 @@ given when the entry is loaded, so one depth-1 entry serves the joint depth-1 so
 and the incremental one (``INCREMENTAL_OPTIONS``). Writes are atomic (temporary
 directory + ``os.replace``).
 
-``LOCOMAN_KIN_COMPILE`` selects what is compiled: unset or ``0`` nothing (the SX
-solvers, interpreted; no C compiler needed), ``1`` the depth-1 NLP (every depth-1
+``LOCOMAN_KIN_COMPILE`` selects what is compiled: ``0`` nothing (the SX solvers,
+interpreted; no C compiler needed), ``1`` (the default) the depth-1 NLP (every depth-1
 prefix and every incremental solve: 3× faster solves on 2026-12-16, after ~3 min of
 gcc once per scenario structure), ``all`` every depth (gcc needs minutes per depth).
+``background.py`` compiles in the background, so no job waits for gcc.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from common.robot.cache import CFLAGS, default_cache_dir
 from common.scenario import Scenario
 from workers.kinematic import nlp as nlp_module
 from workers.kinematic import surfaces
-from workers.kinematic.nlp import Block, KinematicNLP, build_nlp, ipopt_options, structure_key
+from workers.kinematic.nlp import Block, KinematicNLP, ipopt_options, structure_key
 
 log = logging.getLogger(__name__)
 _SOURCES = (
@@ -55,9 +56,14 @@ def entry_key(scenario: Scenario, depth: int) -> str:
     return h.hexdigest()[:20]
 
 
+def entry_folder(scenario: Scenario, depth: int) -> Path:
+    """The cache entry's directory (it holds ``meta.json`` once complete)."""
+    return default_cache_dir() / "kinematic" / f"kin{depth}_{entry_key(scenario, depth)}"
+
+
 def compiled_depths() -> int:
     """The largest depth compiled under ``LOCOMAN_KIN_COMPILE`` (0: none)."""
-    value = os.environ.get("LOCOMAN_KIN_COMPILE", "0").strip().lower()
+    value = os.environ.get("LOCOMAN_KIN_COMPILE", "1").strip().lower()
     if value == "all":
         return 1 << 30
     if value in ("", "0", "1"):
@@ -69,7 +75,7 @@ def _options(scenario: Scenario, options: dict | None) -> dict:
     return {**ipopt_options(scenario), **(options or {})}
 
 
-def _load(folder: Path, scenario: Scenario, depth: int, options=None) -> KinematicNLP:
+def load(folder: Path, scenario: Scenario, depth: int, options=None) -> KinematicNLP:
     meta = json.loads((folder / "meta.json").read_text())
     opts = _options(scenario, options)
     solver = ca.nlpsol(f"kin{depth}", "ipopt", str(folder / "nlp.so"), opts)
@@ -93,7 +99,9 @@ def _load(folder: Path, scenario: Scenario, depth: int, options=None) -> Kinemat
     )
 
 
-def _store(nlp: KinematicNLP, folder: Path, cc: str) -> None:
+def stage(nlp: KinematicNLP, folder: Path) -> Path:
+    """Write the solver's C code, ``configs`` and layout into a fresh temporary directory
+    beside ``folder`` (CasADi work: call from the thread that owns ``nlp``)."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
     try:
@@ -103,8 +111,6 @@ def _store(nlp: KinematicNLP, folder: Path, cc: str) -> None:
             nlp.solver.generate_dependencies("nlp.c")
         finally:
             os.chdir(cwd)
-        cmd = [cc, *CFLAGS, str(tmp / "nlp.c"), "-o", str(tmp / "nlp.so"), "-lm"]
-        subprocess.run(cmd, check=True, capture_output=True, text=True)
         nlp.configs.save(str(tmp / "configs.casadi"))
         meta = {
             "nq": nlp.nq,
@@ -119,6 +125,17 @@ def _store(nlp: KinematicNLP, folder: Path, cc: str) -> None:
             "joint_slices": [list(s) for s in nlp.joint_slices],
         }
         (tmp / "meta.json").write_text(json.dumps(meta, default=float))
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return tmp
+
+
+def finish(tmp: Path, folder: Path, cc: str) -> None:
+    """Compile the staged C code and move the entry into place (no CasADi: any thread)."""
+    try:
+        cmd = [cc, *CFLAGS, str(tmp / "nlp.c"), "-o", str(tmp / "nlp.so"), "-lm"]
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
         (tmp / "nlp.c").unlink()
         os.replace(tmp, folder)  # atomic; fails if another process stored it first
     except OSError:
@@ -126,29 +143,3 @@ def _store(nlp: KinematicNLP, folder: Path, cc: str) -> None:
             raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-
-
-def load_or_build(scenario: Scenario, depth: int, options: dict | None = None) -> KinematicNLP:
-    """The solver for ``depth`` with IPOPT ``options`` over ``ipopt_options``: compiled
-    (from the disk cache, or compiled now) when ``compiled_depths()`` covers ``depth``,
-    else the interpreted SX solver."""
-    if depth > compiled_depths():
-        return build_nlp(scenario, depth, options=options)
-    folder = default_cache_dir() / "kinematic" / f"kin{depth}_{entry_key(scenario, depth)}"
-    if (folder / "meta.json").exists():
-        try:
-            return _load(folder, scenario, depth, options)
-        except Exception as exc:  # a corrupt entry: rebuild below
-            log.warning("cached kinematic solver %s unusable (%s); rebuilding", folder, exc)
-            shutil.rmtree(folder, ignore_errors=True)
-    nlp = build_nlp(scenario, depth, options=options)
-    cc = shutil.which(os.environ.get("CC", "gcc"))
-    if cc is None:
-        log.warning("no C compiler: using the interpreted kinematic solver")
-        return nlp
-    try:
-        _store(nlp, folder, cc)
-        return _load(folder, scenario, depth, options)
-    except (subprocess.CalledProcessError, OSError, RuntimeError) as exc:
-        log.warning("compiling the kinematic solver failed (%s); using it interpreted", exc)
-        return nlp

@@ -19,12 +19,12 @@ from common.geometry import table_box, yaw_quat
 from common.modes import Prefix, check_sequence
 from common.robot import RobotModel, load_robot
 from common.scenario import Scenario
-from workers.kinematic.compiled import load_or_build
+from workers.kinematic.background import BackgroundSolver
 from workers.kinematic.nlp import KinematicNLP, structure_key
 from workers.runtime import configure_solver_process
 
 Config = tuple[np.ndarray, np.ndarray]  # (q [nq], object pose [7]: p [m], quat x y z w)
-_NLPS: dict[tuple, KinematicNLP] = {}
+_NLPS: dict[tuple, BackgroundSolver] = {}
 #: Normal alignment bound: n_A · n_P ≤ −0.5 picks the opposed branch of the contact.
 NORMAL_OPPOSED = -0.5
 
@@ -39,21 +39,24 @@ INCREMENTAL_OPTIONS = {
 }
 
 
-def get_nlp(scenario: Scenario, depth: int, incremental: bool = False) -> KinematicNLP:
+def get_nlp(
+    scenario: Scenario, depth: int, incremental: bool = False, wait: bool = False
+) -> KinematicNLP:
     """The NLP for prefixes of ``depth`` (built on first use, then cached per process);
-    ``incremental``: the depth-1 NLP with ``INCREMENTAL_OPTIONS`` (for ``build_last``)."""
+    ``incremental``: the depth-1 NLP with ``INCREMENTAL_OPTIONS`` (for ``build_last``).
+    Compiled under ``LOCOMAN_KIN_COMPILE`` in the background (``background.py``);
+    ``wait``: block until this process's compile ends (benchmarks)."""
     key = (structure_key(scenario, depth), incremental)
     if key not in _NLPS:
         configure_solver_process()
+        options = None
         if incremental:
             options = dict(INCREMENTAL_OPTIONS)
             options["ipopt.max_iter"] = min(
                 options["ipopt.max_iter"], scenario.kinematic.max_iterations
             )
-            _NLPS[key] = load_or_build(scenario, depth, options)
-        else:
-            _NLPS[key] = load_or_build(scenario, depth)
-    return _NLPS[key]
+        _NLPS[key] = BackgroundSolver(scenario, depth, options)
+    return _NLPS[key].wait() if wait else _NLPS[key].get()
 
 
 def initial_configuration(scenario: Scenario) -> Config:
