@@ -73,19 +73,7 @@ def run(name: str, seq: list[str], repeats: int, cold_repeats: int = 1) -> dict:
             times.append(r.solve_time_s)
             iters.append(r.iterations)
             conv.append(r.converged)
-            phases.append(
-                {
-                    k: r.timings.get(k)
-                    for k in (
-                        "phase",
-                        "phase1_iterations",
-                        "phase1_s",
-                        "phase2_iterations",
-                        "phase2_s",
-                        "phase2_status",
-                    )
-                }
-            )
+            phases.append(r.phases())
         out[label] = {
             "median_solve_s": statistics.median(times),
             "solve_s": times,

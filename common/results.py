@@ -83,6 +83,17 @@ class KinematicResult:
         }
 
 
+#: ``timings`` keys of problem (10)'s two-phase solve (``workers.trajopt.solve``).
+PHASE_KEYS = (
+    "phase",
+    "phase1_iterations",
+    "phase1_s",
+    "phase2_iterations",
+    "phase2_s",
+    "phase2_status",
+)
+
+
 @wire.wire_equality
 @dataclass(eq=False)
 class TrajectoryResult:
@@ -122,6 +133,12 @@ class TrajectoryResult:
     @converged.setter
     def converged(self, value: bool) -> None:
         self.validated = value
+
+    def phases(self) -> dict:
+        """The two-phase solve's figures from ``timings`` (``PHASE_KEYS``; None if absent):
+        whose solution it is (1 or 2), iterations and solver time [s] per phase, phase
+        2's status."""
+        return {k: self.timings.get(k) for k in PHASE_KEYS}
 
     def with_j_to(self, w_jerk: float) -> TrajectoryResult:
         """Set ``j_to`` by eq. (15) (the penalty unless validated with finite costs)."""

@@ -23,16 +23,6 @@ JSON_KEYS = (
     "solver",
     "phases",
 )
-#: ``phases``: which phase's solution the result is (1 or 2), iterations and IPOPT
-#: time [s] of each phase, phase 2's IPOPT status (``workers.trajopt.solve``).
-PHASE_KEYS = (
-    "phase",
-    "phase1_iterations",
-    "phase1_s",
-    "phase2_iterations",
-    "phase2_s",
-    "phase2_status",
-)
 
 
 def register(app: typer.Typer) -> None:
@@ -72,7 +62,7 @@ def trajopt(
         result.trajectory.save(out)
     if json_:
         d = result.to_dict()
-        d["phases"] = {k: result.timings.get(k) for k in PHASE_KEYS}
+        d["phases"] = result.phases()
         emit_json({k: d[k] for k in JSON_KEYS})
     else:
         verdict = "converged" if result.converged else f"not converged ({result.status})"
