@@ -15,7 +15,7 @@ LOCOMAN_IPOPT_PRINT=3 locoman trajopt scenario1 --sequence ...``):
   page again on first touch: 2.4 s of system time in 3.6 s. Without ``mmap`` and
   without trimming the top of the heap, freed workspace is reused: system time
   0.39 → 0.01 s, wall 3.42 → 2.97 s (−13 % per iteration). The price is that a solver
-  process keeps its peak heap (≈ 1 GB for problem (10)) until it exits.
+  process keeps its peak heap (0.48 GB for the lift's problem (10)) until it exits.
 
 ``configure_solver_process()`` applies both, once, before the first solver is built
 (``workers.trajopt`` and ``workers.kinematic`` call it; spawned workers get the thread
