@@ -37,7 +37,7 @@ from common.scenario_files import load_scenario  # noqa: E402
 from tests.common.test_modes import LIFT  # noqa: E402
 from tests.workers.test_trajopt import THROW  # noqa: E402
 from workers.kinematic import solve_prefix  # noqa: E402
-from workers.trajopt import build, solve  # noqa: E402
+from workers.trajopt import build, solve, warmstart  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 BEFORE = OUT.with_name("trajopt_before.json")
@@ -47,7 +47,9 @@ COMPARE = OUT.with_name("trajopt_compare.json")
 #: ``transcription.WARM_START``. Process-wide settings (``workers.runtime``: one thread,
 #: the kept heap) apply to both arms; their effect is measured apart (docs/trajopt.md).
 BASELINE: dict = {}
-BASELINE_WARM = {"ipopt.mumps_permuting_scaling": 7}
+BASELINE_WARM: dict = {}
+#: Warm-start constants of the baseline (``workers.trajopt.warmstart``), set for its arm.
+BASELINE_WARMSTART = {"MOMENT_SCALE": 1.0}
 SEQUENCES = {"lift_and_place": ("scenario1", LIFT), "throw": ("scenario2", THROW)}
 
 
@@ -103,8 +105,17 @@ def compare(names: list[str], repeats: int) -> dict:
         configs = solve_prefix(sc, prefix).configurations
         runs = {"baseline": [], "new": []}
         for _ in range(repeats):
-            for label, opts, warm in (("baseline", BASELINE, BASELINE_WARM), ("new", None, None)):
-                r = solve(build(sc, prefix, configs, options=opts, warm_options=warm))
+            arms = (
+                ("baseline", BASELINE, BASELINE_WARM, BASELINE_WARMSTART),
+                ("new", None, None, {}),
+            )
+            for label, opts, warm, constants in arms:
+                saved = {k: getattr(warmstart, k) for k in constants}
+                vars(warmstart).update(constants)
+                try:
+                    r = solve(build(sc, prefix, configs, options=opts, warm_options=warm))
+                finally:
+                    vars(warmstart).update(saved)
                 runs[label].append(
                     {
                         "solve_s": r.solve_time_s,
@@ -161,6 +172,7 @@ def main() -> None:
         res = {
             "baseline_options": BASELINE,
             "baseline_warm_options": BASELINE_WARM,
+            "baseline_warmstart": BASELINE_WARMSTART,
             **compare(names, args.repeats),
         }
         COMPARE.parent.mkdir(parents=True, exist_ok=True)

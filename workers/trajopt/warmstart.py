@@ -26,6 +26,12 @@ from workers.trajopt.throw import holders, shape_throws
 T_GUESS = 1.5
 #: Squeeze force [N] of each hand on the box in the warm start.
 SQUEEZE = 10.0
+#: ``balance`` corrects the moments of the contact wrenches by this factor less than
+#: the forces [m]: a correction of 1 N·m costs what 1/0.3 N does, so the residual goes
+#: to the forces and the centres of pressure stay nearer the patches (the cones of
+#: problem (10)). Measured 2026-12-17 on single solves (throw / lift total IPOPT time):
+#: 1 → 64.9 / 27.0 s, 0.3 → 37.9 / 20.7 s, 0.1 → 30.7 / 33.5 s, 0.03 → 40.3 / 45.1 s.
+MOMENT_SCALE = 0.3
 
 
 @dataclass
@@ -192,7 +198,8 @@ def warm_start(
 
 def balance(scenario, robot, data, mode, q, v, a, pose, twist, acc, W):
     """Closest wrenches to ``W`` [N, N·m] that satisfy the RNEA base rows and the box's
-    Newton–Euler equations at one knot (minimum-norm correction, least squares)."""
+    Newton–Euler equations at one knot (minimum-norm correction, least squares, its
+    moments weighted by ``MOMENT_SCALE``)."""
     model = robot.model
     on = [k for k, n in enumerate(scenario.active) if not mode[n].free]
     if not on:
@@ -229,7 +236,9 @@ def balance(scenario, robot, data, mode, q, v, a, pose, twist, acc, W):
         ]
     )
     w0 = np.concatenate([W[k] for k in on])
-    delta = np.linalg.lstsq(A, b - A @ w0, rcond=None)[0]
+    # weighted minimum norm: δ = S·argmin ‖z‖ s.t. A S z = r, S = diag(1, MOMENT_SCALE)
+    scale = np.tile(np.r_[np.ones(3), np.full(3, MOMENT_SCALE)], len(on))
+    delta = scale * np.linalg.lstsq(A * scale, b - A @ w0, rcond=None)[0]
     out = W.copy()
     for col, k in enumerate(on):
         out[k] = w0[6 * col : 6 * col + 6] + delta[6 * col : 6 * col + 6]
