@@ -21,6 +21,7 @@ median solve times, their ratio, iterations and the cost per iteration; it write
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import statistics
 import sys
@@ -37,7 +38,9 @@ from common.scenario_files import load_scenario  # noqa: E402
 from tests.common.test_modes import LIFT  # noqa: E402
 from tests.workers.test_trajopt import THROW  # noqa: E402
 from workers.kinematic import solve_prefix  # noqa: E402
-from workers.trajopt import build, solve, warmstart  # noqa: E402
+from workers.trajopt import build, solve  # noqa: E402
+
+solve_module = importlib.import_module("workers.trajopt.solve")  # `solve` is the function
 
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 BEFORE = OUT.with_name("trajopt_before.json")
@@ -48,9 +51,17 @@ COMPARE = OUT.with_name("trajopt_compare.json")
 #: the kept heap) apply to both arms; their effect is measured apart (docs/trajopt.md).
 BASELINE: dict = {}
 BASELINE_WARM: dict = {}
-#: Warm-start constants of the baseline (``workers.trajopt.warmstart``), set for its arm.
-BASELINE_WARMSTART = {"MOMENT_SCALE": 1.0}
-SEQUENCES = {"lift_and_place": ("scenario1", LIFT), "throw": ("scenario2", THROW)}
+#: Module constants of the baseline, set for its arm: module → {name: value}.
+BASELINE_CONSTANTS: dict = {solve_module: {"DROP_FREE_ROWS": False}}
+#: The bench's goal sequences: the S1 lift-and-place, the S2 throw, the S1 lift that
+#: grasps and lifts in one mode switch (depth 2, what the search validates most) and the
+#: S2 throw that grasps before it lifts (depth 4).
+SEQUENCES = {
+    "lift_and_place": ("scenario1", LIFT),
+    "throw": ("scenario2", THROW),
+    "lift_direct": ("scenario1", [LIFT[0], LIFT[2], LIFT[3]]),
+    "throw_after_grasp": ("scenario2", [LIFT[0], LIFT[1], *THROW[1:]]),
+}
 
 
 def run(name: str, seq: list[str], repeats: int, cold_repeats: int = 1) -> dict:
@@ -106,16 +117,18 @@ def compare(names: list[str], repeats: int) -> dict:
         runs = {"baseline": [], "new": []}
         for _ in range(repeats):
             arms = (
-                ("baseline", BASELINE, BASELINE_WARM, BASELINE_WARMSTART),
+                ("baseline", BASELINE, BASELINE_WARM, BASELINE_CONSTANTS),
                 ("new", None, None, {}),
             )
             for label, opts, warm, constants in arms:
-                saved = {k: getattr(warmstart, k) for k in constants}
-                vars(warmstart).update(constants)
+                saved = {m: {k: getattr(m, k) for k in c} for m, c in constants.items()}
+                for m, c in constants.items():
+                    vars(m).update(c)
                 try:
                     r = solve(build(sc, prefix, configs, options=opts, warm_options=warm))
                 finally:
-                    vars(warmstart).update(saved)
+                    for m, c in saved.items():
+                        vars(m).update(c)
                 runs[label].append(
                     {
                         "solve_s": r.solve_time_s,
@@ -172,7 +185,7 @@ def main() -> None:
         res = {
             "baseline_options": BASELINE,
             "baseline_warm_options": BASELINE_WARM,
-            "baseline_warmstart": BASELINE_WARMSTART,
+            "baseline_constants": {m.__name__: c for m, c in BASELINE_CONSTANTS.items()},
             **compare(names, args.repeats),
         }
         COMPARE.parent.mkdir(parents=True, exist_ok=True)

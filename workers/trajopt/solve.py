@@ -34,6 +34,9 @@ SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 ACCEPTABLE_TOL = 1e-2
 #: IPOPT's (unscaled) constraint-violation tolerance; J_res must end below 1e-6.
 CONSTR_VIOL_TOL = 1e-6
+#: Solve the NLP restricted to the rows this sequence bounds (``Transcription.solvers``);
+#: False hands IPOPT every row, the unbounded ones as free inequalities (the baseline).
+DROP_FREE_ROWS = True
 
 
 def structure_key(scenario: Scenario, K: int, knots: int, compile_: bool) -> tuple:
@@ -182,20 +185,27 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     lbx, ubx = b.lbx.copy(), b.ubx.copy()
     if not free:
         lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(x0[tr.tcol()], b.lbx[tr.tcol()], b.ubx[tr.tcol()])
+    # rows with both bounds infinite stay out of the NLP IPOPT sees (transcription.py)
+    used = np.isfinite(b.lbg) | np.isfinite(b.ubg) | (not DROP_FREE_ROWS)
+    rows = np.flatnonzero(used)
+    lbg, ubg = b.lbg[rows], b.ubg[rows]
+    cold, warm_solver = tr.solvers(rows)
     t0 = time.perf_counter()
     solver, warm = (
-        (tr.solver, {}) if lam is None else (tr.warm_solver, {"lam_g0": lam[0], "lam_x0": lam[1]})
+        (cold, {}) if lam is None else (warm_solver, {"lam_g0": lam[0][rows], "lam_x0": lam[1]})
     )
-    sol = solver(x0=np.clip(x0, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=b.lbg, ubg=b.ubg, **warm)
+    sol = solver(x0=np.clip(x0, lbx, ubx), p=b.p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **warm)
     solve_s = time.perf_counter() - t0
     stats = solver.stats()
     iters = int(stats.get("iter_count", -1))
     status = str(stats.get("return_status", "unknown"))
     x, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
+    lam_g = np.zeros(tr.ng)
+    lam_g[rows] = np.array(sol["lam_g"]).ravel()
     j_res = float(
         max(
-            np.max(b.lbg - g, initial=0.0),
-            np.max(g - b.ubg, initial=0.0),
+            np.max(lbg - g, initial=0.0),
+            np.max(g - ubg, initial=0.0),
             np.max(lbx - x, initial=0.0),
             np.max(x - ubx, initial=0.0),
         )
@@ -223,7 +233,7 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
         failures=failures,
         timings=timings,
         x=x,
-        lam=(np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()),
+        lam=(lam_g, np.array(sol["lam_x"]).ravel()),
     )
 
 

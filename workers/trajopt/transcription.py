@@ -13,11 +13,19 @@ matrices, and handed to IPOPT through its ``jac_g`` / ``grad_f`` / ``hess_lag``
 options (CasADi never differentiates the MX graph). One ``Transcription`` per
 (scenario structure, K, knots) serves every sequence: contacts, exemptions and
 disabled rows are switched through lbg/ubg and lbx/ubx only.
+
+IPOPT keeps a row with both bounds infinite as an inequality with a free slack: two
+more rows and columns of the KKT matrix that MUMPS has to order and pivot through.
+A sequence switches a quarter of the rows off that way (the combos it does not use,
+exempt collision groups), so each sequence is solved by the NLP restricted to its
+*used* rows (``Transcription.solvers``; one IPOPT instance pair per row set, built in
+~0.02 s from the same functions and cached).
 """
 
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -27,6 +35,9 @@ from workers.trajopt.components import Pieces
 from workers.trajopt.derivatives import PieceFns, piece_functions
 
 N_COLLISION_CHUNKS = 2
+#: row sets (IPOPT instance pairs, ~35 MB each once solved) kept per transcription,
+#: least recently used dropped; a pair is rebuilt in ~0.02 s
+MAX_ROW_SETS = 2
 #: IPOPT options of a solve that starts from a previous solution and its multipliers.
 WARM_START = {
     "ipopt.warm_start_init_point": "yes",
@@ -51,14 +62,58 @@ class Transcription:
     knots: int
     pieces: Pieces
     fns: list[PieceFns]
-    solver: ca.Function
+    nlp: dict  # x, p, f, g and the derivative functions / options the solvers are built from
     nvar: int
     ng: int
     npar: int
     row_offset: dict = field(default_factory=dict)  # piece name -> first row
     timings: dict = field(default_factory=dict)
     residual: ca.Function | None = None  # (x, p) -> (f, g), for diagnostics
-    warm_solver: ca.Function | None = None  # the same NLP, IPOPT started from a solution
+    _row_sets: OrderedDict = field(default_factory=OrderedDict, repr=False)
+
+    def solvers(self, rows: np.ndarray) -> tuple[ca.Function, ca.Function]:
+        """(cold, warm-started) IPOPT solvers of the NLP restricted to the rows ``rows``
+        (indices into the full g, increasing), the warm one with ``WARM_START``.
+
+        The restricted NLP's g, Jacobian and λ are those rows of the full ones; the
+        Hessian of the Lagrangian takes λ scattered back (zero on the dropped rows),
+        so it is the same problem whenever the dropped rows are unbounded.
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        key = rows.tobytes()
+        if key in self._row_sets:
+            self._row_sets.move_to_end(key)
+            return self._row_sets[key]
+        n = self.nlp
+        x, p = n["x"], n["p"]
+        sel = rows.tolist()
+        S = ca.DM(ca.Sparsity.triplet(len(sel), self.ng, list(range(len(sel))), sel), 1.0)
+        g, J = n["jac_g"](x, p)
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(sel))
+        H = n["hess_lag"](x, p, lam_f, ca.mtimes(S.T, lam_g))
+        opts = {
+            **n["options"],
+            "jac_g": ca.Function(
+                "nlp_jac_g", [x, p], [g[sel], J[sel, :]], ["x", "p"], ["g", "jac_g_x"]
+            ),
+            "hess_lag": ca.Function(
+                "nlp_hess_l",
+                [x, p, lam_f, lam_g],
+                [H],
+                ["x", "p", "lam_f", "lam_g"],
+                ["triu_hess_gamma_x_x"],
+            ),
+        }
+        nlp = {"x": x, "p": p, "f": n["f"], "g": n["g"][sel]}
+        name = f"trajopt_K{self.K}"
+        pair = (
+            ca.nlpsol(name, "ipopt", nlp, opts),
+            ca.nlpsol(f"{name}_warm", "ipopt", nlp, {**opts, **n["warm_options"]}),
+        )
+        self._row_sets[key] = pair
+        if len(self._row_sets) > MAX_ROW_SETS:
+            self._row_sets.popitem(last=False)
+        return pair
 
     @property
     def N(self) -> int:
@@ -274,14 +329,18 @@ def build_transcription(
         "ipopt.fixed_variable_treatment": "make_parameter",
     }
     opts.update(ipopt_options or {})
-    nlp = {"x": x, "p": p, "f": f_obj, "g": g}
-    solver = ca.nlpsol(f"trajopt_K{K}", "ipopt", nlp, opts)
-    warm_opts = {**opts, **WARM_START, **(warm_options or {})}
-    warm = ca.nlpsol(f"trajopt_K{K}_warm", "ipopt", nlp, warm_opts)
+    nlp = {
+        "x": x,
+        "p": p,
+        "f": f_obj,
+        "g": g,
+        "jac_g": opts.pop("jac_g"),
+        "hess_lag": opts.pop("hess_lag"),
+        "options": opts,
+        "warm_options": {**WARM_START, **(warm_options or {})},
+    }
     timing.update(
         pieces_s=t_pieces, assemble_s=time.perf_counter() - t1, build_s=time.perf_counter() - t0
     )
     residual = ca.Function("nlp_fg", [x, p], [f_obj, g], ["x", "p"], ["f", "g"])
-    return Transcription(
-        K, knots, pcs, fns, solver, nvar, ng, npar, offsets, timing, residual, warm
-    )
+    return Transcription(K, knots, pcs, fns, nlp, nvar, ng, npar, offsets, timing, residual)

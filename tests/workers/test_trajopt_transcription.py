@@ -1,0 +1,61 @@
+"""The transcription's row-restricted NLPs: the same problem without the unbounded rows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from common.modes import Prefix
+from common.scenario_files import load_scenario
+from tests.common.test_modes import LIFT
+
+
+@pytest.fixture(scope="module")
+def lift_problem():
+    from workers.kinematic import solve_prefix
+    from workers.trajopt import build
+
+    sc = load_scenario("scenario1")
+    prefix = Prefix.parse(";".join(LIFT), sc)
+    return build(sc, prefix, solve_prefix(sc, prefix).configurations)
+
+
+def _dense(m) -> np.ndarray:
+    return np.array(m.full()) if hasattr(m, "full") else np.asarray(m)
+
+
+def test_restricted_nlp_has_the_full_rows_jacobian_and_hessian(lift_problem):
+    """Restricted to a sequence's bounded rows, g and its Jacobian are those rows of the
+    full NLP's, and the Hessian of the Lagrangian equals the full one with λ = 0 on the
+    dropped rows; a sequence drops a real share of the rows."""
+    tr, b = lift_problem.transcription, lift_problem.bounds
+    rows = np.flatnonzero(np.isfinite(b.lbg) | np.isfinite(b.ubg))
+    assert 0.1 * tr.ng < tr.ng - len(rows) < 0.5 * tr.ng
+    cold, _ = tr.solvers(rows)
+    rng = np.random.default_rng(0)
+    x = b.x0 + 1e-3 * rng.standard_normal(tr.nvar)
+    g_full, J_full = tr.nlp["jac_g"](x, b.p)
+    g_red, J_red = cold.get_function("nlp_jac_g")(x, b.p)
+    np.testing.assert_array_equal(_dense(g_red).ravel(), _dense(g_full).ravel()[rows])
+    np.testing.assert_array_equal(_dense(J_red), _dense(J_full)[rows])
+    lam = rng.standard_normal(len(rows))
+    lam_full = np.zeros(tr.ng)
+    lam_full[rows] = lam
+    H_full = _dense(tr.nlp["hess_lag"](x, b.p, 0.7, lam_full))
+    H_red = _dense(cold.get_function("nlp_hess_l")(x, b.p, 0.7, lam))
+    np.testing.assert_allclose(H_red, H_full, rtol=0, atol=1e-12)
+
+
+def test_row_sets_are_cached_and_bounded(lift_problem):
+    """The same row set returns the same solver pair; at most ``MAX_ROW_SETS`` are kept,
+    the least recently used dropped first."""
+    from workers.trajopt import transcription as trm
+
+    tr = lift_problem.transcription
+    rows = np.arange(tr.ng)
+    first = tr.solvers(rows)
+    assert tr.solvers(rows) is first
+    for k in range(trm.MAX_ROW_SETS):
+        tr.solvers(np.arange(tr.ng - 1 - k))
+    assert len(tr._row_sets) == trm.MAX_ROW_SETS
+    assert tr.solvers(rows) is not first
