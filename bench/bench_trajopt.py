@@ -11,8 +11,10 @@ and robot speeds, beside the same figures of the pre-change solver recorded in
 ``bench/results/trajopt_before.json`` (``--record-before FILE.npz NAME`` adds one).
 Run: ``.venv/bin/python bench/bench_trajopt.py [--only lift|throw] [--repeats 3]``.
 
-``--compare`` solves every sequence with the previous solver settings (``BASELINE``:
-the IPOPT options that changed, applied over today's) and with today's, alternating
+``--compare`` solves every goal sequence of ``SEQUENCES`` (four) with the previous
+solver settings (``BASELINE``: the IPOPT options that changed, applied over today's;
+``BASELINE_CONSTANTS``: module constants, e.g. ``solve.DROP_FREE_ROWS``) and with
+today's, alternating
 baseline / new per repeat so both see the same machine, and prints per sequence the
 median solve times, their ratio, iterations and the cost per iteration; it writes
 ``bench/results/trajopt_compare.json``.
