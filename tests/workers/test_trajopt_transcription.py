@@ -31,7 +31,7 @@ def test_restricted_nlp_has_the_full_rows_jacobian_and_hessian(lift_problem):
     tr, b = lift_problem.transcription, lift_problem.bounds
     rows = np.flatnonzero(np.isfinite(b.lbg) | np.isfinite(b.ubg))
     assert 0.1 * tr.ng < tr.ng - len(rows) < 0.5 * tr.ng
-    cold, _ = tr.solvers(rows)
+    cold, _, _ = tr.solvers(rows)
     rng = np.random.default_rng(0)
     x = b.x0 + 1e-3 * rng.standard_normal(tr.nvar)
     g_full, J_full = tr.nlp["jac_g"](x, b.p)

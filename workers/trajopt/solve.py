@@ -25,6 +25,7 @@ from common.trajectory import Trajectory
 from workers.runtime import configure_solver_process
 from workers.trajopt.constants import WRENCH_SCALE
 from workers.trajopt.problem import Bounds, sequence_bounds
+from workers.trajopt.stall import STATUS as STALLED
 from workers.trajopt.transcription import Transcription, build_transcription
 from workers.trajopt.warmstart import WarmStart, contact_point, warm_start
 
@@ -189,7 +190,8 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     used = np.isfinite(b.lbg) | np.isfinite(b.ubg) | (not DROP_FREE_ROWS)
     rows = np.flatnonzero(used)
     lbg, ubg = b.lbg[rows], b.ubg[rows]
-    cold, warm_solver = tr.solvers(rows)
+    cold, warm_solver, stall = tr.solvers(rows)
+    stall.reset(lbg, ubg)
     t0 = time.perf_counter()
     solver, warm = (
         (cold, {}) if lam is None else (warm_solver, {"lam_g0": lam[0][rows], "lam_x0": lam[1]})
@@ -199,6 +201,8 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     stats = solver.stats()
     iters = int(stats.get("iter_count", -1))
     status = str(stats.get("return_status", "unknown"))
+    if stall.stalled_at is not None:
+        status = STALLED  # IPOPT says User_Requested_Stop
     x, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
     lam_g = np.zeros(tr.ng)
     lam_g[rows] = np.array(sol["lam_g"]).ravel()

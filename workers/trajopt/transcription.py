@@ -33,6 +33,7 @@ import numpy as np
 
 from workers.trajopt.components import Pieces
 from workers.trajopt.derivatives import PieceFns, piece_functions
+from workers.trajopt.stall import StallStop
 
 N_COLLISION_CHUNKS = 2
 #: row sets (IPOPT instance pairs, ~35 MB each once solved) kept per transcription,
@@ -71,9 +72,10 @@ class Transcription:
     residual: ca.Function | None = None  # (x, p) -> (f, g), for diagnostics
     _row_sets: OrderedDict = field(default_factory=OrderedDict, repr=False)
 
-    def solvers(self, rows: np.ndarray) -> tuple[ca.Function, ca.Function]:
+    def solvers(self, rows: np.ndarray) -> tuple[ca.Function, ca.Function, StallStop]:
         """(cold, warm-started) IPOPT solvers of the NLP restricted to the rows ``rows``
-        (indices into the full g, increasing), the warm one with ``WARM_START``.
+        (indices into the full g, increasing), the warm one with ``WARM_START``, and
+        the ``stall.StallStop`` callback both report their iterates to.
 
         The restricted NLP's g, Jacobian and λ are those rows of the full ones; the
         Hessian of the Lagrangian takes λ scattered back (zero on the dropped rows),
@@ -91,8 +93,10 @@ class Transcription:
         g, J = n["jac_g"](x, p)
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(sel))
         H = n["hess_lag"](x, p, lam_f, ca.mtimes(S.T, lam_g))
+        stall = StallStop(f"stall_K{self.K}_{len(sel)}", self.nvar, len(sel), self.npar)
         opts = {
             **n["options"],
+            "iteration_callback": stall,
             "jac_g": ca.Function(
                 "nlp_jac_g", [x, p], [g[sel], J[sel, :]], ["x", "p"], ["g", "jac_g_x"]
             ),
@@ -109,6 +113,7 @@ class Transcription:
         pair = (
             ca.nlpsol(name, "ipopt", nlp, opts),
             ca.nlpsol(f"{name}_warm", "ipopt", nlp, {**opts, **n["warm_options"]}),
+            stall,  # CasADi holds the callback by reference: it lives with the pair
         )
         self._row_sets[key] = pair
         if len(self._row_sets) > MAX_ROW_SETS:

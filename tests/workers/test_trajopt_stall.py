@@ -1,0 +1,56 @@
+"""The stall rule: a solve that stays infeasible stops early; converging ones run on."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from common.modes import Prefix
+from common.scenario_files import load_scenario
+from workers.trajopt.stall import STATUS, VIOLATION, StallStop
+
+ONE_PALM = [
+    "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=floor:stick",
+    "left_hand=free,right_hand=box_right:stick,left_foot=free,right_foot=floor:stick,box_bottom=free",
+    "left_hand=free,right_hand=box_right:stick,left_foot=floor:stick,right_foot=floor:stick,box_bottom=tabletop:stick",
+]
+
+
+def _feed(cb: StallStop, violations) -> list[int]:
+    """Call the callback as IPOPT would, with g off its bounds [0, 0] by each violation."""
+    names = ca.nlpsol_out()
+    out = []
+    for v in violations:
+        arg = [np.zeros(cb.size1_in(i)) for i in range(len(names))]
+        arg[names.index("g")] = np.array([0.0, v, -0.5 * v])
+        out.append(int(np.asarray(cb.eval(arg)[0]).ravel()[0]))
+    return out
+
+
+def test_stall_rule_fires_only_after_a_whole_window_above_the_floor():
+    """With start 20 / window 10: 30 iterates at 0.5 stop at iteration 20; one dip below
+    the floor inside the window keeps the solve going until a full window is above it."""
+    cb = StallStop("t_stall", 2, 3, 0, start=20, window=10)
+    cb.reset(np.zeros(3), np.zeros(3))
+    ret = _feed(cb, [0.5] * 30)
+    assert ret.index(1) == 20 and cb.stalled_at == 20
+    cb.reset(np.zeros(3), np.zeros(3))
+    ret = _feed(cb, [0.5] * 15 + [0.5 * VIOLATION] + [0.5] * 14)
+    assert ret.index(1) == 25 and cb.stalled_at == 25
+    cb.reset(np.zeros(3), np.zeros(3))
+    assert set(_feed(cb, [0.5] * 19 + [1e-3] * 30)) == {0} and cb.stalled_at is None
+    with pytest.raises(ValueError, match="window"):
+        StallStop("t_bad", 2, 3, 0, start=5, window=10)
+
+
+@pytest.mark.slow
+def test_one_palm_lift_stops_as_stalled_before_the_cap():
+    """A palm that would have to pull the box up: the solve stops as stalled infeasible
+    well before the 400-iteration cap and is not validated."""
+    from workers.trajopt import solve_sequence
+
+    sc = load_scenario("scenario1")
+    r = solve_sequence(sc, Prefix.parse(";".join(ONE_PALM), sc))
+    assert r.status == STATUS and not r.validated
+    assert r.iterations < sc.trajopt.max_iterations

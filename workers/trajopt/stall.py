@@ -1,0 +1,75 @@
+"""Stop an IPOPT solve of problem (10) that stays infeasible (an iteration callback).
+
+A sequence the dynamics cannot realise (the search proposes many: a palm that would
+have to pull the box up) does not end in IPOPT's infeasibility verdict within the
+iteration cap: its restoration phase creeps along a floor of constraint violation
+(one such one-palm lift: violation 82 → 0.44 by iteration 180, then 0.43–0.60 in
+restoration until the cap at 400). ``StallStop`` watches the largest constraint
+violation |g − [lbg, ubg]|∞ [m, rad, N, N·m] of every iterate (the original problem's,
+in restoration too) and stops the solve once ``window`` consecutive iterates, from
+iteration ``start`` on, all stayed above ``violation``; the result is then
+``Stalled_Infeasible`` (not validated, like a solve at the cap, only sooner).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+#: the first iteration at which a stall may be declared
+START = 200
+#: consecutive iterates that must all stay above ``VIOLATION``
+WINDOW = 100
+#: the violation floor [m, rad, N, N·m]; converging solves dip far below it (≤ 1e-2)
+VIOLATION = 0.1
+STATUS = "Stalled_Infeasible"
+
+
+class StallStop(ca.Callback):
+    """IPOPT iteration callback of one NLP (``nx`` variables, ``ng`` rows, ``np`` params).
+
+    ``reset(lbg, ubg)`` before each solve; ``stalled_at`` is the iteration it stopped
+    at, or ``None``; ``history`` the violations seen.
+    """
+
+    def __init__(self, name: str, nx: int, ng: int, np_: int, start=START, window=WINDOW):
+        ca.Callback.__init__(self)
+        if window < 1 or start < window:
+            raise ValueError(f"need 1 <= window <= start, got window={window}, start={start}")
+        self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "f": 1, "lam_p": np_}
+        self.start, self.window, self.violation = start, window, VIOLATION
+        self.lbg = self.ubg = None
+        self.history: list[float] = []
+        self.stalled_at: int | None = None
+        self.construct(name, {})
+
+    def reset(self, lbg: np.ndarray, ubg: np.ndarray) -> None:
+        self.lbg, self.ubg = np.asarray(lbg, dtype=float), np.asarray(ubg, dtype=float)
+        self.history, self.stalled_at = [], None
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        if self.lbg is None:
+            return [0]
+        g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+        v = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
+        self.history.append(v if np.isfinite(v) else np.inf)
+        recent = self.history[-self.window :]
+        if self.stalled_at is None and len(self.history) > self.start:
+            if min(recent) > self.violation:
+                self.stalled_at = len(self.history) - 1
+        return [0 if self.stalled_at is None else 1]
