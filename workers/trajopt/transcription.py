@@ -97,16 +97,7 @@ class Transcription:
         opts = {
             **n["options"],
             "iteration_callback": stall,
-            "jac_g": ca.Function(
-                "nlp_jac_g", [x, p], [g[sel], J[sel, :]], ["x", "p"], ["g", "jac_g_x"]
-            ),
-            "hess_lag": ca.Function(
-                "nlp_hess_l",
-                [x, p, lam_f, lam_g],
-                [H],
-                ["x", "p", "lam_f", "lam_g"],
-                ["triu_hess_gamma_x_x"],
-            ),
+            **_derivatives(x, p, g[sel], J[sel, :], lam_f, lam_g, H),
         }
         nlp = {"x": x, "p": p, "f": n["f"], "g": n["g"][sel]}
         name = f"trajopt_K{self.K}"
@@ -159,6 +150,21 @@ class Transcription:
         start, size = pf.piece.rows[block]
         off = self.row_offset[piece] + (0 if pf.piece.over == "terminal" else m * pf.rows)
         return off + start + np.arange(size)
+
+
+def _derivatives(x, p, g, J, lam_f, lam_g, H) -> dict:
+    """IPOPT's ``jac_g`` and ``hess_lag`` functions of (x, p) [, λ_f, λ_g] (H: upper
+    triangle of the Hessian of the Lagrangian)."""
+    return {
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function(
+            "nlp_hess_l",
+            [x, p, lam_f, lam_g],
+            [H],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        ),
+    }
 
 
 def _var_cols(tr_dims, var: str, m: int):
@@ -315,14 +321,6 @@ def build_transcription(
     H = ca.MX(sp_h, ca.mtimes(S_h, ca.vertcat(*hes_local)))
     opts = {
         "grad_f": ca.Function("nlp_grad_f", [x, p], [f_obj, grad], ["x", "p"], ["f", "grad_f_x"]),
-        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"]),
-        "hess_lag": ca.Function(
-            "nlp_hess_l",
-            [x, p, lam_f, lam_g_sym],
-            [H],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        ),
         "calc_lam_p": False,
         "calc_lam_x": False,
         "no_nlp_grad": True,
@@ -339,8 +337,7 @@ def build_transcription(
         "p": p,
         "f": f_obj,
         "g": g,
-        "jac_g": opts.pop("jac_g"),
-        "hess_lag": opts.pop("hess_lag"),
+        **_derivatives(x, p, g, J, lam_f, lam_g_sym, H),
         "options": opts,
         "warm_options": {**WARM_START, **(warm_options or {})},
     }
