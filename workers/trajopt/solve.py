@@ -26,6 +26,7 @@ from workers.runtime import configure_solver_process
 from workers.trajopt.constants import WRENCH_SCALE
 from workers.trajopt.problem import Bounds, sequence_bounds
 from workers.trajopt.stall import STATUS as STALLED
+from workers.trajopt.stall import row_violation
 from workers.trajopt.transcription import Transcription, build_transcription
 from workers.trajopt.warmstart import WarmStart, contact_point, warm_start
 
@@ -208,8 +209,7 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     lam_g[rows] = np.array(sol["lam_g"]).ravel()
     j_res = float(
         max(
-            np.max(lbg - g, initial=0.0),
-            np.max(g - ubg, initial=0.0),
+            row_violation(g, lbg, ubg),
             np.max(lbx - x, initial=0.0),
             np.max(x - ubx, initial=0.0),
         )

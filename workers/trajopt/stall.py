@@ -25,6 +25,11 @@ VIOLATION = 0.1
 STATUS = "Stalled_Infeasible"
 
 
+def row_violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
+    """Largest violation of lbg ≤ g ≤ ubg (0 when inside) [the rows' units]."""
+    return float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0))
+
+
 class StallStop(ca.Callback):
     """IPOPT iteration callback of one NLP (``nx`` variables, ``ng`` rows, ``np`` params).
 
@@ -66,10 +71,10 @@ class StallStop(ca.Callback):
         if self.lbg is None:
             return [0]
         g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
-        v = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
+        v = row_violation(g, self.lbg, self.ubg)
         self.history.append(v if np.isfinite(v) else np.inf)
-        recent = self.history[-self.window :]
-        if self.stalled_at is None and len(self.history) > self.start:
-            if min(recent) > self.violation:
-                self.stalled_at = len(self.history) - 1
+        n = len(self.history)
+        if self.stalled_at is None and n > self.start:
+            if min(self.history[-self.window :]) > self.violation:
+                self.stalled_at = n - 1
         return [0 if self.stalled_at is None else 1]
