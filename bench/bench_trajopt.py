@@ -11,19 +11,17 @@ and robot speeds, beside the same figures of the pre-change solver recorded in
 ``bench/results/trajopt_before.json`` (``--record-before FILE.npz NAME`` adds one).
 Run: ``.venv/bin/python bench/bench_trajopt.py [--only lift|throw] [--repeats 3]``.
 
-``--compare`` solves every goal sequence of ``SEQUENCES`` (four) with the previous
-solver settings (``BASELINE``: the IPOPT options that changed, applied over today's;
-``BASELINE_CONSTANTS``: module constants, e.g. ``solve.DROP_FREE_ROWS``) and with
-today's, alternating
-baseline / new per repeat so both see the same machine, and prints per sequence the
-median solve times, their ratio, iterations and the cost per iteration; it writes
-``bench/results/trajopt_compare.json``.
+``--compare`` solves every goal sequence of ``SEQUENCES`` (four) with the reference
+NLP solver (``BASELINE``: ``nlp_solver = "ipopt"``, monotone barrier) and the default
+one (``NEW``: ``"adaptive"`` with its fallback, ``workers/trajopt/nlp_solvers.py``),
+alternating baseline / new per repeat so both see the same machine, and prints per
+sequence the median solve times, their ratio, iterations (per phase) and the cost per
+iteration; it writes ``bench/results/trajopt_compare.json``.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import statistics
 import sys
@@ -42,19 +40,11 @@ from tests.workers.test_trajopt import THROW  # noqa: E402
 from workers.kinematic import solve_prefix  # noqa: E402
 from workers.trajopt import build, solve  # noqa: E402
 
-solve_module = importlib.import_module("workers.trajopt.solve")  # `solve` is the function
-
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 BEFORE = OUT.with_name("trajopt_before.json")
 COMPARE = OUT.with_name("trajopt_compare.json")
-#: The solver settings before this change, as IPOPT options over today's: ``BASELINE``
-#: over ``ipopt_options`` (both phases), ``BASELINE_WARM`` over phase 2's
-#: ``transcription.WARM_START``. Process-wide settings (``workers.runtime``: one thread,
-#: the kept heap) apply to both arms; their effect is measured apart (docs/trajopt.md).
-BASELINE: dict = {}
-BASELINE_WARM: dict = {}
-#: Module constants of the baseline, set for its arm: module → {name: value}.
-BASELINE_CONSTANTS: dict = {solve_module: {"DROP_FREE_ROWS": False}}
+#: ``[solver.trajopt] nlp_solver`` of the two arms of ``--compare``
+BASELINE, NEW = "ipopt", "adaptive"
 #: The bench's goal sequences: the S1 lift-and-place, the S2 throw, the S1 lift that
 #: grasps and lifts in one mode switch (depth 2, what the search validates most) and the
 #: S2 throw that grasps before it lifts (depth 4).
@@ -118,24 +108,15 @@ def compare(names: list[str], repeats: int) -> dict:
         configs = solve_prefix(sc, prefix).configurations
         runs = {"baseline": [], "new": []}
         for _ in range(repeats):
-            arms = (
-                ("baseline", BASELINE, BASELINE_WARM, BASELINE_CONSTANTS),
-                ("new", None, None, {}),
-            )
-            for label, opts, warm, constants in arms:
-                saved = {m: {k: getattr(m, k) for k in c} for m, c in constants.items()}
-                for m, c in constants.items():
-                    vars(m).update(c)
-                try:
-                    r = solve(build(sc, prefix, configs, options=opts, warm_options=warm))
-                finally:
-                    for m, c in saved.items():
-                        vars(m).update(c)
+            for label, solver in (("baseline", BASELINE), ("new", NEW)):
+                r = solve(build(sc, prefix, configs), nlp_solver=solver)
                 runs[label].append(
                     {
                         "solve_s": r.solve_time_s,
                         "iterations": r.iterations,
                         "converged": r.converged,
+                        "solver": r.solver,
+                        "status": r.status,
                         "phase1_iterations": r.timings.get("phase1_iterations"),
                         "phase2_iterations": r.timings.get("phase2_iterations"),
                         "phase1_s": r.timings.get("phase1_s"),
@@ -151,6 +132,10 @@ def compare(names: list[str], repeats: int) -> dict:
                 "median_solve_s": t,
                 "median_iterations": it,
                 "s_per_iteration": statistics.median(x["solve_s"] / x["iterations"] for x in rs),
+                "median_phase_iterations": [
+                    statistics.median(x[k] or 0 for x in rs)
+                    for k in ("phase1_iterations", "phase2_iterations")
+                ],
                 "converged_valid": sum(x["converged"] for x in rs) / len(rs),
                 "runs": rs,
             }
@@ -185,9 +170,8 @@ def main() -> None:
     if args.compare:
         names = [n for n in SEQUENCES if args.only is None or n.startswith(args.only)]
         res = {
-            "baseline_options": BASELINE,
-            "baseline_warm_options": BASELINE_WARM,
-            "baseline_constants": {m.__name__: c for m, c in BASELINE_CONSTANTS.items()},
+            "baseline_solver": BASELINE,
+            "new_solver": NEW,
             **compare(names, args.repeats),
         }
         COMPARE.parent.mkdir(parents=True, exist_ok=True)
@@ -196,9 +180,11 @@ def main() -> None:
             r = res[seq]
             b, n = r["baseline"], r["new"]
             print(
-                f"{seq:15s} baseline {b['median_solve_s']:6.1f} s {b['median_iterations']:4.0f} it "
+                f"{seq:17s} baseline {b['median_solve_s']:6.1f} s {b['median_iterations']:4.0f} it "
+                f"{b['median_phase_iterations']} "
                 f"{b['s_per_iteration']:.3f} s/it ok {b['converged_valid']:.0%} | new "
                 f"{n['median_solve_s']:6.1f} s {n['median_iterations']:4.0f} it "
+                f"{n['median_phase_iterations']} "
                 f"{n['s_per_iteration']:.3f} s/it ok {n['converged_valid']:.0%} "
                 f"| ratio {r['ratio']:.2f}x"
             )

@@ -92,6 +92,9 @@ PHASE_KEYS = (
     "phase2_s",
     "phase2_status",
 )
+#: ``timings`` keys of a result produced by a fallback solver: the first attempt's
+#: solver, status, iterations and solver time [s] (``phases()["fallback"]``).
+FALLBACK_KEYS = ("solver", "status", "iterations", "s")
 
 
 @wire.wire_equality
@@ -137,8 +140,12 @@ class TrajectoryResult:
     def phases(self) -> dict:
         """The two-phase solve's figures from ``timings`` (``PHASE_KEYS``; None if absent):
         whose solution it is (1 or 2), iterations and solver time [s] per phase, phase
-        2's status."""
-        return {k: self.timings.get(k) for k in PHASE_KEYS}
+        2's status, and ``fallback`` (the first solver's name, status, iterations and time
+        [s] when the result is its fallback's, else None)."""
+        out = {k: self.timings.get(k) for k in PHASE_KEYS}
+        fb = {k: self.timings.get(f"fallback_{k}") for k in FALLBACK_KEYS}
+        out["fallback"] = fb if fb["solver"] is not None else None
+        return out
 
     def with_j_to(self, w_jerk: float) -> TrajectoryResult:
         """Set ``j_to`` by eq. (15) (the penalty unless validated with finite costs)."""

@@ -130,6 +130,13 @@ class TrajoptSettings:
     w_regularisation: float
     tolerance: float
     max_iterations: int
+    nlp_solver: str = "adaptive"  # one of TRAJOPT_NLP_SOLVERS
+
+
+#: ``[solver.trajopt] nlp_solver``: "adaptive" runs IPOPT with the adaptive barrier rule
+#: and falls back to "ipopt" (the monotone barrier rule: the reference) when it ends
+#: without a verdict (``workers.trajopt.nlp_solvers``).
+TRAJOPT_NLP_SOLVERS = ("adaptive", "ipopt")
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from common.scenario import (
     CONTACT_TYPES,
     FACES,
     KINEMATIC_NLP_SOLVERS,
+    TRAJOPT_NLP_SOLVERS,
     BoxSpec,
     Goal,
     Interface,
@@ -301,6 +302,7 @@ def _trajopt(f: Fields) -> TrajoptSettings:
             "w_regularisation",
             "tolerance",
             "max_iterations",
+            "nlp_solver",
         )
     )
     return TrajoptSettings(
@@ -311,4 +313,5 @@ def _trajopt(f: Fields) -> TrajoptSettings:
         w_regularisation=f.number("w_regularisation", low=0.0),
         tolerance=f.number("tolerance", low=0.0, strict_low=True),
         max_iterations=f.integer("max_iterations", low=1),
+        nlp_solver=f.string("nlp_solver", default="adaptive", choices=TRAJOPT_NLP_SOLVERS),
     )

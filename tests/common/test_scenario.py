@@ -6,6 +6,7 @@ import pytest
 
 from common.errors import ScenarioError
 from common.modes import all_modes, is_goal_mode
+from common.scenario import KINEMATIC_NLP_SOLVERS, TRAJOPT_NLP_SOLVERS
 from common.scenario_files import load_scenario, parse_scenario, resolve, scenario_names
 
 BASE = resolve("scenario1").read_text()
@@ -158,3 +159,25 @@ def test_parse_keeps_text():
     s = parse_scenario(BASE, source="inline")
     assert s.text == BASE and s.source == "inline"
     assert parse_scenario(s.text, source="again") == parse_scenario(BASE, source="again")
+
+
+@pytest.mark.parametrize(
+    "section,default,choices",
+    [
+        ("kinematic", "incremental", KINEMATIC_NLP_SOLVERS),
+        ("trajopt", "adaptive", TRAJOPT_NLP_SOLVERS),
+    ],
+)
+def test_nlp_solver_options_are_validated(section, default, choices):
+    """``[solver.<section>] nlp_solver``: the shipped default, every choice parses, and an
+    unknown name is refused in one line naming the choices."""
+    text = resolve("scenario1").read_text()
+    line = f'nlp_solver = "{default}"'
+    assert text.count(line) == 1
+    assert getattr(load_scenario("scenario1"), section).nlp_solver == default
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(text.replace(line, 'nlp_solver = "sqp"'))
+    assert "valid: " + ", ".join(choices) in str(err.value) and "\n" not in str(err.value)
+    for name in choices:
+        parsed = parse_scenario(text.replace(line, f'nlp_solver = "{name}"'))
+        assert getattr(parsed, section).nlp_solver == name

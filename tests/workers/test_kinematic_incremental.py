@@ -11,10 +11,9 @@ import os
 import numpy as np
 import pytest
 
-from common.errors import ScenarioError
 from common.geometry import table_box
 from common.robot import coal_distances, collision_pairs, load_robot
-from common.scenario_files import load_scenario, parse_scenario, resolve
+from common.scenario_files import load_scenario
 from tests.workers.test_kinematic import FLOAT, LIFT, ONE_HAND, THROW, prefix
 from workers.kinematic import solve_prefix
 from workers.kinematic.recheck import _closest, _lower_bounds, recheck
@@ -41,18 +40,6 @@ def parents():
 
 def parent_of(parents, sc, modes):
     return parents[(sc.name, len(modes) - 1, modes[-2])]
-
-
-def test_nlp_solver_option_is_validated():
-    """An unknown ``[solver.kinematic] nlp_solver`` is refused in one line naming the choices."""
-    text = resolve("scenario1").read_text()
-    bad = text.replace("[solver.kinematic]\n", '[solver.kinematic]\nnlp_solver = "sqp"\n', 1)
-    with pytest.raises(ScenarioError) as err:
-        parse_scenario(bad)
-    assert "valid: incremental, ipopt" in str(err.value) and "\n" not in str(err.value)
-    ok = text.replace("[solver.kinematic]\n", '[solver.kinematic]\nnlp_solver = "ipopt"\n', 1)
-    assert parse_scenario(ok).kinematic.nlp_solver == "ipopt"
-    assert S1.kinematic.nlp_solver == "incremental"
 
 
 @pytest.mark.parametrize(

@@ -141,8 +141,9 @@ def test_trajopt_cli_json_and_out_file(tmp_path):
     d = json.loads(out.output)
     assert set(d) == set(JSON_KEYS)
     assert out.exit_code == 0 and d["converged"] and d["valid"], d
-    assert d["validated"] and d["solver"] == "ipopt" and d["j_to"] is not None
+    assert d["validated"] and d["solver"] == "adaptive" and d["j_to"] is not None
     ph = d["phases"]
+    assert ph["fallback"] is None
     assert ph["phase"] == 2 and ph["phase1_iterations"] + ph["phase2_iterations"] == d["iterations"]
     assert ph["phase1_s"] + ph["phase2_s"] == pytest.approx(d["solve_time_s"])
     assert CliRunner().invoke(app, ["validate", str(path)]).exit_code == 0

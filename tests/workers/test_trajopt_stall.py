@@ -8,7 +8,14 @@ import pytest
 
 from common.modes import Prefix
 from common.scenario_files import load_scenario
-from workers.trajopt.stall import STATUS, VIOLATION, StallStop
+from workers.trajopt.stall import (
+    OPENING_VIOLATION,
+    OPENING_WINDOW,
+    SLOW_OPENING,
+    STATUS,
+    VIOLATION,
+    StallStop,
+)
 
 ONE_PALM = [
     "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=floor:stick",
@@ -42,6 +49,32 @@ def test_stall_rule_fires_only_after_a_whole_window_above_the_floor():
     assert set(_feed(cb, [0.5] * 19 + [1e-3] * 30)) == {0} and cb.stalled_at is None
     with pytest.raises(ValueError, match="window"):
         StallStop("t_bad", 2, 3, 0, start=5, window=10)
+
+
+def test_opening_budget_stops_a_solve_that_never_came_near_the_constraints():
+    """With an opening budget of 5: five iterates above violation 1 stop the solve at
+    iteration 5 as a slow opening; one iterate at 1 keeps it going; no budget, no stop."""
+    cb = StallStop("t_open", 2, 3, 0, start=20, window=10)
+    cb.reset(np.zeros(3), np.zeros(3), opening=5)
+    assert _feed(cb, [3.0] * 8).index(1) == 5
+    assert cb.stalled_at == 5 and cb.stop_status == SLOW_OPENING
+    cb.reset(np.zeros(3), np.zeros(3), opening=5)
+    assert set(_feed(cb, [3.0, OPENING_VIOLATION] + [3.0] * 10)) == {0}
+    cb.reset(np.zeros(3), np.zeros(3))
+    assert set(_feed(cb, [3.0] * 10)) == {0} and cb.stop_status is None
+    with pytest.raises(ValueError, match="opening budget"):
+        cb.reset(np.zeros(3), np.zeros(3), opening=0)
+
+
+def test_opening_must_halve_its_violation_every_window():
+    """Within a long budget, an opening whose best violation stops halving for a whole
+    window stops there; one that shrinks by 10 % per iterate runs on until it is below 1."""
+    cb = StallStop("t_halve", 2, 3, 0, start=200, window=100)
+    cb.reset(np.zeros(3), np.zeros(3), opening=150)
+    ret = _feed(cb, [80.0 - 0.2 * k for k in range(60)])
+    assert ret.index(1) == OPENING_WINDOW and cb.stop_status == SLOW_OPENING
+    cb.reset(np.zeros(3), np.zeros(3), opening=150)
+    assert set(_feed(cb, [100.0 * 0.9**k for k in range(80)])) == {0}
 
 
 @pytest.mark.slow

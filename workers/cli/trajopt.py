@@ -42,6 +42,11 @@ def trajopt(
     fixed_durations: bool = typer.Option(
         False, "--fixed-durations", help="Hold every T_k at the warm start's (phase 1 only)."
     ),
+    nlp_solver: str = typer.Option(
+        None,
+        "--nlp-solver",
+        help="NLP solver instead of the scenario's [solver.trajopt] nlp_solver: adaptive, ipopt.",
+    ),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Solve the full trajectory optimisation (eq. 10) warm-started from problem (8).
@@ -56,6 +61,10 @@ def trajopt(
 
     sc = load_scenario(scenario)
     prefix = Prefix.parse(sequence, sc)
+    if nlp_solver is not None:
+        from workers.trajopt.nlp_solvers import with_nlp_solver
+
+        sc = with_nlp_solver(sc, nlp_solver)
     result = solve_sequence(sc, prefix, free_durations=not fixed_durations)
     result.with_j_to(w_jerk(sc))
     if out is not None and result.trajectory is not None:

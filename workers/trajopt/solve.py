@@ -16,29 +16,23 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from common.modes import Prefix
 from common.results import TrajectoryResult
 from common.scenario import Scenario
-from common.trajectory import Trajectory
 from workers.runtime import configure_solver_process
-from workers.trajopt.constants import WRENCH_SCALE
+from workers.trajopt import nlp_solvers
+from workers.trajopt.export import export, jerk
 from workers.trajopt.problem import Bounds, sequence_bounds
-from workers.trajopt.stall import STATUS as STALLED
 from workers.trajopt.stall import row_violation
 from workers.trajopt.transcription import Transcription, build_transcription
-from workers.trajopt.warmstart import WarmStart, contact_point, warm_start
+from workers.trajopt.warmstart import WarmStart, warm_start
 
 _CACHE: dict[tuple, Transcription] = {}
-SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: IPOPT's acceptable (scaled) optimality error: a feasible point this close is returned.
 ACCEPTABLE_TOL = 1e-2
 #: IPOPT's (unscaled) constraint-violation tolerance; J_res must end below 1e-6.
 CONSTR_VIOL_TOL = 1e-6
-#: Solve the NLP restricted to the rows this sequence bounds (``Transcription.solvers``);
-#: False hands IPOPT every row, the unbounded ones as free inequalities (the baseline).
-DROP_FREE_ROWS = True
 
 
 def structure_key(scenario: Scenario, K: int, knots: int, compile_: bool) -> tuple:
@@ -71,6 +65,10 @@ def ipopt_options(scenario: Scenario) -> dict:
         # Lagrangian's Hessian indefinite (inertia correction up to 10^1.7 and steps of
         # 1 %); measured 2026-12-16: throw phase 1 312 → 218 iterations, lift 117 → 112
         "ipopt.constr_mult_init_max": 0.0,
+        # IPOPT relaxes every bound by 1e-8 (bound_relax_factor) while it iterates; project
+        # the returned point back, so that T_k ≥ T_min etc. hold exactly in the file (the
+        # lift's carry ended at 0.1 − 9e-9 s; the iterates are not affected)
+        "ipopt.honor_original_bounds": "yes",
         "ipopt.print_level": int(os.environ.get("LOCOMAN_IPOPT_PRINT", "0")),
         **(
             {"ipopt.print_timing_statistics": "yes", "ipopt.max_iter": 20}
@@ -102,6 +100,7 @@ def transcription(
         _CACHE[key] = build_transcription(
             scenario, K, knots, compile_, opts, dict(warm_extra) or None
         )
+        _CACHE[key].nlp["overrides"] = dict(extra)
     return _CACHE[key]
 
 
@@ -149,7 +148,35 @@ def build(
     return TrajoptProblem(scenario, sequence, tr, ws, bounds, time.perf_counter() - t0)
 
 
-def solve(problem: TrajoptProblem, free_durations: bool = True) -> TrajectoryResult:
+def solve(
+    problem: TrajoptProblem, free_durations: bool = True, nlp_solver: str | None = None
+) -> TrajectoryResult:
+    """Solve with ``nlp_solver`` (default: the scenario's ``[solver.trajopt] nlp_solver``,
+    ``nlp_solvers.NLP_SOLVERS``); a solve that ends without a verdict is solved again by
+    the solver's fallback, whose result then carries ``timings["fallback_*"]`` (the first
+    attempt's solver, status, iterations and time [s]) and counts both times and
+    iterations.
+    """
+    spec = nlp_solvers.nlp_solver(nlp_solver or problem.scenario.trajopt.nlp_solver)
+    first = _two_phase(problem, spec, free_durations)
+    if spec.fallback is None or not nlp_solvers.needs_fallback(first.status):
+        return first
+    second = _two_phase(problem, nlp_solvers.nlp_solver(spec.fallback), free_durations)
+    second.timings = dict(  # flat scalars: timings travel in the ToResult message
+        second.timings,
+        fallback_solver=spec.name,
+        fallback_status=first.status,
+        fallback_iterations=first.iterations,
+        fallback_s=first.solve_time_s,
+    )
+    second.iterations += first.iterations
+    second.solve_time_s += first.solve_time_s
+    return second
+
+
+def _two_phase(
+    problem: TrajoptProblem, spec: nlp_solvers.NlpSolver, free_durations: bool
+) -> TrajectoryResult:
     """Run IPOPT in two phases, export the trajectory and validate it.
 
     Phase 1 holds every stage duration T_k [s] at the warm start's (a regularised
@@ -160,10 +187,10 @@ def solve(problem: TrajoptProblem, free_durations: bool = True) -> TrajectoryRes
     ``free_durations=False`` stops after phase 1.
     """
     x0 = problem.bounds.x0 if problem.x0 is None else problem.x0
-    fixed = _run(problem, x0, free=False)
+    fixed = _run(problem, spec, x0, free=False)
     if not free_durations or not fixed.converged:
         return fixed
-    free = _run(problem, fixed.x, free=True, lam=fixed.lam)
+    free = _run(problem, spec, fixed.x, free=True, lam=fixed.lam)
     phases = dict(
         phase1_iterations=fixed.iterations,
         phase1_s=fixed.solve_time_s,
@@ -178,7 +205,9 @@ def solve(problem: TrajoptProblem, free_durations: bool = True) -> TrajectoryRes
     return best
 
 
-def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> TrajectoryResult:
+def _run(
+    problem: TrajoptProblem, spec: nlp_solvers.NlpSolver, x0: np.ndarray, free: bool, lam=None
+) -> TrajectoryResult:
     """One IPOPT solve from ``x0`` (durations free or held at x0's), validated; with
     ``lam`` = (λ_g, λ_x) of a previous solve, IPOPT starts warm from them too."""
     from workers.validate import validate
@@ -188,11 +217,13 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     if not free:
         lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(x0[tr.tcol()], b.lbx[tr.tcol()], b.ubx[tr.tcol()])
     # rows with both bounds infinite stay out of the NLP IPOPT sees (transcription.py)
-    used = np.isfinite(b.lbg) | np.isfinite(b.ubg) | (not DROP_FREE_ROWS)
-    rows = np.flatnonzero(used)
+    rows = np.flatnonzero(np.isfinite(b.lbg) | np.isfinite(b.ubg))
     lbg, ubg = b.lbg[rows], b.ubg[rows]
-    cold, warm_solver, stall = tr.solvers(rows)
-    stall.reset(lbg, ubg)
+    # the scenario's settings per solve: one transcription serves every scenario of its
+    # structure, whatever their tolerance or iteration cap
+    options = {**ipopt_options(problem.scenario), **spec.options, **tr.nlp["overrides"]}
+    cold, warm_solver, stall = tr.solvers(rows, options, spec.warm_options)
+    stall.reset(lbg, ubg, spec.opening if lam is None else None)
     t0 = time.perf_counter()
     solver, warm = (
         (cold, {}) if lam is None else (warm_solver, {"lam_g0": lam[0][rows], "lam_x0": lam[1]})
@@ -203,7 +234,7 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
     iters = int(stats.get("iter_count", -1))
     status = str(stats.get("return_status", "unknown"))
     if stall.stalled_at is not None:
-        status = STALLED  # IPOPT says User_Requested_Stop
+        status = stall.stop_status  # IPOPT says User_Requested_Stop
     x, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
     lam_g = np.zeros(tr.ng)
     lam_g[rows] = np.array(sol["lam_g"]).ravel()
@@ -220,7 +251,7 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
         traj = export(problem, x)
         report = validate(traj, problem.scenario)
         valid, residuals, failures = report.valid, report.residuals, list(report.failures)
-    ok = bool(stats.get("success", False)) or status in SUCCESS
+    ok = bool(stats.get("success", False)) or status in nlp_solvers.SUCCESS
     T = x[tr.tcol()]
     timings = dict(tr.timings, problem_build_s=problem.build_s)
     return TrajectoryResult(
@@ -236,6 +267,7 @@ def _run(problem: TrajoptProblem, x0: np.ndarray, free: bool, lam=None) -> Traje
         residuals=residuals,
         failures=failures,
         timings=timings,
+        solver=spec.name,
         x=x,
         lam=(lam_g, np.array(sol["lam_x"]).ravel()),
     )
@@ -250,56 +282,3 @@ def solve_sequence(
 
         configurations = solve_prefix(scenario, prefix).configurations
     return solve(build(scenario, prefix, configurations, **kw), free_durations=free_durations)
-
-
-def jerk(traj: Trajectory) -> float:
-    """J_jerk = Σ ‖jerk_i‖², jerk from finite differences of the accelerations."""
-    dt = traj.dt
-    a = np.diff(traj.v, axis=0) / dt[:, None]
-    j = np.diff(a, axis=0) / dt[1:, None]
-    return float(np.sum(j * j))
-
-
-def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
-    """The solution in the trajectory-file layout (docs/trajectory.md)."""
-    tr, sc, ws = problem.transcription, problem.scenario, problem.warm
-    pcs, N = tr.pieces, tr.N
-    model = pcs.robot.model
-    data = model.createData()
-    X, U, T = tr.unpack(x)
-    q = np.array([pin.integrate(model, ws.qref[j], X[j, pcs.xs("dq")]) for j in range(N + 1)])
-    v = X[:, pcs.xs("v")].copy()
-    pose = np.zeros((N + 1, 7))
-    for j in range(N + 1):
-        d = X[j, pcs.xs("dobj")]
-        R = pin.Quaternion(*ws.oref[j, [6, 3, 4, 5]]).toRotationMatrix() @ pin.exp3(d[3:])
-        quat = pin.Quaternion(R).coeffs()
-        pose[j] = np.concatenate([ws.oref[j, :3] + d[:3], quat])
-    h = np.array(
-        [pin.computeCentroidalMomentum(model, data, q[j], v[j]).vector for j in range(N + 1)]
-    )
-    na = len(sc.active)
-    W = np.stack([U[:, pcs.us("w", k)] * WRENCH_SCALE for k in range(na)], axis=1)
-    P = np.zeros((N, na, 3))
-    for i in range(N):
-        pin.framesForwardKinematics(model, data, q[i])
-        for k, name in enumerate(sc.active):
-            P[i, k] = contact_point(sc, pcs.robot, data, name, q[i], pose[i])
-    dt = np.repeat(T / tr.knots, tr.knots)
-    t = np.concatenate([[0.0], np.cumsum(dt)])
-    return Trajectory(
-        t=t,
-        q=q,
-        v=v,
-        h=h,
-        object_pose=pose,
-        object_twist=X[:, pcs.xs("twist")].copy(),
-        wrenches=W,
-        contact_points=P,
-        interfaces=tuple(sc.active),
-        mode_index=np.arange(N) // tr.knots,
-        modes=tuple(m.format() for m in problem.prefix.modes),
-        durations=T,
-        scenario=sc.text,
-        joint_names=pcs.robot.joint_names,
-    )

@@ -9,6 +9,16 @@ violation |g − [lbg, ubg]|∞ [m, rad, N, N·m] of every iterate (the original
 in restoration too) and stops the solve once ``window`` consecutive iterates, from
 iteration ``start`` on, all stayed above ``violation``; the result is then
 ``Stalled_Infeasible`` (not validated, like a solve at the cap, only sooner).
+
+A solver may also be given an *opening* budget (``reset(..., opening=n)``,
+``nlp_solvers.NlpSolver.opening``): until an iterate comes within ``OPENING_VIOLATION``
+of the constraints, the best violation must halve (``OPENING_FACTOR``) every
+``OPENING_WINDOW`` iterates, and it must get there within ``n`` iterates; otherwise the
+solve stops with ``SLOW_OPENING``. That is no
+verdict on the sequence (the adaptive barrier rule can wander off: one grasp-then-throw
+climbed to μ = 10^4.3 with the dual infeasibility at 10^10 and was still at violation 2
+after 60 iterations, where the converging solves get below 1 by iterations 19–35), so
+the sequence goes to the solver's fallback.
 """
 
 from __future__ import annotations
@@ -23,6 +33,15 @@ WINDOW = 100
 #: the violation floor [m, rad, N, N·m]; converging solves dip far below it (≤ 1e-2)
 VIOLATION = 0.1
 STATUS = "Stalled_Infeasible"
+#: the violation [m, rad, N, N·m] an opening must reach within its budget
+OPENING_VIOLATION = 1.0
+#: until then, the best violation of the last ``OPENING_WINDOW`` iterates must be at most
+#: ``OPENING_FACTOR`` times the best before them (2026-12-17 phase-1 histories: the
+#: converging lift, throw and grasp-and-lift pass with a window of 20 or more, the throw
+#: fails with 15; the one-palm lift stops at 25, the wandering grasp-then-throw at 51)
+OPENING_WINDOW = 25
+OPENING_FACTOR = 0.5
+SLOW_OPENING = "Slow_Opening"
 
 
 def row_violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
@@ -33,8 +52,9 @@ def row_violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
 class StallStop(ca.Callback):
     """IPOPT iteration callback of one NLP (``nx`` variables, ``ng`` rows, ``np`` params).
 
-    ``reset(lbg, ubg)`` before each solve; ``stalled_at`` is the iteration it stopped
-    at, or ``None``; ``history`` the violations seen.
+    ``reset(lbg, ubg[, opening])`` before each solve; ``stalled_at`` is the iteration it
+    stopped at, or ``None``, and ``stop_status`` why (``STATUS`` or ``SLOW_OPENING``);
+    ``history`` the violations seen.
     """
 
     def __init__(self, name: str, nx: int, ng: int, np_: int, start=START, window=WINDOW):
@@ -46,11 +66,17 @@ class StallStop(ca.Callback):
         self.lbg = self.ubg = None
         self.history: list[float] = []
         self.stalled_at: int | None = None
+        self.stop_status: str | None = None
+        self.opening: int | None = None
         self.construct(name, {})
 
-    def reset(self, lbg: np.ndarray, ubg: np.ndarray) -> None:
+    def reset(self, lbg: np.ndarray, ubg: np.ndarray, opening: int | None = None) -> None:
+        """Arm the callback for a solve with these row bounds (and opening budget)."""
+        if opening is not None and opening < 1:
+            raise ValueError(f"need an opening budget >= 1 iteration, got {opening}")
         self.lbg, self.ubg = np.asarray(lbg, dtype=float), np.asarray(ubg, dtype=float)
-        self.history, self.stalled_at = [], None
+        self.history, self.stalled_at, self.stop_status = [], None, None
+        self.opening = opening
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -74,7 +100,17 @@ class StallStop(ca.Callback):
         v = row_violation(g, self.lbg, self.ubg)
         self.history.append(v if np.isfinite(v) else np.inf)
         n = len(self.history)
-        if self.stalled_at is None and n > self.start:
-            if min(self.history[-self.window :]) > self.violation:
-                self.stalled_at = n - 1
+        if self.stalled_at is None:
+            if self.opening is not None and self._slow_opening():
+                self.stalled_at, self.stop_status = n - 1, SLOW_OPENING
+            if self.stalled_at is None and n > self.start:
+                if min(self.history[-self.window :]) > self.violation:
+                    self.stalled_at, self.stop_status = n - 1, STATUS
         return [0 if self.stalled_at is None else 1]
+
+    def _slow_opening(self) -> bool:
+        """Still above ``OPENING_VIOLATION`` after the budget, or not halving any more."""
+        h, n, w = self.history, len(self.history), OPENING_WINDOW
+        if min(h) <= OPENING_VIOLATION:
+            return False
+        return n > self.opening or (n > w and min(h[-w:]) > OPENING_FACTOR * min(h[:-w]))

@@ -72,17 +72,22 @@ class Transcription:
     residual: ca.Function | None = None  # (x, p) -> (f, g), for diagnostics
     _row_sets: OrderedDict = field(default_factory=OrderedDict, repr=False)
 
-    def solvers(self, rows: np.ndarray) -> tuple[ca.Function, ca.Function, StallStop]:
+    def solvers(
+        self, rows: np.ndarray, options: dict | None = None, warm_options: dict | None = None
+    ) -> tuple[ca.Function, ca.Function, StallStop]:
         """(cold, warm-started) IPOPT solvers of the NLP restricted to the rows ``rows``
         (indices into the full g, increasing), the warm one with ``WARM_START``, and
-        the ``stall.StallStop`` callback both report their iterates to.
+        the ``stall.StallStop`` callback both report their iterates to. ``options``
+        override IPOPT options of both, ``warm_options`` those of the warm one (an
+        ``nlp_solvers.NlpSolver``'s).
 
         The restricted NLP's g, Jacobian and λ are those rows of the full ones; the
         Hessian of the Lagrangian takes λ scattered back (zero on the dropped rows),
         so it is the same problem whenever the dropped rows are unbounded.
         """
         rows = np.asarray(rows, dtype=np.int64)
-        key = rows.tobytes()
+        options, warm_options = dict(options or {}), dict(warm_options or {})
+        key = (rows.tobytes(), tuple(sorted(options.items())), tuple(sorted(warm_options.items())))
         if key in self._row_sets:
             self._row_sets.move_to_end(key)
             return self._row_sets[key]
@@ -96,6 +101,7 @@ class Transcription:
         stall = StallStop(f"stall_K{self.K}_{len(sel)}", self.nvar, len(sel), self.npar)
         opts = {
             **n["options"],
+            **options,
             "iteration_callback": stall,
             **_derivatives(x, p, g[sel], J[sel, :], lam_f, lam_g, H),
         }
@@ -103,7 +109,7 @@ class Transcription:
         name = f"trajopt_K{self.K}"
         pair = (
             ca.nlpsol(name, "ipopt", nlp, opts),
-            ca.nlpsol(f"{name}_warm", "ipopt", nlp, {**opts, **n["warm_options"]}),
+            ca.nlpsol(f"{name}_warm", "ipopt", nlp, {**opts, **n["warm_options"], **warm_options}),
             stall,  # CasADi holds the callback by reference: it lives with the pair
         )
         self._row_sets[key] = pair
