@@ -87,8 +87,10 @@ def transcription(
 ) -> Transcription:
     """The process-wide cached NLP for K stages (built, or loaded from disk, once).
 
-    ``options`` override single IPOPT options of both phases, ``warm_options`` those of
-    the warm-started phase 2 (``transcription.WARM_START``; the benchmark's baseline).
+    ``options`` override single IPOPT options of both phases (over the scenario's
+    ``ipopt_options`` and the NLP solver's, which ``_run`` applies per solve: the cached
+    transcription holds no scenario settings), ``warm_options`` those of the
+    warm-started phase 2 (``transcription.WARM_START``).
     """
     configure_solver_process()
     knots = scenario.trajopt.knots_per_stage
@@ -96,9 +98,8 @@ def transcription(
     warm_extra = tuple(sorted((warm_options or {}).items()))
     key = (*structure_key(scenario, K, knots, compile_), extra, warm_extra)
     if key not in _CACHE:
-        opts = {**ipopt_options(scenario), **dict(extra)}
         _CACHE[key] = build_transcription(
-            scenario, K, knots, compile_, opts, dict(warm_extra) or None
+            scenario, K, knots, compile_, dict(extra), dict(warm_extra) or None
         )
         _CACHE[key].nlp["overrides"] = dict(extra)
     return _CACHE[key]
