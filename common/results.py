@@ -88,6 +88,7 @@ PHASE_KEYS = (
     "phase",
     "phase1_iterations",
     "phase1_s",
+    "phase1_status",
     "phase2_iterations",
     "phase2_s",
     "phase2_status",

@@ -79,3 +79,38 @@ def test_capped_adaptive_solve_is_solved_again_by_ipopt():
     assert sizes == {int(bounded.sum())} and int(bounded.sum()) < tr.ng
     direct = solve(problem, nlp_solver="ipopt")
     assert direct.solver == "ipopt" and direct.phases()["fallback"] is None
+
+
+@pytest.mark.slow
+def test_phase_1_stops_early_only_when_phase_2_follows(monkeypatch):
+    """``adaptive``'s phase 1 takes ``PHASE1_EARLY`` only when phase 2 follows, phase 2 gets
+    the scenario's acceptable settings back (one solver pair serves both phases), and a
+    phase-1-only solve keeps the scenario's; both solves validate."""
+    from workers.kinematic import solve_prefix
+    from workers.trajopt import build, solve
+    from workers.trajopt.solve import ipopt_options
+    from workers.trajopt.transcription import Transcription
+
+    sc = load_scenario("scenario1")
+    prefix = Prefix.parse(";".join([LIFT[0], LIFT[2], LIFT[3]]), sc)
+    problem = build(sc, prefix, solve_prefix(sc, prefix).configurations)
+    calls, real = [], Transcription.solvers
+
+    def spy(self, rows, options=None, warm_options=None):
+        calls.append((dict(options), dict(warm_options)))
+        return real(self, rows, options, warm_options)
+
+    monkeypatch.setattr(Transcription, "solvers", spy)
+    both = solve(problem)
+    assert both.validated and both.timings["phase"] == 2 and both.phases()["phase1_status"]
+    assert len(calls) == 2 and calls[0] == calls[1]
+    options, warm = calls[0]
+    keys = nlp_solvers.PHASE1_EARLY
+    assert {k: options[k] for k in keys} == keys
+    scenario_values = {k: ipopt_options(sc)[k] for k in keys}
+    assert scenario_values != keys
+    assert {k: warm[k] for k in keys} == scenario_values
+    calls.clear()
+    only = solve(problem, free_durations=False)
+    assert only.validated and "phase" not in only.timings and len(calls) == 1
+    assert {k: calls[0][0][k] for k in keys} == scenario_values

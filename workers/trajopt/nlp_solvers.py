@@ -9,7 +9,8 @@ the rows the sequence bounds (``Transcription.solvers``), in the same two-phase 
   interpolated warm start phase 1 then takes 37 (throw) to 57 (lift) iterations instead
   of 134–238: the monotone rule spent ~40 iterations at μ = 10⁻³ alternating a step of
   α ≈ 10⁻⁴ with a restoration step, and the adaptive rule with its safeguard fell back
-  to that mode (measured 2026-12-17, docs/trajopt.md "NLP solvers").
+  to that mode (measured 2026-12-17, docs/trajopt.md "NLP solvers"). Phase 1 stops at
+  its first nearly optimal feasible iterate (``PHASE1_EARLY``; the lift's 57 → 22).
 * ``"ipopt"``: the monotone μ rule from μ₀ = 10⁻³ (``solve.ipopt_options``), the
   reference and the fallback.
 
@@ -45,6 +46,8 @@ class NlpSolver:
     name: str
     options: dict = field(default_factory=dict)  # over solve.ipopt_options, both phases
     warm_options: dict = field(default_factory=dict)  # over transcription.WARM_START
+    #: over ``options`` in phase 1 when a phase 2 follows (phase 2 keeps ``options``)
+    phase1_options: dict = field(default_factory=dict)
     fallback: str | None = None  # solver of a solve that ended without a verdict
     opening: int | None = None  # phase 1's budget to reach violation 1 (stall.py) [iterations]
 
@@ -58,13 +61,20 @@ ADAPTIVE_MU = {
 #: phase 1's λ the throw's phase 2 took 79 iterations, cold 45; lift 64 → 66,
 #: grasp-and-lift 63 → 72; 2026-12-17)
 ADAPTIVE_WARM = {"ipopt.warm_start_init_point": "no"}
+#: phase 1 is only phase 2's starting point: stop it at the first feasible iterate
+#: (J_res ≤ CONSTR_VIOL_TOL) whose scaled optimality error is within 0.1 and
+#: complementarity within 1e-2, not at tol. Lift 57 + 66 → 22 + 56 iterations (15.4 →
+#: 9.4 s), throw and grasp-and-lift unchanged (37 + 45, 24 + 72: neither meets it before
+#: converging); an optimality error of 1, or complementarity 0.1, cost the throw's phase 2
+#: 45 → 109 iterations, and phase 1's multipliers in phase 2 moved it to 79 (2026-12-17)
+PHASE1_EARLY = {"ipopt.acceptable_tol": 1e-1, "ipopt.acceptable_compl_inf_tol": 1e-2}
 #: the adaptive rule's phase 1 reached violation ≤ 1 by iteration 19 (lift), 21 (grasp-
 #: and-lift) and 35 (throw); one that has not by 60 goes to the fallback (``stall.py``)
 OPENING = 60
 
 NLP_SOLVERS = {
     "adaptive": NlpSolver(
-        "adaptive", ADAPTIVE_MU, ADAPTIVE_WARM, fallback="ipopt", opening=OPENING
+        "adaptive", ADAPTIVE_MU, ADAPTIVE_WARM, PHASE1_EARLY, fallback="ipopt", opening=OPENING
     ),
     "ipopt": NlpSolver("ipopt"),
 }

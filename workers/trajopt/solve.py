@@ -188,13 +188,16 @@ def _two_phase(
     ``free_durations=False`` stops after phase 1.
     """
     x0 = problem.bounds.x0 if problem.x0 is None else problem.x0
-    fixed = _run(problem, spec, x0, free=False)
+    # phase 1 that only feeds phase 2 stops early (``NlpSolver.phase1_options``)
+    early = free_durations and bool(spec.phase1_options)
+    fixed = _run(problem, spec, x0, free=False, early=early)
     if not free_durations or not fixed.converged:
         return fixed
-    free = _run(problem, spec, fixed.x, free=True, lam=fixed.lam)
+    free = _run(problem, spec, fixed.x, free=True, lam=fixed.lam, early=early)
     phases = dict(
         phase1_iterations=fixed.iterations,
         phase1_s=fixed.solve_time_s,
+        phase1_status=fixed.status,
         phase2_iterations=free.iterations,
         phase2_s=free.solve_time_s,
         phase2_status=free.status,
@@ -207,10 +210,17 @@ def _two_phase(
 
 
 def _run(
-    problem: TrajoptProblem, spec: nlp_solvers.NlpSolver, x0: np.ndarray, free: bool, lam=None
+    problem: TrajoptProblem,
+    spec: nlp_solvers.NlpSolver,
+    x0: np.ndarray,
+    free: bool,
+    lam=None,
+    early: bool = False,
 ) -> TrajectoryResult:
     """One IPOPT solve from ``x0`` (durations free or held at x0's), validated; with
-    ``lam`` = (λ_g, λ_x) of a previous solve, IPOPT starts warm from them too."""
+    ``lam`` = (λ_g, λ_x) of a previous solve, IPOPT starts warm from them too. With
+    ``early`` the cold solver (phase 1) takes ``spec.phase1_options`` and the warm one
+    (phase 2) the settings they replace: both phases of a sequence use one pair."""
     from workers.validate import validate
 
     tr, b = problem.transcription, problem.bounds
@@ -223,7 +233,11 @@ def _run(
     # the scenario's settings per solve: one transcription serves every scenario of its
     # structure, whatever their tolerance or iteration cap
     options = {**ipopt_options(problem.scenario), **spec.options, **tr.nlp["overrides"]}
-    cold, warm_solver, stall = tr.solvers(rows, options, spec.warm_options)
+    warm_options = dict(spec.warm_options)
+    if early:
+        warm_options = {**{k: options[k] for k in spec.phase1_options}, **warm_options}
+        options = {**options, **spec.phase1_options}
+    cold, warm_solver, stall = tr.solvers(rows, options, warm_options)
     stall.reset(lbg, ubg, spec.opening if lam is None else None)
     t0 = time.perf_counter()
     solver, warm = (
