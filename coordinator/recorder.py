@@ -7,7 +7,10 @@ result to the tree and write what it decided: the node row (a ``KinematicResult`
 field by field, ``schema.KIN_COLUMN`` naming the one column that differs), the
 backpropagation along the path, the run's counters and generator state, exhausted
 nodes, the TO job of a goal-reaching child and the ``solutions`` row (a
-``TrajectoryResult`` field by field). Jobs are rows (dicts) as the store returns them.
+``TrajectoryResult`` field by field, and the ``family`` of the node's mode sequence:
+every solution is labelled, validated or not, from its modes and, when it has one, its
+trajectory). Jobs are rows
+(dicts) as the store returns them.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from typing import Any
 from sqlalchemy import Connection
 
 from common import wire
+from common.families import family
 from common.modes import Mode, Prefix
 from common.results import KinematicResult, TrajectoryResult
 from common.scenario import Scenario
@@ -155,7 +159,7 @@ class RunRecorder:
         self._write_exhausted(conn, rec)
 
     def to_done(self, conn: Connection, job: dict, result: TrajectoryResult) -> None:
-        """A TO result: J_TO backpropagated, the ``solutions`` row written."""
+        """A TO result: J_TO backpropagated, the ``solutions`` row written (with its family)."""
         rec = self.search.record_to(self.search.nodes[job["node_id"]], result.j_to)
         store.update_node(conn, rec.node.id, j_to=rec.node.j_to)
         self._write(conn, rec)
@@ -164,6 +168,7 @@ class RunRecorder:
             run_id=self.run_id,
             node_id=rec.node.id,
             job_id=job["id"],
+            family=family(rec.node.prefix, self.scenario, result.trajectory),
             **solution_columns(result),
         )
 

@@ -1,9 +1,10 @@
 """Read-side reports over the search tree: run progress, solution lists, read-only SQL,
 the coordinator holding the database and its workers.
 
-What ``locoman status``, ``locoman solutions``, ``locoman workers``, ``locoman query``
-and ``locoman report`` print, and the trajectories ``locoman export``/``show``/``plot``
-read; the repository functions that write live in ``coordinator.store``.
+What ``locoman status``, ``locoman solutions`` (``--families``), ``locoman workers``,
+``locoman query`` and ``locoman report`` print, and the trajectories ``locoman
+export``/``show``/``plot`` read; the repository functions that write live in
+``coordinator.store``.
 """
 
 from __future__ import annotations
@@ -96,6 +97,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             solutions.c.solve_time_s,
             solutions.c.status,
             solutions.c.solver,
+            solutions.c.family,
             nodes.c.j_kin,
             nodes.c.prefix,
             solutions.c.trajectory.is_not(None),
@@ -117,6 +119,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             solve_time,
             status,
             solver,
+            family,
             j_kin,
             prefix,
             has_traj,
@@ -136,12 +139,29 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
                 "solve_time_s": solve_time,
                 "status": status,
                 "solver": solver,
+                "family": family,
                 "modes": prefix.split(";"),
                 "has_trajectory": bool(has_traj),
             }
         )
     out.sort(key=lambda s: (not s["validated"], s["cost"], s["id"]))
     return out
+
+
+UNLABELLED = "unlabelled"
+"""The family counted for a solutions row written without one (``family`` NULL)."""
+
+
+def family_counts(conn: Connection, run_id: int) -> dict[str, int]:
+    """Validated solutions of a run per behaviour family (``common.families``), most first."""
+    get_run(conn, run_id)
+    stmt = (
+        select(solutions.c.family, func.count())
+        .where(solutions.c.run_id == run_id, solutions.c.validated)
+        .group_by(solutions.c.family)
+    )
+    counts = [(family or UNLABELLED, int(n)) for family, n in conn.execute(stmt).all()]
+    return dict(sorted(counts, key=lambda fc: (-fc[1], fc[0])))
 
 
 def solution_trajectory(conn: Connection, solution_id: int) -> Trajectory:

@@ -7,7 +7,8 @@ coordinator knows about its workers (``coordinator.registry``).
 The columns holding a solver's result are named after the fields of its result type
 (``common.results``): ``nodes`` carries every ``KinematicResult`` field (``status``
 as ``kin_status``, the node's own ``status`` being the tree's), ``solutions`` every
-``TrajectoryResult`` wire field. ``SCHEMA_VERSION`` is stamped in SQLite's
+``TrajectoryResult`` wire field and the behaviour ``family`` of its mode sequence
+(``common.families``). ``SCHEMA_VERSION`` is stamped in SQLite's
 ``PRAGMA user_version``; ``coordinator.db`` refuses a file of another version.
 """
 
@@ -29,8 +30,9 @@ from sqlalchemy import (
 
 from common.statuses import JobStatus, RunStatus
 
-SCHEMA_VERSION = 2
-"""1 (unstamped, ``user_version`` 0): before issue 13; 2: result-named columns, ``validated``."""
+SCHEMA_VERSION = 3
+"""1 (unstamped, ``user_version`` 0): before issue 13; 2: result-named columns, ``validated``;
+3: ``solutions.family`` (``common.families``)."""
 
 RUN_STATUSES = tuple(RunStatus)
 KIN_COLUMN = {"status": "kin_status"}
@@ -138,6 +140,9 @@ solutions = Table(
     Column("failures", Text, nullable=False, default="[]"),
     Column("timings", Text, nullable=False, default="{}"),
     Column("solver", String, nullable=False, default="ipopt"),
+    # the behaviour family of the node's mode sequence (common.families); the recorder
+    # labels every solution, validated or not; NULL only for a row written without it
+    Column("family", String),
     Column("created_at", Float, nullable=False),
 )
 

@@ -69,7 +69,8 @@ def print_solutions(db: str, run_id: int) -> None:
         mark = "validated" if s["validated"] else "failed   "
         typer.echo(
             f"  #{s['id']:<4} {mark} J {s['cost']:.4g} (kin {s['j_kin'] or 0:.3g}, "
-            f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s"
+            f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s  "
+            f"{s['family'] or reports.UNLABELLED}"
         )
         for k, mode in enumerate(s["modes"]):
             typer.echo(f"        c{k}: {mode}")

@@ -109,8 +109,28 @@ def solutions(
     run_id: int = typer.Argument(..., metavar="RUN", help="Run id."),
     db: str = db_option,
     json_: bool = json_option,
+    families: bool = typer.Option(
+        False,
+        "--families",
+        help="Count the validated solutions per behaviour family (with --json: "
+        "an object family -> count).",
+    ),
 ) -> None:
     """Trajectory-optimisation results of a run, validated first, best J first."""
+    if families:
+        engine = reader(db)
+        with engine.connect() as conn:
+            counts = reports.family_counts(conn, run_id)
+        engine.dispose()
+        if json_:
+            emit_json(counts)
+            return
+        typer.echo(
+            f"run {run_id}: {sum(counts.values())} validated solutions in {len(counts)} families"
+        )
+        for name, n in counts.items():
+            typer.echo(f"  {n:>5}  {name}")
+        return
     if json_:
         engine = reader(db)
         with engine.connect() as conn:
