@@ -10,6 +10,7 @@ checking a file is ``common.scenario_files``; c_init is ``common.modes.initial_m
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -88,15 +89,43 @@ class Goal:
     robot_at_rest: bool = True
 
 
+#: ``[search] expansion``: "full" tries every successor of a node before selection
+#: descends below it (the paper's rule); "widening" is progressive widening: a node v
+#: holds at most ⌈k·N(v)^α⌉ children (``coordinator.widening``).
+EXPANSIONS = ("full", "widening")
+
+
 @dataclass(frozen=True)
 class SearchSettings:
-    """MCTS settings (Sec. III-C): depth limit, β of eq. (17), iterations, Γ's max_changes."""
+    """MCTS settings (Sec. III-C): depth limit, β of eq. (17), iterations, Γ's max_changes,
+    and the expansion rule with progressive widening's k and α (checked on construction)."""
 
     depth: int
     beta: float
     iterations: int
     max_changes: int
     seed: int
+    expansion: str = "full"  # one of EXPANSIONS
+    widening_k: float = 1.0
+    widening_alpha: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.expansion not in EXPANSIONS:
+            raise ScenarioError(
+                f"search.expansion: unknown value {self.expansion!r}; valid: "
+                + ", ".join(EXPANSIONS)
+            )
+        k, alpha = self.widening_k, self.widening_alpha
+        if not (_finite(k) and k > 0):
+            raise ScenarioError(f"search.widening_k: must be a number > 0, got {k!r}")
+        if not (_finite(alpha) and 0 < alpha < 1):
+            raise ScenarioError(
+                f"search.widening_alpha: must be a number with 0 < α < 1, got {alpha!r}"
+            )
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from common.modes import initial_mode
 from common.scenario import (
     BODIES,
     CONTACT_TYPES,
+    EXPANSIONS,
     FACES,
     KINEMATIC_NLP_SOLVERS,
     TRAJOPT_NLP_SOLVERS,
@@ -257,14 +258,32 @@ def _goal(f: Fields, interfaces: tuple[Interface, ...], allowed) -> Goal:
 
 
 def _search(f: Fields) -> SearchSettings:
-    f.check_keys(("depth", "beta", "iterations", "max_changes", "seed"))
-    return SearchSettings(
+    f.check_keys(
+        (
+            "depth",
+            "beta",
+            "iterations",
+            "max_changes",
+            "seed",
+            "expansion",
+            "widening_k",
+            "widening_alpha",
+        )
+    )
+    values = dict(
         depth=f.integer("depth", low=1),
         beta=f.number("beta", low=0.0),
         iterations=f.integer("iterations", low=1),
         max_changes=f.integer("max_changes", low=1),
         seed=f.integer("seed", default=0, low=0),
+        expansion=f.string("expansion", default="full", choices=EXPANSIONS),
+        widening_k=f.number("widening_k", default=1.0),
+        widening_alpha=f.number("widening_alpha", default=0.5),
     )
+    try:  # the expansion rule's ranges are checked by SearchSettings itself
+        return SearchSettings(**values)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{f.source}: {exc}") from None
 
 
 def _kinematic(f: Fields) -> KinematicSettings:

@@ -8,8 +8,11 @@ the rows, so a restarted coordinator continues the same tree.
 
 - *Selection* (eq. 17): from the root, descend into the feasible, non-exhausted child
   minimising  V̄(v,a) − β·sqrt(log N(v) / (N(v,a)+1)); a node with untried successors is
-  expanded instead. Virtual loss: every in-flight expansion below a node counts as one
-  extra visit of cost ``VIRTUAL_LOSS`` in N and V̄, so W parallel selections spread.
+  expanded instead (``expansion = "full"``, the paper's rule) or, with progressive
+  widening (``expansion = "widening"``, ``coordinator.widening``), only while it holds
+  fewer than ⌈k·N(v)^α⌉ children, or when no child can be descended into. Virtual
+  loss: every in-flight expansion below a node counts as one extra visit of cost
+  ``VIRTUAL_LOSS`` in N and V̄, so W parallel selections spread.
 - *Expansion* (eq. 12): the untried successors of c_d ∈ Γ(c_d) are tried in an order
   drawn once per node from the run's seeded ``numpy.random.Generator`` (PCG64; its
   state is saved after every draw, ``Recorded.drew``). ``select`` returns ``Expand``.
@@ -38,6 +41,7 @@ from common.results import INFEASIBLE_COST, KinematicResult
 from common.scenario import Scenario
 from common.statuses import NodeStatus, RunStatus
 from coordinator.tree import Expand, Recorded, TreeNode
+from coordinator.widening import Widening
 
 VIRTUAL_LOSS = 1.0
 
@@ -55,9 +59,12 @@ class Search:
         rng_state: str | None = None,
         iterations: int = 0,
         failed: int = 0,
+        widening: Widening | None = None,
     ) -> None:
         self.scenario = scenario
         self.budget, self.depth_limit, self.beta = budget, depth_limit, beta
+        # progressive widening, or None: "full" expansion (default: the scenario's [search])
+        self.widening = widening if widening is not None else Widening.of(scenario.search)
         self.iterations, self.failed = iterations, failed
         self.rng = np.random.Generator(np.random.PCG64(seed))
         if rng_state:
@@ -147,10 +154,15 @@ class Search:
         explore = math.sqrt(math.log(max(n_parent, 1)) / (n_child + 1))
         return mean - self.beta * explore
 
+    def _expands_first(self, node: TreeNode) -> bool:
+        """Whether ``node`` is expanded before its children are considered: it has an
+        untried successor and, with progressive widening, holds fewer than ⌈k·N^α⌉."""
+        return node.untried and (self.widening is None or self.widening.may_widen(node))
+
     def _descend(self, node: TreeNode) -> TreeNode | None:
         if node.exhausted:
             return None
-        if node.untried:
+        if self._expands_first(node):
             return node
         options = [c for c in node.children if c.status == NodeStatus.FEASIBLE and not c.exhausted]
         options.sort(key=lambda c: (self.score(node, c), c.seq))
@@ -158,7 +170,8 @@ class Search:
             found = self._descend(child)
             if found is not None:
                 return found
-        return None
+        # widening at its bound, but no child to descend into: widen anyway (no stall)
+        return node if node.untried else None
 
     def select(self) -> Expand | None:
         """The next expansion by eq. (17), now in flight; None if none may start."""
