@@ -10,13 +10,15 @@ largest integrated momentum drift of the robot and the box [N, N·m], the final 
 and robot speeds, beside the same figures of the pre-change solver recorded in
 ``bench/results/trajopt_before.json`` (``--record-before FILE.npz NAME`` adds one).
 Run: ``.venv/bin/python bench/bench_trajopt.py [--only lift|throw] [--repeats 3]``.
+``--compare [--sequence NAME ...]``: see below.
 
 ``--compare`` solves every goal sequence of ``SEQUENCES`` (four) with the reference
 NLP solver (``BASELINE``: ``nlp_solver = "ipopt"``, monotone barrier) and the default
 one (``NEW``: ``"adaptive"`` with its fallback, ``workers/trajopt/nlp_solvers.py``),
 alternating baseline / new per repeat so both see the same machine, and prints per
 sequence the median solve times, their ratio, iterations (per phase) and the cost per
-iteration; it writes ``bench/results/trajopt_compare.json``.
+iteration; it writes ``bench/results/trajopt_compare.json`` (each sequence dated; a run
+with ``--sequence`` replaces those and keeps the others).
 """
 
 from __future__ import annotations
@@ -140,6 +142,7 @@ def compare(names: list[str], repeats: int) -> dict:
                 "runs": rs,
             }
         summary["ratio"] = summary["baseline"]["median_solve_s"] / summary["new"]["median_solve_s"]
+        summary["measured"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
         out[seq] = summary
     return out
 
@@ -149,6 +152,12 @@ def main() -> None:
     ap.add_argument("--compare", action="store_true", help="baseline vs new settings, side by side")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--only", choices=("lift", "throw"), default=None)
+    ap.add_argument(
+        "--sequence",
+        action="append",
+        choices=tuple(SEQUENCES),
+        help="with --compare: only this goal sequence (repeatable; default: all four)",
+    )
     ap.add_argument(
         "--cold-repeats", type=int, default=1, help="solves from the standing pose (0: skip)"
     )
@@ -169,12 +178,17 @@ def main() -> None:
         return
     if args.compare:
         names = [n for n in SEQUENCES if args.only is None or n.startswith(args.only)]
+        names = [n for n in names if not args.sequence or n in args.sequence]
         res = {
             "baseline_solver": BASELINE,
             "new_solver": NEW,
             **compare(names, args.repeats),
         }
         COMPARE.parent.mkdir(parents=True, exist_ok=True)
+        # a run of some sequences replaces theirs and keeps the others (each is dated)
+        old = json.loads(COMPARE.read_text()) if COMPARE.exists() else {}
+        if (old.get("baseline_solver"), old.get("new_solver")) == (BASELINE, NEW):
+            res = {**old, **res}
         COMPARE.write_text(json.dumps(res, indent=2))
         for seq in names:
             r = res[seq]
