@@ -24,6 +24,19 @@ def complete_kin(engine, run: RunRecorder, job_id: int) -> None:
             run.to_done(conn, to_job, to_result(w_jerk(run.scenario)))
 
 
+def record_root_to(engine, run: RunRecorder, result) -> dict:
+    """Fake worker: record ``result`` as a TO result of the root's node (the first job's)
+    and return the ``solutions`` row it wrote."""
+    job = select(engine, run)
+    with engine.begin() as conn:
+        store.finish_job(conn, job["id"], "done")
+        to = store.insert_job(conn, run.run_id, job["node_id"], "to", job["prefix"])
+        run.search.to_pending += 1
+        run.to_done(conn, to, result)
+        (sol,) = conn.execute(store.solutions.select()).mappings().all()
+    return dict(sol)
+
+
 def select(engine, run: RunRecorder) -> dict | None:
     with engine.begin() as conn:
         return run.select(conn)

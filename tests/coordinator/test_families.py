@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from common.families import family
 from coordinator import reports, store
 from coordinator.cli import app
-from tests.coordinator.conftest import drive, new_run, select
+from tests.coordinator.conftest import drive, new_run, record_root_to
 from tests.coordinator.fakes import to_result
 from workers.scenarios import w_jerk
 
@@ -25,14 +25,8 @@ def _solutions(engine) -> list[dict]:
 def test_a_to_result_row_carries_its_family(engine):
     """to_done labels the solutions row from the node's prefix, validated or not."""
     run = new_run(engine, iterations=5)
-    job = select(engine, run)
-    with engine.begin() as conn:
-        store.finish_job(conn, job["id"], "done")
-        to = store.insert_job(conn, run.run_id, job["node_id"], "to", job["prefix"])
-        run.search.to_pending += 1
-        failed = dataclasses.replace(to_result(w_jerk(run.scenario)), validated=False)
-        run.to_done(conn, to, failed)
-    (sol,) = _solutions(engine)
+    failed = dataclasses.replace(to_result(w_jerk(run.scenario)), validated=False)
+    sol = record_root_to(engine, run, failed)
     node = run.search.nodes[sol["node_id"]]  # the root here: c_init alone
     assert sol["validated"] is False
     assert sol["family"] == family(node.prefix, run.scenario) == "no-hand rest"

@@ -12,7 +12,7 @@ from common.results import KinematicResult, TrajectoryResult
 from coordinator import codec, store
 from coordinator.recorder import RunRecorder
 from coordinator.schema import KIN_COLUMN
-from tests.coordinator.conftest import complete_kin, drive, new_run, select
+from tests.coordinator.conftest import complete_kin, drive, new_run, record_root_to, select
 
 
 def _tree(engine, run_id):
@@ -118,16 +118,10 @@ def test_node_columns_are_the_kinematic_result_fields(engine):
 def test_solution_columns_are_the_trajectory_result_fields(engine):
     """Every TrajectoryResult wire field lands in the solutions column of its name."""
     run = new_run(engine, iterations=5)
-    job = select(engine, run)
-    with engine.begin() as conn:
-        store.finish_job(conn, job["id"], "done")
-        to = store.insert_job(conn, run.run_id, job["node_id"], "to", job["prefix"])
-        run.search.to_pending += 1
-        result = TrajectoryResult(
-            False, True, 0.5, 3.0, [0.4, 0.6], None, failures=["x"], timings={"phase": 1}
-        ).with_j_to(0.0)
-        run.to_done(conn, to, dataclasses.replace(result, solver="other"))
-        (sol,) = conn.execute(store.solutions.select()).mappings().all()
+    result = TrajectoryResult(
+        False, True, 0.5, 3.0, [0.4, 0.6], None, failures=["x"], timings={"phase": 1}
+    ).with_j_to(0.0)
+    sol = record_root_to(engine, run, dataclasses.replace(result, solver="other"))
     names = set(wire.schema(TrajectoryResult))
     assert names <= set(sol.keys())
     assert sol["validated"] is False and sol["j_to"] == 1.0 and sol["solver"] == "other"
