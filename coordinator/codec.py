@@ -3,7 +3,9 @@
 ``nodes.configurations`` holds the (q, object pose) pairs of problem (8) and
 ``solutions.trajectory`` the trajectory file contract's arrays, both msgpack with the
 wire's numpy encoding (``common.wire``). The ``*_json`` helpers serve the text columns
-(``durations``, ``residuals``, ``failures``, ``timings``). A bad blob raises
+(``durations``, ``residuals``, ``failures``, ``timings``). ``result_cache.result`` holds a
+whole solver result (``KinematicResult``/``TrajectoryResult``) as the msgpack of its wire
+map, the very encoding of a ``KinResult``/``ToResult`` body. A bad blob raises
 ``DecodeError``.
 """
 
@@ -46,6 +48,17 @@ def encode_trajectory(trajectory: Trajectory) -> bytes:
     return encode_arrays(trajectory.to_arrays())
 
 
+def encode_result(result: Any) -> bytes:
+    """A solver result -> msgpack bytes of its wire fields (the ``result_cache.result`` column)."""
+    return msgpack.packb(wire.body_to_wire(result), use_bin_type=True)
+
+
+def decode_result(cls: type, blob: bytes) -> Any:
+    """Inverse of ``encode_result`` for the result type ``cls``; ``DecodeError`` on a bad blob
+    (every field checked as on the wire)."""
+    return wire.body_from_wire(cls, _unpack(blob, "result"), cls.__name__)
+
+
 def to_json(value: Any) -> str:
     """A list or map column value -> its JSON text (tuples as lists)."""
     return json.dumps(value if isinstance(value, dict) else list(value))
@@ -55,4 +68,4 @@ def _unpack(blob: bytes, what: str) -> Any:
     try:
         return msgpack.unpackb(bytes(blob), raw=False)
     except Exception as exc:
-        raise DecodeError(f"{what} blob: {exc}") from None
+        raise DecodeError(f"{what} blob: {exc or type(exc).__name__}") from None

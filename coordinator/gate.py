@@ -6,8 +6,9 @@ it carries that lease's token (compared in constant time). Anything else — an 
 job id, a late result of an earlier attempt, another worker's result, a forged or
 missing token — is rejected with a reason the scheduler counts and logs.
 
-``record`` applies an accepted result: the job row (``done`` exactly once), then the
-run's recorder (``coordinator.recorder``: tree, node and solution rows).
+``record`` applies an accepted result: the job row (``done`` exactly once), the shared
+result cache (``coordinator.cache``, unless the run has it off), then the run's recorder
+(``coordinator.recorder``: tree, node and solution rows).
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ def record(conn: Connection, run: RunRecorder, job: dict, msg: KinResult | ToRes
     result = msg.result
     if not store.finish_job(conn, job["id"], JobStatus.DONE, solve_time_s=result.solve_time_s):
         return None
+    run.cache.remember(conn, job, result)
     if isinstance(msg, KinResult):
         return run.kin_done(conn, job, result)
     run.to_done(conn, job, result)

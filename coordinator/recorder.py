@@ -10,7 +10,8 @@ nodes, the TO job of a goal-reaching child and the ``solutions`` row (a
 ``TrajectoryResult`` field by field, and the ``family`` of the node's mode sequence:
 every solution is labelled, validated or not, from its modes and, when it has one, its
 trajectory). Jobs are rows
-(dicts) as the store returns them.
+(dicts) as the store returns them. ``cache`` is the run's side of the shared result cache
+(``coordinator.cache``): a cached result is recorded by the same ``kin_done``/``to_done``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from common.scenario import Scenario
 from common.scenario_files import parse_scenario, scenario_digest
 from common.statuses import JobKind, NodeStatus, RunStatus
 from coordinator import codec, store
+from coordinator.cache import RunCache
 from coordinator.mcts import Search
 from coordinator.schema import KIN_COLUMN
 from coordinator.tree import Expand, Recorded, TreeNode
@@ -43,6 +45,7 @@ class RunRecorder:
         self.scenario_name: str = run["scenario"]
         self.scenario_text: str = run["scenario_text"]
         self.scenario_digest = scenario_digest(self.scenario_text)
+        self.cache = RunCache(run, scenario)
         self.search = Search(
             scenario,
             budget=run["iterations"],

@@ -34,7 +34,9 @@ from coordinator.store import (
 
 
 def progress(conn: Connection, run_id: int) -> dict:
-    """One run at a glance: what ``locoman status`` prints."""
+    """One run at a glance: what ``locoman status`` prints. ``cache_hits`` (per kind:
+    ``cache_hits_kin``, ``cache_hits_to``) counts its jobs done from the result cache;
+    ``kin_time_s``/``to_time_s`` are the solver time this run paid (0 for a hit)."""
     run = get_run(conn, run_id)
     counts = dict(
         conn.execute(
@@ -56,6 +58,13 @@ def progress(conn: Connection, run_id: int) -> dict:
             solutions.c.run_id == run_id
         )
     ).one()
+    hits = dict(
+        conn.execute(
+            select(jobs.c.kind, func.count())
+            .where(jobs.c.run_id == run_id, jobs.c.cached)
+            .group_by(jobs.c.kind)
+        ).all()
+    )
     start = run["started_at"]
     end = run["finished_at"] or (time.time() if start else None)
     return {
@@ -78,6 +87,10 @@ def progress(conn: Connection, run_id: int) -> dict:
         "elapsed_s": (end - start) if start else 0.0,
         "kin_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.KIN),
         "to_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.TO),
+        "use_cache": bool(run["use_cache"]),
+        "cache_hits": sum(hits.values()),
+        "cache_hits_kin": hits.get(JobKind.KIN, 0),
+        "cache_hits_to": hits.get(JobKind.TO, 0),
     }
 
 

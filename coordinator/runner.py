@@ -37,8 +37,10 @@ def run_embedded(
     solver: str = "real",
     on_progress: Callable[[dict], None] | None = None,
     timeout_s: float | None = None,
+    use_cache: bool = True,
 ) -> dict:
-    """Run one search end to end; returns the summary (progress + solutions)."""
+    """Run one search end to end; returns the summary (progress + solutions).
+    ``use_cache`` False (``--no-cache``): every job is solved, nothing is cached."""
     run = params.run_params(scenario, iterations, depth, seed)
     endpoint = free_local_endpoint()
     cluster = f"run-{os.getpid()}"
@@ -51,7 +53,7 @@ def run_embedded(
     coordinator = Coordinator(db, endpoint, cluster, owned_only=True, purpose="locoman run")
     coordinator.open()
     try:
-        run_id = submit_run(coordinator.engine, run)
+        run_id = submit_run(coordinator.engine, run, use_cache=use_cache)
         if not coordinator.adopt(run_id):
             with coordinator.engine.begin() as conn:
                 raise LocomanError(reports.progress(conn, run_id)["reason"])

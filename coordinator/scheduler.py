@@ -11,7 +11,10 @@ Zenoh has no competing consumers, so the coordinator chooses the worker:
    128-bit lease token on that worker's own key ``locoman/<c>/jobs/<id>``. TO jobs go
    first (to/any workers), then requeued kin jobs, then a new selection by the run's
    tree (``coordinator.recorder``, round robin). The job names its scenario by digest;
-   the text goes along only while the worker is not known to hold it.
+   the text goes along only while the worker is not known to hold it. A job whose
+   result is in the shared cache (``coordinator.cache``) is recorded at once instead and
+   never published; the worker stays idle for the next job (at most
+   ``MAX_HITS_PER_POLL`` hits per poll, so heartbeats and results keep flowing).
 3. A result on ``locoman/<c>/results`` is applied only if job id, attempt, worker and
    token match the open lease (``coordinator.gate``); anything else is counted and
    logged, never applied. ``finish_job`` moves a job out of queued/leased exactly once.
@@ -42,7 +45,7 @@ from common.messages import MISSING_SCENARIO, Job, JobFailed, KinResult, Ready, 
 from common.ratelog import RateLimitedLog
 from common.statuses import JobKind, JobStatus
 from common.transport import Keys
-from coordinator import gate, store
+from coordinator import cache, gate, store
 from coordinator.recorder import RunRecorder
 from coordinator.registry import Registry, WorkerState
 
@@ -50,6 +53,7 @@ log = logging.getLogger("locoman.scheduler")
 
 DEFAULT_LEASE_S = {"kin": 120.0, "to": 1800.0}
 DEFAULT_MAX_ATTEMPTS = 3
+MAX_HITS_PER_POLL = 256
 CAN_DO = {"kin": ("kin",), "to": ("to",), "any": ("to", "kin")}
 _EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, JobFailed)}
 
@@ -301,12 +305,34 @@ class Scheduler:
 
     # ------------------------------------------------------------ dispatch
     def dispatch(self) -> None:
-        """Give every idle worker one job (TO first, then requeued kin, then a selection)."""
+        """Give every idle worker one job (TO first, then requeued kin, then a selection);
+        jobs answered by the cache are recorded on the way and the worker takes the next."""
+        hits = 0
         for worker in sorted((w for w in self.registry.values() if w.idle), key=lambda w: w.id):
-            job = self._next_job(worker)
-            if job is None:
-                continue
-            self._lease(worker, job)
+            while True:
+                job = self._next_job(worker)
+                if job is None:
+                    break
+                if self._replay(job):
+                    hits += 1
+                    if hits >= MAX_HITS_PER_POLL:
+                        return
+                    continue
+                self._lease(worker, job)
+                break
+
+    def _replay(self, job: dict) -> bool:
+        """A queued job answered from the shared result cache; False on a miss."""
+        search = self.searches[job["run_id"]]
+        with self.begin() as conn:
+            new_jobs = cache.replay(conn, search, job)
+        if new_jobs is None:
+            return False
+        for row in new_jobs:
+            self.jobs[row["id"]] = row
+        self.jobs.pop(job["id"], None)
+        self.stats["cache_hits"] += 1
+        return True
 
     def _next_job(self, worker: WorkerState) -> dict | None:
         queued = [j for j in self.jobs.values() if j["status"] == JobStatus.QUEUED]

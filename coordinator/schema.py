@@ -2,7 +2,8 @@
 
 ``runs``, ``nodes``, ``jobs``, ``solutions`` hold the search; ``lease`` holds the one
 coordinator that may write it (``coordinator.lease``) and ``workers`` what that
-coordinator knows about its workers (``coordinator.registry``).
+coordinator knows about its workers (``coordinator.registry``); ``result_cache`` holds
+the solver results every run of the database may reuse (``coordinator.cache``).
 
 The columns holding a solver's result are named after the fields of its result type
 (``common.results``): ``nodes`` carries every ``KinematicResult`` field (``status``
@@ -32,7 +33,8 @@ from common.statuses import JobStatus, RunStatus
 
 SCHEMA_VERSION = 3
 """1 (unstamped, ``user_version`` 0): before issue 13; 2: result-named columns, ``validated``;
-3: ``solutions.family`` (``common.families``)."""
+3: ``solutions.family`` (``common.families``), the shared ``result_cache`` with ``runs.use_cache``
+and ``jobs.cached`` (``coordinator.cache``)."""
 
 RUN_STATUSES = tuple(RunStatus)
 KIN_COLUMN = {"status": "kin_status"}
@@ -55,6 +57,7 @@ runs = Table(
     Column("iterations_done", Integer, nullable=False, default=0),
     Column("expansions_failed", Integer, nullable=False, default=0),
     Column("rng_state", Text),
+    Column("use_cache", Boolean, nullable=False, default=True),  # off: `--no-cache`
     Column("created_at", Float, nullable=False),
     Column("started_at", Float),
     Column("finished_at", Float),
@@ -115,6 +118,7 @@ jobs = Table(
     Column("solve_time_s", Float),
     Column("child_id", Integer, ForeignKey("nodes.id")),
     Column("error", Text),
+    Column("cached", Boolean, nullable=False, default=False),  # done from result_cache
     Index("ix_jobs_status", "status", "run_id"),
 )
 
@@ -144,6 +148,27 @@ solutions = Table(
     # labels every solution, validated or not; NULL only for a row written without it
     Column("family", String),
     Column("created_at", Float, nullable=False),
+)
+
+result_cache = Table(
+    "result_cache",
+    metadata,
+    Column("id", Integer, primary_key=True),
+    # the key (coordinator.cache): job kind, what the solve depends on, the prefix text
+    Column("kind", String, nullable=False),
+    Column("scenario_digest", String, nullable=False),
+    Column("settings_digest", String, nullable=False),
+    Column("prefix", Text, nullable=False),
+    # the result's wire map (common.wire), msgpack (coordinator.codec.encode_result)
+    Column("result", LargeBinary, nullable=False),
+    Column("solver", String),
+    Column("solve_time_s", Float),
+    Column("run_id", Integer),  # the run whose worker paid for the solve
+    Column("created_at", Float, nullable=False),
+    Column("hits", Integer, nullable=False, default=0),
+    Index(
+        "ix_result_cache_key", "kind", "scenario_digest", "settings_digest", "prefix", unique=True
+    ),
 )
 
 lease = Table(

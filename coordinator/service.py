@@ -40,8 +40,10 @@ def submit_run(
     depth: int | None = None,
     seed: int | None = None,
     beta: float | None = None,
+    use_cache: bool = True,
 ) -> int:
-    """Validate everything (``coordinator.params``) and write a ``queued`` run."""
+    """Validate everything (``coordinator.params``) and write a ``queued`` run; with
+    ``use_cache`` False (``--no-cache``) it neither reads nor writes the result cache."""
     p = (
         scenario
         if isinstance(scenario, params.RunParams)
@@ -56,6 +58,7 @@ def submit_run(
             depth=p.depth,
             beta=p.beta,
             seed=p.seed,
+            use_cache=use_cache,
         )
 
 

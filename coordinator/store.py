@@ -32,6 +32,7 @@ from coordinator.schema import (  # noqa: F401 - re-exported
     lease,
     metadata,
     nodes,
+    result_cache,
     runs,
     solutions,
     workers,
@@ -68,8 +69,10 @@ def insert_run(
     depth: int,
     beta: float,
     seed: int,
+    use_cache: bool = True,
 ) -> int:
-    """A ``queued`` run; the coordinator picks it up (``locoman submit`` writes this row)."""
+    """A ``queued`` run; the coordinator picks it up (``locoman submit`` writes this row).
+    ``use_cache`` False (``--no-cache``): the run neither reads nor writes ``result_cache``."""
     row = conn.execute(
         insert(runs)
         .values(
@@ -79,6 +82,7 @@ def insert_run(
             depth=depth,
             beta=beta,
             seed=seed,
+            use_cache=use_cache,
             status=RunStatus.QUEUED,
             created_at=time.time(),
         )
@@ -166,9 +170,13 @@ def finish_job(
     solve_time_s: float | None = None,
     error: str | None = None,
     child_id: int | None = None,
+    cached: bool = False,
 ) -> bool:
-    """Active -> ``done``/``failed`` exactly once: False for a duplicate or late result."""
+    """Active -> ``done``/``failed`` exactly once: False for a duplicate or late result.
+    ``cached``: done from ``result_cache`` (``coordinator.cache``), never sent to a worker."""
     values: dict[str, Any] = {"status": status, "finished_at": time.time(), "lease_until": None}
+    if cached:
+        values["cached"] = True
     if solve_time_s is not None:
         values["solve_time_s"] = solve_time_s
     if error is not None:

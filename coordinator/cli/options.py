@@ -19,6 +19,11 @@ ZENOH_CONFIG_HELP = (
 )
 db_option = typer.Option(store.DEFAULT_DB, "--db", help=DB_HELP)
 json_option = typer.Option(False, "--json", help="Print one JSON document.")
+no_cache_option = typer.Option(
+    False,
+    "--no-cache",
+    help="Neither read nor write the shared result cache: every job is solved (benchmarks).",
+)
 
 
 def interrupt(_signum: int, _frame: object) -> None:
@@ -35,7 +40,8 @@ def run_line(p: dict) -> str:
         f"run {p['run_id']} {p['scenario']} {p['status']:<9} iter {p['iterations']}/"
         f"{p['budget']}  feasible {p['feasible']}  pruned {p['pruned']}  in flight "
         f"{p['jobs_in_flight']}  validated {p['validated']}/{p['solutions']}  "
-        f"elapsed {p['elapsed_s']:.1f}s"
+        f"elapsed {p['elapsed_s']:.1f}s  "
+        + (f"cache hits {p['cache_hits']}" if p["use_cache"] else "cache off")
     )
 
 

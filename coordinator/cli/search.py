@@ -5,6 +5,8 @@ parameter is checked (``coordinator.params``, the endpoint and its Zenoh config)
 the database is opened, so a refused command changes nothing. ``--db`` takes a path
 (default ``./locoman.db``) or any SQLAlchemy URL. ``submit`` writes the ``runs`` row
 directly; the coordinator on the same database picks it up within half a second.
+``--no-cache`` (``run``, ``submit``) is stored on the run row: that run neither reads nor
+writes the shared result cache (``coordinator.cache``).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from coordinator.cli.options import (
     follow,
     interrupt,
     json_option,
+    no_cache_option,
     print_solutions,
 )
 from coordinator.cli.progress import RunProgress
@@ -94,6 +97,7 @@ def submit(
     ),
     db: str = db_option,
     wait: bool = typer.Option(False, "--wait", help="Wait until the run ends, show progress."),
+    no_cache: bool = no_cache_option,
     json_: bool = json_option,
 ) -> None:
     """Queue a search run in the database and print its id (a coordinator runs it)."""
@@ -102,7 +106,7 @@ def submit(
     run_params = params.run_params(scenario, iterations, depth, seed)
     engine = store.open_store(db)
     try:
-        run_id = submit_run(engine, run_params)
+        run_id = submit_run(engine, run_params, use_cache=not no_cache)
     finally:
         engine.dispose()
     if not wait:
@@ -132,6 +136,7 @@ def run(
     solver: str = typer.Option(
         "real", help="real | instant | sleep:S (the last two only for tests and benchmarks)."
     ),
+    no_cache: bool = no_cache_option,
     json_: bool = json_option,
 ) -> None:
     """Embedded search: local coordinator + workers, submit, progress, summary, stop."""
@@ -153,6 +158,7 @@ def run(
                 db=db,
                 solver=solver,
                 on_progress=None if bar is None else bar.update,
+                use_cache=not no_cache,
             )
     except KeyboardInterrupt:
         typer.echo(
@@ -169,6 +175,7 @@ def run(
         f"run {summary['run_id']}: {summary['iterations']} iterations, "
         f"{summary['feasible']} feasible / {summary['pruned']} pruned nodes, "
         f"kin {summary['kin_time_s']:.1f}s, TO {summary['to_time_s']:.1f}s, "
-        f"wall {summary['elapsed_s']:.1f}s, {summary['workers']} workers"
+        f"wall {summary['elapsed_s']:.1f}s, {summary['workers']} workers, "
+        f"{summary['cache_hits']} cache hits"
     )
     print_solutions(db, summary["run_id"])
