@@ -59,7 +59,7 @@ from common.modes import initial_mode
 from common.results import KinematicResult, TrajectoryResult
 from common.scenario import Scenario
 from common.statuses import JobKind, JobStatus
-from coordinator import codec, store
+from coordinator import codec, gate, store
 from coordinator.schema import result_cache
 
 if TYPE_CHECKING:
@@ -140,9 +140,11 @@ def cache_key(scenario: Scenario, kind: str, prefix: str) -> CacheKey:
 
 
 def _usable(kind: str, result: Any) -> None:
-    """What the scheduler asks of a worker's result, asked again of a stored one."""
-    if kind == JobKind.TO and not (result.j_to is not None and math.isfinite(result.j_to)):
-        raise DecodeError("a trajectory result without a finite J_TO")
+    """What the scheduler asks of a worker's result (``gate.unusable``), asked again of a
+    stored one, and a feasible kinematic result must have a finite J_kin."""
+    problem = gate.unusable(kind, result)
+    if problem is not None:
+        raise DecodeError(problem)
     if kind == JobKind.KIN and result.feasible and not math.isfinite(result.j_kin):
         raise DecodeError("a feasible kinematic result without a finite J_kin")
 

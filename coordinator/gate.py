@@ -14,14 +14,18 @@ result cache (``coordinator.cache``, unless the run has it off), then the run's 
 from __future__ import annotations
 
 import hmac
+import math
 import secrets
+from typing import TYPE_CHECKING
 
 from sqlalchemy import Connection
 
 from common.messages import KinResult, Result, ToResult
-from common.statuses import JobStatus
+from common.statuses import JobKind, JobStatus
 from coordinator import store
-from coordinator.recorder import RunRecorder
+
+if TYPE_CHECKING:  # the recorder imports the cache, which asks ``unusable``
+    from coordinator.recorder import RunRecorder
 
 TOKEN_BYTES = 16  # 128 bits from the OS's CSPRNG, 32 hex characters on the wire
 
@@ -43,6 +47,24 @@ def mismatch(job: dict | None, msg: Result) -> str | None:
     if not hmac.compare_digest(job["token"].encode(), msg.token.encode()):
         return "wrong_token"
     return None
+
+
+def unusable(kind: str, result) -> str | None:
+    """Why a result of a ``kind`` job cannot be applied, or None: the tree backs a TO
+    result's J_TO (eq. 15) up its path, so it must be finite. Asked of a worker's result
+    (``unusable_message``) and of a cached one (``coordinator.cache``)."""
+    if kind == JobKind.TO and not (result.j_to is not None and math.isfinite(result.j_to)):
+        return "a trajectory result without a finite J_TO"
+    return None
+
+
+def unusable_message(job: dict, msg: KinResult | ToResult) -> str | None:
+    """Why an accepted result message cannot be applied (the attempt fails), or None."""
+    expected = KinResult if job["kind"] == JobKind.KIN else ToResult
+    if not isinstance(msg, expected):
+        return f"worker sent {msg.TYPE} for a {job['kind']} job"
+    problem = unusable(job["kind"], msg.result)
+    return None if problem is None else f"worker sent {problem}"
 
 
 def record(conn: Connection, run: RunRecorder, job: dict, msg: KinResult | ToResult):

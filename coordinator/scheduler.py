@@ -30,7 +30,6 @@ loop: a bad one is counted (``stats``) and logged at most once per 10 s per kind
 from __future__ import annotations
 
 import logging
-import math
 import queue
 import time
 from collections import Counter
@@ -236,7 +235,7 @@ class Scheduler:
                 self.registry.finished(conn, msg.worker, failed=True)
                 self._attempt_failed(conn, job, msg.error)
                 return
-            problem = _unusable(job, msg)
+            problem = gate.unusable_message(job, msg)
             if problem is not None:
                 self.registry.finished(conn, msg.worker, failed=True)
                 self._attempt_failed(conn, job, problem)
@@ -403,15 +402,3 @@ class Scheduler:
             del self.searches[run_id]
             self.finished.append(run_id)
             log.info("run %s %s: %s", run_id, status, reason)
-
-
-def _unusable(job: dict, msg: KinResult | ToResult) -> str | None:
-    """Why an accepted result cannot be applied (the attempt fails), or None."""
-    expected = KinResult if job["kind"] == JobKind.KIN else ToResult
-    if not isinstance(msg, expected):
-        return f"worker sent {msg.TYPE} for a {job['kind']} job"
-    if isinstance(msg, ToResult) and not (
-        msg.result.j_to is not None and math.isfinite(msg.result.j_to)
-    ):
-        return "worker sent a trajectory result without a finite J_TO"
-    return None
