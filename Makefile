@@ -24,8 +24,9 @@ format: $(VENV)/.installed
 	$(BIN)/ruff format common workers coordinator viewer tests bench
 	$(BIN)/ruff check --fix common workers coordinator viewer tests bench
 
+# Every benchmark but Table II (hours of searches: `make table2`).
 bench: $(VENV)/.installed
-	for f in bench/bench_*.py; do $(BIN)/python $$f || exit 1; done
+	for f in bench/bench_*.py; do case $$f in *table2*) continue;; esac; $(BIN)/python $$f || exit 1; done
 
 # Compiled CasADi functions are cached on disk (see README, "Robot model").
 clean-cache:

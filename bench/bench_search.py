@@ -3,10 +3,11 @@
 Each repeat runs ``locoman run`` (embedded coordinator + W spawned workers, real
 Zenoh on loopback, a fresh SQLite file) and reads Table II's metrics back with SQL:
 validated TO solutions, time to first validated solution, time per solution, total
-time, kinematic and TO solve times. With ``--false-negatives N`` it also solves (10)
-for up to N goal-reaching prefixes that problem (8) pruned (warm-started from the
-parent's configurations) and reports the pruning false-negative rate: the fraction
-of pruned prefixes whose trajectory optimisation converges and validates.
+time, kinematic and TO solve times. With ``--false-negatives N`` it also runs the
+pruning audit (``coordinator.audit``, ``locoman audit``) of up to N goal-reaching
+prefixes that problem (8) pruned: the fraction whose trajectory optimisation (10)
+converges and validates, with its 95 % interval. ``bench_table2.py`` builds Table II
+from these figures over seeds.
 
     .venv/bin/python bench/bench_search.py [--scenario scenario1] [--iterations 250]
         [--workers 2] [--repeats 1] [--seed 0] [--false-negatives 0]
@@ -21,9 +22,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from coordinator.runner import run_embedded
+from coordinator.runner import run_audit, run_embedded
 from coordinator.store import make_engine
 
+_RUN_JOBS = (
+    "FROM jobs WHERE run_id = :r AND audit_id IS NULL"  # a pruning audit's are not the run's
+)
 METRICS_SQL = {
     "validated": "SELECT count(*) FROM solutions WHERE run_id = :r AND validated",
     "to_solves": "SELECT count(*) FROM solutions WHERE run_id = :r",
@@ -32,10 +36,10 @@ METRICS_SQL = {
         "FROM solutions s WHERE s.run_id = :r AND s.validated"
     ),
     "total_s": "SELECT finished_at - started_at FROM runs WHERE id = :r",
-    "kin_total_s": "SELECT sum(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'kin'",
-    "kin_avg_s": "SELECT avg(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'kin'",
-    "to_total_s": "SELECT sum(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'to'",
-    "to_avg_s": "SELECT avg(solve_time_s) FROM jobs WHERE run_id = :r AND kind = 'to'",
+    "kin_total_s": f"SELECT sum(solve_time_s) {_RUN_JOBS} AND kind = 'kin'",
+    "kin_avg_s": f"SELECT avg(solve_time_s) {_RUN_JOBS} AND kind = 'kin'",
+    "to_total_s": f"SELECT sum(solve_time_s) {_RUN_JOBS} AND kind = 'to'",
+    "to_avg_s": f"SELECT avg(solve_time_s) {_RUN_JOBS} AND kind = 'to'",
     "feasible_nodes": "SELECT count(*) FROM nodes WHERE run_id = :r AND status = 'feasible'",
     "pruned_nodes": "SELECT count(*) FROM nodes WHERE run_id = :r AND status = 'infeasible'",
 }
@@ -52,39 +56,11 @@ def metrics(db: Path, run_id: int) -> dict:
     return out
 
 
-def false_negatives(db: Path, run_id: int, limit: int) -> dict:
-    """Solve (10) for pruned goal-reaching prefixes; FN rate = converged / tried."""
-    from sqlalchemy import text
-
-    from common.modes import Prefix, is_goal_mode
-    from common.scenario_files import parse_scenario
-    from coordinator.codec import decode_configurations
-    from workers.trajopt import solve_sequence
-
-    engine = make_engine(db, readonly=True)
-    with engine.connect() as conn:
-        run = conn.execute(
-            text("SELECT scenario, scenario_text FROM runs WHERE id = :r"), {"r": run_id}
-        ).one()
-        rows = conn.execute(
-            text(
-                "SELECT c.prefix, p.configurations FROM nodes c JOIN nodes p ON c.parent_id = p.id "
-                "WHERE c.run_id = :r AND c.status = 'infeasible' ORDER BY c.id"
-            ),
-            {"r": run_id},
-        ).all()
-    engine.dispose()
-    scenario = parse_scenario(run.scenario_text, source=run.scenario)
-    tried, converged = 0, 0
-    for prefix_text, blob in rows:
-        prefix = Prefix.parse(prefix_text, scenario)
-        if not is_goal_mode(prefix.last, scenario) or blob is None or tried >= limit:
-            continue
-        configs = list(decode_configurations(blob))
-        configs.append(configs[-1])
-        tried += 1
-        converged += bool(solve_sequence(scenario, prefix, configs).converged)
-    return {"tried": tried, "converged": converged, "rate": (converged / tried) if tried else None}
+def false_negatives(db: Path, run_id: int, limit: int, seed: int, workers: int | None) -> dict:
+    """The pruning audit (``coordinator.audit``) of up to ``limit`` pruned goal prefixes."""
+    out = run_audit(db, run_id, limit, seed, workers=workers)
+    out.pop("verdicts")
+    return out
 
 
 def main() -> None:
@@ -117,7 +93,7 @@ def main() -> None:
             }
             if args.false_negatives:
                 row["false_negatives"] = false_negatives(
-                    db, summary["run_id"], args.false_negatives
+                    db, summary["run_id"], args.false_negatives, args.seed + k, args.workers
                 )
             best = [s for s in summary.get("solution_list", []) if s["validated"]][:5]
             row["best"] = [s["modes"] for s in best]  # list_solutions order: best J first

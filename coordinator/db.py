@@ -13,7 +13,8 @@ there; without a ``-wal`` file the main file holds every committed change).
 
 Schema version: a new SQLite file gets ``PRAGMA user_version = SCHEMA_VERSION``; a file
 with another version (an older unstamped one reads 0) is refused by writers and readers
-alike with one line naming both versions, before anything is written.
+alike with one line naming both versions, before anything is written; a writer upgrades
+in place a file of a version ``schema.UPGRADES`` knows (3: additions only).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from sqlalchemy.engine import URL, make_url
 from sqlalchemy.exc import ArgumentError, SQLAlchemyError
 
 from common.errors import StoreError
-from coordinator.schema import SCHEMA_VERSION, metadata
+from coordinator.schema import SCHEMA_VERSION, UPGRADES, metadata
 
 DEFAULT_DB = "locoman.db"
 SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -129,9 +130,12 @@ def schema_version(conn: Connection) -> int | None:
     return None
 
 
-def check_version(conn: Connection, where: str) -> None:
-    """Refuse a database written by another schema version (one ``StoreError`` line)."""
+def check_version(conn: Connection, where: str, upgradable: bool = False) -> None:
+    """Refuse a database written by another schema version (one ``StoreError`` line);
+    ``upgradable``: a writer accepts a version ``UPGRADES`` lifts to this one."""
     found = schema_version(conn)
+    if upgradable and found in UPGRADES:
+        return
     if found is not None and found != SCHEMA_VERSION:
         age = "an older" if found < SCHEMA_VERSION else "a newer"
         raise StoreError(
@@ -141,12 +145,18 @@ def check_version(conn: Connection, where: str) -> None:
 
 
 def create_schema(engine: Engine) -> None:
-    """Create missing tables (idempotent) and stamp the version; a database of another
-    version, or one that refuses, is one ``StoreError``."""
+    """Create missing tables (idempotent), upgrade an older file ``UPGRADES`` knows, and
+    stamp the version; a database of another version, or one that refuses, is one
+    ``StoreError``."""
     try:
         with engine.begin() as conn:
-            check_version(conn, _shown(engine))
+            check_version(conn, _shown(engine), upgradable=True)
+            found = schema_version(conn)
             metadata.create_all(conn)
+            while found is not None and found < SCHEMA_VERSION:
+                for sql in UPGRADES[found]:
+                    conn.exec_driver_sql(sql)
+                found += 1
             if conn.dialect.name == "sqlite":
                 conn.exec_driver_sql(f"PRAGMA user_version = {SCHEMA_VERSION}")
     except SQLAlchemyError as exc:

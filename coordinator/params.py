@@ -30,6 +30,7 @@ ITERATIONS_RANGE = (1, 10**7)
 DEPTH_RANGE = (1, 32)
 LEASE_RANGE_S = (0.0, 7 * 24 * 3600.0)
 MAX_ATTEMPTS_RANGE = (1, 100)
+COUNT_RANGE = (1, 100_000)
 
 
 def _int_in(name: str, value: object, bounds: tuple[int, int]) -> int:
@@ -71,7 +72,7 @@ def check_scenario(scenario: Scenario) -> Scenario:
 def check_search(iterations: object, depth: object, seed: object, beta: object) -> None:
     _int_in("--iterations", iterations, ITERATIONS_RANGE)
     _int_in("--depth", depth, DEPTH_RANGE)
-    _int_in("--seed", seed, SEED_RANGE)
+    check_seed(seed)
     if not isinstance(beta, int | float) or not math.isfinite(beta) or beta < 0:
         raise ParameterError(f"beta must be a finite number ≥ 0, got {beta!r}")
 
@@ -94,6 +95,16 @@ def run_params(
     )
     check_search(params.iterations, params.depth, params.seed, params.beta)
     return params
+
+
+def check_seed(value: object) -> int:
+    """A seed of a numpy ``Generator`` the store can keep: 0 .. 2**63 − 1."""
+    return _int_in("--seed", value, SEED_RANGE)
+
+
+def check_count(name: str, value: object) -> int:
+    """A count of items to sample (``--false-negatives``): 1 .. 10**5."""
+    return _int_in(name, value, COUNT_RANGE)
 
 
 def check_run_row(run: dict) -> Scenario:

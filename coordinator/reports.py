@@ -49,7 +49,7 @@ def progress(conn: Connection, run_id: int) -> dict:
         (k, s): (n, t or 0.0)
         for k, s, n, t in conn.execute(
             select(jobs.c.kind, jobs.c.status, func.count(), func.sum(jobs.c.solve_time_s))
-            .where(jobs.c.run_id == run_id)
+            .where(jobs.c.run_id == run_id, jobs.c.audit_id.is_(None))
             .group_by(jobs.c.kind, jobs.c.status)
         ).all()
     }
@@ -61,7 +61,7 @@ def progress(conn: Connection, run_id: int) -> dict:
     hits = dict(
         conn.execute(
             select(jobs.c.kind, func.count())
-            .where(jobs.c.run_id == run_id, jobs.c.cached)
+            .where(jobs.c.run_id == run_id, jobs.c.audit_id.is_(None), jobs.c.cached)
             .group_by(jobs.c.kind)
         ).all()
     )
@@ -209,7 +209,10 @@ def tree_by_depth(conn: Connection, run_id: int) -> list[dict]:
 def solve_times(conn: Connection, run_id: int) -> dict[str, list[float]]:
     """Solver time [s] of every finished job, per kind (``kin``, ``to``)."""
     stmt = select(jobs.c.kind, jobs.c.solve_time_s).where(
-        jobs.c.run_id == run_id, jobs.c.status == JobStatus.DONE, jobs.c.solve_time_s.is_not(None)
+        jobs.c.run_id == run_id,
+        jobs.c.audit_id.is_(None),
+        jobs.c.status == JobStatus.DONE,
+        jobs.c.solve_time_s.is_not(None),
     )
     out: dict[str, list[float]] = {"kin": [], "to": []}
     for kind, t in conn.execute(stmt).all():

@@ -7,24 +7,81 @@ run of the same database), listening on a free loopback port (cluster name uniqu
 this process); the workers are ``spawn``-ed processes of kind ``any``, respawned if one
 dies. The run is submitted, stepped until it finishes, summarised, and everything is
 stopped (also on Ctrl-C: the run stays ``running`` in the database and a later
-``locoman coordinator`` on the same database resumes it).
+``locoman coordinator`` on the same database resumes it). ``run_audit`` (``locoman
+audit``) drives a pruning audit (``coordinator.audit``) the same way.
 """
 
 from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from common.errors import LocomanError
 from common.transport import free_local_endpoint
-from coordinator import params, reports
+from coordinator import audit, params, reports
 from coordinator.service import Coordinator, submit_run
 from workers.pool import Pool
 from workers.service import WorkerConfig
 
 PROGRESS_PERIOD_S = 0.5
+
+
+@contextmanager
+def embedded(
+    db: str | Path | None, workers: int | None, solver: str, purpose: str
+) -> Iterator[tuple[Coordinator, Pool]]:
+    """A coordinator in this process (the database's lease, ``owned_only``, a free
+    loopback port, a cluster name of its own) and a pool of W ``spawn``-ed workers of
+    kind ``any`` (not started yet); both stopped on exit."""
+    endpoint = free_local_endpoint()
+    pool = Pool(
+        WorkerConfig(
+            connect=endpoint,
+            cluster=f"run-{os.getpid()}",
+            kind="any",
+            solver=solver,
+            log_level="WARNING",
+        ),
+        count=workers,
+    )
+    coordinator = Coordinator(db, endpoint, f"run-{os.getpid()}", owned_only=True, purpose=purpose)
+    coordinator.open()
+    try:
+        yield coordinator, pool
+    finally:
+        pool.stop()
+        coordinator.close()
+
+
+def drive(
+    coordinator: Coordinator,
+    pool: Pool,
+    done: Callable[[], bool],
+    report: Callable[[], dict],
+    on_progress: Callable[[dict], None] | None,
+    timeout_s: float | None,
+    what: str,
+) -> None:
+    """Start the workers and step the coordinator until ``done()``; ``report()`` goes to
+    ``on_progress`` every ``PROGRESS_PERIOD_S`` and once at the end."""
+    pool.start()
+    started = time.monotonic()
+    last = 0.0
+    while not done():
+        coordinator.step(0.05)
+        now = time.monotonic()
+        if on_progress is not None and now - last >= PROGRESS_PERIOD_S:
+            last = now
+            on_progress(report())
+        if pool.check() == 0:
+            raise LocomanError("every worker process exited; see their messages above")
+        if timeout_s is not None and now - started > timeout_s:
+            raise LocomanError(f"{what} did not finish within {timeout_s} s")
+    if on_progress is not None:
+        on_progress(report())
 
 
 def run_embedded(
@@ -42,45 +99,72 @@ def run_embedded(
     """Run one search end to end; returns the summary (progress + solutions).
     ``use_cache`` False (``--no-cache``): every job is solved, nothing is cached."""
     run = params.run_params(scenario, iterations, depth, seed)
-    endpoint = free_local_endpoint()
-    cluster = f"run-{os.getpid()}"
-    pool = Pool(
-        WorkerConfig(
-            connect=endpoint, cluster=cluster, kind="any", solver=solver, log_level="WARNING"
-        ),
-        count=workers,
-    )
-    coordinator = Coordinator(db, endpoint, cluster, owned_only=True, purpose="locoman run")
-    coordinator.open()
-    try:
+    with embedded(db, workers, solver, "locoman run") as (coordinator, pool):
         run_id = submit_run(coordinator.engine, run, use_cache=use_cache)
         if not coordinator.adopt(run_id):
             with coordinator.engine.begin() as conn:
                 raise LocomanError(reports.progress(conn, run_id)["reason"])
-        pool.start()
-        started = time.monotonic()
-        last = 0.0
-        while run_id not in coordinator.scheduler.finished:
-            coordinator.step(0.05)
-            now = time.monotonic()
-            if on_progress is not None and now - last >= PROGRESS_PERIOD_S:
-                last = now
-                on_progress(status(coordinator, run_id))
-            if pool.check() == 0:
-                raise LocomanError("every worker process exited; see their messages above")
-            if timeout_s is not None and now - started > timeout_s:
-                raise LocomanError(f"run {run_id} did not finish within {timeout_s} s")
+        drive(
+            coordinator,
+            pool,
+            lambda: run_id in coordinator.scheduler.finished,
+            lambda: status(coordinator, run_id),
+            on_progress,
+            timeout_s,
+            f"run {run_id}",
+        )
         summary = status(coordinator, run_id)
-        if on_progress is not None:
-            on_progress(summary)
         with coordinator.engine.begin() as conn:
             summary["solution_list"] = reports.list_solutions(conn, run_id)
         summary["workers"] = pool.count
         summary["scheduler"] = dict(coordinator.scheduler.stats)
         return summary
-    finally:
-        pool.stop()
-        coordinator.close()
+
+
+def run_audit(
+    db: str | Path | None,
+    run_id: int,
+    count: int,
+    seed: int = 0,
+    workers: int | None = None,
+    solver: str = "real",
+    on_progress: Callable[[dict], None] | None = None,
+    timeout_s: float | None = None,
+) -> dict:
+    """``locoman audit``: the full TO of ``count`` pruned goal prefixes of a finished
+    run (``coordinator.audit``), solved by W embedded workers; returns the audit's
+    summary with its verdicts. Interrupted, the audit is ``stopped`` (its open jobs
+    failed) and the verdicts so far stay."""
+    with embedded(db, workers, solver, "locoman audit") as (coordinator, pool):
+        with coordinator.lease.begin() as conn:
+            audit_id = audit.start(conn, run_id, count, seed)
+
+        def report() -> dict:
+            with coordinator.engine.begin() as conn:
+                return audit.summary(conn, audit_id)
+
+        try:
+            with coordinator.engine.begin() as conn:
+                recorder = audit.AuditRecorder.load(conn, audit_id)
+            coordinator.scheduler.add_audit(recorder)
+            drive(
+                coordinator,
+                pool,
+                lambda: audit_id in coordinator.scheduler.finished_audits,
+                report,
+                on_progress,
+                timeout_s,
+                f"audit {audit_id}",
+            )
+        except BaseException as exc:
+            with coordinator.lease.begin() as conn:
+                audit.stop(conn, audit_id, f"stopped: {type(exc).__name__}")
+            raise
+        with coordinator.engine.begin() as conn:
+            out = audit.summary(conn, audit_id)
+            out["verdicts"] = audit.verdicts(conn, audit_id)
+        out["workers"] = pool.count
+        return out
 
 
 def status(coordinator: Coordinator, run_id: int) -> dict:

@@ -9,7 +9,8 @@ Zenoh has no competing consumers, so the coordinator chooses the worker:
 2. For an idle worker the scheduler leases a job in the DB (``queued -> leased``,
    ``attempts + 1``, ``lease_until``), commits, then publishes the ``Job`` with a fresh
    128-bit lease token on that worker's own key ``locoman/<c>/jobs/<id>``. TO jobs go
-   first (to/any workers), then requeued kin jobs, then a new selection by the run's
+   first (to/any workers; a run's, or a pruning audit's: ``add_audit``,
+   ``coordinator.audit``), then requeued kin jobs, then a new selection by the run's
    tree (``coordinator.recorder``, round robin). The job names its scenario by digest;
    the text goes along only while the worker is not known to hold it. A job whose
    result is in the shared cache (``coordinator.cache``) is recorded at once instead and
@@ -79,9 +80,11 @@ class Scheduler:
         self.events: queue.SimpleQueue = queue.SimpleQueue()
         self.registry = Registry()
         self.searches: dict[int, RunRecorder] = {}
+        self.audits: dict[int, Any] = {}  # coordinator.audit.AuditRecorder by audit id
         self.jobs: dict[int, dict] = {}  # active (queued/leased) job rows (+ "token")
         self.stats: Counter = Counter()
         self.finished: list[int] = []
+        self.finished_audits: list[int] = []
         self.warn = RateLimitedLog(log)
         self._subs: list[Any] = []
         self._rr = 0
@@ -128,6 +131,20 @@ class Scheduler:
             self.jobs[job["id"]] = job
         self.searches[run_id] = search
         return search
+
+    def add_audit(self, audit: Any) -> None:
+        """A pruning audit's TO jobs (``coordinator.audit.AuditRecorder``, loaded by the
+        caller): dispatched like a run's, their results written as its verdicts."""
+        with self.begin() as conn:
+            active = store.active_jobs(conn, audit_id=audit.audit_id)
+        for job in active:
+            self.jobs[job["id"]] = job
+        self.audits[audit.audit_id] = audit
+
+    def _source(self, job: dict) -> Any:
+        """Whose job it is: the run's recorder, or the audit's (``jobs.audit_id``)."""
+        audit_id = job.get("audit_id")
+        return self.searches[job["run_id"]] if audit_id is None else self.audits[audit_id]
 
     # ------------------------------------------------------------ main step
     def poll(self, timeout: float = 0.05) -> int:
@@ -228,7 +245,7 @@ class Scheduler:
                 reason.replace("_", " "),
             )
             return
-        search = self.searches[job["run_id"]]
+        search = self._source(job)
         self._note_scenario(job, msg, search.scenario_digest)
         with self.begin() as conn:
             if isinstance(msg, JobFailed):
@@ -275,7 +292,7 @@ class Scheduler:
         reason = f"failed after {job['attempts']} attempts: {error}"
         if not store.finish_job(conn, job["id"], JobStatus.FAILED, error=reason):
             return
-        search = self.searches[job["run_id"]]
+        search = self._source(job)
         if job["kind"] == JobKind.KIN:
             search.kin_failed(conn, job, reason)
         else:
@@ -322,7 +339,7 @@ class Scheduler:
 
     def _replay(self, job: dict) -> bool:
         """A queued job answered from the shared result cache; False on a miss."""
-        search = self.searches[job["run_id"]]
+        search = self._source(job)
         with self.begin() as conn:
             new_jobs = cache.replay(conn, search, job)
         if new_jobs is None:
@@ -363,7 +380,7 @@ class Scheduler:
             if not store.lease_job(conn, job["id"], worker.id, until):
                 return
             self.registry.leased(conn, worker, job["id"])
-        search = self.searches[job["run_id"]]
+        search = self._source(job)
         send_text = search.scenario_digest not in worker.scenarios
         job.update(
             status=JobStatus.LEASED,
@@ -402,3 +419,9 @@ class Scheduler:
             del self.searches[run_id]
             self.finished.append(run_id)
             log.info("run %s %s: %s", run_id, status, reason)
+        for audit_id, audit in list(self.audits.items()):
+            if audit.finished:
+                with self.begin() as conn:
+                    audit.close(conn)
+                del self.audits[audit_id]
+                self.finished_audits.append(audit_id)

@@ -1,6 +1,8 @@
 """The tables of a search database (described column by column in docs/architecture.md).
 
-``runs``, ``nodes``, ``jobs``, ``solutions`` hold the search; ``lease`` holds the one
+``runs``, ``nodes``, ``jobs``, ``solutions`` hold the search; ``audits`` and
+``audit_verdicts`` the pruning audits of finished runs (``coordinator.audit``: the full
+TO of pruned goal prefixes, their jobs marked by ``jobs.audit_id``); ``lease`` holds the one
 coordinator that may write it (``coordinator.lease``) and ``workers`` what that
 coordinator knows about its workers (``coordinator.registry``); ``result_cache`` holds
 the solver results every run of the database may reuse (``coordinator.cache``).
@@ -31,10 +33,15 @@ from sqlalchemy import (
 
 from common.statuses import JobStatus, RunStatus
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 """1 (unstamped, ``user_version`` 0): before issue 13; 2: result-named columns, ``validated``;
 3: ``solutions.family`` (``common.families``), the shared ``result_cache`` with ``runs.use_cache``
-and ``jobs.cached`` (``coordinator.cache``)."""
+and ``jobs.cached`` (``coordinator.cache``); 4: ``audits``, ``audit_verdicts`` and
+``jobs.audit_id`` (``coordinator.audit``). A writer upgrades a version-3 file in place
+(``UPGRADES``: new tables and one nullable column, nothing rewritten)."""
+
+UPGRADES = {3: ("ALTER TABLE jobs ADD COLUMN audit_id INTEGER REFERENCES audits (id)",)}
+"""Version -> the SQL (besides ``create_all``'s new tables) that lifts it to version + 1."""
 
 RUN_STATUSES = tuple(RunStatus)
 KIN_COLUMN = {"status": "kin_status"}
@@ -119,6 +126,8 @@ jobs = Table(
     Column("child_id", Integer, ForeignKey("nodes.id")),
     Column("error", Text),
     Column("cached", Boolean, nullable=False, default=False),  # done from result_cache
+    # a pruning audit's TO job (coordinator.audit); NULL: the run's own search
+    Column("audit_id", Integer, ForeignKey("audits.id")),
     Index("ix_jobs_status", "status", "run_id"),
 )
 
@@ -169,6 +178,45 @@ result_cache = Table(
     Index(
         "ix_result_cache_key", "kind", "scenario_digest", "settings_digest", "prefix", unique=True
     ),
+)
+
+audits = Table(
+    "audits",
+    metadata,
+    Column("id", Integer, primary_key=True),
+    Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),  # the audited run
+    Column("seed", Integer, nullable=False),  # of the sample of candidates
+    Column("requested", Integer, nullable=False),  # --false-negatives N
+    Column("candidates", Integer, nullable=False),  # pruned goal prefixes of the run
+    Column("status", String, nullable=False),  # running | done | stopped
+    Column("reason", Text),
+    Column("created_at", Float, nullable=False),
+    Column("finished_at", Float),
+)
+
+audit_verdicts = Table(
+    "audit_verdicts",
+    metadata,
+    Column("id", Integer, primary_key=True),
+    Column("audit_id", Integer, ForeignKey("audits.id"), nullable=False),
+    Column("node_id", Integer, ForeignKey("nodes.id"), nullable=False),  # the pruned node
+    Column("job_id", Integer, ForeignKey("jobs.id"), nullable=False, unique=True),
+    Column("prefix", Text, nullable=False),
+    # NULL until answered: false_negative (the TO validates) | pruned_rightly | failed
+    Column("verdict", String),
+    # the TrajectoryResult's verdict fields (common.results)
+    Column("validated", Boolean),
+    Column("valid", Boolean),
+    Column("j_to", Float),
+    Column("j_res", Float),
+    Column("status", String),
+    Column("iterations", Integer),
+    Column("solve_time_s", Float),
+    Column("solver", String),
+    Column("failures", Text),
+    Column("reason", Text),  # a failed job's error, or the node's kinematic reason
+    Column("trajectory", LargeBinary),  # kept for a false negative only
+    Column("finished_at", Float),
 )
 
 lease = Table(

@@ -109,18 +109,20 @@ def update_run(conn: Connection, run_id: int, **values: Any) -> None:
 
 def fail_run(conn: Connection, run_id: int, reason: str) -> None:
     """A run that cannot start (or go on): ``failed`` with its reason, its jobs closed."""
-    now = time.time()
-    update_run(conn, run_id, status=RunStatus.FAILED, reason=reason, finished_at=now)
-    conn.execute(
-        update(jobs)
-        .where(jobs.c.run_id == run_id, jobs.c.status.in_(ACTIVE))
-        .values(status=JobStatus.FAILED, error=reason, finished_at=now, lease_until=None)
-    )
+    update_run(conn, run_id, status=RunStatus.FAILED, reason=reason, finished_at=time.time())
+    fail_jobs(conn, reason, jobs.c.run_id == run_id)
 
 
 # ---------------------------------------------------------------- jobs
-def insert_job(conn: Connection, run_id: int, node_id: int, kind: str, prefix: str) -> dict:
-    """A ``queued`` job; returns its row."""
+def insert_job(
+    conn: Connection,
+    run_id: int,
+    node_id: int,
+    kind: str,
+    prefix: str,
+    audit_id: int | None = None,
+) -> dict:
+    """A ``queued`` job (of a pruning audit with ``audit_id``); returns its row."""
     row = conn.execute(
         insert(jobs)
         .values(
@@ -128,6 +130,7 @@ def insert_job(conn: Connection, run_id: int, node_id: int, kind: str, prefix: s
             node_id=node_id,
             kind=kind,
             prefix=prefix,
+            audit_id=audit_id,
             status=JobStatus.QUEUED,
             attempts=0,
             created_at=time.time(),
@@ -193,11 +196,25 @@ def set_job_child(conn: Connection, job_id: int, child_id: int) -> None:
     conn.execute(update(jobs).where(jobs.c.id == job_id).values(child_id=child_id))
 
 
-def active_jobs(conn: Connection, run_id: int | None = None) -> list[dict]:
+def active_jobs(
+    conn: Connection, run_id: int | None = None, audit_id: int | None = None
+) -> list[dict]:
+    """Queued and leased jobs: all, a run's own (its search, no audit's), or an audit's."""
     stmt = select(jobs).where(jobs.c.status.in_(ACTIVE)).order_by(jobs.c.id)
     if run_id is not None:
-        stmt = stmt.where(jobs.c.run_id == run_id)
+        stmt = stmt.where(jobs.c.run_id == run_id, jobs.c.audit_id.is_(None))
+    if audit_id is not None:
+        stmt = stmt.where(jobs.c.audit_id == audit_id)
     return [dict(r) for r in conn.execute(stmt).mappings()]
+
+
+def fail_jobs(conn: Connection, reason: str, which: Any) -> None:
+    """Every open job matching ``which`` (a run's, an audit's) ``failed`` with ``reason``."""
+    conn.execute(
+        update(jobs)
+        .where(which, jobs.c.status.in_(ACTIVE))
+        .values(status=JobStatus.FAILED, error=reason, finished_at=time.time(), lease_until=None)
+    )
 
 
 def requeue_all_leased(conn: Connection) -> int:

@@ -6,7 +6,7 @@ CLUSTER_LISTEN ?= tcp/127.0.0.1:7447
 CLUSTER_WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 SCENARIO ?= scenario1
 
-.PHONY: cluster-local run
+.PHONY: cluster-local run table2
 
 ## cluster-local: coordinator + one worker per core in the foreground; Ctrl-C stops all.
 ## No sleep between the two: workers retry connecting (with backoff) until the coordinator
@@ -22,3 +22,9 @@ cluster-local: $(VENV)/.installed
 ## run: the main job, a scenario 1 search end to end (embedded coordinator + workers)
 run: $(VENV)/.installed
 	$(LOCOMAN) run $(SCENARIO) --db $(CLUSTER_DB)
+
+## table2: the paper's Table II reproduced (bench/bench_table2.py: seeded searches per
+## scenario, mean ± std next to the paper's values); e.g. TABLE2_ARGS="--seeds 5"
+TABLE2_ARGS ?=
+table2: $(VENV)/.installed
+	$(BIN)/python bench/bench_table2.py $(TABLE2_ARGS)

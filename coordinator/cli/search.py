@@ -1,4 +1,4 @@
-"""The commands that start things: coordinator, submit, run.
+"""The commands that start things: coordinator, submit, run, audit.
 
 Thin Typer faces over ``coordinator.service`` and ``coordinator.runner``. Every
 parameter is checked (``coordinator.params``, the endpoint and its Zenoh config) before
@@ -37,7 +37,7 @@ from coordinator.lease import DEFAULT_STALE_AFTER_S
 
 def register(app: typer.Typer) -> None:
     """Add the search commands to ``app``."""
-    for fn in (coordinator, submit, run):
+    for fn in (coordinator, submit, run, audit):
         app.command(fn.__name__)(fn)
 
 
@@ -179,3 +179,42 @@ def run(
         f"{summary['cache_hits']} cache hits"
     )
     print_solutions(db, summary["run_id"])
+
+
+@guarded
+def audit(
+    run_id: int = typer.Argument(..., help="The finished run whose pruning is audited."),
+    false_negatives: int = typer.Option(
+        ...,
+        "--false-negatives",
+        help="Pruned goal prefixes to solve with the full TO (1..100000; all if fewer).",
+    ),
+    seed: int = typer.Option(0, help="Seed of the sample of pruned prefixes, 0..2**63-1."),
+    workers: int = typer.Option(None, min=1, help="Worker processes (default: CPU count)."),
+    db: str = db_option,
+    solver: str = typer.Option("real", help="real | instant | sleep:S (tests and benchmarks)."),
+    json_: bool = json_option,
+) -> None:
+    """Pruning audit: the full TO of N pruned goal prefixes; verdicts and the FN rate."""
+    from coordinator.audit import describe
+    from coordinator.runner import run_audit
+    from workers.handlers import resolve
+
+    resolve(solver)
+    params.check_seed(seed)
+    params.check_count("--false-negatives", false_negatives)
+    signal.signal(signal.SIGTERM, interrupt)
+    try:
+        out = run_audit(db, run_id, false_negatives, seed, workers=workers, solver=solver)
+    except KeyboardInterrupt:
+        typer.echo("interrupted: the audit is stopped; its verdicts so far are kept", err=True)
+        raise typer.Exit(130) from None
+    if json_:
+        emit_json(out)
+        return
+    for v in out["verdicts"]:
+        typer.echo(
+            f"  job {v['job_id']:<6} {v['verdict'] or 'pending':<15} {v['status'] or '':<28} "
+            f"{v['iterations'] or 0:>4} it {v['solve_time_s'] or 0:7.1f}s  {v['prefix']}"
+        )
+    typer.echo(describe(out))

@@ -1,0 +1,440 @@
+"""Table II as a command: seeded searches per scenario, mean ± std next to the paper's values.
+
+For every scenario and seed 0..N-1 one search runs through ``locoman run``'s machinery
+(``coordinator.runner.run_embedded``: embedded coordinator, W spawned workers, real
+Zenoh on loopback, no result cache, so every job is a full solve) into its own SQLite
+file ``DIR/<scenario>-<expansion>-seed<seed>.db``; a file that already holds a finished
+run of the same seed and budget is reused, not run again. With ``--audit N`` (default
+50) the pruned goal-reaching prefixes of each run are audited (``coordinator.audit``:
+problem (10) solved for up to N of them) for the false-negative row.
+
+The nine rows are Table II's; units are seconds of this machine:
+
+* Converged TO solutions: solutions the solver converged on AND the independent
+  validator accepted (``solutions.validated``); the footnote also gives every TO solve
+  and the IPOPT-converged ones.
+* Time to first solution [s]: first validated solution's ``created_at`` − run start.
+* Time per solution [s]: total time / validated solutions (per run, then averaged).
+* Pruning False Negative Rate: audited pruned goal prefixes whose TO converges and
+  validates / audited ones (Wilson 95 % interval in the footnote).
+* Total time [s]: ``runs.finished_at − started_at`` (the coordinator's view).
+* Total / Avg. Kinematic solve time [s]: sum / mean of the kin jobs' solver time (eq. 8).
+* Total / Avg. TO solve time [s]: sum / mean of the TO jobs' solver time (eq. 10).
+  An audit's TO jobs carry the run's id too; ``METRICS_SQL`` leaves them out.
+
+The budget unit is one completed expansion (``runs.iterations_done``). The paper counts
+MCTS iterations: a selection that reaches a terminal node and backs its value up. In
+locoman a terminal node is exhausted and never selected again, so every iteration is
+one expansion and ``iterations_paper`` is ``iterations_done``.
+
+Mean ± std (``statistics.stdev``, none for one value) over the seeds whose value exists,
+with that count n; a missing value prints "—". JSON: ``bench/results/table2.json``
+(``table2_instant.json`` with ``--solver instant``, or ``--out FILE``).
+
+    .venv/bin/python bench/bench_table2.py [--scenario scenario1 ...] [--seeds 2]
+        [--db table2/] [--workers W] [--expansion full|widening] [--iterations N]
+        [--audit 50] [--solver real|instant] [--out FILE] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import statistics
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from bench_search import metrics
+from sqlalchemy import text
+
+from common.errors import LocomanError
+from common.scenario_files import load_scenario, resolve
+from common.statuses import RunStatus
+from coordinator.audit import describe, latest_audit
+from coordinator.db import open_reader, open_store
+from coordinator.reports import family_counts
+from coordinator.runner import run_audit, run_embedded
+
+RESULTS = Path(__file__).parent / "results"
+FINISHED = (RunStatus.DONE, RunStatus.EXHAUSTED)
+PROGRESS_EVERY_S = 30.0
+
+ROWS = (
+    ("validated", "Converged TO solutions"),
+    ("first_solution_s", "Time to first solution [s]"),
+    ("time_per_solution_s", "Time per solution [s]"),
+    ("false_negative_rate", "Pruning False Negative Rate"),
+    ("total_s", "Total time [s]"),
+    ("kin_total_s", "Total Kinematic solve time [s]"),
+    ("kin_avg_s", "Avg. Kinematic solve time [s]"),
+    ("to_total_s", "Total TO solve time [s]"),
+    ("to_avg_s", "Avg. TO solve time [s]"),
+)
+EXTRA = (
+    "expansions",
+    "iterations_paper",
+    "wall_s",
+    "workers",
+    "to_solves",
+    "solver_converged",
+    "feasible_nodes",
+    "pruned_nodes",
+)
+
+# Table II of the paper: mean and std over 5 runs (Time per solution has no std there);
+# scenario 1: 250 MCTS iterations, scenario 2: 2000.
+PAPER = {
+    "scenario1": {
+        "validated": {"mean": 26.8, "std": 7.3},
+        "first_solution_s": {"mean": 103.2, "std": 116.0},
+        "time_per_solution_s": {"mean": 77.7, "std": None},
+        "false_negative_rate": {"mean": 0.0, "std": 0.0},
+        "total_s": {"mean": 2082.3, "std": 146.8},
+        "kin_total_s": {"mean": 105.5, "std": 1.5},
+        "kin_avg_s": {"mean": 0.74, "std": 0.28},
+        "to_total_s": {"mean": 1976.8, "std": 146.6},
+        "to_avg_s": {"mean": 28.2, "std": 1.3},
+        "iterations": 250,
+        "runs": 5,
+    },
+    "scenario2": {
+        "validated": {"mean": 6.0, "std": 4.1},
+        "first_solution_s": {"mean": 566.5, "std": 198.5},
+        "time_per_solution_s": {"mean": 209.4, "std": None},
+        "false_negative_rate": {"mean": 0.0059, "std": 0.0053},
+        "total_s": {"mean": 1256.7, "std": 137.8},
+        "kin_total_s": {"mean": 1017.5, "std": 45.5},
+        "kin_avg_s": {"mean": 1.2, "std": 0.03},
+        "to_total_s": {"mean": 369.2, "std": 178.6},
+        "to_avg_s": {"mean": 34.5, "std": 3.2},
+        "iterations": 2000,
+        "runs": 5,
+    },
+}
+
+EXPANSION_LINE = re.compile(r'^(\s*expansion\s*=\s*)"([a-z]+)"', re.MULTILINE)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", action="append", help="repeatable; default both")
+    ap.add_argument("--seeds", type=int, default=2, help="seeds 0..N-1 (default 2)")
+    ap.add_argument("--db", type=Path, default=Path("table2"), help="folder of the run files")
+    ap.add_argument("--workers", type=int, default=None, help="default: CPU count")
+    ap.add_argument("--expansion", choices=("full", "widening"), default=None)
+    ap.add_argument("--iterations", type=int, default=None, help="default: the scenario's")
+    ap.add_argument("--audit", type=int, default=50, help="pruned goal prefixes; 0 = skip")
+    ap.add_argument("--solver", choices=("real", "instant"), default="real")
+    ap.add_argument("--out", type=Path, default=None, help="default: bench/results/table2.json")
+    ap.add_argument("--json", action="store_true", help="print the JSON instead of the table")
+    args = ap.parse_args(argv)
+    args.scenario = args.scenario or ["scenario1", "scenario2"]
+    if args.seeds < 1:
+        ap.error("--seeds must be at least 1")
+    if args.out is None:
+        name = "table2.json" if args.solver == "real" else f"table2_{args.solver}.json"
+        args.out = RESULTS / name
+    return args
+
+
+def say(*parts: object) -> None:
+    """Progress on stderr, so ``--json`` keeps stdout clean."""
+    print(*parts, file=sys.stderr, flush=True)
+
+
+# --- the scenario file of a run ---------------------------------------------------------
+
+
+def scenario_source(name: str, expansion: str | None, folder: Path) -> tuple[str | Path, str]:
+    """(what run_embedded gets, expansion label): the packaged file, or a copy of it in
+    ``folder`` whose ``expansion = "..."`` line asks for another expansion rule."""
+    path = resolve(name)
+    own = load_scenario(path).search.expansion
+    if expansion is None or expansion == own:
+        return name, own
+    body = path.read_text(encoding="utf-8")
+    derived, n = EXPANSION_LINE.subn(rf'\1"{expansion}"', body, count=1)
+    if n == 0:
+        raise LocomanError(f'{path}: no line `expansion = "{own}"` to replace')
+    out = folder / f"{path.stem}-{expansion}.toml"
+    out.write_text(derived, encoding="utf-8")
+    load_scenario(out)  # the derived file must still be a valid scenario
+    return out, expansion
+
+
+# --- one (scenario, seed) ---------------------------------------------------------------
+
+
+def finished_run(db: Path, seed: int, iterations: int) -> int | None:
+    """The id of a finished run of this seed and budget in ``db``, if there is one."""
+    if not db.exists():
+        return None
+    engine = open_store(db)  # upgrades an older file it knows; otherwise StoreError, kept
+    try:
+        with engine.connect() as conn:
+            row = conn.execute(
+                text(
+                    "SELECT id FROM runs WHERE seed = :s AND iterations = :i "
+                    "AND status IN (:done, :exhausted) ORDER BY id DESC LIMIT 1"
+                ),
+                {"s": seed, "i": iterations, "done": FINISHED[0], "exhausted": FINISHED[1]},
+            ).first()
+    finally:
+        engine.dispose()
+    return None if row is None else int(row[0])
+
+
+def remove_db(db: Path) -> None:
+    """The database with its WAL files and the wall-time note beside it."""
+    siblings = (db.with_name(db.name + "-wal"), db.with_name(db.name + "-shm"))
+    for p in (db, *siblings, db.with_suffix(".json")):
+        p.unlink(missing_ok=True)
+
+
+def progress_printer(label: str):
+    last = [time.monotonic()]  # the first line after PROGRESS_EVERY_S
+
+    def show(p: dict) -> None:
+        now = time.monotonic()
+        if now - last[0] >= PROGRESS_EVERY_S:
+            last[0] = now
+            say(
+                f"  {label}: {p['iterations']}/{p['budget']} expansions, "
+                f"{p['validated']} validated, {p['elapsed_s']:.0f} s"
+            )
+
+    return show
+
+
+def search(source, db: Path, seed: int, iterations: int, args, label: str) -> int:
+    """Run one search into a fresh ``db`` and note its wall time beside it."""
+    remove_db(db)
+    t0 = time.perf_counter()
+    summary = run_embedded(
+        source,
+        iterations=iterations,
+        seed=seed,
+        workers=args.workers,
+        db=db,
+        solver=args.solver,
+        on_progress=progress_printer(label),
+        use_cache=False,
+    )
+    side = {"run_id": summary["run_id"], "wall_s": time.perf_counter() - t0}
+    side["workers"] = summary["workers"]
+    db.with_suffix(".json").write_text(json.dumps(side, indent=1))
+    return summary["run_id"]
+
+
+def audit(db: Path, run_id: int, seed: int, args) -> dict | None:
+    """The run's newest finished audit if it has enough verdicts, else a new one."""
+    if args.audit <= 0:
+        return None
+    engine = open_reader(db)
+    try:
+        with engine.connect() as conn:
+            summary = latest_audit(conn, run_id)
+    finally:
+        engine.dispose()
+    if summary is not None and summary["audited"] >= min(args.audit, summary["candidates"]):
+        return summary | {"reused": True}
+    fresh = run_audit(
+        db, run_id, count=args.audit, seed=seed, workers=args.workers, solver=args.solver
+    )
+    fresh.pop("verdicts", None)  # the rows stay in the database; same keys as a reused one
+    return fresh | {"reused": False}
+
+
+def solver_converged(db: Path, run_id: int) -> int:
+    """TO solves whose NLP solver reported convergence (validated or not)."""
+    from workers.trajopt.nlp_solvers import SUCCESS
+
+    engine = open_reader(db)
+    try:
+        with engine.connect() as conn:
+            marks = ", ".join(f":s{k}" for k in range(len(SUCCESS)))
+            binds = {f"s{k}": s for k, s in enumerate(SUCCESS)} | {"r": run_id}
+            sql = f"SELECT count(*) FROM solutions WHERE run_id = :r AND status IN ({marks})"
+            return int(conn.execute(text(sql), binds).scalar())
+    finally:
+        engine.dispose()
+
+
+def run_row(db: Path, run_id: int, seed: int, reused: bool) -> dict:
+    """Everything Table II and its footnotes need from one run's database."""
+    engine = open_reader(db)
+    try:
+        with engine.connect() as conn:
+            run = conn.execute(
+                text("SELECT status, iterations, iterations_done FROM runs WHERE id = :r"),
+                {"r": run_id},
+            ).one()
+            families = family_counts(conn, run_id)
+    finally:
+        engine.dispose()
+    side_file = db.with_suffix(".json")
+    side = json.loads(side_file.read_text()) if side_file.exists() else {}
+    if side.get("run_id") != run_id:
+        side = {}
+    return {
+        "seed": seed,
+        "db": str(db),
+        "run_id": run_id,
+        "reused": reused,
+        "status": run.status,
+        "budget": run.iterations,
+        "expansions": run.iterations_done,
+        "iterations_paper": run.iterations_done,  # one iteration = one expansion (doc)
+        "wall_s": side.get("wall_s"),
+        "workers": side.get("workers"),
+        **metrics(db, run_id),
+        "solver_converged": solver_converged(db, run_id),
+        "families": families,
+    }
+
+
+def one_run(name: str, source, expansion: str, seed: int, args) -> dict:
+    iterations = args.iterations
+    if iterations is None:
+        iterations = load_scenario(source).search.iterations
+    db = args.db / f"{Path(name).stem}-{expansion}-seed{seed}.db"
+    label = f"{Path(name).stem} {expansion} seed {seed}"
+    run_id = finished_run(db, seed, iterations)
+    reused = run_id is not None
+    if reused:
+        say(f"{label}: reused {db} (run {run_id})")
+    else:
+        say(f"{label}: {iterations} expansions into {db}")
+        run_id = search(source, db, seed, iterations, args, label)
+    row = run_row(db, run_id, seed, reused)
+    row["audit"] = audit(db, run_id, seed, args)
+    row["false_negative_rate"] = (row["audit"] or {}).get("false_negative_rate")
+    return row
+
+
+# --- aggregation and the table ----------------------------------------------------------
+
+
+def aggregate(runs: list[dict]) -> dict:
+    """mean, std (None below two values) and n of every numeric row over the runs."""
+    mean, std, n = {}, {}, {}
+    for key in [k for k, _ in ROWS] + list(EXTRA):
+        values = [r[key] for r in runs if r.get(key) is not None]
+        n[key] = len(values)
+        mean[key] = statistics.fmean(values) if values else None
+        std[key] = statistics.stdev(values) if len(values) >= 2 else None
+    families: dict[str, int] = {}
+    for r in runs:
+        for family, count in r["families"].items():
+            families[family] = families.get(family, 0) + count
+    return {"runs": runs, "mean": mean, "std": std, "n": n, "families": families}
+
+
+def num(x: float | None, fmt: str = ".4g") -> str:
+    return "—" if x is None else format(x, fmt)
+
+
+def cell(mean: float | None, std: float | None, n: int | None = None, fmt: str = ".4g") -> str:
+    """``mean ± std (n)``; without std ``mean (n)``; "—" without a mean."""
+    if mean is None:
+        return "—"
+    out = num(mean, fmt) if std is None else f"{num(mean, fmt)} ± {num(std, fmt)}"
+    return out if n is None else f"{out} ({n})"
+
+
+def table(result: dict) -> str:
+    names = list(result["scenarios"])
+    header = ["Metric"]
+    for name in names:
+        header += [f"{name} ours", f"{name} paper"]
+    lines = [header]
+    for key, label in ROWS:
+        line = [label]
+        for name in names:
+            agg = result["scenarios"][name]
+            paper = PAPER.get(name, {}).get(key, {})
+            line.append(cell(agg["mean"][key], agg["std"][key], agg["n"][key]))
+            line.append(cell(paper.get("mean"), paper.get("std"), fmt="g"))  # as printed
+        lines.append(line)
+    widths = [max(len(row[k]) for row in lines) for k in range(len(header))]
+    text_lines = [
+        "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip() for row in lines
+    ]
+    text_lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(text_lines) + "\n\n" + "\n".join(footnotes(result))
+
+
+def footnotes(result: dict) -> list[str]:
+    out = ["ours: mean ± std (n runs) over seeds; paper: Table II, mean ± std over 5 runs."]
+    for name, agg in result["scenarios"].items():
+        m, s, n = agg["mean"], agg["std"], agg["n"]
+        paper_it = PAPER.get(name, {}).get("iterations")
+        out.append(f"{name}:")
+        out.append(
+            f"  expansions {cell(m['expansions'], s['expansions'], n['expansions'])}"
+            f" / paper iterations {cell(m['iterations_paper'], s['iterations_paper'])}"
+            f" (paper: {num(paper_it)}; a terminal node is exhausted, never selected"
+            " again, so each iteration is one expansion)"
+        )
+        workers = sorted({r["workers"] for r in agg["runs"] if r["workers"] is not None})
+        out.append(
+            f"  wall time {cell(m['wall_s'], s['wall_s'], n['wall_s'])} s"
+            f" with {'/'.join(map(str, workers)) or '—'} workers"
+        )
+        out.append(
+            f"  TO solves {cell(m['to_solves'], s['to_solves'])}, solver-converged "
+            f"{cell(m['solver_converged'], s['solver_converged'])}, validated "
+            f"{cell(m['validated'], s['validated'])}"
+        )
+        fams = ", ".join(f"{f} ×{c}" for f, c in sorted(agg["families"].items(), key=_most))
+        out.append(f"  families found (validated, all seeds): {fams or '—'}")
+        for r in agg["runs"]:
+            out.append(f"  seed {r['seed']}: {audit_line(r['audit'])}")
+    return out
+
+
+def _most(item: tuple[str, int]) -> tuple[int, str]:
+    return -item[1], item[0]
+
+
+def audit_line(summary: dict | None) -> str:
+    return "FN audit —" if summary is None else describe(summary)
+
+
+# --- main -------------------------------------------------------------------------------
+
+
+def measure(args: argparse.Namespace) -> dict:
+    args.db.mkdir(parents=True, exist_ok=True)
+    scenarios = {}
+    for name in args.scenario:
+        source, expansion = scenario_source(name, args.expansion, args.db)
+        runs = [one_run(name, source, expansion, seed, args) for seed in range(args.seeds)]
+        scenarios[name] = aggregate(runs)
+    return {
+        "args": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
+        "measured": datetime.now(UTC).isoformat(timespec="seconds"),
+        "paper": PAPER,
+        "scenarios": scenarios,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        result = measure(args)
+    except LocomanError as exc:
+        say(f"error: {exc}")
+        return 2
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=1))
+    print(json.dumps(result, indent=1) if args.json else table(result))
+    say(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
