@@ -177,6 +177,19 @@ def family_counts(conn: Connection, run_id: int) -> dict[str, int]:
     return dict(sorted(counts, key=lambda fc: (-fc[1], fc[0])))
 
 
+def families(conn: Connection, run_id: int) -> list[dict]:
+    """Per behaviour family of the run's validated solutions: ``family``, ``count`` and
+    ``best`` (the id of its lowest-J solution, the one to play), most solutions first."""
+    best: dict[str, int] = {}
+    for sol in list_solutions(conn, run_id):  # validated first, best J first
+        if sol["validated"]:
+            best.setdefault(sol["family"] or UNLABELLED, sol["id"])
+    return [
+        {"family": name, "count": n, "best": best[name]}
+        for name, n in family_counts(conn, run_id).items()
+    ]
+
+
 def solution_trajectory(conn: Connection, solution_id: int) -> Trajectory:
     """A solution's trajectory (rows without the scenario text get the run's)."""
     sol = get_solution(conn, solution_id)
@@ -228,6 +241,7 @@ def run_report(conn: Connection, run_id: int) -> dict:
         "depths": tree_by_depth(conn, run_id),
         "solve_times": solve_times(conn, run_id),
         "solutions": list_solutions(conn, run_id),
+        "families": families(conn, run_id),
     }
 
 

@@ -119,6 +119,17 @@ def render_index(report: dict, played: set[int]) -> str:
     headers = ["rank", "solution", "verdict", "J", "J_kin", "J_TO", "J_res", "TO time [s]",
                "sequence (changed interfaces)", "playback"]  # fmt: skip
     sols = _table(headers, sol_rows) if sol_rows else "<p>No solutions.</p>"
+    fam_rows = [
+        [esc(f["family"]), str(f["count"]),
+         f'<a href="{PLAYBACK}#solution={f["best"]}">play #{f["best"]}</a>'
+         if f["best"] in played else f"solution {f['best']}"]
+        for f in report.get("families", [])
+    ]  # fmt: skip
+    fams = (
+        _table(["family", "validated", "best solution"], fam_rows)
+        if fam_rows
+        else "<p>No validated solutions.</p>"
+    )
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>locoman run {p["run_id"]}</title>
 <style>
@@ -134,6 +145,8 @@ th {{ background: #f0f0f0; }} svg {{ max-width: 48%; height: auto; }}
 {depths}
 <h2>Solver time per job</h2>
 {hist}
+<h2>Behaviour families</h2>
+{fams}
 <h2>Solutions, ranked by J = J_kin + J_TO</h2>
 {sols}
 </body></html>

@@ -112,24 +112,27 @@ def solutions(
     families: bool = typer.Option(
         False,
         "--families",
-        help="Count the validated solutions per behaviour family (with --json: "
-        "an object family -> count).",
+        help="Count the validated solutions per behaviour family, each with the command "
+        "that plays its best one (with --json: an object family -> count).",
     ),
 ) -> None:
     """Trajectory-optimisation results of a run, validated first, best J first."""
     if families:
         engine = reader(db)
         with engine.connect() as conn:
-            counts = reports.family_counts(conn, run_id)
+            found = reports.families(conn, run_id)
         engine.dispose()
         if json_:
-            emit_json(counts)
+            emit_json({f["family"]: f["count"] for f in found})
             return
-        typer.echo(
-            f"run {run_id}: {sum(counts.values())} validated solutions in {len(counts)} families"
-        )
-        for name, n in counts.items():
-            typer.echo(f"  {n:>5}  {name}")
+        total = sum(f["count"] for f in found)
+        typer.echo(f"run {run_id}: {total} validated solutions in {len(found)} families")
+        width = max((len(f["family"]) for f in found), default=0)
+        for f in found:
+            typer.echo(
+                f"  {f['count']:>5}  {f['family']:<{width}}  best #{f['best']}: "
+                f"locoman show {f['best']}"
+            )
         return
     if json_:
         engine = reader(db)

@@ -148,16 +148,18 @@ def report(
     ),
     db: str = db_option,
 ) -> None:
-    """Write an HTML report of a run: tree per depth, solve times, ranked solutions."""
+    """Write an HTML report of a run: tree per depth, solve times, behaviour families (each
+    with its best solution's playback), ranked solutions."""
     writer = _viewer("report")
     engine = reader(db)
     try:
         with engine.connect() as conn:
             rows = reports.run_report(conn, run_id)
             chosen = [s for s in rows["solutions"] if s["validated"] and s["has_trajectory"]]
-            trajectories = {
-                s["id"]: reports.solution_trajectory(conn, s["id"]) for s in chosen[:best]
-            }
+            ids = [s["id"] for s in chosen[:best]]  # and the best of every family
+            playable = {s["id"] for s in chosen}
+            ids += [f["best"] for f in rows["families"] if f["best"] in playable]
+            trajectories = {i: reports.solution_trajectory(conn, i) for i in dict.fromkeys(ids)}
     finally:
         engine.dispose()
     directory = out or Path(f"report-{run_id}")

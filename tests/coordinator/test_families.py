@@ -56,6 +56,14 @@ def test_solutions_families_counts_the_validated_ones(engine, tmp_path):
     text = runner.invoke(app, ["solutions", str(run.run_id), "--families", "--db", db])
     assert text.exit_code == 0 and f"{len(sols)} validated solutions" in text.output
     assert all(name in text.output for name in want)
+    with engine.connect() as conn:
+        found = {f["family"]: f for f in reports.families(conn, run.run_id)}
+        listed = reports.list_solutions(conn, run.run_id)
+    assert {k: f["count"] for k, f in found.items()} == dict(want)
+    for name, f in found.items():  # the lowest-J solution of the family, and its command
+        lowest = min((s["cost"], s["id"]) for s in listed if s["family"] == name)
+        assert f["best"] == lowest[1], name
+        assert f"best #{f['best']}: locoman show {f['best']}" in text.output, name
     listing = runner.invoke(app, ["solutions", str(run.run_id), "--json", "--db", db])
     assert {s["family"] for s in json.loads(listing.output)} == set(want)
     plain = runner.invoke(app, ["solutions", str(run.run_id), "--db", db])

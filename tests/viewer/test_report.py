@@ -75,6 +75,20 @@ def test_index_ranks_solutions_and_counts_the_tree(report_dir, finished):
     assert "Tree size per depth" in text and "<svg" in text
 
 
+def test_every_family_links_its_best_playback(report_dir, finished):
+    """The families table names each family of the validated solutions once, with a play
+    link to its lowest-J solution (played even when outside the best N)."""
+    text = (report_dir / "index.html").read_text(encoding="utf-8")
+    assert "Behaviour families" in text
+    best: dict[str, int] = {}
+    for s in finished[2]:  # ranked best first
+        if s["validated"]:
+            best.setdefault(s["family"], s["id"])
+    for name, sol_id in best.items():
+        assert f"<td>{name}</td>" in text, name
+        assert f'href="playback.html#solution={sol_id}">play #{sol_id}</a>' in text, name
+
+
 def test_show_best_n_is_one_page_with_n_solutions(finished, tmp_path):
     """``show RUN --best 2`` writes one page holding the two best validated solutions."""
     db, run_id, sols = finished
