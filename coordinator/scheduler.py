@@ -6,16 +6,11 @@ Zenoh has no competing consumers, so the coordinator chooses the worker:
    joins, ``coordinator.registry``) and sends ``Ready`` (one pull credit) on
    ``locoman/<c>/ready`` when idle (again every second while idle). A credit counts
    only from a worker whose token is live.
-2. For an idle worker the scheduler leases a job in the DB (``queued -> leased``,
-   ``attempts + 1``, ``lease_until``), commits, then publishes the ``Job`` with a fresh
-   128-bit lease token on that worker's own key ``locoman/<c>/jobs/<id>``. TO jobs go
-   first (to/any workers; a run's, or a pruning audit's: ``add_audit``,
-   ``coordinator.audit``), then requeued kin jobs, then a new selection by the run's
-   tree (``coordinator.recorder``, round robin). The job names its scenario by digest;
-   the text goes along only while the worker is not known to hold it. A job whose
-   result is in the shared cache (``coordinator.cache``) is recorded at once instead and
-   never published; the worker stays idle for the next job (at most
-   ``MAX_HITS_PER_POLL`` hits per poll, so heartbeats and results keep flowing).
+2. Every idle worker gets one job (``coordinator.dispatch``): TO jobs first (a run's,
+   or a pruning audit's: ``add_audit``, ``coordinator.audit``), then requeued kin jobs,
+   then a new selection by a run's tree; a job the shared cache answers is recorded
+   at once instead; otherwise it is leased in the DB and published with a fresh lease
+   token on the worker's own key ``locoman/<c>/jobs/<id>``.
 3. A result on ``locoman/<c>/results`` is applied only if job id, attempt, worker and
    token match the open lease (``coordinator.gate``); anything else is counted and
    logged, never applied. ``finish_job`` moves a job out of queued/leased exactly once.
@@ -41,11 +36,12 @@ from typing import Any
 from sqlalchemy import Connection, Engine
 
 from common.errors import DecodeError, LeaseError, StoreError
-from common.messages import MISSING_SCENARIO, Job, JobFailed, KinResult, Ready, ToResult, decode
+from common.messages import MISSING_SCENARIO, JobFailed, KinResult, Ready, ToResult, decode
 from common.ratelog import RateLimitedLog
 from common.statuses import JobKind, JobStatus
 from common.transport import Keys
-from coordinator import cache, gate, store
+from coordinator import gate, store
+from coordinator.dispatch import Dispatch
 from coordinator.recorder import RunRecorder
 from coordinator.registry import Registry, WorkerState
 
@@ -53,12 +49,10 @@ log = logging.getLogger("locoman.scheduler")
 
 DEFAULT_LEASE_S = {"kin": 120.0, "to": 1800.0}
 DEFAULT_MAX_ATTEMPTS = 3
-MAX_HITS_PER_POLL = 256
-CAN_DO = {"kin": ("kin",), "to": ("to",), "any": ("to", "kin")}
 _EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, JobFailed)}
 
 
-class Scheduler:
+class Scheduler(Dispatch):
     """Leases jobs of the registered runs to idle workers and records their results."""
 
     def __init__(
@@ -318,93 +312,6 @@ class Scheduler:
             with self.begin() as conn:
                 self._attempt_failed(conn, job, f"lease expired on worker {job['worker']}")
             self.stats["leases_expired"] += 1
-
-    # ------------------------------------------------------------ dispatch
-    def dispatch(self) -> None:
-        """Give every idle worker one job (TO first, then requeued kin, then a selection);
-        jobs answered by the cache are recorded on the way and the worker takes the next."""
-        hits = 0
-        for worker in sorted((w for w in self.registry.values() if w.idle), key=lambda w: w.id):
-            while True:
-                job = self._next_job(worker)
-                if job is None:
-                    break
-                if self._replay(job):
-                    hits += 1
-                    if hits >= MAX_HITS_PER_POLL:
-                        return
-                    continue
-                self._lease(worker, job)
-                break
-
-    def _replay(self, job: dict) -> bool:
-        """A queued job answered from the shared result cache; False on a miss."""
-        search = self._source(job)
-        with self.begin() as conn:
-            new_jobs = cache.replay(conn, search, job)
-        if new_jobs is None:
-            return False
-        for row in new_jobs:
-            self.jobs[row["id"]] = row
-        self.jobs.pop(job["id"], None)
-        self.stats["cache_hits"] += 1
-        return True
-
-    def _next_job(self, worker: WorkerState) -> dict | None:
-        queued = [j for j in self.jobs.values() if j["status"] == JobStatus.QUEUED]
-        for kind in CAN_DO[worker.kind]:
-            mine = [j for j in queued if j["kind"] == kind]
-            if mine:
-                return min(mine, key=lambda j: j["id"])
-            if kind == JobKind.KIN:
-                return self._new_expansion()
-        return None
-
-    def _new_expansion(self) -> dict | None:
-        run_ids = sorted(self.searches)
-        for k in range(len(run_ids)):
-            search = self.searches[run_ids[(self._rr + k) % len(run_ids)]]
-            with self.begin() as conn:
-                job = search.select(conn)
-            if job is None:
-                continue
-            self._rr = (self._rr + k + 1) % len(run_ids)
-            self.jobs[job["id"]] = job
-            return job
-        return None
-
-    def _lease(self, worker: WorkerState, job: dict) -> None:
-        until = self.clock() + self.lease_s[job["kind"]]
-        token = gate.new_token()
-        with self.begin() as conn:
-            if not store.lease_job(conn, job["id"], worker.id, until):
-                return
-            self.registry.leased(conn, worker, job["id"])
-        search = self._source(job)
-        send_text = search.scenario_digest not in worker.scenarios
-        job.update(
-            status=JobStatus.LEASED,
-            worker=worker.id,
-            lease_until=until,
-            attempts=job["attempts"] + 1,
-            token=token,
-            sent_text=send_text,
-        )
-        message = Job(
-            job_id=job["id"],
-            run_id=job["run_id"],
-            kind=job["kind"],
-            attempt=job["attempts"],
-            scenario_digest=search.scenario_digest,
-            scenario_name=search.scenario_name,
-            scenario_text=search.scenario_text if send_text else None,
-            prefix=job["prefix"],
-            configurations=search.warm_start(job),
-            token=token,
-        )
-        self.session.put(self.keys.jobs_for(worker.id), message.encode())
-        self.stats["leased"] += 1
-        self.stats["scenario_texts_sent"] += send_text
 
     # ------------------------------------------------------------ runs ending
     def _close_finished(self) -> None:

@@ -1,0 +1,121 @@
+"""Dispatch: one job for every idle worker (step 2 of ``coordinator.scheduler``).
+
+For each idle worker, in id order, the next job its kind can do: a queued TO job first
+(a run's or a pruning audit's), then a requeued kin job, then a new expansion chosen by
+a run's tree (``RunRecorder.select``, runs taken round robin). A job the shared result
+cache answers (``coordinator.cache``) is recorded at once and never published; the
+worker takes the next one (at most ``MAX_HITS_PER_POLL`` hits per poll). Otherwise the
+job is leased in the database (``queued -> leased``, ``attempts + 1``, ``lease_until``),
+committed, and published as a ``Job`` with a fresh 128-bit lease token on the worker's
+own key; the scenario text goes along only while the worker is not known to hold it.
+
+``Dispatch`` is the ``Scheduler``'s half that does this; it uses the scheduler's
+``registry``, ``jobs``, ``searches``, ``begin``, ``session``, ``keys``, ``stats``,
+``clock``, ``lease_s`` and ``_source``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from common.messages import Job
+from common.statuses import JobKind, JobStatus
+from coordinator import cache, gate, store
+from coordinator.registry import WorkerState
+
+MAX_HITS_PER_POLL = 256
+CAN_DO = {"kin": ("kin",), "to": ("to",), "any": ("to", "kin")}
+
+
+class Dispatch:
+    """Idle workers get jobs: cache replays, leases, ``Job`` messages."""
+
+    registry: Any
+    jobs: dict[int, dict]
+    searches: dict[int, Any]
+
+    def dispatch(self) -> None:
+        """Give every idle worker one job (TO first, then requeued kin, then a selection);
+        jobs answered by the cache are recorded on the way and the worker takes the next."""
+        hits = 0
+        for worker in sorted((w for w in self.registry.values() if w.idle), key=lambda w: w.id):
+            while True:
+                job = self._next_job(worker)
+                if job is None:
+                    break
+                if self._replay(job):
+                    hits += 1
+                    if hits >= MAX_HITS_PER_POLL:
+                        return
+                    continue
+                self._lease(worker, job)
+                break
+
+    def _replay(self, job: dict) -> bool:
+        """A queued job answered from the shared result cache; False on a miss."""
+        search = self._source(job)
+        with self.begin() as conn:
+            new_jobs = cache.replay(conn, search, job)
+        if new_jobs is None:
+            return False
+        for row in new_jobs:
+            self.jobs[row["id"]] = row
+        self.jobs.pop(job["id"], None)
+        self.stats["cache_hits"] += 1
+        return True
+
+    def _next_job(self, worker: WorkerState) -> dict | None:
+        queued = [j for j in self.jobs.values() if j["status"] == JobStatus.QUEUED]
+        for kind in CAN_DO[worker.kind]:
+            mine = [j for j in queued if j["kind"] == kind]
+            if mine:
+                return min(mine, key=lambda j: j["id"])
+            if kind == JobKind.KIN:
+                return self._new_expansion()
+        return None
+
+    def _new_expansion(self) -> dict | None:
+        run_ids = sorted(self.searches)
+        for k in range(len(run_ids)):
+            search = self.searches[run_ids[(self._rr + k) % len(run_ids)]]
+            with self.begin() as conn:
+                job = search.select(conn)
+            if job is None:
+                continue
+            self._rr = (self._rr + k + 1) % len(run_ids)
+            self.jobs[job["id"]] = job
+            return job
+        return None
+
+    def _lease(self, worker: WorkerState, job: dict) -> None:
+        until = self.clock() + self.lease_s[job["kind"]]
+        token = gate.new_token()
+        with self.begin() as conn:
+            if not store.lease_job(conn, job["id"], worker.id, until):
+                return
+            self.registry.leased(conn, worker, job["id"])
+        search = self._source(job)
+        send_text = search.scenario_digest not in worker.scenarios
+        job.update(
+            status=JobStatus.LEASED,
+            worker=worker.id,
+            lease_until=until,
+            attempts=job["attempts"] + 1,
+            token=token,
+            sent_text=send_text,
+        )
+        message = Job(
+            job_id=job["id"],
+            run_id=job["run_id"],
+            kind=job["kind"],
+            attempt=job["attempts"],
+            scenario_digest=search.scenario_digest,
+            scenario_name=search.scenario_name,
+            scenario_text=search.scenario_text if send_text else None,
+            prefix=job["prefix"],
+            configurations=search.warm_start(job),
+            token=token,
+        )
+        self.session.put(self.keys.jobs_for(worker.id), message.encode())
+        self.stats["leased"] += 1
+        self.stats["scenario_texts_sent"] += send_text
