@@ -32,7 +32,7 @@ with that count n; a missing value prints "—". JSON: ``bench/results/table2.js
 (``table2_instant.json`` with ``--solver instant``, or ``--out FILE``).
 
     .venv/bin/python bench/bench_table2.py [--scenario scenario1 ...] [--seeds 2]
-        [--db table2/] [--workers W] [--expansion full|widening] [--iterations N]
+        [--db table2/] [--workers W] [--expansion [SCENARIO=]full|widening ...] [--iterations N]
         [--audit 50] [--solver real|instant] [--out FILE] [--json]
 """
 
@@ -51,6 +51,7 @@ from bench_search import metrics
 from sqlalchemy import text
 
 from common.errors import LocomanError
+from common.scenario import EXPANSIONS
 from common.scenario_files import load_scenario, resolve
 from common.statuses import RunStatus
 from coordinator.audit import describe, latest_audit
@@ -124,7 +125,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--seeds", type=int, default=2, help="seeds 0..N-1 (default 2)")
     ap.add_argument("--db", type=Path, default=Path("table2"), help="folder of the run files")
     ap.add_argument("--workers", type=int, default=None, help="default: CPU count")
-    ap.add_argument("--expansion", choices=("full", "widening"), default=None)
+    ap.add_argument(
+        "--expansion",
+        action="append",
+        default=[],
+        metavar="[SCENARIO=]RULE",
+        help="full | widening, for every scenario or one (repeatable); default: the file's",
+    )
     ap.add_argument("--iterations", type=int, default=None, help="default: the scenario's")
     ap.add_argument("--audit", type=int, default=50, help="pruned goal prefixes; 0 = skip")
     ap.add_argument("--solver", choices=("real", "instant"), default="real")
@@ -132,12 +139,24 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     args = ap.parse_args(argv)
     args.scenario = args.scenario or ["scenario1", "scenario2"]
+    args.expansion = expansions(ap, args.expansion)
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
     if args.out is None:
         name = "table2.json" if args.solver == "real" else f"table2_{args.solver}.json"
         args.out = RESULTS / name
     return args
+
+
+def expansions(ap: argparse.ArgumentParser, given: list[str]) -> dict[str | None, str]:
+    """``--expansion`` values -> {scenario or None (every scenario): rule}."""
+    out: dict[str | None, str] = {}
+    for item in given:
+        name, _, rule = item.rpartition("=")
+        if rule not in EXPANSIONS:
+            ap.error(f"--expansion {item}: the rule must be one of {', '.join(EXPANSIONS)}")
+        out[name or None] = rule
+    return out
 
 
 def say(*parts: object) -> None:
@@ -411,7 +430,8 @@ def measure(args: argparse.Namespace) -> dict:
     args.db.mkdir(parents=True, exist_ok=True)
     scenarios = {}
     for name in args.scenario:
-        source, expansion = scenario_source(name, args.expansion, args.db)
+        rule = args.expansion.get(name, args.expansion.get(None))
+        source, expansion = scenario_source(name, rule, args.db)
         runs = [one_run(name, source, expansion, seed, args) for seed in range(args.seeds)]
         scenarios[name] = aggregate(runs)
     return {

@@ -138,6 +138,18 @@ def test_widening_uses_a_derived_scenario(table2, tmp_path):
     assert 'expansion = "widening"' in scenario_text
 
 
+def test_expansion_per_scenario(table2, tmp_path):
+    """`--expansion scenario2=widening` widens scenario 2 only; a bad rule is refused."""
+    argv = _argv(tmp_path, "--seeds", "1", "--audit", "0", "--scenario", "scenario2",
+                 "--expansion", "scenario2=widening", iterations=10)  # fmt: skip
+    _run(table2, argv)
+    assert (tmp_path / "scenario1-full-seed0.db").exists()
+    [(text2,)] = _query(tmp_path / "scenario2-widening-seed0.db", "SELECT scenario_text FROM runs")
+    assert 'expansion = "widening"' in text2
+    with pytest.raises(SystemExit), contextlib.redirect_stderr(io.StringIO()):
+        table2.parse_args(["--expansion", "scenario2=wide"])
+
+
 def test_audit_row(table2, tmp_path):
     """--audit fills the false-negative row; a rerun reuses the audit and the run's own
     solver times leave the audit's TO jobs out."""
