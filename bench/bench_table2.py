@@ -33,7 +33,7 @@ with that count n; a missing value prints "—". JSON: ``bench/results/table2.js
 
     .venv/bin/python bench/bench_table2.py [--scenario scenario1 ...] [--seeds 2]
         [--db table2/] [--workers W] [--expansion [SCENARIO=]full|widening ...] [--iterations N]
-        [--audit 50] [--solver real|instant] [--out FILE] [--json]
+        [--audit 50] [--solver real|instant] [--out FILE] [--json] [--reuse-only]
 """
 
 from __future__ import annotations
@@ -137,6 +137,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--solver", choices=("real", "instant"), default="real")
     ap.add_argument("--out", type=Path, default=None, help="default: bench/results/table2.json")
     ap.add_argument("--json", action="store_true", help="print the JSON instead of the table")
+    ap.add_argument(
+        "--reuse-only",
+        action="store_true",
+        help="start no search and no audit: the table of the finished runs in --db",
+    )
     args = ap.parse_args(argv)
     args.scenario = args.scenario or ["scenario1", "scenario2"]
     args.expansion = expansions(ap, args.expansion)
@@ -248,18 +253,24 @@ def search(source, db: Path, seed: int, iterations: int, args, label: str) -> in
     return summary["run_id"]
 
 
-def audit(db: Path, run_id: int, seed: int, args) -> dict | None:
-    """The run's newest finished audit if it has enough verdicts, else a new one."""
-    if args.audit <= 0:
-        return None
+def reused_audit(db: Path, run_id: int) -> dict | None:
+    """The run's newest finished audit, or None."""
     engine = open_reader(db)
     try:
         with engine.connect() as conn:
             summary = latest_audit(conn, run_id)
     finally:
         engine.dispose()
+    return None if summary is None else summary | {"reused": True}
+
+
+def audit(db: Path, run_id: int, seed: int, args) -> dict | None:
+    """The run's newest finished audit if it has enough verdicts, else a new one."""
+    if args.audit <= 0:
+        return None
+    summary = reused_audit(db, run_id)
     if summary is not None and summary["audited"] >= min(args.audit, summary["candidates"]):
-        return summary | {"reused": True}
+        return summary
     fresh = run_audit(
         db, run_id, count=args.audit, seed=seed, workers=args.workers, solver=args.solver
     )
@@ -315,7 +326,9 @@ def run_row(db: Path, run_id: int, seed: int, reused: bool) -> dict:
     }
 
 
-def one_run(name: str, source, expansion: str, seed: int, args) -> dict:
+def one_run(name: str, source, expansion: str, seed: int, args) -> dict | None:
+    """One (scenario, seed): reused or run, then audited; None if ``--reuse-only`` finds
+    no finished run."""
     iterations = args.iterations
     if iterations is None:
         iterations = load_scenario(source).search.iterations
@@ -325,11 +338,14 @@ def one_run(name: str, source, expansion: str, seed: int, args) -> dict:
     reused = run_id is not None
     if reused:
         say(f"{label}: reused {db} (run {run_id})")
+    elif args.reuse_only:
+        say(f"{label}: no finished run in {db}; left out (--reuse-only)")
+        return None
     else:
         say(f"{label}: {iterations} expansions into {db}")
         run_id = search(source, db, seed, iterations, args, label)
     row = run_row(db, run_id, seed, reused)
-    row["audit"] = audit(db, run_id, seed, args)
+    row["audit"] = reused_audit(db, run_id) if args.reuse_only else audit(db, run_id, seed, args)
     row["false_negative_rate"] = (row["audit"] or {}).get("false_negative_rate")
     return row
 
@@ -433,6 +449,7 @@ def measure(args: argparse.Namespace) -> dict:
         rule = args.expansion.get(name, args.expansion.get(None))
         source, expansion = scenario_source(name, rule, args.db)
         runs = [one_run(name, source, expansion, seed, args) for seed in range(args.seeds)]
+        runs = [r for r in runs if r is not None]
         scenarios[name] = aggregate(runs)
     return {
         "args": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},

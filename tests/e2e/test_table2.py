@@ -138,6 +138,16 @@ def test_widening_uses_a_derived_scenario(table2, tmp_path):
     assert 'expansion = "widening"' in scenario_text
 
 
+def test_reuse_only_starts_nothing(table2, two_seeds):
+    """--reuse-only tabulates the finished runs there and leaves a missing seed out."""
+    tmp, _, _ = two_seeds
+    out = _run(table2, [*_argv(tmp, "--seeds", "3", "--audit", "5"), "--reuse-only"])
+    doc = json.loads((tmp / "x.json").read_text())["scenarios"]["scenario1"]
+    assert [r["seed"] for r in doc["runs"]] == [0, 1] and "left out" in out
+    assert not (tmp / "scenario1-full-seed2.db").exists()
+    assert all(r["audit"] is None for r in doc["runs"])  # and no audit was started
+
+
 def test_expansion_per_scenario(table2, tmp_path):
     """`--expansion scenario2=widening` widens scenario 2 only; a bad rule is refused."""
     argv = _argv(tmp_path, "--seeds", "1", "--audit", "0", "--scenario", "scenario2",
