@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import statistics
 
-from coordinator.audit import describe
+from coordinator.audit import describe, wilson
 
 ROWS = (
     ("validated", "Converged TO solutions"),
@@ -78,7 +78,21 @@ def aggregate(runs: list[dict]) -> dict:
     for r in runs:
         for family, count in r["families"].items():
             families[family] = families.get(family, 0) + count
-    return {"runs": runs, "mean": mean, "std": std, "n": n, "families": families}
+    out = {"runs": runs, "mean": mean, "std": std, "n": n, "families": families}
+    return out | {"fn_pooled": pooled([r["audit"] for r in runs if r.get("audit")])}
+
+
+def pooled(audits: list[dict]) -> dict:
+    """Every seed's audit together: false negatives, audited, rate, Wilson 95 % interval."""
+    fn = sum(a["false_negatives"] for a in audits)
+    n = sum(a["audited"] for a in audits)
+    interval = wilson(fn, n)
+    return {
+        "false_negatives": fn,
+        "audited": n,
+        "rate": fn / n if n else None,
+        "interval_95": list(interval) if interval else None,
+    }
 
 
 def num(x: float | None, fmt: str = ".4g") -> str:
@@ -141,7 +155,19 @@ def footnotes(result: dict) -> list[str]:
         out.append(f"  families found (validated, all seeds): {fams or '—'}")
         for r in agg["runs"]:
             out.append(f"  seed {r['seed']}: {audit_line(r['audit'])}")
+        out.append(f"  {pooled_line(agg['fn_pooled'])}")
     return out
+
+
+def pooled_line(p: dict) -> str:
+    """The pooled audit (``pooled``) in one line."""
+    if not p["audited"]:
+        return "FN pooled over seeds: —"
+    low, high = p["interval_95"]
+    return (
+        f"FN pooled over seeds: {p['false_negatives']} of {p['audited']}, rate "
+        f"{p['rate']:.4f} (95 % {low:.4f}..{high:.4f})"
+    )
 
 
 def _most(item: tuple[str, int]) -> tuple[int, str]:

@@ -169,6 +169,9 @@ def test_audit_row(table2, tmp_path):
     run = json.loads((tmp_path / "x.json").read_text())["scenarios"]["scenario1"]["runs"][0]
     assert 0 < run["audit"]["audited"] <= 5
     assert run["false_negative_rate"] == run["audit"]["false_negative_rate"]
+    pooled = json.loads((tmp_path / "x.json").read_text())["scenarios"]["scenario1"]["fn_pooled"]
+    assert pooled["audited"] == run["audit"]["audited"]
+    assert pooled["false_negatives"] == run["audit"]["false_negatives"]
     _run(table2, argv)
     again = json.loads((tmp_path / "x.json").read_text())["scenarios"]["scenario1"]["runs"][0]
     assert again["reused"] and again["audit"]["reused"]
