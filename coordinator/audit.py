@@ -167,10 +167,6 @@ class AuditRecorder:
     def warm_start(self, job: dict):
         return self._warm[job["id"]]
 
-    def select(self, conn: Connection) -> None:
-        """An audit never expands: its jobs are all queued by ``start``."""
-        return None
-
     def close(self, conn: Connection) -> None:
         """Every verdict is in: the audit is ``done``."""
         conn.execute(
@@ -253,8 +249,6 @@ def summary(conn: Connection, audit_id: int) -> dict:
         "sampled": sum(counts.values()),
         "audited": answered,
         "false_negatives": fn,
-        "validated": fn,
-        "converged": fn,
         "pruned_rightly": right,
         "failed_jobs": counts.get(FAILED, 0),
         "pending": counts.get(None, 0),
