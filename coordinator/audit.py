@@ -64,7 +64,7 @@ def candidates(conn: Connection, run_id: int, scenario) -> list[dict]:
     kinematic configurations (the warm start), in node-id order."""
     parent = nodes.alias("parent")
     rows = conn.execute(
-        select(nodes.c.id, nodes.c.mode, nodes.c.prefix, nodes.c.reason)
+        select(nodes.c.id, nodes.c.mode, nodes.c.prefix)
         .join(parent, nodes.c.parent_id == parent.c.id)
         .where(
             nodes.c.run_id == run_id,

@@ -214,7 +214,7 @@ audit_verdicts = Table(
     Column("solve_time_s", Float),
     Column("solver", String),
     Column("failures", Text),
-    Column("reason", Text),  # a failed job's error, or the node's kinematic reason
+    Column("reason", Text),  # a failed job's error
     Column("trajectory", LargeBinary),  # kept for a false negative only
     Column("finished_at", Float),
 )
