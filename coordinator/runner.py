@@ -36,18 +36,14 @@ def embedded(
     """A coordinator in this process (the database's lease, ``owned_only``, a free
     loopback port, a cluster name of its own) and a pool of W ``spawn``-ed workers of
     kind ``any`` (not started yet); both stopped on exit."""
-    endpoint = free_local_endpoint()
+    endpoint, cluster = free_local_endpoint(), f"run-{os.getpid()}"
     pool = Pool(
         WorkerConfig(
-            connect=endpoint,
-            cluster=f"run-{os.getpid()}",
-            kind="any",
-            solver=solver,
-            log_level="WARNING",
+            connect=endpoint, cluster=cluster, kind="any", solver=solver, log_level="WARNING"
         ),
         count=workers,
     )
-    coordinator = Coordinator(db, endpoint, f"run-{os.getpid()}", owned_only=True, purpose=purpose)
+    coordinator = Coordinator(db, endpoint, cluster, owned_only=True, purpose=purpose)
     coordinator.open()
     try:
         yield coordinator, pool
