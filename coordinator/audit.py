@@ -39,6 +39,7 @@ from common.statuses import JobKind, NodeStatus, RunStatus
 from coordinator import codec, store
 from coordinator.cache import RunCache
 from coordinator.params import check_count, check_seed
+from coordinator.recorder import solution_columns
 from coordinator.schema import audit_verdicts, audits, jobs, nodes
 
 AUDITABLE = (RunStatus.DONE, RunStatus.EXHAUSTED)
@@ -177,25 +178,13 @@ class AuditRecorder:
 
     # ------------------------------------------------------------ results -> verdicts
     def to_done(self, conn: Connection, job: dict, result: TrajectoryResult) -> None:
-        """A TO result: the verdict (false negative iff validated) and its figures."""
-        blob = None
-        if result.validated and result.trajectory is not None:
-            blob = codec.encode_trajectory(result.trajectory)
-        self._verdict(
-            conn,
-            job,
-            verdict=FALSE_NEGATIVE if result.validated else PRUNED_RIGHTLY,
-            validated=result.validated,
-            valid=result.valid,
-            j_to=result.j_to,
-            j_res=result.j_res,
-            status=result.status,
-            iterations=result.iterations,
-            solve_time_s=result.solve_time_s,
-            solver=result.solver,
-            failures=codec.to_json(result.failures),
-            trajectory=blob,
-        )
+        """A TO result: the verdict (false negative iff validated) and its figures, the
+        ``solutions`` columns of the same names (``recorder.solution_columns``)."""
+        values = {k: v for k, v in solution_columns(result).items() if k in audit_verdicts.c}
+        if not result.validated:
+            values["trajectory"] = None  # kept for a false negative only
+        verdict = FALSE_NEGATIVE if result.validated else PRUNED_RIGHTLY
+        self._verdict(conn, job, verdict=verdict, **values)
 
     def to_failed(self, conn: Connection, job: dict, reason: str) -> None:
         """A TO job failed for good: no verdict (``failed``), not counted in the rate."""
