@@ -3,7 +3,7 @@
 For every scenario and seed 0..N-1 one search runs through ``locoman run``'s machinery
 (``coordinator.runner.run_embedded``: embedded coordinator, W spawned workers, real
 Zenoh on loopback, no result cache, so every job is a full solve) into its own SQLite
-file ``DIR/<scenario>-<expansion>-seed<seed>.db``; a file that already holds a finished
+file ``DIR/<scenario>-<expansion>[-<order>]-seed<seed>.db``; a file that already holds a finished
 run of the same seed and budget is reused, not run again. With ``--audit N`` (default
 50) the pruned goal-reaching prefixes of each run are audited (``coordinator.audit``:
 problem (10) solved for up to N of them) for the false-negative row.
@@ -32,7 +32,8 @@ with that count n; a missing value prints "—". JSON: ``bench/results/table2.js
 (``table2_instant.json`` with ``--solver instant``, or ``--out FILE``).
 
     .venv/bin/python bench/bench_table2.py [--scenario scenario1 ...] [--seeds 2]
-        [--db table2/] [--workers W] [--expansion [SCENARIO=]full|widening ...] [--iterations N]
+        [--db table2/] [--workers W] [--expansion [SCENARIO=]full|widening ...]
+        [--order [SCENARIO=]random|object ...] [--iterations N]
         [--audit 50] [--solver real|instant] [--out FILE] [--json] [--reuse-only]
 """
 
@@ -51,7 +52,7 @@ from sqlalchemy import text
 from table2_rows import EXTRA, PAPER, ROWS, aggregate, table  # noqa: F401 - the rows it measures
 
 from common.errors import LocomanError
-from common.scenario import EXPANSIONS
+from common.scenario import EXPANSIONS, ORDERS
 from common.scenario_files import load_scenario, resolve
 from common.statuses import RunStatus
 from coordinator.audit import latest_audit
@@ -63,7 +64,8 @@ RESULTS = Path(__file__).parent / "results"
 FINISHED = (RunStatus.DONE, RunStatus.EXHAUSTED)
 PROGRESS_EVERY_S = 30.0
 
-EXPANSION_LINE = re.compile(r'^(\s*expansion\s*=\s*)"([a-z]+)"', re.MULTILINE)
+#: the ``[search]`` keys a run may override, with their valid values
+OVERRIDES = {"expansion": EXPANSIONS, "order": ORDERS}
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -79,6 +81,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         metavar="[SCENARIO=]RULE",
         help="full | widening, for every scenario or one (repeatable); default: the file's",
     )
+    ap.add_argument(
+        "--order",
+        action="append",
+        default=[],
+        metavar="[SCENARIO=]RULE",
+        help="successor order random | object, as --expansion; default: the file's",
+    )
     ap.add_argument("--iterations", type=int, default=None, help="default: the scenario's")
     ap.add_argument("--audit", type=int, default=50, help="pruned goal prefixes; 0 = skip")
     ap.add_argument("--solver", choices=("real", "instant"), default="real")
@@ -91,7 +100,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     args = ap.parse_args(argv)
     args.scenario = args.scenario or ["scenario1", "scenario2"]
-    args.expansion = expansions(ap, args.expansion)
+    args.expansion = per_scenario(ap, "expansion", args.expansion)
+    args.order = per_scenario(ap, "order", args.order)
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
     if args.out is None:
@@ -100,13 +110,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def expansions(ap: argparse.ArgumentParser, given: list[str]) -> dict[str | None, str]:
-    """``--expansion`` values -> {scenario or None (every scenario): rule}."""
+def per_scenario(ap: argparse.ArgumentParser, key: str, given: list[str]) -> dict:
+    """``--expansion`` / ``--order`` values -> {scenario or None (every scenario): rule}."""
     out: dict[str | None, str] = {}
     for item in given:
         name, _, rule = item.rpartition("=")
-        if rule not in EXPANSIONS:
-            ap.error(f"--expansion {item}: the rule must be one of {', '.join(EXPANSIONS)}")
+        if rule not in OVERRIDES[key]:
+            ap.error(f"--{key} {item}: the rule must be one of {', '.join(OVERRIDES[key])}")
         out[name or None] = rule
     return out
 
@@ -119,21 +129,27 @@ def say(*parts: object) -> None:
 # --- the scenario file of a run ---------------------------------------------------------
 
 
-def scenario_source(name: str, expansion: str | None, folder: Path) -> tuple[str | Path, str]:
-    """(what run_embedded gets, expansion label): the packaged file, or a copy of it in
-    ``folder`` whose ``expansion = "..."`` line asks for another expansion rule."""
+def scenario_source(name: str, wanted: dict[str, str | None], folder: Path):
+    """(what run_embedded gets, label): the packaged file, or a copy of it in ``folder``
+    whose ``[search]`` lines ask for another expansion rule or successor order. The label
+    is the expansion rule, with ``-<order>`` when the order is not the paper's."""
     path = resolve(name)
-    own = load_scenario(path).search.expansion
-    if expansion is None or expansion == own:
-        return name, own
+    search = load_scenario(path).search
+    own = {key: getattr(search, key) for key in OVERRIDES}
+    chosen = {key: wanted.get(key) or own[key] for key in OVERRIDES}
+    label = chosen["expansion"] + ("" if chosen["order"] == "random" else f"-{chosen['order']}")
+    if chosen == own:
+        return name, label
     body = path.read_text(encoding="utf-8")
-    derived, n = EXPANSION_LINE.subn(rf'\1"{expansion}"', body, count=1)
-    if n == 0:
-        raise LocomanError(f'{path}: no line `expansion = "{own}"` to replace')
-    out = folder / f"{path.stem}-{expansion}.toml"
-    out.write_text(derived, encoding="utf-8")
+    for key, value in chosen.items():
+        line = re.compile(rf'^(\s*{key}\s*=\s*)"([a-z]+)"', re.MULTILINE)
+        body, n = line.subn(rf'\1"{value}"', body, count=1)
+        if n == 0:
+            raise LocomanError(f'{path}: no line `{key} = "{own[key]}"` to replace')
+    out = folder / f"{path.stem}-{label}.toml"
+    out.write_text(body, encoding="utf-8")
     load_scenario(out)  # the derived file must still be a valid scenario
-    return out, expansion
+    return out, label
 
 
 # --- one (scenario, seed) ---------------------------------------------------------------
@@ -304,8 +320,10 @@ def measure(args: argparse.Namespace) -> dict:
     args.db.mkdir(parents=True, exist_ok=True)
     scenarios = {}
     for name in args.scenario:
-        rule = args.expansion.get(name, args.expansion.get(None))
-        source, expansion = scenario_source(name, rule, args.db)
+        wanted = {
+            key: getattr(args, key).get(name, getattr(args, key).get(None)) for key in OVERRIDES
+        }
+        source, expansion = scenario_source(name, wanted, args.db)
         runs = [one_run(name, source, expansion, seed, args) for seed in range(args.seeds)]
         runs = [r for r in runs if r is not None]
         scenarios[name] = aggregate(runs)

@@ -93,12 +93,18 @@ class Goal:
 #: descends below it (the paper's rule); "widening" is progressive widening: a node v
 #: holds at most ⌈k·N(v)^α⌉ children (``coordinator.widening``).
 EXPANSIONS = ("full", "widening")
+#: ``[search] order``: the order in which a node's successors are tried. "random" is the
+#: paper's (a seeded permutation of Γ(c_d)); "object" tries first the successors that
+#: change how the object is supported, then those that change what touches it, then the
+#: rest, each group in the same seeded random order (``coordinator.ordering``).
+ORDERS = ("random", "object")
 
 
 @dataclass(frozen=True)
 class SearchSettings:
     """MCTS settings (Sec. III-C): depth limit, β of eq. (17), iterations, Γ's max_changes,
-    and the expansion rule with progressive widening's k and α (checked on construction)."""
+    the expansion rule with progressive widening's k and α, and the successor order
+    (checked on construction)."""
 
     depth: int
     beta: float
@@ -108,8 +114,20 @@ class SearchSettings:
     expansion: str = "full"  # one of EXPANSIONS
     widening_k: float = 1.0
     widening_alpha: float = 0.5
+    order: str = "random"  # one of ORDERS
+    #: a node one step above the depth limit tries only its goal-mode successors: a child
+    #: at the limit that is not a goal mode can never reach the goal (false: all of Γ)
+    goal_only_at_limit: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.goal_only_at_limit, bool):
+            raise ScenarioError(
+                f"search.goal_only_at_limit: must be true or false, got {self.goal_only_at_limit!r}"
+            )
+        if self.order not in ORDERS:
+            raise ScenarioError(
+                f"search.order: unknown value {self.order!r}; valid: " + ", ".join(ORDERS)
+            )
         if self.expansion not in EXPANSIONS:
             raise ScenarioError(
                 f"search.expansion: unknown value {self.expansion!r}; valid: "

@@ -25,6 +25,7 @@ from common.scenario import (
     EXPANSIONS,
     FACES,
     KINEMATIC_NLP_SOLVERS,
+    ORDERS,
     TRAJOPT_NLP_SOLVERS,
     BoxSpec,
     Goal,
@@ -268,6 +269,8 @@ def _search(f: Fields) -> SearchSettings:
             "expansion",
             "widening_k",
             "widening_alpha",
+            "order",
+            "goal_only_at_limit",
         )
     )
     values = dict(
@@ -279,6 +282,8 @@ def _search(f: Fields) -> SearchSettings:
         expansion=f.string("expansion", default="full", choices=EXPANSIONS),
         widening_k=f.number("widening_k", default=1.0),
         widening_alpha=f.number("widening_alpha", default=0.5),
+        order=f.string("order", default="random", choices=ORDERS),
+        goal_only_at_limit=f.boolean("goal_only_at_limit", default=True),
     )
     try:  # the expansion rule's ranges are checked by SearchSettings itself
         return SearchSettings(**values)

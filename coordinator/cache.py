@@ -10,9 +10,9 @@ A row of ``result_cache`` is one solve already paid for, under the key
   ``1`` vs ``1.0`` change nothing): the robot, the box, the floor's friction, the table,
   the interfaces in order (body, frame, face, patch, friction, active), the allowed
   contacts, c_init and the goal. Not the name, the description, the file text nor
-  ``[search]``: depth, β, iterations, seed, expansion rule and Γ's ``max_changes``
-  decide *which* prefixes are solved, never the outcome of a solve, so another seed, a
-  larger budget or a resumed run hits.
+  ``[search]``: depth, β, iterations, seed, expansion rule, successor order and Γ's
+  ``max_changes`` decide *which* prefixes are solved, never the outcome of a solve, so
+  another seed, a larger budget or a resumed run hits.
 - settings digest (``settings_digest``): ``[solver.kinematic]`` for a kin result; for a
   TO result ``[solver.kinematic]`` and ``[solver.trajopt]`` (a TO job starts from the
   node's kinematic configurations). Both include ``CACHE_VERSION`` and the wire version

@@ -15,7 +15,10 @@ the rows, so a restarted coordinator continues the same tree.
   ``VIRTUAL_LOSS`` in N and V̄, so W parallel selections spread.
 - *Expansion* (eq. 12): the untried successors of c_d ∈ Γ(c_d) are tried in an order
   drawn once per node from the run's seeded ``numpy.random.Generator`` (PCG64; its
-  state is saved after every draw, ``Recorded.drew``). ``select`` returns ``Expand``.
+  state is saved after every draw, ``Recorded.drew``), by ``[search] order``
+  (``coordinator.ordering``: the paper's random permutation, or the object prior); one
+  step above the depth limit only the goal modes among them (``goal_only_at_limit``).
+  ``select`` returns ``Expand``.
 - *Node value* (eq. 13-16): J = J_kin + J_TO. On a kin result the child is created
   (``feasible``/``infeasible``) and J_kin is backpropagated along the path (one visit
   each). An infeasible child backpropagates one visit of ``INFEASIBLE_COST`` = 1.0:
@@ -40,6 +43,7 @@ from common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
 from common.results import INFEASIBLE_COST, KinematicResult
 from common.scenario import Scenario
 from common.statuses import NodeStatus, RunStatus
+from coordinator.ordering import draw_order
 from coordinator.tree import Expand, Recorded, TreeNode
 from coordinator.widening import Widening
 
@@ -80,7 +84,7 @@ class Search:
         """The root c_init (a new run); its successor order is the first draw."""
         prefix = Prefix((initial_mode(self.scenario),))
         root = self._node(None, prefix, NodeStatus.ROOT, terminal=False, goal=False)
-        root.order = self._draw_order(prefix.last)
+        root.order = self._draw_order(prefix)
         return self.attach(root)
 
     def attach(self, node: TreeNode) -> TreeNode:
@@ -115,8 +119,15 @@ class Search:
             self._succ[mode] = successors(mode, self.scenario)
         return self._succ[mode]
 
-    def _draw_order(self, mode: Mode) -> list[int]:
-        return [int(i) for i in self.rng.permutation(len(self._successors(mode)))]
+    def _draw_order(self, prefix: Prefix) -> list[int]:
+        """The order of ``prefix``'s successors (``coordinator.ordering``); goal modes only
+        when its children would sit at the depth limit and the scenario asks for it."""
+        search = self.scenario.search
+        goal_only = prefix.depth + 1 >= self.depth_limit and (
+            search is None or search.goal_only_at_limit
+        )
+        mode = prefix.last
+        return draw_order(self.rng, mode, self._successors(mode), self.scenario, goal_only)
 
     # ------------------------------------------------------------ state
     @property
@@ -207,7 +218,7 @@ class Search:
         terminal = (not feasible) or goal or prefix.depth >= self.depth_limit
         status = NodeStatus.FEASIBLE if feasible else NodeStatus.INFEASIBLE
         child = self._node(parent, prefix, status, terminal, goal)
-        child.order = [] if terminal else self._draw_order(prefix.last)
+        child.order = [] if terminal else self._draw_order(prefix)
         cost = j_kin if feasible else INFEASIBLE_COST
         child.exhausted = terminal or not child.order
         child.visits, child.cost_sum = 1, cost

@@ -138,6 +138,21 @@ def test_widening_uses_a_derived_scenario(table2, tmp_path):
     assert 'expansion = "widening"' in scenario_text
 
 
+def test_order_uses_a_derived_scenario(table2, tmp_path):
+    """--order object writes a copy with that successor order, its own label and file name;
+    a bad order is refused."""
+    argv = _argv(tmp_path, "--seeds", "1", "--audit", "0", "--expansion", "widening",
+                 "--order", "object", iterations=10)  # fmt: skip
+    _run(table2, argv)
+    derived = (tmp_path / "scenario1-widening-object.toml").read_text()
+    assert 'order = "object"' in derived and 'expansion = "widening"' in derived
+    db = tmp_path / "scenario1-widening-object-seed0.db"
+    [(scenario_text,)] = _query(db, "SELECT scenario_text FROM runs")
+    assert 'order = "object"' in scenario_text
+    with pytest.raises(SystemExit), contextlib.redirect_stderr(io.StringIO()):
+        table2.parse_args(["--order", "best"])
+
+
 def test_reuse_only_starts_nothing(table2, two_seeds):
     """--reuse-only tabulates the finished runs there and leaves a missing seed out."""
     tmp, _, _ = two_seeds
@@ -187,4 +202,4 @@ def test_widening_needs_the_expansion_line(table2, tmp_path):
     plain = tmp_path / "plain.toml"
     plain.write_text("\n".join(lines) + "\n")
     with pytest.raises(LocomanError, match="no line"):
-        table2.scenario_source(plain, "widening", tmp_path)
+        table2.scenario_source(plain, {"expansion": "widening"}, tmp_path)

@@ -1,0 +1,77 @@
+"""The order in which a node's successors Γ(c_d) are tried (``[search] order``, issue 15).
+
+Both rules start from one seeded permutation of Γ(c_d) (the run's
+``numpy.random.Generator``: a run and its resumption draw the same orders):
+
+- ``random`` (the paper's): the permutation itself.
+- ``object``: a cheap prior that needs no solve. The task is the object's, so a
+  successor is ranked by what its mode switch does to the object:
+
+  0. it changes how the object is *supported*: the contact state of one of the object's
+     own active interfaces (``box_bottom=floor:stick`` → ``free`` or → ``tabletop``);
+  1. it changes what *touches* the object: a robot interface whose partner, before or
+     after, is one of the object's faces (a palm grasps or lets go);
+  2. anything else (the robot's own contacts with the environment: a foot).
+
+  The permutation is sorted by rank (stable), so each group keeps the seeded random
+  order. Every successor is still tried; only *when* changes, which is what matters
+  under progressive widening (a node holds ⌈k·N^α⌉ children) or a finite budget.
+
+One step above the depth limit (``[search] goal_only_at_limit``, default true) a node
+tries only its goal-mode successors: a child at the limit ends the prefix, and a prefix
+whose last mode is not a goal mode can never be completed, so its kinematic solve would be
+spent on a dead end (in scenario 2, before, 1137 of the 1163 feasible depth-3 nodes of a
+2000-expansion run). No goal-reaching prefix is lost; ``false`` keeps all of Γ(c_d)
+(the paper's rule).
+
+Measured on scenario 2 (widening, seed 0): the two-handed throw's c_1 (both palms
+grasp, the box leaves the floor) sat at place 33 of the root's 36 under ``random``; see
+the README's Table II section for what ``object`` changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from common.modes import Mode, is_goal_mode
+from common.scenario import Scenario
+
+SUPPORT, TOUCH, OTHER = 0, 1, 2
+
+
+def _object_interfaces(scenario: Scenario) -> frozenset[str]:
+    return frozenset(i.name for i in scenario.interfaces if i.body == "object")
+
+
+def rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
+    """The ``object`` prior's group of the switch ``mode`` → ``successor`` (0 first)."""
+    objects = _object_interfaces(scenario)
+    changed = mode.changed(successor)
+    if any(name in objects for name in changed):
+        return SUPPORT
+    for name in changed:
+        if mode[name].partner in objects or successor[name].partner in objects:
+            return TOUCH
+    return OTHER
+
+
+def draw_order(
+    rng: np.random.Generator,
+    mode: Mode,
+    successors: Sequence[Mode],
+    scenario: Scenario,
+    goal_only: bool = False,
+) -> list[int]:
+    """Indices into ``successors`` in the order they are tried, by ``[search] order``;
+    ``goal_only``: only the goal modes among them (the node's children would be at the
+    depth limit, where a non-goal mode is a dead end). The permutation is drawn in full
+    either way, so the run's random stream does not depend on the filter."""
+    rule = scenario.search.order if scenario.search is not None else "random"
+    order = [int(i) for i in rng.permutation(len(successors))]
+    if goal_only:
+        order = [i for i in order if is_goal_mode(successors[i], scenario)]
+    if rule == "object":
+        order.sort(key=lambda i: rank(mode, successors[i], scenario))
+    return order

@@ -1,0 +1,118 @@
+"""The successor order (``[search] order``): the paper's permutation and the object prior."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from common.errors import ScenarioError
+from common.modes import Mode, initial_mode, is_goal_mode, successors
+from common.scenario import SearchSettings
+from common.scenario_files import load_scenario, parse_scenario, resolve
+from coordinator.mcts import Search
+from coordinator.ordering import OTHER, SUPPORT, TOUCH, draw_order, rank
+from tests.coordinator.fakes import kin_result
+
+S2 = load_scenario("scenario2")
+TEXT = resolve("scenario2").read_text()
+C0 = initial_mode(S2)
+OBJECT = dataclasses.replace(S2, search=dataclasses.replace(S2.search, order="object"))
+
+
+def _mode(**changes: str) -> Mode:
+    text = C0.format()
+    for name, state in changes.items():
+        old = next(p for p in text.split(",") if p.startswith(name + "="))
+        text = text.replace(old, f"{name}={state}")
+    return Mode.parse(text, S2)
+
+
+def _rng(seed: int = 0) -> np.random.Generator:
+    return np.random.Generator(np.random.PCG64(seed))
+
+
+def test_rank_reads_what_the_switch_does_to_the_object():
+    """Support released → 0; a palm grasps the box on the floor → 1; a foot only → 2."""
+    lift = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")
+    grasp = _mode(left_hand="box_left:stick")
+    step = _mode(left_foot="free")
+    assert rank(C0, lift, S2) == SUPPORT
+    assert rank(C0, grasp, S2) == TOUCH and rank(grasp, C0, S2) == TOUCH  # and letting go
+    assert rank(C0, step, S2) == OTHER
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7])
+def test_random_is_the_plain_seeded_permutation(seed):
+    """ "random" (the default) draws exactly rng.permutation(|Γ|): the paper's order."""
+    succ = successors(C0, S2)
+    assert S2.search.order == "random"
+    expected = [int(i) for i in _rng(seed).permutation(len(succ))]
+    assert draw_order(_rng(seed), C0, succ, S2) == expected
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7])
+def test_object_sorts_the_same_permutation_by_rank(seed):
+    """ "object": every successor once, ranks non-decreasing, random order kept per group."""
+    succ = successors(C0, S2)
+    plain = draw_order(_rng(seed), C0, succ, S2)
+    order = draw_order(_rng(seed), C0, succ, OBJECT)
+    ranks = [rank(C0, succ[i], S2) for i in order]
+    assert sorted(order) == list(range(len(succ))) and ranks == sorted(ranks)
+    for group in (SUPPORT, TOUCH, OTHER):
+        assert [i for i in order if rank(C0, succ[i], S2) == group] == [
+            i for i in plain if rank(C0, succ[i], S2) == group
+        ]
+    assert set(ranks) == {SUPPORT, TOUCH, OTHER}
+
+
+def test_the_search_draws_the_root_order_by_the_rule():
+    """Search.start uses the scenario's rule: the root's order under "object" is ranked."""
+    succ = successors(C0, S2)
+    root = Search(OBJECT, 10, 3, 1.0, seed=3).start()
+    assert root.order == draw_order(_rng(3), C0, succ, OBJECT)
+    assert Search(S2, 10, 3, 1.0, seed=3).start().order == draw_order(_rng(3), C0, succ, S2)
+
+
+def test_order_is_read_from_the_file_and_checked():
+    """[search] order is parsed (default random); a bad value is one line with the options."""
+    assert parse_scenario(TEXT.replace('order = "random"', 'order = "object"')).search.order == (
+        "object"
+    )
+    assert parse_scenario(TEXT.replace('order = "random"', "")).search.order == "random"
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(TEXT.replace('order = "random"', 'order = "best"'), source="bad.toml")
+    text = str(err.value)
+    assert text.startswith("bad.toml: search.order: ") and "valid: random, object" in text
+    assert "\n" not in text
+    with pytest.raises(ScenarioError, match="valid: random, object"):
+        SearchSettings(3, 1.0, 10, 3, 0, order="greedy")
+    with pytest.raises(ScenarioError, match="must be true or false"):
+        SearchSettings(3, 1.0, 10, 3, 0, goal_only_at_limit="yes")
+    flag = "goal_only_at_limit = true"
+    assert (
+        parse_scenario(TEXT.replace(flag, "goal_only_at_limit = false")).search.goal_only_at_limit
+        is False
+    )
+
+
+def _first_child_order(scenario, depth_limit: int) -> tuple[list[int], tuple[Mode, ...]]:
+    search = Search(scenario, 50, depth_limit, 1.0, seed=2)
+    search.index(search.start(), 1)
+    expand = search.select()
+    rec = search.record_kin(expand.parent, expand.prefix, kin_result(expand.prefix.format()))
+    return rec.node.order, successors(rec.node.mode, scenario)
+
+
+def test_a_node_above_the_limit_tries_goal_modes_only():
+    """One step above the depth limit the order holds exactly Γ's goal modes (by default);
+    with goal_only_at_limit = false, and deeper above the limit, all of Γ."""
+    order, succ = _first_child_order(S2, depth_limit=2)
+    goals = {i for i, m in enumerate(succ) if is_goal_mode(m, S2)}
+    assert set(order) == goals and 0 < len(goals) < len(succ)
+    paper = dataclasses.replace(S2, search=dataclasses.replace(S2.search, goal_only_at_limit=False))
+    assert sorted(_first_child_order(paper, depth_limit=2)[0]) == list(range(len(succ)))
+    assert sorted(_first_child_order(S2, depth_limit=3)[0]) == list(range(len(succ)))
+    root = Search(S2, 50, 1, 1.0, seed=2).start()
+    assert all(is_goal_mode(m, S2) for m in (successors(C0, S2)[i] for i in root.order))
