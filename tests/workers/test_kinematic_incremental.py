@@ -153,12 +153,14 @@ def test_recheck_from_the_last_configuration(parents):
 
 
 def test_compile_setting_is_parsed(monkeypatch):
-    """``LOCOMAN_KIN_COMPILE`` is 0 (none), 1 (depth 1) or all; anything else is refused."""
+    """``LOCOMAN_KIN_COMPILE`` is 0 (none), N (depths up to N) or all; else refused."""
     from workers.kinematic.compiled import compiled_depths
 
-    for value, depth in (("", 0), ("0", 0), ("1", 1), ("all", 1 << 30), ("ALL", 1 << 30)):
+    cases = (("", 0), ("0", 0), ("1", 1), ("2", 2), ("all", 1 << 30), ("ALL", 1 << 30))
+    for value, depth in cases:
         monkeypatch.setenv("LOCOMAN_KIN_COMPILE", value)
         assert compiled_depths() == depth
-    monkeypatch.setenv("LOCOMAN_KIN_COMPILE", "2")
-    with pytest.raises(ValueError, match="valid: 0, 1, all"):
-        compiled_depths()
+    for bad in ("-1", "two", "1.5"):
+        monkeypatch.setenv("LOCOMAN_KIN_COMPILE", bad)
+        with pytest.raises(ValueError, match="valid: 0, 1, 2, ... .up to that depth., all"):
+            compiled_depths()

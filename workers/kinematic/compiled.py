@@ -12,7 +12,8 @@ directory + ``os.replace``).
 ``LOCOMAN_KIN_COMPILE`` selects what is compiled: ``0`` nothing (the SX solvers,
 interpreted; no C compiler needed), ``1`` (the default) the depth-1 NLP (every depth-1
 prefix and every incremental solve: 3× faster solves on 2026-12-16, after ~3 min of
-gcc once per scenario structure), ``all`` every depth (gcc needs minutes per depth).
+gcc once per scenario structure), ``N`` every depth up to N, ``all`` every depth (gcc
+needs minutes per depth and GBs of memory: the depth-3 NLP's C file is 68 MB).
 ``background.py`` compiles in the background, so no job waits for gcc.
 """
 
@@ -66,9 +67,9 @@ def compiled_depths() -> int:
     value = os.environ.get("LOCOMAN_KIN_COMPILE", "1").strip().lower()
     if value == "all":
         return 1 << 30
-    if value in ("", "0", "1"):
+    if value == "" or value.isdigit():
         return int(value or 0)
-    raise ValueError(f"LOCOMAN_KIN_COMPILE={value!r}; valid: 0, 1, all")
+    raise ValueError(f"LOCOMAN_KIN_COMPILE={value!r}; valid: 0, 1, 2, ... (up to that depth), all")
 
 
 def _options(scenario: Scenario, options: dict | None) -> dict:
