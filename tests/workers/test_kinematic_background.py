@@ -4,7 +4,10 @@ and a failed compile that leaves the interpreted solver in place."""
 from __future__ import annotations
 
 import os
+import socket
 import stat
+import subprocess
+import sys
 import time
 
 from common.scenario_files import load_scenario
@@ -22,6 +25,21 @@ def test_lock_is_exclusive_and_a_stale_one_is_taken_over(tmp_path):
     old = time.time() - background.LOCK_STALE_S - 1
     os.utime(lock, (old, old))
     assert _take_lock(lock)
+
+
+def test_a_lock_whose_holder_died_is_taken_over_at_once(tmp_path):
+    """A fresh lock naming a dead process of this host is stale; one naming a live process
+    (or another host's) is not, however long its compile takes."""
+    lock = tmp_path / "kin2_x.lock"
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    lock.write_text(f"{gone.pid} {socket.gethostname()}\n")
+    assert _take_lock(lock)
+    assert lock.read_text().split() == [str(os.getpid()), socket.gethostname()]
+    lock.write_text(f"{gone.pid} elsewhere\n")
+    assert not _take_lock(lock)
+    lock.write_text(f"{os.getppid()} {socket.gethostname()}\n")
+    assert not _take_lock(lock)
 
 
 def _compiler(tmp_path, body: str) -> str:

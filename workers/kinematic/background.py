@@ -7,8 +7,8 @@ thread, a few seconds) and runs gcc in a background thread; meanwhile it and eve
 other process solve with the interpreted SX solver. Each ``BackgroundSolver.get``
 looks at the cache at most every ``CHECK_S`` seconds and switches to the compiled
 solver once the entry is complete (the verdicts are the same: the bench agrees on
-200 of 200 prefixes). A lock older than ``LOCK_STALE_S`` (a process that died while
-compiling) is taken over; a failed compile leaves the interpreted solver in place.
+200 of 200 prefixes). A lock whose holder died, or older than ``LOCK_STALE_S`` (a hung
+compile), is taken over; a failed compile leaves the interpreted solver in place.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import os
 import shutil
+import socket
 import threading
 import time
 from pathlib import Path
@@ -28,25 +29,49 @@ log = logging.getLogger(__name__)
 
 #: Seconds between looks at the cache while the compiled solver is missing.
 CHECK_S = 5.0
-#: A compile lock older than this [s] belongs to a process that died.
-LOCK_STALE_S = 900.0
+#: A compile lock older than this [s] is taken over even if its holder still runs (a
+#: hung compile). gcc needs ~3 min for the depth-1 NLP and over 20 min for depth 2 on a
+#: shared core, so the age rule alone must be generous; a holder that died is detected
+#: at once (``_holder_dead``).
+LOCK_STALE_S = 3 * 3600.0
+
+
+def _holder_dead(lock: Path) -> bool:
+    """Whether the lock names a process of this host that no longer runs."""
+    try:
+        pid_text, _, host = lock.read_text().strip().partition(" ")
+        pid = int(pid_text)
+    except (OSError, ValueError):
+        return False  # unreadable or an old format: only the age rule applies
+    if host != socket.gethostname():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False  # it runs, under another user
+    return False
 
 
 def _take_lock(lock: Path) -> bool:
-    """Create ``lock`` exclusively (taking over a stale one); True if this process holds it."""
+    """Create ``lock`` exclusively (taking over a stale one); True if this process holds it.
+    The lock holds ``<pid> <host>``; it is stale once its holder died or it is older
+    than ``LOCK_STALE_S``."""
     lock.parent.mkdir(parents=True, exist_ok=True)
     for _ in range(2):
         try:
             fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
         except FileExistsError:
             try:
-                if time.time() - lock.stat().st_mtime < LOCK_STALE_S:
+                fresh = time.time() - lock.stat().st_mtime < LOCK_STALE_S
+                if fresh and not _holder_dead(lock):
                     return False
                 lock.unlink()
             except FileNotFoundError:
                 pass
             continue
-        os.write(fd, f"{os.getpid()}\n".encode())
+        os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
         os.close(fd)
         return True
     return False
