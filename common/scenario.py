@@ -115,9 +115,10 @@ class SearchSettings:
     widening_k: float = 1.0
     widening_alpha: float = 0.5
     order: str = "random"  # one of ORDERS
-    #: a node one step above the depth limit tries only its goal-mode successors: a child
-    #: at the limit that is not a goal mode can never reach the goal (false: all of Γ)
-    goal_only_at_limit: bool = True
+    #: true: a node one step above the depth limit tries only its goal-mode successors (a
+    #: child at the limit that is not a goal mode can never reach the goal); false (the
+    #: default, the paper's rule): all of Γ
+    goal_only_at_limit: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.goal_only_at_limit, bool):

@@ -283,7 +283,7 @@ def _search(f: Fields) -> SearchSettings:
         widening_k=f.number("widening_k", default=1.0),
         widening_alpha=f.number("widening_alpha", default=0.5),
         order=f.string("order", default="random", choices=ORDERS),
-        goal_only_at_limit=f.boolean("goal_only_at_limit", default=True),
+        goal_only_at_limit=f.boolean("goal_only_at_limit", default=False),
     )
     try:  # the expansion rule's ranges are checked by SearchSettings itself
         return SearchSettings(**values)

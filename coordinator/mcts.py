@@ -17,7 +17,7 @@ the rows, so a restarted coordinator continues the same tree.
   drawn once per node from the run's seeded ``numpy.random.Generator`` (PCG64; its
   state is saved after every draw, ``Recorded.drew``), by ``[search] order``
   (``coordinator.ordering``: the paper's random permutation, or the object prior); one
-  step above the depth limit only the goal modes among them (``goal_only_at_limit``).
+  step above the depth limit, with ``goal_only_at_limit = true``, only the goal modes.
   ``select`` returns ``Expand``.
 - *Node value* (eq. 13-16): J = J_kin + J_TO. On a kin result the child is created
   (``feasible``/``infeasible``) and J_kin is backpropagated along the path (one visit
@@ -124,7 +124,7 @@ class Search:
         when its children would sit at the depth limit and the scenario asks for it."""
         search = self.scenario.search
         goal_only = prefix.depth + 1 >= self.depth_limit and (
-            search is None or search.goal_only_at_limit
+            search is not None and search.goal_only_at_limit
         )
         mode = prefix.last
         return draw_order(self.rng, mode, self._successors(mode), self.scenario, goal_only)

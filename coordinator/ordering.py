@@ -17,16 +17,16 @@ Both rules start from one seeded permutation of Γ(c_d) (the run's
   order. Every successor is still tried; only *when* changes, which is what matters
   under progressive widening (a node holds ⌈k·N^α⌉ children) or a finite budget.
 
-One step above the depth limit (``[search] goal_only_at_limit``, default true) a node
-tries only its goal-mode successors: a child at the limit ends the prefix, and a prefix
-whose last mode is not a goal mode can never be completed, so its kinematic solve would be
-spent on a dead end (in scenario 2, before, 1137 of the 1163 feasible depth-3 nodes of a
-2000-expansion run). No goal-reaching prefix is lost; ``false`` keeps all of Γ(c_d)
-(the paper's rule).
-
-Measured on scenario 2 (widening, seed 0): the two-handed throw's c_1 (both palms
-grasp, the box leaves the floor) sat at place 33 of the root's 36 under ``random``; see
-the README's Table II section for what ``object`` changes.
+One step above the depth limit (``[search] goal_only_at_limit = true``) a node tries
+only its goal-mode successors: a child at the limit ends the prefix, and a prefix whose
+last mode is not a goal mode can never be completed (in a 2000-expansion scenario-2 run
+with widening, 1137 of the 1163 feasible depth-3 nodes were such dead ends). No
+goal-reaching prefix is lost, but it is not the default (``false``, the paper's rule:
+all of Γ): measured on scenario 2 (widening, seed 0, 2026-12-17) every depth-3
+expansion then became a goal attempt, 67 of the first 69 kinematically infeasible at
+~12 s each (two full joint solves to the iteration cap), against cheap dead ends that
+the incremental solve certifies in ~0.1 s and whose J_kin guides the search; the run
+made 139 expansions in 635 s and was stopped.
 """
 
 from __future__ import annotations

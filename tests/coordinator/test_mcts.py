@@ -96,13 +96,11 @@ def test_virtual_loss_spreads_parallel_selections():
 
 
 def test_exhaustion_ends_the_run_early():
-    """Depth 1: after its successors (Γ's goal modes: the children sit at the limit) are
-    expanded the root is exhausted and the run says so."""
+    """Depth 1: after |Γ(c_init)| expansions the root is exhausted and the run says so."""
     search = _search(iterations=1000, depth=1)
     _drive(search)
     assert search.exhausted and search.finished
-    goals = [m for m in successors(search.root.mode, S1) if is_goal_mode(m, S1)]
-    assert search.iterations == len(search.root.order) == len(goals) > 0
+    assert search.iterations == len(successors(search.root.mode, S1))
     assert search.select() is None
     status, reason = search.end_reason()
     assert status == "exhausted" and "exhausted" in reason

@@ -90,11 +90,11 @@ def test_order_is_read_from_the_file_and_checked():
         SearchSettings(3, 1.0, 10, 3, 0, order="greedy")
     with pytest.raises(ScenarioError, match="must be true or false"):
         SearchSettings(3, 1.0, 10, 3, 0, goal_only_at_limit="yes")
-    flag = "goal_only_at_limit = true"
-    assert (
-        parse_scenario(TEXT.replace(flag, "goal_only_at_limit = false")).search.goal_only_at_limit
-        is False
-    )
+    flag = "goal_only_at_limit = false"
+    assert flag in TEXT and parse_scenario(TEXT).search.goal_only_at_limit is False
+    on = parse_scenario(TEXT.replace(flag, "goal_only_at_limit = true"))
+    assert on.search.goal_only_at_limit is True
+    assert parse_scenario(TEXT.replace(flag, "")).search.goal_only_at_limit is False
 
 
 def _first_child_order(scenario, depth_limit: int) -> tuple[list[int], tuple[Mode, ...]]:
@@ -106,13 +106,17 @@ def _first_child_order(scenario, depth_limit: int) -> tuple[list[int], tuple[Mod
 
 
 def test_a_node_above_the_limit_tries_goal_modes_only():
-    """One step above the depth limit the order holds exactly Γ's goal modes (by default);
-    with goal_only_at_limit = false, and deeper above the limit, all of Γ."""
-    order, succ = _first_child_order(S2, depth_limit=2)
+    """With goal_only_at_limit = true, one step above the depth limit the order holds
+    exactly Γ's goal modes; by default (the paper's rule), and deeper above the limit,
+    all of Γ."""
+    goal_only = dataclasses.replace(
+        S2, search=dataclasses.replace(S2.search, goal_only_at_limit=True)
+    )
+    order, succ = _first_child_order(goal_only, depth_limit=2)
     goals = {i for i, m in enumerate(succ) if is_goal_mode(m, S2)}
     assert set(order) == goals and 0 < len(goals) < len(succ)
-    paper = dataclasses.replace(S2, search=dataclasses.replace(S2.search, goal_only_at_limit=False))
-    assert sorted(_first_child_order(paper, depth_limit=2)[0]) == list(range(len(succ)))
-    assert sorted(_first_child_order(S2, depth_limit=3)[0]) == list(range(len(succ)))
-    root = Search(S2, 50, 1, 1.0, seed=2).start()
+    assert not S2.search.goal_only_at_limit
+    assert sorted(_first_child_order(S2, depth_limit=2)[0]) == list(range(len(succ)))
+    assert sorted(_first_child_order(goal_only, depth_limit=3)[0]) == list(range(len(succ)))
+    root = Search(goal_only, 50, 1, 1.0, seed=2).start()
     assert all(is_goal_mode(m, S2) for m in (successors(C0, S2)[i] for i in root.order))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from common.errors import ScenarioError
-from common.modes import is_goal_mode, successors
+from common.modes import successors
 from common.scenario import SearchSettings
 from common.scenario_files import load_scenario, parse_scenario, resolve
 from common.statuses import NodeStatus
@@ -114,13 +114,11 @@ def test_widening_reaches_depth_3_sooner(seed):
 
 
 def test_widening_still_exhausts_the_tree():
-    """Depth 1: every successor in the root's order (Γ's goal modes) is still tried; then
-    the root is exhausted."""
+    """Depth 1: every successor is still tried; the root is exhausted after |Γ(c_init)|."""
     search = _search(iterations=1000, depth=1)
     _drive_checked(search, parallel=1)
     assert search.exhausted and search.finished
-    goals = [m for m in successors(search.root.mode, S1) if is_goal_mode(m, S1)]
-    assert search.iterations == len(search.root.order) == len(goals) > 0
+    assert search.iterations == len(successors(search.root.mode, S1))
 
 
 def test_full_is_the_default():

@@ -104,9 +104,13 @@ def test_lift_configurations_pass_pinocchio_recheck(lift_result):
 
 
 def test_lift_is_out_of_reach_in_scenario2():
-    """The same lift-and-place onto the 1.6 m table is infeasible."""
+    """The same lift-and-place onto the 1.6 m table is infeasible; the reason names every
+    attempt in order (the cold solve, then the crouching retry) with its status."""
     r = solve_prefix(S2, prefix(S2, LIFT))
-    assert not r.feasible and r.reason
+    assert not r.feasible and r.reason and r.attempts == 2
+    trace = r.reason.split(" [", 1)[1].rstrip("]").split("; ")
+    assert [t.split(":")[0] for t in trace] == ["cold", "crouch"]
+    assert trace[-1].startswith(f"crouch: {r.status} ") and trace[-1].endswith(" it")
 
 
 def test_one_handed_variant_is_feasible():

@@ -87,15 +87,33 @@ def crouch_seed(problem: KinematicProblem) -> Config:
     return q, obj
 
 
-def solve(problem: KinematicProblem, retries: int = 1) -> KinematicResult:
-    """Solve (8); feasible iff IPOPT converged and the re-check accepts (bounded retries)."""
+def _label(problem: KinematicProblem, attempt: int) -> str:
+    if attempt > 1:
+        return "crouch"
+    if len(problem.head) > 1:  # build_last: q_0..q_{D-1} fixed
+        return "incremental"
+    return "warm" if problem.warm else "cold"
+
+
+def solve(
+    problem: KinematicProblem, retries: int = 1, before: tuple[str, ...] = ()
+) -> KinematicResult:
+    """Solve (8); feasible iff IPOPT converged and the re-check accepts (bounded retries).
+
+    A refused prefix's ``reason`` names every attempt's status and iterations in order
+    (``solver: Maximum_Iterations_Exceeded [incremental: Infeasible_Problem_Detected 9 it;
+    warm: Maximum_Iterations_Exceeded 150 it; crouch: Maximum_Iterations_Exceeded 150
+    it]``; ``before``: the attempts of an earlier solve of the same prefix), so which
+    attempt ever rescues a prefix can be read back from the ``nodes`` table."""
     attempts, total, iters = 0, 0.0, 0
+    trace = list(before)
     current = problem
     while True:
         attempts += 1
         configs, status, it, elapsed = _run(current)
         total += elapsed
         iters += it
+        trace.append(f"{_label(current, attempts)}: {status} {it} it")
         check = recheck(
             problem.scenario,
             problem.robot,
@@ -115,6 +133,7 @@ def solve(problem: KinematicProblem, retries: int = 1) -> KinematicResult:
             else "re-check failed: " + "; ".join(check.failures[:3])
         )
         if attempts > retries:
+            reason += " [" + "; ".join(trace) + "]"
             break
         current = build(problem.scenario, problem.prefix, seed=crouch_seed(problem))
     return KinematicResult(
@@ -163,7 +182,8 @@ def solve_prefix(
         fast = solve_incremental(scenario, prefix, warm_start)
         if fast.feasible:
             return fast
-        result = solve(build(scenario, prefix, warm_start))
+        first = f"incremental: {fast.status} {fast.iterations} it"
+        result = solve(build(scenario, prefix, warm_start), before=(first,))
         result.solve_time_s += fast.solve_time_s
         result.iterations += fast.iterations
         result.attempts += fast.attempts
