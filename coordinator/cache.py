@@ -67,9 +67,11 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("locoman.cache")
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 """Part of every settings digest: bump it when a change of the solvers' code or of this
-key makes the stored results wrong for the new code."""
+key makes the stored results wrong for the new code. 2 (2026-12-17): the kinematic
+re-check's unlaunched-flight rule also holds for a box a palm touches while it sticks
+to its support, and a refused prefix's reason lists every attempt."""
 
 UNCACHED_SOLVERS = frozenset({"instant"})
 """``result.solver`` of the test solvers (``workers.fakes``): never written."""

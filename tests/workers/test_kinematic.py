@@ -44,6 +44,13 @@ THROW = [
 ]
 SWITCH = [INIT, mode("free", "free", "tabletop:stick")]
 FLOAT = [INIT, mode("free", "free", "free"), mode("free", "free", "tabletop:stick")]
+#: a palm on the box while it sticks to the floor, then nothing touches it: at rest, it falls
+PUSH_THEN_FLY = [
+    INIT,
+    mode("box_left:stick", "free", "floor:stick"),
+    mode("free", "free", "free"),
+    mode("free", "free", "tabletop:stick"),
+]
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")
 
 
@@ -130,6 +137,14 @@ def test_direct_switch_floor_to_tabletop_is_infeasible():
     """box_bottom switching floor → tabletop with nothing else changing is infeasible."""
     r = solve_prefix(S1, prefix(S1, SWITCH))
     assert not r.feasible and r.attempts == 2
+
+
+def test_box_a_palm_held_on_the_floor_cannot_fly_onto_the_table():
+    """A box sticking to the floor is at rest at the switch, whatever presses on it: let go
+    by everything it only falls (the search sent such one-hand "throws" to problem (10),
+    which stalled on each after ~200 iterations)."""
+    r = solve_prefix(S2, prefix(S2, PUSH_THEN_FLY))
+    assert not r.feasible and "unlaunched_flight" in (r.reason or ""), r.reason
 
 
 def test_box_nobody_launched_cannot_fly_onto_the_table():

@@ -200,30 +200,37 @@ def _closest(robot: RobotModel, q, obj, half, tc, th, pairs, near: float) -> tup
     return float(d[k]), f"{close[k].a}-{close[k].b}"
 
 
-def _box_contacts(scenario: Scenario, mode) -> tuple[bool, bool]:
-    """(box on a support, a robot interface on the box) in ``mode``."""
-    support = robot = False
+def _box_contacts(scenario: Scenario, mode) -> tuple[bool, bool, bool]:
+    """(box on a support, box *sticking* to a support, a robot interface on the box) in
+    ``mode``."""
+    support = stuck = robot = False
     for st in mode.states:
         if st.free:
             continue
         if scenario.interface(st.interface).body == "object":
             support = True
+            stuck = stuck or st.type == "stick"
         elif scenario.interface(st.partner).body == "object":
             robot = True
-    return support, robot
+    return support, stuck, robot
 
 
 def _unlaunched_flights(
     scenario: Scenario, prefix: Prefix, configs, out: Recheck, start: int = 1
 ) -> None:
-    """A box nothing launched can only fall: if c_{i−1} rests it on a support with no
-    robot contact and nothing touches it in c_i, it is at rest at q_i, so from q_i to
+    """A box nothing launched can only fall: if in c_{i−1} it rests on a support and
+    either nothing of the robot touches it or it *sticks* to the support (a static
+    surface: stick means no relative motion, so whatever pushes on it, it is at rest at
+    the switch), and nothing touches it in c_i, it is at rest at q_i, so from q_i to
     q_{i+1} it moves straight down (a necessary condition of the dynamics that problem
     (8) leaves out; our addition, it keeps "the box floats onto the table" prefixes
-    from reaching the trajectory optimisation)."""
+    from reaching the trajectory optimisation). A palm on a box that *slides* on its
+    support can push it sideways, so that case is left to problem (10)."""
     for i in range(max(start - 1, 1), min(len(configs) - 1, prefix.depth)):
-        support, held = _box_contacts(scenario, prefix.modes[i - 1])
-        if not support or held or any(_box_contacts(scenario, prefix.modes[i])):
+        support, stuck, held = _box_contacts(scenario, prefix.modes[i - 1])
+        if not support or (held and not stuck):
+            continue
+        if any(_box_contacts(scenario, prefix.modes[i])):
             continue
         p0, p1 = np.asarray(configs[i][1][:3]), np.asarray(configs[i + 1][1][:3])
         out.record(
