@@ -17,6 +17,15 @@ Both rules start from one seeded permutation of Γ(c_d) (the run's
   order. Every successor is still tried; only *when* changes, which is what matters
   under progressive widening (a node holds ⌈k·N^α⌉ children) or a finite budget.
 
+  Measured (2026-12-17, widening, seed 0, 2 workers), the prior does not pay, so
+  ``random`` stays the default. Scenario 1: 0 validated of 10 TO solves in 250
+  expansions (random: 5; the full rule: 10): it fronts the root's switches that free
+  the box, most of them one-palm holds or nothing at all holding it, whose subtrees
+  fail. Scenario 2: no validated solution after 946 expansions (1904 s; stopped), where
+  random found the two-handed throw after 1133: one level down it fronts the goal modes
+  (the box onto the 1.6 m table, out of reach) before the flight. The throw's c_1 moved
+  from place 33 of the root's 36 to place 20 (seed 0) or 11 (seed 1).
+
 One step above the depth limit (``[search] goal_only_at_limit = true``) a node tries
 only its goal-mode successors: a child at the limit ends the prefix, and a prefix whose
 last mode is not a goal mode can never be completed (in a 2000-expansion scenario-2 run
