@@ -123,9 +123,8 @@ class Search:
         """The order of ``prefix``'s successors (``coordinator.ordering``); goal modes only
         when its children would sit at the depth limit and the scenario asks for it."""
         search = self.scenario.search
-        goal_only = prefix.depth + 1 >= self.depth_limit and (
-            search is not None and search.goal_only_at_limit
-        )
+        at_limit = prefix.depth + 1 >= self.depth_limit
+        goal_only = at_limit and search is not None and search.goal_only_at_limit
         mode = prefix.last
         return draw_order(self.rng, mode, self._successors(mode), self.scenario, goal_only)
 

@@ -44,19 +44,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from common.families import roles
 from common.modes import Mode, is_goal_mode
 from common.scenario import Scenario
 
 SUPPORT, TOUCH, OTHER = 0, 1, 2
 
 
-def _object_interfaces(scenario: Scenario) -> frozenset[str]:
-    return frozenset(i.name for i in scenario.interfaces if i.body == "object")
-
-
 def rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
     """The ``object`` prior's group of the switch ``mode`` → ``successor`` (0 first)."""
-    objects = _object_interfaces(scenario)
+    objects = roles(scenario).objects  # the object's interfaces (cached per scenario)
     changed = mode.changed(successor)
     if any(name in objects for name in changed):
         return SUPPORT
