@@ -49,6 +49,11 @@ log = logging.getLogger("locoman.scheduler")
 
 DEFAULT_LEASE_S = {"kin": 120.0, "to": 1800.0}
 DEFAULT_MAX_ATTEMPTS = 3
+#: readies from one id without a liveliness token before the warning (workers send one a
+#: second, so a live worker's token has arrived long before the third)
+UNLIVE_READIES_WARN = 3
+#: ids whose unmatched readies are counted at most (forged ids cannot grow it unbounded)
+UNLIVE_IDS_KEPT = 1024
 _EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, JobFailed)}
 
 
@@ -80,6 +85,8 @@ class Scheduler(Dispatch):
         self.finished: list[int] = []
         self.finished_audits: list[int] = []
         self.warn = RateLimitedLog(log)
+        # credits per id that holds no liveliness token (bounded: ids can be forged)
+        self._unlive: Counter = Counter()
         self._subs: list[Any] = []
         self._rr = 0
 
@@ -214,12 +221,20 @@ class Scheduler(Dispatch):
         worker = self.registry.ready(self.begin, msg)
         if worker is None:
             self.stats["ready_not_live"] += 1
-            self.warn.warn(
-                "ready without liveliness",
-                "ignored a ready from %s: it holds no live liveliness token",
-                msg.worker,
-            )
+            # a starting worker's first credit can overtake its liveliness token (two
+            # keys, no order between them): warn only once an id keeps sending without one
+            if len(self._unlive) >= UNLIVE_IDS_KEPT:
+                self._unlive.clear()
+            self._unlive[msg.worker] += 1
+            if self._unlive[msg.worker] >= UNLIVE_READIES_WARN:
+                self.warn.warn(
+                    "ready without liveliness",
+                    "ignored %d readies from %s: it holds no live liveliness token",
+                    self._unlive[msg.worker],
+                    msg.worker,
+                )
             return
+        self._unlive.pop(msg.worker, None)
         if worker.job_id is None:  # a credit from a busy worker is stale: the lease decides
             worker.idle = True
 

@@ -116,3 +116,26 @@ def test_ready_without_liveliness_gets_no_job(coordinator):
     with c.engine.begin() as conn:
         workers = {r["worker"] for r in conn.execute(store.jobs.select()).mappings()}
     assert "ghost" not in workers
+
+
+def test_one_ready_ahead_of_its_liveliness_token_is_not_warned(coordinator, caplog):
+    """A single credit from an id without a token (a starting worker's first ready can
+    overtake its token) is counted silently; the third from the same id is warned."""
+    c = coordinator()
+    client = open_client(c.listen)
+    try:
+        early = Ready(worker="early", kind="any", host="h", pid=1, bad_messages=0).encode()
+        with caplog.at_level("WARNING", logger="locoman.scheduler"):
+            client.put(c.keys.ready, early)
+            wait_for(
+                lambda: c.scheduler.stats["ready_not_live"] >= 1, 10, step=lambda: c.step(0.01)
+            )
+            assert "liveliness" not in caplog.text
+            for _ in range(2):
+                client.put(c.keys.ready, early)
+            wait_for(
+                lambda: c.scheduler.stats["ready_not_live"] >= 3, 10, step=lambda: c.step(0.01)
+            )
+        assert "ignored 3 readies from early" in caplog.text
+    finally:
+        client.close()
