@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from common.geometry import passive_patch
-from common.modes import Mode
+from common.geometry import fixed_surface, object_surface, passive_patch
+from common.modes import Mode, Prefix
 from common.robot import Pair, RobotModel
 from common.scenario import Scenario
 
@@ -63,6 +63,51 @@ def contact_on(prev: Mode, cur: Mode, interface: str, partner: str) -> bool:
     """The contact holds at q_i and is not already implied by (9a) from q_{i-1}."""
     s = cur[interface]
     return s.partner == partner and not (prev[interface] == s and s.type == "stick")
+
+
+#: plane coincidence tolerance of :func:`impossible_switches` [m, cos]
+PLANE_TOL = 1e-6
+
+
+def _rigid_frame(scenario: Scenario, partner: str) -> tuple[str, tuple] | None:
+    """(rigid body, surface frame in that body) of a partner fixed to the world or the box."""
+    iface = scenario.interface(partner)
+    if iface.body == "object":
+        return "object", object_surface(scenario, iface, (0, 0, 0, 0, 0, 0, 1))
+    if iface.body == "robot":
+        return None
+    return "world", fixed_surface(scenario, iface)
+
+
+def impossible_switches(scenario: Scenario, prefix: Prefix) -> list[str]:
+    """Direct partner switches of ``prefix`` that no configuration satisfies.
+
+    An interface that sticks to P in c_{i-1} and touches P' ≠ P in c_i keeps its pose
+    relative to P into q_i (9a/9b) and makes contact with P' there, so at q_i its flat
+    face lies on both surfaces with its normal opposed to both. For two surfaces fixed
+    to the same rigid body (both static, or two faces of the box) that needs the same
+    plane with the same normal: the floor and a tabletop 0.8 m above it never are. Each
+    entry names the interface, the two partners and i; a necessary condition of (8),
+    decided without a solve."""
+    out = []
+    for i in range(1, len(prefix.modes)):
+        prev, cur = prefix.modes[i - 1], prefix.modes[i]
+        for st in cur.states:
+            old = prev[st.interface]
+            if st.free or old.free or old.partner == st.partner or old.type != "stick":
+                continue
+            a, b = _rigid_frame(scenario, old.partner), _rigid_frame(scenario, st.partner)
+            if a is None or b is None or a[0] != b[0]:
+                continue
+            (pa, Ra), (pb, Rb) = a[1], b[1]
+            na, nb = Ra[:, 2], Rb[:, 2]
+            same = float(na @ nb) >= 1.0 - PLANE_TOL and abs(float(na @ (pb - pa))) <= PLANE_TOL
+            if not same:
+                out.append(
+                    f"{st.interface} cannot touch {old.partner} and {st.partner} at once at "
+                    f"q_{i} (the switch keeps the old contact there; their planes differ)"
+                )
+    return out
 
 
 def patch_limits(scenario: Scenario, interface: str, partner: str) -> tuple[float, float]:

@@ -133,10 +133,20 @@ def test_two_handed_throw_is_kinematically_feasible():
     assert r.configurations[-1][1][2] == pytest.approx(S2.table.top + S2.box.size[2] / 2, abs=1e-4)
 
 
-def test_direct_switch_floor_to_tabletop_is_infeasible():
-    """box_bottom switching floor → tabletop with nothing else changing is infeasible."""
-    r = solve_prefix(S1, prefix(S1, SWITCH))
-    assert not r.feasible and r.attempts == 2
+#: both palms grasp the box on the floor, then it is on the tabletop with no lift between
+GRASP_THEN_PLACE = [*LIFT[:2], mode("box_left:stick", "box_right:stick", "tabletop:stick")]
+
+
+@pytest.mark.parametrize("modes", [SWITCH, GRASP_THEN_PLACE], ids=["switch", "grasp_then_place"])
+def test_direct_switch_floor_to_tabletop_is_refused_without_a_solve(modes):
+    """box_bottom switching floor → tabletop directly is refused by the rule, no solve, and
+    problem (8) itself (both attempts, without the rule) agrees that it is infeasible."""
+    r = solve_prefix(S1, prefix(S1, modes))
+    assert not r.feasible and r.solver == "rule" and r.attempts == 0 and r.iterations == 0
+    assert "box_bottom cannot touch floor and tabletop" in r.reason, r.reason
+    assert len(r.configurations) == len(modes)  # a TO can still be warm-started from them
+    nlp = solve(build(S1, prefix(S1, modes)))
+    assert not nlp.feasible and nlp.attempts == 2
 
 
 def test_box_a_palm_held_on_the_floor_cannot_fly_onto_the_table():

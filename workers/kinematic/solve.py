@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from common.contact_rules import impossible_switches
 from common.modes import Prefix
 from common.results import KinematicResult
 from common.scenario import Scenario
@@ -177,7 +178,12 @@ def solve_prefix(
     configurations as ``warm_start`` (depth ≥ 2): ``solve_incremental`` first; a prefix it
     does not certify goes to the joint solve (``nlp_solver = "ipopt"``, warm-started), whose
     verdict is the result's. ``solve_time_s``, ``iterations`` and ``attempts`` add up both.
+    A prefix with a direct partner switch no configuration satisfies
+    (``common.contact_rules.impossible_switches``) is refused without a solve.
     """
+    switches = impossible_switches(scenario, prefix)
+    if switches:
+        return refused_without_solve(scenario, prefix, switches, warm_start)
     if scenario.kinematic.nlp_solver == "incremental" and _is_parent(scenario, prefix, warm_start):
         fast = solve_incremental(scenario, prefix, warm_start)
         if fast.feasible:
@@ -189,3 +195,24 @@ def solve_prefix(
         result.attempts += fast.attempts
         return result
     return solve(build(scenario, prefix, warm_start))
+
+
+def refused_without_solve(
+    scenario: Scenario, prefix: Prefix, reasons: list[str], warm_start=None
+) -> KinematicResult:
+    """The verdict of a prefix a structural rule refuses: infeasible, J_kin of q_0 (1),
+    no solve (``solver = "rule"``, 0 iterations, 0 attempts). Its configurations keep the
+    shape a solve's would have (q_0..q_D: the parent's, the last repeated, or q_0
+    repeated) so that a trajectory optimisation can still be started from them."""
+    head = list(warm_start) if _is_parent(scenario, prefix, warm_start) else []
+    head = head or [initial_configuration(scenario)]
+    configs = head + [head[-1]] * (prefix.depth + 1 - len(head))
+    return KinematicResult(
+        feasible=False,
+        j_kin=j_kin(scenario, configs[-1][1]),
+        configurations=configs,
+        status="Not_Solved",
+        reason="switch: " + "; ".join(reasons),
+        attempts=0,
+        solver="rule",
+    )
