@@ -200,10 +200,10 @@ def solve_prefix(
 def refused_without_solve(
     scenario: Scenario, prefix: Prefix, reasons: list[str], warm_start=None
 ) -> KinematicResult:
-    """The verdict of a prefix a structural rule refuses: infeasible, J_kin of q_0 (1),
-    no solve (``solver = "rule"``, 0 iterations, 0 attempts). Its configurations keep the
-    shape a solve's would have (q_0..q_D: the parent's, the last repeated, or q_0
-    repeated) so that a trajectory optimisation can still be started from them."""
+    """The verdict of a prefix a structural rule refuses: infeasible, J_kin of its last
+    configuration, no solve (``solver = "rule"``, 0 iterations, 0 attempts). Its
+    configurations keep the shape a solve's would have (q_0..q_D: the parent's, the last
+    repeated, or q_0 repeated) so that a trajectory optimisation can still start from them."""
     head = list(warm_start) if _is_parent(scenario, prefix, warm_start) else []
     head = head or [initial_configuration(scenario)]
     configs = head + [head[-1]] * (prefix.depth + 1 - len(head))
