@@ -159,6 +159,9 @@ class KinematicSettings:
     tolerance: float
     max_iterations: int
     nlp_solver: str = "incremental"  # one of KINEMATIC_NLP_SOLVERS
+    #: refuse a depth ≥ 2 prefix whose last configuration alone is infeasible
+    #: (``workers.kinematic.relaxed``) before the joint solve
+    relaxed_check: bool = True
 
 
 #: ``[solver.kinematic] nlp_solver``: "incremental" solves only q_D from the parent's

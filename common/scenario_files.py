@@ -302,6 +302,7 @@ def _kinematic(f: Fields) -> KinematicSettings:
             "tolerance",
             "max_iterations",
             "nlp_solver",
+            "relaxed_check",
         )
     )
     return KinematicSettings(
@@ -313,6 +314,7 @@ def _kinematic(f: Fields) -> KinematicSettings:
         tolerance=f.number("tolerance", low=0.0, strict_low=True),
         max_iterations=f.integer("max_iterations", low=1),
         nlp_solver=f.string("nlp_solver", default="incremental", choices=KINEMATIC_NLP_SOLVERS),
+        relaxed_check=f.boolean("relaxed_check", default=True),
     )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -111,9 +112,16 @@ def test_lift_configurations_pass_pinocchio_recheck(lift_result):
 
 
 def test_lift_is_out_of_reach_in_scenario2():
-    """The same lift-and-place onto the 1.6 m table is infeasible; the reason names every
-    attempt in order (the cold solve, then the crouching retry) with its status."""
+    """The same lift-and-place onto the 1.6 m table is infeasible: its last configuration
+    alone already is (the relaxation refuses it from both seeds), and so is the joint
+    problem without that check, whose reason names every attempt in order (the cold
+    solve, then the crouching retry) with its status."""
     r = solve_prefix(S2, prefix(S2, LIFT))
+    assert not r.feasible and r.solver == "relaxed" and r.attempts == 2, r.reason
+    trace = r.reason.split(" [", 1)[1].rstrip("]").split("; ")
+    assert [t.split(":")[0] for t in trace] == ["relaxed standing", "relaxed crouch"]
+    joint = replace(S2, kinematic=replace(S2.kinematic, relaxed_check=False))
+    r = solve_prefix(joint, prefix(joint, LIFT))
     assert not r.feasible and r.reason and r.attempts == 2
     trace = r.reason.split(" [", 1)[1].rstrip("]").split("; ")
     assert [t.split(":")[0] for t in trace] == ["cold", "crouch"]

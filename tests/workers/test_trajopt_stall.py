@@ -11,7 +11,10 @@ from common.scenario_files import load_scenario
 from workers.trajopt.stall import (
     OPENING_VIOLATION,
     OPENING_WINDOW,
+    SLOW_FLOOR,
+    SLOW_ITERATIONS,
     SLOW_OPENING,
+    SLOWDOWN,
     STATUS,
     VIOLATION,
     StallStop,
@@ -75,6 +78,34 @@ def test_opening_must_halve_its_violation_every_window():
     assert ret.index(1) == OPENING_WINDOW and cb.stop_status == SLOW_OPENING
     cb.reset(np.zeros(3), np.zeros(3), opening=150)
     assert set(_feed(cb, [100.0 * 0.9**k for k in range(80)])) == {0}
+
+
+class _Clock:
+    """A clock whose iterates last ``steps[k]`` seconds each."""
+
+    def __init__(self, steps):
+        self.t, self.steps = 0.0, list(steps)
+
+    def __call__(self):
+        self.t += self.steps.pop(0) if self.steps else 0.0
+        return self.t
+
+
+def test_iterations_that_slow_down_stop_the_solve():
+    """Iterates of 0.1 s then of 10× (and > the floor) stop the solve once the last five's
+    median is that slow; 5× slower, or slow iterates under the floor, run on."""
+    slow = 1.25 * max(SLOW_FLOOR, 0.1 * SLOWDOWN)
+    cb = StallStop("t_slow", 2, 3, 0, clock=_Clock([0.1] * 20 + [slow] * 10))
+    cb.reset(np.zeros(3), np.zeros(3))
+    ret = _feed(cb, [0.5] * 30)
+    assert ret.index(1) == 22 and cb.stop_status == SLOW_ITERATIONS
+    cb = StallStop("t_five", 2, 3, 0, clock=_Clock([0.2] * 20 + [1.0] * 20))
+    cb.reset(np.zeros(3), np.zeros(3))
+    assert set(_feed(cb, [0.5] * 40)) == {0}
+    fast = 0.5 * SLOW_FLOOR / SLOWDOWN
+    cb = StallStop("t_floor", 2, 3, 0, clock=_Clock([fast] * 20 + [0.9 * SLOW_FLOOR] * 20))
+    cb.reset(np.zeros(3), np.zeros(3))
+    assert set(_feed(cb, [0.5] * 40)) == {0} and cb.stop_status is None
 
 
 @pytest.mark.slow

@@ -139,10 +139,19 @@ def build_last(scenario: Scenario, prefix: Prefix, parent: list[Config]) -> Kine
 
 
 def _assemble(
-    scenario, prefix, modes, head: list[Config], refs, warm: bool, nlp: KinematicNLP | None = None
+    scenario,
+    prefix,
+    modes,
+    head: list[Config],
+    refs,
+    warm: bool,
+    nlp: KinematicNLP | None = None,
+    touch: list[set[tuple[str, str]]] | None = None,
 ) -> KinematicProblem:
     """Parameters and bounds of the depth-``len(refs)`` NLP: ``head[-1]`` fixed as q_0,
-    ``modes`` = (mode of ``head[-1]``, modes of the free configurations)."""
+    ``modes`` = (mode of ``head[-1]``, modes of the free configurations); ``touch``: the
+    contacts whose collision pairs are exempt at each free configuration (default: those
+    of ``modes`` at its transition)."""
     depth = len(refs)
     nlp = nlp or get_nlp(scenario, depth)
     robot = load_robot(scenario.robot.locked_joints)
@@ -154,10 +163,8 @@ def _assemble(
     weights = [k.w_posture, k.w_base, 0.1, k.w_goal]
     g = scenario.goal
     goal = [*g.region_x, *g.region_y, scenario.table.top + scenario.box.size[2] / 2]
-    pair_on = [
-        (~exempt_pairs(scenario, robot, nlp.pairs, touching(modes[i - 1], modes[i]))).astype(float)
-        for i in range(1, depth + 1)
-    ]
+    touch = touch or [touching(modes[i - 1], modes[i]) for i in range(1, depth + 1)]
+    pair_on = [(~exempt_pairs(scenario, robot, nlp.pairs, t)).astype(float) for t in touch]
     p = np.concatenate(
         [
             q0,

@@ -15,6 +15,7 @@ import numpy as np
 from common.contact_rules import impossible_switches
 from common.modes import Prefix
 from common.results import KinematicResult
+from common.robot import load_robot
 from common.scenario import Scenario
 from workers.kinematic.problem import (
     Config,
@@ -24,6 +25,7 @@ from workers.kinematic.problem import (
     initial_configuration,
 )
 from workers.kinematic.recheck import recheck
+from workers.kinematic.relaxed import relaxation
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -69,10 +71,10 @@ def _run(problem: KinematicProblem) -> tuple[list[Config], str, int, float]:
     )
 
 
-def crouch_seed(problem: KinematicProblem) -> Config:
+def crouch_seed(scenario: Scenario) -> Config:
     """A crouching posture with the arms forward: the retry's starting point."""
-    q, obj = initial_configuration(problem.scenario)
-    model = problem.robot.model
+    q, obj = initial_configuration(scenario)
+    model = load_robot(scenario.robot.locked_joints).model
     for name, angle in (
         ("hip_pitch", -0.9),
         ("knee", 1.6),
@@ -136,7 +138,7 @@ def solve(
         if attempts > retries:
             reason += " [" + "; ".join(trace) + "]"
             break
-        current = build(problem.scenario, problem.prefix, seed=crouch_seed(problem))
+        current = build(problem.scenario, problem.prefix, seed=crouch_seed(problem.scenario))
     return KinematicResult(
         feasible=reason is None,
         j_kin=j_kin(problem.scenario, configs[-1][1]),
@@ -183,25 +185,72 @@ def solve_prefix(
     """
     switches = impossible_switches(scenario, prefix)
     if switches:
-        return refused_without_solve(scenario, prefix, switches, warm_start)
+        return refused(scenario, prefix, "switch: " + "; ".join(switches), warm_start)
+    spent = KinematicResult(feasible=False, j_kin=0.0, configurations=[], attempts=0)
+    before: list[str] = []
     if scenario.kinematic.nlp_solver == "incremental" and _is_parent(scenario, prefix, warm_start):
-        fast = solve_incremental(scenario, prefix, warm_start)
-        if fast.feasible:
-            return fast
-        first = f"incremental: {fast.status} {fast.iterations} it"
-        result = solve(build(scenario, prefix, warm_start), before=(first,))
-        result.solve_time_s += fast.solve_time_s
-        result.iterations += fast.iterations
-        result.attempts += fast.attempts
-        return result
-    return solve(build(scenario, prefix, warm_start))
+        spent = solve_incremental(scenario, prefix, warm_start)
+        if spent.feasible:
+            return spent
+        before.append(f"incremental: {spent.status} {spent.iterations} it")
+    if scenario.kinematic.relaxed_check and prefix.depth >= 2:
+        relaxed, trace = check_last(scenario, prefix, warm_start)
+        before += trace
+        if not relaxed.feasible:
+            reason = "relaxed: q_D alone is infeasible [" + "; ".join(before) + "]"
+            result = refused(scenario, prefix, reason, warm_start, solver="relaxed")
+            result.status, result.attempts = relaxed.status, 0
+            return _add(_add(result, relaxed), spent)
+        spent = _add(relaxed, spent)
+    return _add(solve(build(scenario, prefix, warm_start), before=tuple(before)), spent)
 
 
-def refused_without_solve(
-    scenario: Scenario, prefix: Prefix, reasons: list[str], warm_start=None
+def _add(result: KinematicResult, spent: KinematicResult) -> KinematicResult:
+    """``result`` with the time, iterations and attempts of earlier solves added."""
+    result.solve_time_s += spent.solve_time_s
+    result.iterations += spent.iterations
+    result.attempts += spent.attempts
+    return result
+
+
+def check_last(
+    scenario: Scenario, prefix: Prefix, warm_start=None
+) -> tuple[KinematicResult, list[str]]:
+    """The last-configuration relaxation (``relaxed.py``) from the parent's q_{D-1} (when
+    given), the standing x_init and the crouching seed, in turn; ``feasible``: some seed's
+    IPOPT run converged (a necessary condition of (8), not a certificate: nothing is
+    re-checked). Three seeds because one local solve can miss: in a scenario-2 tree, one
+    feasible prefix's relaxation failed from q_{D-1} and the crouch but not from x_init.
+    ``configurations``: q_D of the last attempt. Also the trace, an entry per attempt."""
+    seeds = {"standing": initial_configuration(scenario), "crouch": crouch_seed(scenario)}
+    if _is_parent(scenario, prefix, warm_start):
+        seeds = {"last": warm_start[-1], **seeds}
+    trace, total, iters = [], 0.0, 0
+    for name, seed in seeds.items():
+        configs, status, it, elapsed = _run(relaxation(scenario, prefix, seed))
+        total, iters = total + elapsed, iters + it
+        trace.append(f"relaxed {name}: {status} {it} it")
+        if status in SUCCESS:
+            break
+    result = KinematicResult(
+        feasible=status in SUCCESS,
+        j_kin=j_kin(scenario, configs[-1][1]),
+        configurations=configs[-1:],
+        solve_time_s=total,
+        iterations=iters,
+        status=status,
+        attempts=len(trace),
+        solver="relaxed",
+    )
+    return result, trace
+
+
+def refused(
+    scenario: Scenario, prefix: Prefix, reason: str, warm_start=None, solver: str = "rule"
 ) -> KinematicResult:
-    """The verdict of a prefix a structural rule refuses: infeasible, J_kin of its last
-    configuration, no solve (``solver = "rule"``, 0 iterations, 0 attempts). Its
+    """The verdict of a prefix refused before the joint solve: infeasible, J_kin of its last
+    configuration, no solve of (8) itself (``solver = "rule"``: a structural rule, 0
+    iterations, 0 attempts; ``"relaxed"``: the relaxation, its iterations added). Its
     configurations keep the shape a solve's would have (q_0..q_D: the parent's, the last
     repeated, or q_0 repeated) so that a trajectory optimisation can still start from them."""
     head = list(warm_start) if _is_parent(scenario, prefix, warm_start) else []
@@ -212,7 +261,7 @@ def refused_without_solve(
         j_kin=j_kin(scenario, configs[-1][1]),
         configurations=configs,
         status="Not_Solved",
-        reason="switch: " + "; ".join(reasons),
+        reason=reason,
         attempts=0,
-        solver="rule",
+        solver=solver,
     )

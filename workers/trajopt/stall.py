@@ -19,9 +19,23 @@ verdict on the sequence (the adaptive barrier rule can wander off: one grasp-the
 climbed to μ = 10^4.3 with the dual infeasibility at 10^10 and was still at violation 2
 after 60 iterations, where the converging solves get below 1 by iterations 19–35), so
 the sequence goes to the solver's fallback.
+
+A solve whose iterations *slow down* has lost its way as well: once its multipliers
+diverge (a scenario-1 sequence that puts a lifted foot down as the box lands:
+max |λ| 10^4 → 10^17 over 70 iterates, inertia correction up to 10^11.7) every
+iterate needs more factorisations, 0.08 → 12 s, and the stall rule's 300 iterates
+would take hours. The callback stops a solve (``SLOW_ITERATIONS``, no verdict: the
+fallback runs, and a fallback that slows down too ends there, not validated) when the
+median duration of the last ``SLOW_WINDOW`` iterates exceeds ``SLOWDOWN`` times the
+median of iterates 2..11 and ``SLOW_FLOOR`` [s]. Measured on the bench's four
+sequences and a validated depth-3 lift (2026-12-20): the converging solves' worst
+ratio is 2.3, the wandering opening of the grasp-then-throw 6.4.
 """
 
 from __future__ import annotations
+
+import statistics
+import time
 
 import casadi as ca
 import numpy as np
@@ -42,6 +56,12 @@ OPENING_VIOLATION = 1.0
 OPENING_WINDOW = 25
 OPENING_FACTOR = 0.5
 SLOW_OPENING = "Slow_Opening"
+#: iterates slower than this many times the solve's first ones (and ``SLOW_FLOOR``)
+SLOWDOWN = 8.0
+SLOW_WINDOW = 5  # iterates whose median duration is compared
+SLOW_BASE = (1, 11)  # iterates (durations) whose median is the solve's normal pace
+SLOW_FLOOR = 0.5  # [s] never stop a solve whose iterates take less than this
+SLOW_ITERATIONS = "Slow_Iterations"
 
 
 def row_violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
@@ -53,11 +73,20 @@ class StallStop(ca.Callback):
     """IPOPT iteration callback of one NLP (``nx`` variables, ``ng`` rows, ``np`` params).
 
     ``reset(lbg, ubg[, opening])`` before each solve; ``stalled_at`` is the iteration it
-    stopped at, or ``None``, and ``stop_status`` why (``STATUS`` or ``SLOW_OPENING``);
-    ``history`` the violations seen.
+    stopped at, or ``None``, and ``stop_status`` why (``STATUS``, ``SLOW_OPENING`` or
+    ``SLOW_ITERATIONS``); ``history`` the violations seen, ``stamps`` when [s, ``clock``].
     """
 
-    def __init__(self, name: str, nx: int, ng: int, np_: int, start=START, window=WINDOW):
+    def __init__(
+        self,
+        name: str,
+        nx: int,
+        ng: int,
+        np_: int,
+        start=START,
+        window=WINDOW,
+        clock=time.perf_counter,
+    ):
         ca.Callback.__init__(self)
         if window < 1 or start < window:
             raise ValueError(f"need 1 <= window <= start, got window={window}, start={start}")
@@ -65,6 +94,7 @@ class StallStop(ca.Callback):
         self.start, self.window, self.violation = start, window, VIOLATION
         self.lbg = self.ubg = None
         self.history: list[float] = []
+        self.clock, self.stamps = clock, []
         self.stalled_at: int | None = None
         self.stop_status: str | None = None
         self.opening: int | None = None
@@ -76,7 +106,7 @@ class StallStop(ca.Callback):
             raise ValueError(f"need an opening budget >= 1 iteration, got {opening}")
         self.lbg, self.ubg = np.asarray(lbg, dtype=float), np.asarray(ubg, dtype=float)
         self.history, self.stalled_at, self.stop_status = [], None, None
-        self.opening = opening
+        self.opening, self.stamps = opening, []
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -99,10 +129,13 @@ class StallStop(ca.Callback):
         g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
         v = row_violation(g, self.lbg, self.ubg)
         self.history.append(v if np.isfinite(v) else np.inf)
+        self.stamps.append(self.clock())
         n = len(self.history)
         if self.stalled_at is None:
             if self.opening is not None and self._slow_opening():
                 self.stalled_at, self.stop_status = n - 1, SLOW_OPENING
+            if self.stalled_at is None and self._slow_iterations():
+                self.stalled_at, self.stop_status = n - 1, SLOW_ITERATIONS
             if self.stalled_at is None and n > self.start:
                 if min(self.history[-self.window :]) > self.violation:
                     self.stalled_at, self.stop_status = n - 1, STATUS
@@ -114,3 +147,12 @@ class StallStop(ca.Callback):
         if min(h) <= OPENING_VIOLATION:
             return False
         return n > self.opening or (n > w and min(h[-w:]) > OPENING_FACTOR * min(h[:-w]))
+
+    def _slow_iterations(self) -> bool:
+        """The last ``SLOW_WINDOW`` iterates took > ``SLOWDOWN`` × the first ones' pace."""
+        d = np.diff(self.stamps)
+        lo, hi = SLOW_BASE
+        if len(d) < hi + SLOW_WINDOW:
+            return False
+        recent = statistics.median(d[-SLOW_WINDOW:])
+        return recent > SLOW_FLOOR and recent > SLOWDOWN * statistics.median(d[lo:hi])
