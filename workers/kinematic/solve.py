@@ -179,8 +179,10 @@ def solve_prefix(
     ``[solver.kinematic] nlp_solver = "incremental"`` (the default) with the parent's
     configurations as ``warm_start`` (depth ≥ 2): ``solve_incremental`` first; a prefix it
     does not certify goes to the joint solve (``nlp_solver = "ipopt"``, warm-started), whose
-    verdict is the result's. ``solve_time_s``, ``iterations`` and ``attempts`` add up both.
-    A prefix with a direct partner switch no configuration satisfies
+    verdict is the result's. Before the joint solve, with ``relaxed_check`` (the default),
+    a depth ≥ 2 prefix whose last-configuration relaxation (``relaxed.py``) no seed solves
+    is refused (``solver = "relaxed"``). ``solve_time_s``, ``iterations`` and ``attempts``
+    add up every solve. A prefix with a direct partner switch no configuration satisfies
     (``common.contact_rules.impossible_switches``) is refused without a solve.
     """
     switches = impossible_switches(scenario, prefix)
