@@ -117,7 +117,7 @@ def build(
         raise SolverError("problem (8) needs a prefix of depth >= 1 (q_0 is fixed)")
     refs = _references(scenario, depth, warm_start, seed)
     head = [initial_configuration(scenario)]
-    return _assemble(scenario, prefix, prefix.modes, head, refs, warm=bool(warm_start))
+    return assemble(scenario, prefix, prefix.modes, head, refs, warm=bool(warm_start))
 
 
 def build_last(scenario: Scenario, prefix: Prefix, parent: list[Config]) -> KinematicProblem:
@@ -135,10 +135,10 @@ def build_last(scenario: Scenario, prefix: Prefix, parent: list[Config]) -> Kine
     head = [(np.asarray(q, float), np.asarray(o, float)) for q, o in parent]
     refs = [(head[-1][0].copy(), head[-1][1].copy())]
     nlp = get_nlp(scenario, 1, incremental=True)
-    return _assemble(scenario, prefix, prefix.modes[-2:], head, refs, warm=True, nlp=nlp)
+    return assemble(scenario, prefix, prefix.modes[-2:], head, refs, warm=True, nlp=nlp)
 
 
-def _assemble(
+def assemble(
     scenario,
     prefix,
     modes,

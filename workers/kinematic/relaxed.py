@@ -29,7 +29,7 @@ from __future__ import annotations
 from common.contact_rules import touching
 from common.modes import ContactState, Mode, Prefix
 from common.scenario import Scenario
-from workers.kinematic.problem import Config, KinematicProblem, _assemble, get_nlp
+from workers.kinematic.problem import Config, KinematicProblem, assemble, get_nlp
 from workers.kinematic.problem import initial_configuration as x_init
 
 
@@ -57,7 +57,7 @@ def relaxation(scenario: Scenario, prefix: Prefix, seed: Config) -> KinematicPro
     modes = (anchored_mode(prefix), touching_mode(prefix))
     touch = touching(prefix.modes[-2], prefix.modes[-1])
     refs = [(seed[0].copy(), seed[1].copy())]
-    return _assemble(
+    return assemble(
         scenario,
         prefix,
         modes,

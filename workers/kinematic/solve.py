@@ -201,7 +201,7 @@ def solve_prefix(
         if not relaxed.feasible:
             reason = "relaxed: q_D alone is infeasible [" + "; ".join(before) + "]"
             result = refused(scenario, prefix, reason, warm_start, solver="relaxed")
-            result.status, result.attempts = relaxed.status, 0
+            result.status = relaxed.status
             return _add(_add(result, relaxed), spent)
         spent = _add(relaxed, spent)
     return _add(solve(build(scenario, prefix, warm_start), before=tuple(before)), spent)
