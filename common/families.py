@@ -36,48 +36,17 @@ scenario) or ``TrajectoryError`` (a trajectory of another sequence), in one line
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from functools import lru_cache
 
 from common.errors import ModeError, TrajectoryError
 from common.modes import Mode, Prefix
+from common.roles import object_contacts, roles
 from common.scenario import Scenario
 from common.trajectory import Trajectory
 
-#: Bodies of the environment: a contact of the object with one of them supports it.
-SURFACES = ("floor", "table")
 MANOEUVRES = ("throw", "lift", "push", "rest")
 FOOT_LIFTED = ", foot lifted"
 #: a free foot whose contact point rises more than this above its start has left the floor [m]
 FOOT_CLEARANCE = 0.01
-
-
-@dataclass(frozen=True)
-class Roles:
-    """The scenario's interfaces by role: hands, feet, object interfaces, surfaces."""
-
-    hands: tuple[str, ...]
-    feet: tuple[str, ...]
-    objects: frozenset[str]
-    surfaces: frozenset[str]
-
-
-@lru_cache(maxsize=32)
-def roles(scenario: Scenario) -> Roles:
-    """Hands and feet (active robot interfaces, by allowed partners) and the bodies."""
-    body = {i.name: i.body for i in scenario.interfaces}
-    objects = frozenset(n for n, b in body.items() if b == "object")
-    surfaces = frozenset(n for n, b in body.items() if b in SURFACES)
-    hands, feet = [], []
-    for name in scenario.active:
-        partners = {p for p, _ in scenario.allowed.get(name, ())}
-        if body[name] != "robot" or not partners:
-            continue
-        if partners & objects:
-            hands.append(name)
-        elif partners <= surfaces:
-            feet.append(name)
-    return Roles(tuple(hands), tuple(feet), objects, surfaces)
 
 
 def family(
@@ -95,10 +64,10 @@ def family(
         _check_trajectory(trajectory, modes, scenario)
     r = roles(scenario)
     used = [h for h in r.hands if any(_touch(m, h, r.objects) for m in modes)]
-    touched = [_box_contacts(m, r) for m in modes]  # (hand contacts, support contacts)
-    if any(not hands and not supports for hands, supports in touched):
+    touched = [object_contacts(m, scenario) for m in modes]
+    if any(not c.faces for c in touched):
         manoeuvre = "throw"
-    elif any(not supports for _, supports in touched):
+    elif any(not c.supports for c in touched):
         manoeuvre = "lift"
     elif used:
         manoeuvre = "push"
@@ -132,22 +101,6 @@ def _hands(used: list[str]) -> str:
 def _touch(mode: Mode, interface: str, others: frozenset[str]) -> bool:
     """Whether ``interface`` is in contact with one of ``others`` in ``mode``."""
     return mode[interface].partner in others
-
-
-def _box_contacts(mode: Mode, r: Roles) -> tuple[int, int]:
-    """(robot contacts, support contacts) of the object in ``mode``, from either side."""
-    robot = supports = 0
-    for s in mode.states:
-        if s.free:
-            continue
-        pair = {s.interface, s.partner}
-        if not pair & r.objects:
-            continue
-        if pair & r.surfaces:
-            supports += 1
-        else:
-            robot += 1
-    return robot, supports
 
 
 def _modes(value, scenario: Scenario) -> tuple[Mode, ...]:

@@ -96,8 +96,10 @@ EXPANSIONS = ("full", "widening")
 #: ``[search] order``: the order in which a node's successors are tried. "random" is the
 #: paper's (a seeded permutation of Γ(c_d)); "object" tries first the successors that
 #: change how the object is supported, then those that change what touches it, then the
-#: rest, each group in the same seeded random order (``coordinator.ordering``).
-ORDERS = ("random", "object")
+#: rest, each group in the same seeded random order (``coordinator.ordering``); "statics"
+#: tries the goal modes first, then the switches that let a held object fly, then those
+#: whose object contacts can carry its weight, last those that cannot (``common.statics``).
+ORDERS = ("random", "object", "statics")
 
 
 @dataclass(frozen=True)
@@ -162,6 +164,9 @@ class KinematicSettings:
     #: refuse a depth ≥ 2 prefix whose last configuration alone is infeasible
     #: (``workers.kinematic.relaxed``) before the joint solve
     relaxed_check: bool = True
+    #: refuse a prefix with a mode whose object contacts cannot carry its weight, or whose
+    #: object leaves its support with nothing on it (``common.statics``), before any solve
+    statics_check: bool = True
 
 
 #: ``[solver.kinematic] nlp_solver``: "incremental" solves only q_D from the parent's

@@ -303,6 +303,7 @@ def _kinematic(f: Fields) -> KinematicSettings:
             "max_iterations",
             "nlp_solver",
             "relaxed_check",
+            "statics_check",
         )
     )
     return KinematicSettings(
@@ -315,6 +316,7 @@ def _kinematic(f: Fields) -> KinematicSettings:
         max_iterations=f.integer("max_iterations", low=1),
         nlp_solver=f.string("nlp_solver", default="incremental", choices=KINEMATIC_NLP_SOLVERS),
         relaxed_check=f.boolean("relaxed_check", default=True),
+        statics_check=f.boolean("statics_check", default=True),
     )
 
 

@@ -183,13 +183,14 @@ def test_nlp_solver_options_are_validated(section, default, choices):
         assert getattr(parsed, section).nlp_solver == name
 
 
-def test_relaxed_check_is_a_boolean_on_by_default():
-    """``[solver.kinematic] relaxed_check``: shipped on, off parses, a non-boolean is refused
-    in one line, and a file without the key gets the default (on)."""
-    line = "relaxed_check = true"
-    assert BASE.count(line) == 1 and load_scenario("scenario1").kinematic.relaxed_check
-    assert not parse_scenario(BASE.replace(line, "relaxed_check = false")).kinematic.relaxed_check
+@pytest.mark.parametrize("key", ["relaxed_check", "statics_check"])
+def test_kinematic_checks_are_booleans_on_by_default(key):
+    """``[solver.kinematic] relaxed_check`` and ``statics_check``: shipped on, off parses,
+    a non-boolean is refused in one line, and a file without the key gets the default (on)."""
+    line = f"{key} = true"
+    assert BASE.count(line) == 1 and getattr(load_scenario("scenario1").kinematic, key)
+    assert not getattr(parse_scenario(BASE.replace(line, f"{key} = false")).kinematic, key)
     with pytest.raises(ScenarioError) as err:
-        parse_scenario(BASE.replace(line, 'relaxed_check = "yes"'))
-    assert "relaxed_check" in str(err.value) and "\n" not in str(err.value)
-    assert parse_scenario(BASE.replace(line, "")).kinematic.relaxed_check
+        parse_scenario(BASE.replace(line, f'{key} = "yes"'))
+    assert key in str(err.value) and "\n" not in str(err.value)
+    assert getattr(parse_scenario(BASE.replace(line, "")).kinematic, key)

@@ -53,6 +53,7 @@ PUSH_THEN_FLY = [
     mode("free", "free", "tabletop:stick"),
 ]
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")
+NO_STATICS = replace(S2, kinematic=replace(S2.kinematic, statics_check=False))
 
 
 def prefix(scenario, modes):
@@ -128,10 +129,20 @@ def test_lift_is_out_of_reach_in_scenario2():
     assert trace[-1].startswith(f"crouch: {r.status} ") and trace[-1].endswith(" it")
 
 
-def test_one_handed_variant_is_feasible():
-    """One hand on its side of the box, box lifted, box on the tabletop: feasible."""
-    r = solve_prefix(S1, prefix(S1, ONE_HAND))
+def test_one_handed_variant_is_feasible_but_cannot_hold_the_box():
+    """One hand on its side of the box, box lifted, box on the tabletop: problem (8)
+    finds it feasible; the statics check (on by default) refuses it without a solve,
+    naming the mode and the palm."""
+    r = solve_prefix(
+        replace(S1, kinematic=replace(S1.kinematic, statics_check=False)), prefix(S1, ONE_HAND)
+    )
     assert r.feasible, r.reason
+    r = solve_prefix(S1, prefix(S1, ONE_HAND))
+    assert not r.feasible and r.solver == "rule" and r.attempts == 0
+    assert (
+        r.reason == "statics: c_2: left_hand alone cannot carry the box's weight (friction cones)"
+    )
+    assert len(r.configurations) == len(ONE_HAND)
 
 
 def test_two_handed_throw_is_kinematically_feasible():
@@ -162,12 +173,19 @@ def test_box_a_palm_held_on_the_floor_cannot_fly_onto_the_table():
     by everything it only falls (the search sent such one-hand "throws" to problem (10),
     which stalled on each after ~200 iterations)."""
     r = solve_prefix(S2, prefix(S2, PUSH_THEN_FLY))
+    assert not r.feasible and r.solver == "rule", r.reason
+    assert (
+        r.reason == "statics: c_2: the box leaves its support at rest with nothing on it (it falls)"
+    )
+    r = solve_prefix(NO_STATICS, prefix(S2, PUSH_THEN_FLY))  # the re-check's rule agrees
     assert not r.feasible and "unlaunched_flight" in (r.reason or ""), r.reason
 
 
 def test_box_nobody_launched_cannot_fly_onto_the_table():
     """Releasing the floor with nothing touching the box cannot bring it up to the table."""
     r = solve_prefix(S2, prefix(S2, FLOAT))
+    assert not r.feasible and r.reason.startswith("statics: c_1: the box leaves"), r.reason
+    r = solve_prefix(NO_STATICS, prefix(S2, FLOAT))
     assert not r.feasible and "unlaunched_flight" in (r.reason or ""), r.reason
 
 

@@ -23,7 +23,7 @@ solve_module = importlib.import_module("workers.kinematic.solve")
 
 
 def with_solver(scenario, name):
-    kin = dataclasses.replace(scenario.kinematic, nlp_solver=name)
+    kin = dataclasses.replace(scenario.kinematic, nlp_solver=name, statics_check=False)
     return dataclasses.replace(scenario, kinematic=kin)
 
 
@@ -83,10 +83,12 @@ def test_fallback_when_the_fast_solver_fails(parents, monkeypatch):
 
 
 def test_infeasible_child_is_decided_by_ipopt():
-    """An infeasible child (the box floats onto the table) is refused via the fallback."""
-    parent = solve_prefix(S2, prefix(S2, FLOAT[:2]))
+    """An infeasible child (the box floats onto the table) is refused via the fallback
+    (the statics check, which refuses the floating parent itself, off)."""
+    s2 = with_solver(S2, "incremental")
+    parent = solve_prefix(s2, prefix(s2, FLOAT[:2]))
     assert parent.feasible, parent.reason
-    r = solve_prefix(S2, prefix(S2, FLOAT), parent.configurations)
+    r = solve_prefix(s2, prefix(s2, FLOAT), parent.configurations)
     assert not r.feasible and r.solver == "ipopt" and "unlaunched_flight" in (r.reason or "")
 
 

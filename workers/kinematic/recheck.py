@@ -19,6 +19,7 @@ from common.geometry import fixed_surface, object_surface, quat_to_matrix, table
 from common.modes import Prefix
 from common.robot import RobotModel, coal_distances, collision_pairs
 from common.robot.primitives import box_samples
+from common.roles import object_contacts
 from common.scenario import Scenario
 
 #: Re-check tolerances: positions [m], rotations [rad], unit norms [-].
@@ -200,21 +201,6 @@ def _closest(robot: RobotModel, q, obj, half, tc, th, pairs, near: float) -> tup
     return float(d[k]), f"{close[k].a}-{close[k].b}"
 
 
-def _box_contacts(scenario: Scenario, mode) -> tuple[bool, bool, bool]:
-    """(box on a support, box *sticking* to a support, a robot interface on the box) in
-    ``mode``."""
-    support = stuck = robot = False
-    for st in mode.states:
-        if st.free:
-            continue
-        if scenario.interface(st.interface).body == "object":
-            support = True
-            stuck = stuck or st.type == "stick"
-        elif scenario.interface(st.partner).body == "object":
-            robot = True
-    return support, stuck, robot
-
-
 def _unlaunched_flights(
     scenario: Scenario, prefix: Prefix, configs, out: Recheck, start: int = 1
 ) -> None:
@@ -227,10 +213,9 @@ def _unlaunched_flights(
     from reaching the trajectory optimisation). A palm on a box that *slides* on its
     support can push it sideways, so that case is left to problem (10)."""
     for i in range(max(start - 1, 1), min(len(configs) - 1, prefix.depth)):
-        support, stuck, held = _box_contacts(scenario, prefix.modes[i - 1])
-        if not support or (held and not stuck):
+        if not object_contacts(prefix.modes[i - 1], scenario).rests:
             continue
-        if any(_box_contacts(scenario, prefix.modes[i])):
+        if object_contacts(prefix.modes[i], scenario).faces:
             continue
         p0, p1 = np.asarray(configs[i][1][:3]), np.asarray(configs[i + 1][1][:3])
         out.record(

@@ -17,6 +17,7 @@ from common.modes import Prefix
 from common.results import KinematicResult
 from common.robot import load_robot
 from common.scenario import Scenario
+from common.statics import unheld_modes
 from workers.kinematic.problem import (
     Config,
     KinematicProblem,
@@ -183,11 +184,17 @@ def solve_prefix(
     a depth ≥ 2 prefix whose last-configuration relaxation (``relaxed.py``) no seed solves
     is refused (``solver = "relaxed"``). ``solve_time_s``, ``iterations`` and ``attempts``
     add up every solve. A prefix with a direct partner switch no configuration satisfies
-    (``common.contact_rules.impossible_switches``) is refused without a solve.
+    (``common.contact_rules.impossible_switches``) is refused without a solve, and so,
+    with ``statics_check`` (the default), is one with a mode whose object cannot last a
+    stage (``common.statics.unheld_modes``: one palm alone under a free box, a box that
+    leaves the floor with nothing on it).
     """
     switches = impossible_switches(scenario, prefix)
     if switches:
         return refused(scenario, prefix, "switch: " + "; ".join(switches), warm_start)
+    unheld = unheld_modes(scenario, prefix) if scenario.kinematic.statics_check else []
+    if unheld:
+        return refused(scenario, prefix, "statics: " + "; ".join(unheld), warm_start)
     spent = KinematicResult(feasible=False, j_kin=0.0, configurations=[], attempts=0)
     before: list[str] = []
     if scenario.kinematic.nlp_solver == "incremental" and _is_parent(scenario, prefix, warm_start):
