@@ -26,6 +26,19 @@ Both rules start from one seeded permutation of Γ(c_d) (the run's
   (the box onto the 1.6 m table, out of reach) before the flight. The throw's c_1 moved
   from place 33 of the root's 36 to place 20 (seed 0) or 11 (seed 1).
 
+- ``statics``: a prior from the object's statics (``common.statics``), again without a
+  solve. Problem (8) is kinematic, so it admits modes that no trajectory can hold for a
+  stage: one palm alone on a side of a box that nothing else carries (its friction cone
+  is horizontal), or a box that leaves the floor with nothing on it (it was at rest and
+  falls into the surface). The successors are ranked
+
+  0. goal modes (the object on its goal surface: a TO solve, or a cheap refusal);
+  1. *launches*: a held object (robot contacts, no support) let go of entirely: it flies,
+     the one way to put it beyond the robot's reach;
+  2. the rest whose object contacts can carry its weight (or that keep it flying);
+  3. those whose object contacts cannot: tried last, not dropped (a one-palm shove can
+     start a throw).
+
 One step above the depth limit (``[search] goal_only_at_limit = true``) a node tries
 only its goal-mode successors: a child at the limit ends the prefix, and a prefix whose
 last mode is not a goal mode can never be completed (in a 2000-expansion scenario-2 run
@@ -44,11 +57,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from common.families import roles
 from common.modes import Mode, is_goal_mode
+from common.roles import object_contacts, roles
 from common.scenario import Scenario
+from common.statics import holds_weight
 
 SUPPORT, TOUCH, OTHER = 0, 1, 2
+GOAL, LAUNCH, HELD, UNHELD = 0, 1, 2, 3
 
 
 def rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
@@ -61,6 +76,21 @@ def rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
         if mode[name].partner in objects or successor[name].partner in objects:
             return TOUCH
     return OTHER
+
+
+def statics_rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
+    """The ``statics`` prior's group of the switch ``mode`` → ``successor`` (0 first):
+    GOAL, then LAUNCH (a held object let go: it flies), HELD (the object's contacts can
+    carry its weight, or it keeps flying), UNHELD (they cannot, ``common.statics``)."""
+    if is_goal_mode(successor, scenario):
+        return GOAL
+    if not object_contacts(successor, scenario).faces:  # the object touches nothing: it flies
+        before = object_contacts(mode, scenario)
+        if not before.faces:
+            return HELD  # it was flying already
+        # let go by the robot alone it moves; let go by a surface it was at rest and falls
+        return UNHELD if before.supports else LAUNCH
+    return HELD if holds_weight(successor, scenario) else UNHELD
 
 
 def draw_order(
@@ -80,4 +110,6 @@ def draw_order(
         order = [i for i in order if is_goal_mode(successors[i], scenario)]
     if rule == "object":
         order.sort(key=lambda i: rank(mode, successors[i], scenario))
+    elif rule == "statics":
+        order.sort(key=lambda i: statics_rank(mode, successors[i], scenario))
     return order

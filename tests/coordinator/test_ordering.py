@@ -12,13 +12,25 @@ from common.modes import Mode, initial_mode, is_goal_mode, successors
 from common.scenario import SearchSettings
 from common.scenario_files import load_scenario, parse_scenario, resolve
 from coordinator.mcts import Search
-from coordinator.ordering import OTHER, SUPPORT, TOUCH, draw_order, rank
+from coordinator.ordering import (
+    GOAL,
+    HELD,
+    LAUNCH,
+    OTHER,
+    SUPPORT,
+    TOUCH,
+    UNHELD,
+    draw_order,
+    rank,
+    statics_rank,
+)
 from tests.coordinator.fakes import kin_result
 
 S2 = load_scenario("scenario2")
 TEXT = resolve("scenario2").read_text()
 C0 = initial_mode(S2)
 OBJECT = dataclasses.replace(S2, search=dataclasses.replace(S2.search, order="object"))
+STATICS = dataclasses.replace(S2, search=dataclasses.replace(S2.search, order="statics"))
 
 
 def _mode(**changes: str) -> Mode:
@@ -67,6 +79,40 @@ def test_object_sorts_the_same_permutation_by_rank(seed):
     assert set(ranks) == {SUPPORT, TOUCH, OTHER}
 
 
+def test_statics_rank_reads_whether_the_box_can_be_held():
+    """Goal → 0; both palms let go of a lifted box → 1 (it flies); a two-palm lift or a
+    foot step → 2; one palm alone under a free box, or the box leaving the floor with
+    nothing on it (it falls from rest) → 3."""
+    lift = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")
+    throw = _mode(box_bottom="free")
+    place = _mode(box_bottom="tabletop:stick")
+    one = _mode(left_hand="box_left:stick", box_bottom="free")
+    assert statics_rank(lift, place, S2) == GOAL
+    assert statics_rank(lift, throw, S2) == LAUNCH
+    assert statics_rank(one, throw, S2) == LAUNCH  # a one-palm shove lets go too
+    assert statics_rank(C0, lift, S2) == HELD
+    assert statics_rank(C0, _mode(left_foot="free"), S2) == HELD
+    assert statics_rank(throw, _mode(box_bottom="free", left_foot="free"), S2) == HELD
+    assert statics_rank(C0, one, S2) == UNHELD
+    assert statics_rank(C0, throw, S2) == UNHELD
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7])
+def test_statics_sorts_the_same_permutation_by_its_rank(seed):
+    """ "statics": every successor once, ranks non-decreasing, random order kept per group."""
+    lift = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")
+    succ = successors(lift, S2)
+    plain = draw_order(_rng(seed), lift, succ, S2)
+    order = draw_order(_rng(seed), lift, succ, STATICS)
+    ranks = [statics_rank(lift, succ[i], S2) for i in order]
+    assert sorted(order) == list(range(len(succ))) and ranks == sorted(ranks)
+    assert set(ranks) == {GOAL, LAUNCH, HELD, UNHELD}
+    for group in (GOAL, LAUNCH, HELD, UNHELD):
+        assert [i for i in order if statics_rank(lift, succ[i], S2) == group] == [
+            i for i in plain if statics_rank(lift, succ[i], S2) == group
+        ]
+
+
 def test_the_search_draws_the_root_order_by_the_rule():
     """Search.start uses the scenario's rule: the root's order under "object" is ranked."""
     succ = successors(C0, S2)
@@ -84,7 +130,7 @@ def test_order_is_read_from_the_file_and_checked():
     with pytest.raises(ScenarioError) as err:
         parse_scenario(TEXT.replace('order = "random"', 'order = "best"'), source="bad.toml")
     text = str(err.value)
-    assert text.startswith("bad.toml: search.order: ") and "valid: random, object" in text
+    assert text.startswith("bad.toml: search.order: ") and "valid: random, object, statics" in text
     assert "\n" not in text
     with pytest.raises(ScenarioError, match="valid: random, object"):
         SearchSettings(3, 1.0, 10, 3, 0, order="greedy")
