@@ -7,8 +7,12 @@ Monte-Carlo tree search") lets a node v hold at most ⌈k·N(v)^α⌉ children:
 
 - N(v) is v's completed visits (``TreeNode.visits``; in-flight expansions are *not*
   visits here), and the children v holds are its tried successors
-  (``TreeNode.next_successor``: results in, failed ones and those still in flight), so
-  W parallel selections cannot widen a node ahead of its results.
+  (``TreeNode.next_successor``: results in and those still in flight, so W parallel
+  selections cannot widen a node ahead of its results) less those found infeasible. A
+  refused successor is not an action of the tree (it can never be descended into), so
+  it takes no slot: counting it (as before 2026-12-21) starved a node whose first
+  successors were cheap refusals (the root of scenario 1 tries 10 goal modes the
+  direct-switch rule refuses and 10 one-palm holds the statics rule refuses).
 - Below the bound a node with untried successors is expanded, as under "full"; at the
   bound selection descends by eq. (17) as usual; ``coordinator.mcts`` expands a node
   beyond the bound only when no child can be descended into (the search never stalls).
@@ -22,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 from common.scenario import SearchSettings
+from common.statuses import NodeStatus
 from coordinator.tree import TreeNode
 
 
@@ -43,6 +48,13 @@ class Widening:
         """⌈k·N^α⌉: how many children a node of ``visits`` completed visits may hold."""
         return math.ceil(self.k * visits**self.alpha)
 
+    @staticmethod
+    def held(node: TreeNode) -> int:
+        """The children ``node`` holds: tried successors, in flight or not, less those
+        found infeasible."""
+        refused = sum(1 for c in node.children if c.status == NodeStatus.INFEASIBLE)
+        return node.next_successor - refused
+
     def may_widen(self, node: TreeNode) -> bool:
         """Whether ``node`` holds fewer children than the bound (a new one may be tried)."""
-        return node.next_successor < self.limit(node.visits)
+        return self.held(node) < self.limit(node.visits)

@@ -9,6 +9,7 @@ import pytest
 
 from common.errors import ScenarioError
 from common.modes import successors
+from common.results import KinematicResult
 from common.scenario import SearchSettings
 from common.scenario_files import load_scenario, parse_scenario, resolve
 from common.statuses import NodeStatus
@@ -47,7 +48,7 @@ def _stuck(search: Search, node) -> bool:
 def _check_bound(search: Search, forced: dict) -> None:
     for node in search.nodes.values():
         bound = max(RULE.limit(node.visits), forced.get(node.id, 0))
-        assert node.next_successor <= bound, (node.prefix.format(), node.visits)
+        assert RULE.held(node) <= bound, (node.prefix.format(), node.visits)
 
 
 def _drive_checked(search: Search, parallel: int, rng=None) -> dict:
@@ -58,9 +59,9 @@ def _drive_checked(search: Search, parallel: int, rng=None) -> dict:
     while True:
         while len(pending) < parallel and (e := search.select()) is not None:
             parent = e.parent
-            if parent.next_successor > RULE.limit(parent.visits):  # widened beyond the bound
+            if RULE.held(parent) > RULE.limit(parent.visits):  # widened beyond the bound
                 assert _stuck(search, parent), parent.prefix.format()
-                forced[parent.id] = parent.next_successor
+                forced[parent.id] = RULE.held(parent)
             pending.append(e)
         if not pending:
             return forced
@@ -84,15 +85,15 @@ def test_no_node_holds_more_than_the_bound(seed):
     forced = {}
     while (e := search.select()) is not None:
         parent = e.parent
-        if parent.next_successor > RULE.limit(parent.visits):
+        if RULE.held(parent) > RULE.limit(parent.visits):
             assert not any(
                 c.status == NodeStatus.FEASIBLE and not c.exhausted for c in parent.children
             )
-            forced[parent.id] = parent.next_successor
+            forced[parent.id] = RULE.held(parent)
         _complete(search, e)
         _check_bound(search, forced)
     assert search.iterations == 300
-    assert search.root.next_successor == RULE.limit(300) < len(successors(search.root.mode, S1))
+    assert RULE.held(search.root) == RULE.limit(300) < len(successors(search.root.mode, S1))
 
 
 def test_bound_holds_with_parallel_out_of_order_results():
@@ -163,3 +164,22 @@ def test_settings_check_themselves():
         SearchSettings(3, 1.0, 10, 3, 0, expansion="progressive")
     with pytest.raises(ScenarioError, match="0 < α < 1"):
         SearchSettings(3, 1.0, 10, 3, 0, expansion="widening", widening_alpha=1.5)
+
+
+def test_refused_successors_take_no_slot():
+    """A successor found infeasible is not held: after three refused children and one
+    feasible (N = 4, bound 2) the root widens rather than descend; counted as held, its
+    four tried successors would send selection into the feasible child."""
+    search = _search(iterations=50)
+    verdicts = [False, False, False, True]
+    for feasible in verdicts:
+        e = search.select()
+        assert e.parent is search.root
+        result = kin_result(e.prefix.format())
+        result = KinematicResult(feasible, result.j_kin, result.configurations, status="fake")
+        rec = search.record_kin(e.parent, e.prefix, result)
+        search.index(rec.node, next(search.ids))
+    root = search.root
+    assert root.visits == 4 and RULE.limit(4) == 2 and root.next_successor == 4
+    assert RULE.held(root) == 1 and RULE.may_widen(root)
+    assert search.select().parent is root  # the next expansion widens the root
