@@ -5,13 +5,17 @@ functions: ``g``, the nonzeros of ``∂g/∂z`` and the lower-triangle nonzeros 
 ``∇²_z (λᵀ g)``, together with their local sparsity triplets. They depend on the
 scenario *structure* only (robot, interfaces, allowed contacts), never on K, the
 box or table sizes, so one compiled set serves every job. Functions are compiled
-with gcc through :func:`common.robot.cache.compiled` (two in parallel); a second
+with gcc through :func:`common.robot.cache.compiled` (two in parallel), one process
+at a time (``compile_lock``: a worker that finds another compiling waits for its
+shared objects instead of compiling the same functions on the other core); a second
 process finds the shared objects and a ``.npz`` of sparsity triplets under
 ``default_cache_dir()`` and skips both the symbolic differentiation and gcc.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import logging
 import os
@@ -41,6 +45,22 @@ class PieceFns:
     hess_rc: np.ndarray  # (2, nnz_H): local row ≥ col
     sizes: tuple[int, ...]  # sizes of the variable inputs
     rows: int
+
+
+@contextlib.contextmanager
+def compile_lock(cache_dir: str | os.PathLike):
+    """Hold an exclusive ``flock`` on ``cache_dir``/.compile.lock while compiling, so
+    processes that miss the same entries compile them once: the others wait, then find
+    the shared objects. The kernel drops the lock when its holder exits, however it
+    exits, so a dead holder never blocks anyone."""
+    path = Path(cache_dir) / ".compile.lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def piece_key(piece: Piece) -> str:
@@ -101,7 +121,7 @@ def piece_functions(
     if compile_ and todo:
         t = time.perf_counter()
         jobs = []
-        with ThreadPoolExecutor(max_workers=2) as pool:
+        with compile_lock(d), ThreadPoolExecutor(max_workers=2) as pool:
             for n, key, _meta, sos in todo:
                 pf = out[n]
                 for fn, so in zip((pf.g, pf.jac, pf.hess), sos, strict=True):
