@@ -30,7 +30,7 @@ from itertools import combinations
 import numpy as np
 
 from common.geometry import FACE_AXES
-from common.modes import Mode
+from common.modes import Mode, Prefix
 from common.roles import object_contacts, roles
 from common.scenario import Scenario
 
@@ -87,7 +87,7 @@ def _mu(face_iface: str, partner: str, scenario: Scenario) -> float:
     return float(scenario.interface(passive).friction)
 
 
-def unheld_modes(scenario: Scenario, prefix) -> list[str]:
+def unheld_modes(scenario: Scenario, prefix: Prefix) -> list[str]:
     """The modes c_i (i ≥ 1) of ``prefix`` in which the object cannot stay up, one entry
     per mode naming i:
 

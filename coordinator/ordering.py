@@ -88,8 +88,8 @@ def statics_rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
         before = object_contacts(mode, scenario)
         if not before.faces:
             return HELD  # it was flying already
-        # let go by the robot alone it moves; let go by a surface it was at rest and falls
-        return UNHELD if before.supports else LAUNCH
+        # let go from a rest on a surface it falls; let go by the robot it moves on
+        return UNHELD if before.rests else LAUNCH
     return HELD if holds_weight(successor, scenario) else UNHELD
 
 
