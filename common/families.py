@@ -8,12 +8,9 @@ is ballistic, and the validator has checked that the trajectory obeys its modes.
 
     <hands> <manoeuvre>[, foot lifted]
 
-Roles come from the scenario's interfaces and allowed contacts, not from names:
+Hands, feet and support contacts are the scenario's roles (``common.roles``: from its
+interfaces and allowed contacts, not from names).
 
-* a **hand** is an active robot interface with an allowed partner on the object (a
-  box face); a **foot** is an active robot interface whose allowed partners are all
-  environment surfaces (floor, tabletop); a **support** contact joins an object
-  interface and an environment surface (``box_bottom=floor:stick``).
 * ``<hands>``: the hands that touch the box in some mode: ``two-hand``,
   ``one-hand (<side>)`` with ``<side>`` the hand's interface name without its
   ``_hand`` ending (``left_hand`` → ``left``), ``no-hand``, or ``<n>-hand`` for n > 2.
