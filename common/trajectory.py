@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import zipfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 
 import numpy as np
@@ -25,6 +25,7 @@ from common.errors import TrajectoryError
 #: The float arrays of the contract (every value must be finite).
 FLOAT_FIELDS = (
     "t", "q", "v", "h", "object_pose", "object_twist", "wrenches", "contact_points", "durations",
+    "hold_wrenches", "hold_points",
 )  # fmt: skip
 #: The ``.npz`` keys, in contract order.
 FIELDS = (
@@ -42,10 +43,13 @@ FIELDS = (
     "durations",
     "scenario",
     "joint_names",
+    "hold_wrenches",
+    "hold_points",
 )
 _TEXT = ("interfaces", "modes", "scenario", "joint_names")
-#: Fields a file may lack: files written before ``joint_names`` existed load with ``()``.
-OPTIONAL = ("joint_names",)
+#: Fields a file may lack: files written before ``joint_names`` existed load with ``()``,
+#: before the hold of c_K with empty arrays (the validator then fails ``hold``).
+OPTIONAL = ("joint_names", "hold_wrenches", "hold_points")
 #: Configuration columns before the first joint (base position, quaternion x y z w).
 BASE_NQ = 7
 
@@ -72,6 +76,10 @@ class Trajectory:
         joint_names: the robot's joints in pinocchio order: ``q[:, 7 + j]`` and
             ``v[:, 6 + j]`` belong to ``joint_names[j]``. ``()`` = not recorded (a file
             written before the field existed; readers derive it from the scenario's model).
+        hold_wrenches: (n_interfaces, 6) the *hold* of c_K at the last knot: the wrenches
+            (same convention as ``wrenches``) with which the goal mode's contacts keep the
+            robot at rest there (and a placed box); (0, 6) = not recorded.
+        hold_points: (n_interfaces, 3) their world contact points [m]; (0, 3) likewise.
     """
 
     t: np.ndarray
@@ -88,6 +96,8 @@ class Trajectory:
     durations: np.ndarray
     scenario: str
     joint_names: tuple[str, ...] = ()
+    hold_wrenches: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    hold_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     def __post_init__(self) -> None:
         for name in FIELDS:
@@ -128,9 +138,14 @@ class Trajectory:
             "contact_points": (n, ni, 3),
             "mode_index": (n,),
             "durations": (k,),
+            "hold_wrenches": (ni, 6),
+            "hold_points": (ni, 3),
         }
         for name, shape in expected.items():
-            if getattr(self, name).shape != shape:
+            got = getattr(self, name).shape
+            if name.startswith("hold_") and got == (0, shape[1]):
+                continue  # not recorded (a file written before the hold)
+            if got != shape:
                 got = getattr(self, name).shape
                 raise TrajectoryError(
                     f"trajectory field {name!r}: expected shape {shape}, got {got}"

@@ -59,3 +59,49 @@ def test_row_sets_are_cached_and_bounded(lift_problem):
         tr.solvers(np.arange(tr.ng - 1 - k))
     assert len(tr._row_sets) == trm.MAX_ROW_SETS
     assert tr.solvers(rows) is not first
+
+
+def test_hold_rows_have_exact_derivatives(lift_problem):
+    """The hold of c_K (``*_hold`` rows, on x_N, u_hold and T_{K-1}): the assembled
+    Jacobian and Hessian of the Lagrangian match central finite differences."""
+    tr, b = lift_problem.transcription, lift_problem.bounds
+    on = np.isfinite(b.lbg) | np.isfinite(b.ubg)
+    rows = np.concatenate(
+        [tr.grow(f.piece.name, 0, blk) for f in tr.fns if f.piece.over == "hold"
+         for blk in f.piece.rows]
+    )  # fmt: skip
+    rows = rows[on[rows]]
+    assert len(rows) > 6
+    nx, nu = tr.pieces.nx, tr.pieces.nu
+    cols = np.concatenate(
+        [tr.N * nx + np.arange(nx), tr.nvar - nu - 1 + np.arange(nu + 1)]
+    )  # x_N, T_{K-1}, u_hold
+    rng = np.random.default_rng(1)
+    x = b.x0 + 1e-3 * rng.standard_normal(tr.nvar)
+    lam = np.zeros(tr.ng)
+    lam[rows] = rng.standard_normal(len(rows))
+
+    import casadi as ca
+
+    r, c = ca.DM(rows.tolist()).T, ca.DM(cols.tolist()).T
+
+    def jac(y):
+        return tr.nlp["jac_g"](y, b.p)
+
+    def g(y):
+        return np.array(jac(y)[0][r]).ravel()
+
+    def jtl(y):
+        return np.array(ca.mtimes(jac(y)[1].T, ca.DM(lam))[c]).ravel()
+
+    J = np.array(jac(x)[1][r, c].full())
+    H = tr.nlp["hess_lag"](x, b.p, 0.0, lam)[c, c].full()
+    H = np.triu(H) + np.triu(H, 1).T
+    eps = 1e-6
+    for j, col in enumerate(cols):
+        e = np.zeros(tr.nvar)
+        e[col] = eps
+        fd = (g(x + e) - g(x - e)) / (2 * eps)
+        np.testing.assert_allclose(J[:, j], fd, rtol=1e-4, atol=1e-5)
+        fd_h = (jtl(x + e) - jtl(x - e)) / (2 * eps)
+        np.testing.assert_allclose(H[:, j], fd_h, rtol=1e-4, atol=1e-4)

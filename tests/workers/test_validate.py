@@ -66,6 +66,10 @@ def _trajectory(scenario, poses, twists, box_modes, dt, base_x=0.0, box_wrench=T
         if name == "box_bottom" and box_wrench:
             W[:, k, 2] = scenario.box.mass * 9.81
     half = n // 2
+    hold_points = P[-1].copy()  # the hold of c_K at knot N: the last interval's split
+    for k, name in enumerate(scenario.active):
+        if scenario.interface(name).body == "object":
+            hold_points[k] = object_surface(scenario, scenario.interface(name), poses[n])[0]
     return Trajectory(
         t=np.arange(n + 1) * dt,
         q=np.tile(q, (n + 1, 1)),
@@ -80,6 +84,8 @@ def _trajectory(scenario, poses, twists, box_modes, dt, base_x=0.0, box_wrench=T
         modes=modes,
         durations=np.array([half * dt, (n - half) * dt]),
         scenario=scenario.text,
+        hold_wrenches=W[-1].copy(),
+        hold_points=hold_points,
     )
 
 

@@ -1,7 +1,8 @@
 """The validator refuses the physical cheats, each made by tampering a valid solved file:
 a box slammed onto the table while gripped, a robot moving at the end, a palm moment
 outside its contact wrench cone, an integrated momentum drift of 10 %, one palm holding
-the box in the air."""
+the box in the air, and the hold of c_K at the last knot missing, too weak, on a foot the
+goal mode lifts, or leaving the placed box unbalanced."""
 
 from __future__ import annotations
 
@@ -80,7 +81,36 @@ def drift(sc, traj):
     return traj.replace(h=h)
 
 
+def hold_missing(sc, traj):
+    """The file does not record the hold of c_K."""
+    return traj.replace(hold_wrenches=np.zeros((0, 6)), hold_points=np.zeros((0, 3)))
+
+
+def hold_weak(sc, traj):
+    """The hold's wrenches carry 10 % less than the resting robot weighs."""
+    return traj.replace(hold_wrenches=0.9 * np.asarray(traj.hold_wrenches))
+
+
+def foot_lifted_by_label(sc, traj):
+    """c_K relabelled to lift the left foot while the hold still stands on it: the label
+    trick a goal mode entered only at the last knot would otherwise let through."""
+    text = list(traj.modes)
+    text[-1] = text[-1].replace("left_foot=floor:stick", "left_foot=free")
+    return traj.replace(modes=tuple(text))
+
+
+def box_dropped_at_rest(sc, traj):
+    """The tabletop carries 10 N less of the placed box at rest: the box is not held."""
+    w = np.array(traj.hold_wrenches)
+    w[traj.interfaces.index("box_bottom"), 2] -= 10.0
+    return traj.replace(hold_wrenches=w)
+
+
 TAMPERS = [
+    (hold_missing, "hold"),
+    (hold_weak, "hold_rnea_base"),
+    (foot_lifted_by_label, "free_wrench"),
+    (box_dropped_at_rest, "hold_object"),
     (slam, "goal_rest"),
     (robot_moving, "robot_rest"),
     (palm_moment, "center_of_pressure"),

@@ -2,9 +2,9 @@
 
 ``export(problem, x)`` maps the decision vector to the file's layout: q = q_ref ⊕ dq per
 knot, the box pose from its reference and offset, h recomputed by pinocchio, wrenches
-unscaled [N, N·m] with their contact points, the stage of every interval and the
-durations [s]. ``jerk(traj)`` is J_jerk of eq. (15): Σ‖jerk_i‖² [rad²/s⁶] from finite
-differences of a_i = (v_{i+1} − v_i)/dt_i.
+unscaled [N, N·m] with their contact points (and those of the hold of c_K at the last
+knot), the stage of every interval and the durations [s]. ``jerk(traj)`` is J_jerk of
+eq. (15): Σ‖jerk_i‖² [rad²/s⁶] from finite differences of a_i = (v_{i+1} − v_i)/dt_i.
 """
 
 from __future__ import annotations
@@ -55,6 +55,12 @@ def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
         pin.framesForwardKinematics(model, data, q[i])
         for k, name in enumerate(sc.active):
             P[i, k] = contact_point(sc, pcs.robot, data, name, q[i], pose[i])
+    hold = tr.hold(x)
+    W_hold = np.stack([hold[pcs.us("w", k)] * WRENCH_SCALE for k in range(na)])
+    pin.framesForwardKinematics(model, data, q[N])
+    P_hold = np.array(
+        [contact_point(sc, pcs.robot, data, name, q[N], pose[N]) for name in sc.active]
+    )
     dt = np.repeat(T / tr.knots, tr.knots)
     t = np.concatenate([[0.0], np.cumsum(dt)])
     return Trajectory(
@@ -72,4 +78,6 @@ def export(problem: TrajoptProblem, x: np.ndarray) -> Trajectory:
         durations=T,
         scenario=sc.text,
         joint_names=pcs.robot.joint_names,
+        hold_wrenches=W_hold,
+        hold_points=P_hold,
     )

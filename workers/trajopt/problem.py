@@ -21,7 +21,13 @@ row block on or off for the sequence (an off row has bounds ±inf):
   goal.region; a *placed* box is at rest (twist_N = 0: the last interval is the one in
   which it stops, so at knot N − 1 it already rests on the top), a *landed* one has v_z ≤ 0,
   a speed whose friction stopping distance v²/(2 μ g) fits on the table and
-  |ω| ≤ ``LANDING_SPIN``; the robot is at rest (v_N = 0) unless ``robot_at_rest = false``.
+  |ω| ≤ ``LANDING_SPIN``; the robot is at rest (v_N = 0) unless ``robot_at_rest = false``;
+* the hold of c_K at knot N (when the robot ends at rest): the goal mode's own contacts
+  keep the resting robot (and a placed box) in equilibrium — RNEA(q_N, 0, 0) − Σ Jᵀ w =
+  0 on the base rows, joints within effort, the box's Newton–Euler at rest, every
+  contact of c_K in its wrench cone and every interface c_K frees unloaded. c_K is
+  otherwise entered at the last knot only, so without this a goal mode that lifts a
+  foot or lets go of the box would be a label that no force of the solution shows.
 """
 
 from __future__ import annotations
@@ -108,6 +114,16 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
             else:
                 lbx[c], ubx[c] = -20.0, 20.0
     lbx[tr.tcol()], ubx[tr.tcol()] = scenario.trajopt.stage_duration
+    how_hold = scenario.goal.robot_at_rest  # statics is the rule of a body at rest
+    lbx[tr.hcol("a")] = ubx[tr.hcol("a")] = 0.0
+    lbx[tr.hcol("acc")] = ubx[tr.hcol("acc")] = 0.0
+    for k, name in enumerate(scenario.active):
+        c = tr.hcol("w", k)
+        on_box = scenario.interface(name).body == "object"
+        if not how_hold or prefix.modes[K][name].free or (on_box and how is Arrival.LANDED):
+            lbx[c] = ubx[c] = 0.0
+        else:
+            lbx[c], ubx[c] = -20.0, 20.0
     # interval rows ---------------------------------------------------------------
     effort = model.effortLimit[6:]
     g0 = float(np.linalg.norm(GRAVITY))
@@ -148,6 +164,16 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
                 _geometry(tr, lbg, ubg, "contacts", i, c, px, py)
         if prefix.modes[K][name].partner == partner and _new_contact(prefix, K, name):
             _geometry(tr, lbg, ubg, "terminal", N, c, px, py)
+    # the hold of c_K (the module docstring); a landed box still moves: its rows stay off
+    if how_hold:
+        eq("rnea_hold", 0, "rnea_base")
+        rng("rnea_hold", 0, "torque", -effort, effort)
+        if how is Arrival.PLACED:
+            eq("dynamics_hold", 0, "newton_euler")
+        for c, (name, partner) in enumerate(pcs.combos):
+            on_box = scenario.interface(name).body == "object"
+            if prefix.modes[K][name].partner == partner and not (on_box and how is Arrival.LANDED):
+                rng("contacts_hold", 0, f"wrench:{c}", 0.0, INF)
     # collision ------------------------------------------------------------------------
     cidx = {cb: c for c, cb in enumerate(pcs.combos)}
     chunks = [f.piece.name for f in tr.fns if f.piece.name.startswith("collision")]
@@ -199,7 +225,9 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
     # (holding those fixed cost the lift 267 instead of 181 iterations, the throw 370/338)
     c = tr.xcol(0, "plane")
     lbx[c] = ubx[c] = X[0, pcs.xs("plane")]
-    x0 = tr.pack(X, U, ws.durations)
+    hold = U[N - 1].copy()  # the last interval's wrenches, at rest (clipped to c_K below)
+    hold[pcs.us("a")], hold[pcs.us("acc")] = 0.0, 0.0
+    x0 = tr.pack(X, U, ws.durations, hold)
     x0 = np.clip(x0, lbx, ubx)
     return Bounds(lbx, ubx, lbg, ubg, p, x0)
 

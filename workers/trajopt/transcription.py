@@ -1,7 +1,13 @@
 """Multiple-shooting transcription of problem (10) for K stages of ``knots`` intervals.
 
-Decision vector ``x = [vec(X) (nx × N+1); vec(U) (nu × N); T (K)]`` with N = K·knots;
-interval i belongs to stage k(i) = i // knots and lasts dt_i = T_k / knots [s].
+Decision vector ``x = [vec(X) (nx × N+1); vec(U) (nu × N); T (K); u_hold (nu)]`` with
+N = K·knots; interval i belongs to stage k(i) = i // knots and lasts dt_i = T_k / knots
+[s]. ``u_hold`` is the *hold* of c_K at the last knot: the wrenches with which the
+goal mode's contacts keep robot and box at rest there (``HOLD_PIECES`` evaluated once
+more on the virtual interval (x_N, x_N, u_hold), whose rows ``problem.py`` switches on:
+RNEA at rest, the box's Newton–Euler at rest, c_K's contact wrench cones). Only rows
+that do not read ``xb`` are ever switched on there: with xa = xb = x_N the lower-
+triangle Hessian of a piece would count a mixed (xa, xb) term once on the diagonal.
 Parameters ``p`` (``layout.Layout.p_slices``: ``ref`` = vec(Ref) (nref × N+1), ``gp``,
 ``w_T``): the per-knot references
 (warm start) that the tangent offsets are taken from, the scenario numbers and w_T.
@@ -24,6 +30,7 @@ exempt collision groups), so each sequence is solved by the NLP restricted to it
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -36,6 +43,8 @@ from workers.trajopt.derivatives import PieceFns, piece_functions
 from workers.trajopt.stall import StallStop
 
 N_COLLISION_CHUNKS = 2
+#: pieces evaluated once more at the last knot for the hold of c_K (``u_hold``)
+HOLD_PIECES = ("dynamics", "rnea", "contacts")
 #: row sets (IPOPT instance pairs, ~35 MB each once solved) kept per transcription,
 #: least recently used dropped; a pair is rebuilt in ~0.02 s
 MAX_ROW_SETS = 2
@@ -122,7 +131,7 @@ class Transcription:
         return self.K * self.knots
 
     def instances(self, over: str) -> int:
-        return {"interval": self.N, "knot": self.N + 1, "terminal": 1}[over]
+        return {"interval": self.N, "knot": self.N + 1, "terminal": 1, "hold": 1}[over]
 
     # -------------------------------------------------------------- indexing
     def xcol(self, knot: int, name: str) -> np.ndarray:
@@ -135,9 +144,22 @@ class Transcription:
         s = self.pieces.us(name, k)
         return self.pieces.nx * (self.N + 1) + i * self.pieces.nu + np.arange(s.start, s.stop)
 
-    def pack(self, X: np.ndarray, U: np.ndarray, T: np.ndarray) -> np.ndarray:
-        """The decision vector from knot states X (N+1, nx), controls U (N, nu), T (K,) [s]."""
-        return np.concatenate([np.ravel(X), np.ravel(U), np.ravel(T)])
+    def hcol(self, name: str, k: int = 0) -> np.ndarray:
+        """Indices in x of a slice of the hold's control ``u_hold``."""
+        s = self.pieces.us(name, k)
+        return self.nvar - self.pieces.nu + np.arange(s.start, s.stop)
+
+    def pack(
+        self, X: np.ndarray, U: np.ndarray, T: np.ndarray, hold: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The decision vector from knot states X (N+1, nx), controls U (N, nu), T (K,) [s]
+        and the hold's control (nu,) (default: zero)."""
+        hold = np.zeros(self.pieces.nu) if hold is None else np.ravel(hold)
+        return np.concatenate([np.ravel(X), np.ravel(U), np.ravel(T), hold])
+
+    def hold(self, x: np.ndarray) -> np.ndarray:
+        """The hold's control u_hold (nu,) of a decision vector."""
+        return np.asarray(x)[self.nvar - self.pieces.nu :]
 
     def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(X (N+1, nx), U (N, nu), T (K,)) of a decision vector (``pack``'s inverse)."""
@@ -154,7 +176,8 @@ class Transcription:
         """Indices in g of row block ``block`` of instance ``m`` of ``piece``."""
         pf = next(f for f in self.fns if f.piece.name == piece)
         start, size = pf.piece.rows[block]
-        off = self.row_offset[piece] + (0 if pf.piece.over == "terminal" else m * pf.rows)
+        single = pf.piece.over in ("terminal", "hold")
+        off = self.row_offset[piece] + (0 if single else m * pf.rows)
         return off + start + np.arange(size)
 
 
@@ -173,9 +196,16 @@ def _derivatives(x, p, g, J, lam_f, lam_g, H) -> dict:
     }
 
 
-def _var_cols(tr_dims, var: str, m: int):
-    """Global columns and chain-rule factors of a piece variable at instance m."""
+def _var_cols(tr_dims, var: str, m: int, hold: bool = False):
+    """Global columns and chain-rule factors of a piece variable at instance m (the
+    hold: xa = xb = x_N, u = u_hold, dt = T_{K-1}/knots)."""
     nx, nu, N, K, knots = tr_dims
+    if hold:
+        if var in ("xa", "xb"):
+            return N * nx + np.arange(nx), np.ones(nx)
+        if var == "u":
+            return nx * (N + 1) + nu * N + K + np.arange(nu), np.ones(nu)
+        return np.array([nx * (N + 1) + nu * N + K - 1]), np.array([1.0 / knots])
     if var in ("xa", "x"):
         return m * nx + np.arange(nx), np.ones(nx)
     if var == "xb":
@@ -225,26 +255,39 @@ def build_transcription(
     ]
     t_pieces = time.perf_counter() - t0
     fns, timing = piece_functions(plist, compile_)
+    # the hold of c_K: the same compiled functions on one more (virtual) interval
+    fns += [
+        dataclasses.replace(
+            f, piece=dataclasses.replace(f.piece, name=f"{f.piece.name}_hold", over="hold")
+        )
+        for f in fns
+        if f.piece.name in HOLD_PIECES
+    ]
     t1 = time.perf_counter()
     N = K * knots
     nx, nu, nref = pcs.nx, pcs.nu, pcs.nref
-    nvar = nx * (N + 1) + nu * N + K
+    nvar = nx * (N + 1) + nu * N + K + nu
     ps = pcs.layout.p_slices(N)
     npar = ps["w_T"].stop
     dims = (nx, nu, N, K, knots)
     x, p = ca.MX.sym("x", nvar), ca.MX.sym("p", npar)
     X = ca.reshape(x[: nx * (N + 1)], nx, N + 1)
     U = ca.reshape(x[nx * (N + 1) : nx * (N + 1) + nu * N], nu, N)
-    T = x[nvar - K :]
+    T = x[nvar - nu - K : nvar - nu]
+    U_hold = x[nvar - nu :]
     DT = ca.horzcat(*[ca.repmat(T[k] / knots, 1, knots) for k in range(K)])
     Ref = ca.reshape(p[ps["ref"]], nref, N + 1)
     gp, w_T = p[ps["gp"]], p[ps["w_T"]]
     lam_f, lam_g_sym = ca.MX.sym("lam_f"), None
-    M = {"interval": N, "knot": N + 1, "terminal": 1}
+    M = {"interval": N, "knot": N + 1, "terminal": 1, "hold": 1}
 
     def args(pc, over):
         if over == "terminal":
             table = {"x": X[:, N], "r": Ref[:, N], "gp": gp}
+        elif over == "hold":
+            xn, rn = X[:, N], Ref[:, N]
+            table = {"xa": xn, "xb": xn, "u": U_hold, "dt": T[K - 1] / knots}
+            table.update(ra=rn, rb=rn, gp=gp)
         else:
             table = {
                 "xa": X[:, :N],
@@ -278,11 +321,12 @@ def build_transcription(
         rc = pf.jac_rc if kind == "jac" else pf.hess_rc
         nnz = rc.shape[1]
         out, base = [], 0
-        m_range = [N] if pf.piece.over == "terminal" else range(M[pf.piece.over])
+        m_range = [N] if pf.piece.over in ("terminal", "hold") else range(M[pf.piece.over])
+        hold = pf.piece.over == "hold"
         for j, m in enumerate(m_range):
             cols, facs = [], []
             for v in pf.piece.vars:
-                c, fct = _var_cols(dims, v, m)
+                c, fct = _var_cols(dims, v, m, hold)
                 cols.append(c)
                 facs.append(fct)
             cols, facs = np.concatenate(cols), np.concatenate(facs)
@@ -310,7 +354,7 @@ def build_transcription(
     ge = [(c, np.zeros_like(c), fa, li) for _, c, fa, li in entries(cost, "jac", lambda j: 0)]
     sp_g, S_g = _scatter(ge, cost.jac_rc.shape[1] * N, nvar, 1)
     grad = ca.densify(ca.MX(sp_g, ca.mtimes(S_g, mapped(cost.jac, cost))))
-    grad = grad + ca.vertcat(ca.MX.zeros(nvar - K), w_T * ca.MX.ones(K))
+    grad = grad + ca.vertcat(ca.MX.zeros(nvar - nu - K), w_T * ca.MX.ones(K), ca.MX.zeros(nu))
     # Hessian of the Lagrangian (upper triangle)
     hes_e, hes_local, base = [], [], 0
     for f in [*cons, cost]:

@@ -3,8 +3,9 @@
 Runs, in order: structure (model and scenario agree with the file), finite values,
 stage durations, unit quaternions, integration, centroidal momentum and its rate,
 RNEA base rows and torque limits, box Newton–Euler, joint limits, contact geometry
-and sticking, contact wrenches, collision and the goal. Structure or non-finite
-failures stop early (the other checks would be meaningless).
+and sticking, contact wrenches, collision, the goal and the hold of c_K at the last
+knot (``hold``). Structure or non-finite failures stop early (the other checks would
+be meaningless).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from common.modes import Mode
 from common.robot import RobotModel, load_robot
 from common.scenario import Scenario
 from common.trajectory import FLOAT_FIELDS, Trajectory
-from workers.validate import contacts, dynamics, scene
+from workers.validate import contacts, dynamics, hold, scene
 from workers.validate.kinematics import Scene
 from workers.validate.report import Recorder, ValidationReport, tolerances
 
@@ -70,6 +71,7 @@ def validate(
     contacts.check_wrenches(s, rec, force_floor=tol["normal_force"])
     scene.check_collision(s, rec)
     scene.check_goal(s, rec)
+    hold.check_hold(s, rec, force_floor=tol["normal_force"])
     return rec.report()
 
 

@@ -84,7 +84,7 @@ def check_wrenches(s: Scene, rec: Recorder, force_floor: float) -> None:
     centre of pressure inside, and the torsion within, their own patch (a palm on the
     box as a sole on the floor). CoP and torsion excesses are divided by
     max(f_n, ``force_floor`` [N]): metres of CoP outside the patch, and [N·m/N]."""
-    traj, sc = s.traj, s.scenario
+    traj = s.traj
     for check in (
         "free_wrench",
         "contact_point",
@@ -97,26 +97,33 @@ def check_wrenches(s: Scene, rec: Recorder, force_floor: float) -> None:
     for i in range(traj.n_intervals):
         mode = s.modes[int(traj.mode_index[i])]
         for st in mode.states:
-            name, w = st.interface, s.wrench(i, st.interface)
-            where = f"interval {i}, {name}"
-            if st.free:
-                rec.add("free_wrench", np.max(np.abs(w)), where)
-                continue
-            where += f" on {st.partner}"
-            pa, Ra = s.interface_frame(name, i)
-            rec.add("contact_point", np.max(np.abs(s.point(i, name) - pa)), where)
-            zp = s.interface_frame(st.partner, i)[1][:, 2]
-            f = w[:3]
-            fn = float(zp @ f)
-            ft = float(np.linalg.norm(f - fn * zp))
-            mu = sc.interface(st.partner).friction
-            rec.add("normal_force", max(-fn, 0.0), where)
-            rec.add("friction_cone", max(ft - mu * fn, 0.0), where)
-            patch = own_patch(s, name)
-            if patch is None:
-                continue
-            tau = Ra.T @ w[3:]  # moment in the own frame; CoP d = (τ_y, −τ_x)/f_n
-            excess = max(abs(tau[1]) - patch[0] * fn, abs(tau[0]) - patch[1] * fn, 0.0)
-            rec.add("center_of_pressure", excess / max(fn, force_floor), where)
-            over = max(abs(tau[2]) - torsion_limit(patch, mu, max(fn, 0.0)), 0.0)
-            rec.add("torsion", over / max(fn, force_floor), where)
+            w, p = s.wrench(i, st.interface), s.point(i, st.interface)
+            check_contact_wrench(s, rec, st, w, p, i, f"interval {i}, {st.interface}", force_floor)
+
+
+def check_contact_wrench(s, rec, st, w, point, i: int, where: str, force_floor: float) -> None:
+    """One interface's wrench ``w`` at ``point`` with its state ``st`` and the frames of
+    knot i: unloaded if free, else at the frame origin and inside the contact wrench
+    cone of its own patch (the checks of ``check_wrenches``)."""
+    name, sc = st.interface, s.scenario
+    if st.free:
+        rec.add("free_wrench", np.max(np.abs(w)), where)
+        return
+    where += f" on {st.partner}"
+    pa, Ra = s.interface_frame(name, i)
+    rec.add("contact_point", np.max(np.abs(point - pa)), where)
+    zp = s.interface_frame(st.partner, i)[1][:, 2]
+    f = w[:3]
+    fn = float(zp @ f)
+    ft = float(np.linalg.norm(f - fn * zp))
+    mu = sc.interface(st.partner).friction
+    rec.add("normal_force", max(-fn, 0.0), where)
+    rec.add("friction_cone", max(ft - mu * fn, 0.0), where)
+    patch = own_patch(s, name)
+    if patch is None:
+        return
+    tau = Ra.T @ w[3:]  # moment in the own frame; CoP d = (τ_y, −τ_x)/f_n
+    excess = max(abs(tau[1]) - patch[0] * fn, abs(tau[0]) - patch[1] * fn, 0.0)
+    rec.add("center_of_pressure", excess / max(fn, force_floor), where)
+    over = max(abs(tau[2]) - torsion_limit(patch, mu, max(fn, 0.0)), 0.0)
+    rec.add("torsion", over / max(fn, force_floor), where)

@@ -120,16 +120,23 @@ def check_limits(s: Scene, rec: Recorder) -> None:
 def object_wrenches(s: Scene, i: int) -> list[tuple[np.ndarray, np.ndarray]]:
     """(wrench, point) acting on the box in interval i: its own interfaces' wrenches
     and −w_k for each robot interface k in contact with a box face."""
-    sc, mode = s.scenario, s.modes[int(s.traj.mode_index[i])]
-    out = []
+    mode = s.modes[int(s.traj.mode_index[i])]
+    return box_wrenches(s, mode, lambda n: s.wrench(i, n), lambda n: s.point(i, n))
+
+
+def box_wrenches(s: Scene, mode, wrench, point) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(wrench, point) on the box in ``mode``, from the accessors ``wrench(name)`` and
+    ``point(name)``: the box's own interfaces' wrenches and −w of every robot interface
+    on a box face."""
+    sc, out = s.scenario, []
     for name in s.traj.interfaces:
         iface = sc.interface(name)
         if iface.body == "object":
-            out.append((s.wrench(i, name), s.point(i, name)))
+            out.append((wrench(name), point(name)))
         elif iface.body == "robot":
             st = mode[name]
             if not st.free and sc.interface(st.partner).body == "object":
-                out.append((-s.wrench(i, name), s.point(i, name)))
+                out.append((-wrench(name), point(name)))
     return out
 
 

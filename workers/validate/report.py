@@ -54,6 +54,10 @@ TOLERANCES: dict[str, tuple[float, str]] = {
     "goal_spin": (1e-4, "rad/s"),  # landed: |ω| − LANDING_SPIN at the last knot
     "goal_rest": (REST_SPEED, "m/s, rad/s"),  # placed: |box twist| at the last knot
     "robot_rest": (REST_SPEED, "m/s, rad/s"),  # robot_at_rest: |v| at the last knot
+    "hold": (0.0, "-"),  # the file records the hold of c_K at the last knot
+    "hold_rnea_base": (1e-3, "Mg"),  # floating-base rows of rnea(q_N, v_N, 0) − Σ Jᵀ w_hold
+    "hold_torque_limit": (1e-6, "relative"),  # the hold's max(|τ_j| / effort_j) − 1
+    "hold_object": (1e-3, "mg"),  # placed box: Σf + mg, Σ moments under c_K's wrenches
 }
 #: Checks whose residual is a minimum distance (fails below −tolerance).
 MINIMUM_CHECKS = ("collision",)
