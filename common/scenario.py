@@ -98,8 +98,9 @@ EXPANSIONS = ("full", "widening")
 #: change how the object is supported, then those that change what touches it, then the
 #: rest, each group in the same seeded random order (``coordinator.ordering``); "statics"
 #: tries the goal modes first, then the switches that let a held object fly, then those
-#: whose object contacts can carry its weight, last those that cannot (``common.statics``).
-ORDERS = ("random", "object", "statics")
+#: whose object contacts can carry its weight, last those that cannot (``common.statics``);
+#: "stance" is "statics" with, in each group, the switches that leave the feet alone first.
+ORDERS = ("random", "object", "statics", "stance")
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,12 @@ Both rules start from one seeded permutation of Γ(c_d) (the run's
   3. those whose object contacts cannot: tried last, not dropped (a one-palm shove can
      start a throw).
 
+- ``stance``: the ``statics`` groups, and within each group the switches that keep the
+  robot's stance (no foot made or broken) before those that change it. A switch of the
+  feet moves the support polygon: the robot must first carry its centre of mass over the
+  foot that stays, which problem (8) does not model, so the task's own switches (grasp,
+  lift, let go, place) come first and a step is tried after them, not dropped.
+
 One step above the depth limit (``[search] goal_only_at_limit = true``) a node tries
 only its goal-mode successors: a child at the limit ends the prefix, and a prefix whose
 last mode is not a goal mode can never be completed (in a 2000-expansion scenario-2 run
@@ -93,6 +99,17 @@ def statics_rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
     return HELD if holds_weight(successor, scenario) else UNHELD
 
 
+def changes_stance(mode: Mode, successor: Mode, scenario: Scenario) -> bool:
+    """Whether the switch ``mode`` → ``successor`` makes or breaks a foot's contact."""
+    feet = roles(scenario).feet
+    return any(name in feet for name in mode.changed(successor))
+
+
+def stance_rank(mode: Mode, successor: Mode, scenario: Scenario) -> tuple[int, bool]:
+    """The ``stance`` prior's key: the ``statics`` group, then whether the feet change."""
+    return statics_rank(mode, successor, scenario), changes_stance(mode, successor, scenario)
+
+
 def draw_order(
     rng: np.random.Generator,
     mode: Mode,
@@ -112,4 +129,6 @@ def draw_order(
         order.sort(key=lambda i: rank(mode, successors[i], scenario))
     elif rule == "statics":
         order.sort(key=lambda i: statics_rank(mode, successors[i], scenario))
+    elif rule == "stance":
+        order.sort(key=lambda i: stance_rank(mode, successors[i], scenario))
     return order

@@ -20,8 +20,10 @@ from coordinator.ordering import (
     SUPPORT,
     TOUCH,
     UNHELD,
+    changes_stance,
     draw_order,
     rank,
+    stance_rank,
     statics_rank,
 )
 from tests.coordinator.fakes import kin_result
@@ -31,6 +33,7 @@ TEXT = resolve("scenario2").read_text()
 C0 = initial_mode(S2)
 OBJECT = dataclasses.replace(S2, search=dataclasses.replace(S2.search, order="object"))
 STATICS = dataclasses.replace(S2, search=dataclasses.replace(S2.search, order="statics"))
+STANCE = dataclasses.replace(S2, search=dataclasses.replace(S2.search, order="stance"))
 
 
 def _mode(**changes: str) -> Mode:
@@ -113,6 +116,38 @@ def test_statics_sorts_the_same_permutation_by_its_rank(seed):
         ]
 
 
+def test_changes_stance_reads_whether_a_foot_switches():
+    """A foot lifted or put down changes the stance; a grasp, a lift or a placement does not."""
+    lift = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")
+    step = _mode(left_foot="free")
+    assert changes_stance(C0, step, S2) and changes_stance(step, C0, S2)
+    assert not changes_stance(C0, lift, S2)
+    assert not changes_stance(lift, _mode(box_bottom="tabletop:stick"), S2)
+    assert changes_stance(lift, _mode(box_bottom="tabletop:stick", right_foot="free"), S2)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7])
+def test_stance_sorts_by_statics_then_puts_steps_after_the_rest(seed):
+    """ "stance": every successor once, keys non-decreasing (the statics group first, then
+    feet kept before feet changed), the random order kept inside each key."""
+    lift = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")
+    succ = successors(lift, S2)
+    plain = draw_order(_rng(seed), lift, succ, S2)
+    order = draw_order(_rng(seed), lift, succ, STANCE)
+    keys = [stance_rank(lift, succ[i], S2) for i in order]
+    assert sorted(order) == list(range(len(succ))) and keys == sorted(keys)
+    assert {k[1] for k in keys} == {False, True}  # both kinds occur, so the sort is tested
+    for key in set(keys):
+        assert [i for i in order if stance_rank(lift, succ[i], S2) == key] == [
+            i for i in plain if stance_rank(lift, succ[i], S2) == key
+        ]
+    # the statics groups alone are in the statics order's sequence
+    statics = draw_order(_rng(seed), lift, succ, STATICS)
+    assert [statics_rank(lift, succ[i], S2) for i in order] == [
+        statics_rank(lift, succ[i], S2) for i in statics
+    ]
+
+
 def test_the_search_draws_the_root_order_by_the_rule():
     """Search.start uses the scenario's rule: the root's order under "object" is ranked."""
     succ = successors(C0, S2)
@@ -130,7 +165,10 @@ def test_order_is_read_from_the_file_and_checked():
     with pytest.raises(ScenarioError) as err:
         parse_scenario(TEXT.replace('order = "random"', 'order = "best"'), source="bad.toml")
     text = str(err.value)
-    assert text.startswith("bad.toml: search.order: ") and "valid: random, object, statics" in text
+    assert (
+        text.startswith("bad.toml: search.order: ")
+        and "valid: random, object, statics, stance" in text
+    )
     assert "\n" not in text
     with pytest.raises(ScenarioError, match="valid: random, object"):
         SearchSettings(3, 1.0, 10, 3, 0, order="greedy")
