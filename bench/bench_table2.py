@@ -33,7 +33,7 @@ with that count n; a missing value prints "—". JSON: ``bench/results/table2.js
 
     .venv/bin/python bench/bench_table2.py [--scenario scenario1 ...] [--seeds 2]
         [--db table2/] [--workers W] [--expansion [SCENARIO=]full|widening ...]
-        [--order [SCENARIO=]random|object ...] [--iterations N]
+        [--order [SCENARIO=]random|object|statics|stance ...] [--iterations N]
         [--audit 50] [--solver real|instant] [--out FILE] [--json] [--reuse-only]
 """
 
@@ -86,7 +86,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action="append",
         default=[],
         metavar="[SCENARIO=]RULE",
-        help="successor order random | object, as --expansion; default: the file's",
+        help=f"successor order {' | '.join(ORDERS)}, as --expansion; default: the file's",
     )
     ap.add_argument("--iterations", type=int, default=None, help="default: the scenario's")
     ap.add_argument("--audit", type=int, default=50, help="pruned goal prefixes; 0 = skip")

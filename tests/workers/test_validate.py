@@ -175,6 +175,19 @@ def test_thrown_box_too_fast_misses_goal(scenario):
     assert "goal_stopping" in validate(traj.replace(object_twist=tw)).failed_checks
 
 
+def test_robot_cannot_lean_on_a_landed_box(scenario):
+    """A goal mode that puts a palm on the landing (still sliding) box may not carry the
+    resting robot with it: a hold wrench there fails hold_object."""
+    traj = thrown(scenario)
+    text = list(traj.modes)
+    text[-1] = text[-1].replace("left_hand=free", "left_hand=box_left:stick")
+    w = np.array(traj.hold_wrenches)
+    w[traj.interfaces.index("left_hand"), 1] = 5.0
+    bad = traj.replace(modes=tuple(text), hold_wrenches=w)
+    assert "hold_object" in validate(bad).failed_checks
+    assert "hold_object" not in validate(traj).failed_checks
+
+
 def test_sole_moved_during_sticking_stage_fails(on_table):
     """Moving the robot (and its soles) 1 cm at one knot of a sticking stage breaks sticking."""
     q = np.array(on_table.q)

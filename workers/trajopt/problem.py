@@ -114,13 +114,17 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
             else:
                 lbx[c], ubx[c] = -20.0, 20.0
     lbx[tr.tcol()], ubx[tr.tcol()] = scenario.trajopt.stage_duration
-    how_hold = scenario.goal.robot_at_rest  # statics is the rule of a body at rest
+    at_rest = scenario.goal.robot_at_rest  # statics is the rule of a body at rest
     lbx[tr.hcol("a")] = ubx[tr.hcol("a")] = 0.0
     lbx[tr.hcol("acc")] = ubx[tr.hcol("acc")] = 0.0
     for k, name in enumerate(scenario.active):
         c = tr.hcol("w", k)
-        on_box = scenario.interface(name).body == "object"
-        if not how_hold or prefix.modes[K][name].free or (on_box and how is Arrival.LANDED):
+        st = prefix.modes[K][name]
+        # a landed box still slides: neither its support nor the robot leans on it
+        box = scenario.interface(name).body == "object" or (
+            not st.free and scenario.interface(st.partner).body == "object"
+        )
+        if not at_rest or st.free or (box and how is Arrival.LANDED):
             lbx[c] = ubx[c] = 0.0
         else:
             lbx[c], ubx[c] = -20.0, 20.0
@@ -165,7 +169,7 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
         if prefix.modes[K][name].partner == partner and _new_contact(prefix, K, name):
             _geometry(tr, lbg, ubg, "terminal", N, c, px, py)
     # the hold of c_K (the module docstring); a landed box still moves: its rows stay off
-    if how_hold:
+    if at_rest:
         eq("rnea_hold", 0, "rnea_base")
         rng("rnea_hold", 0, "torque", -effort, effort)
         if how is Arrival.PLACED:

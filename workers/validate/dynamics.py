@@ -86,20 +86,24 @@ def joint_torques(s: Scene, i: int) -> np.ndarray:
     return tau
 
 
+def record_torques(s: Scene, rec: Recorder, tau: np.ndarray, where: str, prefix: str = "") -> None:
+    """Record τ's floating-base rows (``rnea_base``) and its joint rows against
+    ``model.effortLimit`` (``torque_limit``), the names prefixed by ``prefix``."""
+    limit = np.asarray(s.robot.model.effortLimit)[6:]
+    rec.add(f"{prefix}rnea_base", np.max(np.abs(tau[:6])), where)
+    ratio = np.abs(tau[6:]) / limit
+    j = int(np.argmax(ratio))
+    rec.add(
+        f"{prefix}torque_limit",
+        max(ratio[j] - 1.0, 0.0),
+        f"{where}, {s.robot.joint_names[j]} ({tau[6 + j]:.3g} N·m)",
+    )
+
+
 def check_rnea(s: Scene, rec: Recorder) -> None:
     """Floating-base rows of τ_i vanish and joint rows stay within ``model.effortLimit``."""
-    limit = np.asarray(s.robot.model.effortLimit)[6:]
-    names = s.robot.joint_names
     for i in range(s.traj.n_intervals):
-        tau = joint_torques(s, i)
-        rec.add("rnea_base", np.max(np.abs(tau[:6])), f"interval {i}")
-        ratio = np.abs(tau[6:]) / limit
-        j = int(np.argmax(ratio))
-        rec.add(
-            "torque_limit",
-            max(ratio[j] - 1.0, 0.0),
-            f"interval {i}, {names[j]} ({tau[6 + j]:.3g} N·m)",
-        )
+        record_torques(s, rec, joint_torques(s, i), f"interval {i}")
 
 
 def check_limits(s: Scene, rec: Recorder) -> None:

@@ -11,7 +11,8 @@ the robot at rest (``[goal] robot_at_rest``, v_N = 0) the file's ``hold_wrenches
   (``hold_torque_limit``);
 * a *placed* box (``common.end_state.Arrival``) at rest under its c_K contacts:
   Σ f + m g = 0 and Σ τ + (p − x) × f = 0 (``hold_object``); a landed box still
-  slides, so its side is not judged;
+  slides, so its own contacts are not judged, and a robot interface c_K puts on it
+  must carry nothing (``hold_object`` too: the robot cannot lean on a sliding box);
 * every interface c_K frees carries no wrench, every contact of c_K sits at its frame
   origin inside the contact wrench cone of its own patch (the interval checks'
   ``free_wrench`` … ``torsion``, "hold" in their location).
@@ -26,7 +27,7 @@ import pinocchio as pin
 
 from common.end_state import Arrival, arrival
 from workers.validate.contacts import check_contact_wrench
-from workers.validate.dynamics import box_wrenches
+from workers.validate.dynamics import box_wrenches, record_torques
 from workers.validate.kinematics import Scene
 from workers.validate.report import Recorder
 
@@ -61,11 +62,8 @@ def check_hold(s: Scene, rec: Recorder, force_floor: float) -> None:
     tau = np.array(pin.rnea(model, data, q, traj.v[n], np.zeros(model.nv)))
     for name in s.robot_interfaces:
         fid = model.getFrameId(sc.interface(name).frame)
-        tau -= s._point_jacobian(data, fid, point(name)).T @ wrench(name)
-    rec.add("hold_rnea_base", np.max(np.abs(tau[:6])), where)
-    ratio = np.abs(tau[6:]) / np.asarray(model.effortLimit)[6:]
-    j = int(np.argmax(ratio))
-    rec.add("hold_torque_limit", max(ratio[j] - 1.0, 0.0), f"{where}, {s.robot.joint_names[j]}")
+        tau -= s.point_jacobian(data, fid, point(name)).T @ wrench(name)
+    record_torques(s, rec, tau, where, prefix="hold_")
     placed = arrival(s.modes, sc) is Arrival.PLACED
     if placed:
         pose = traj.object_pose[n]
@@ -78,5 +76,8 @@ def check_hold(s: Scene, rec: Recorder, force_floor: float) -> None:
         on_box = sc.interface(st.interface).body == "object"
         if on_box and not placed:
             continue  # the landed box's own contacts are not part of the robot's hold
+        if not placed and not st.free and sc.interface(st.partner).body == "object":
+            w = wrench(st.interface)  # the robot leaning on a box that still slides
+            rec.add("hold_object", float(np.max(np.abs(w))), f"{where}, {st.interface}")
         w, p = wrench(st.interface), point(st.interface)
         check_contact_wrench(s, rec, st, w, p, n, f"{where}, {st.interface}", force_floor)

@@ -70,7 +70,7 @@ class Scene:
                 M = data.oMf[fid]
                 frames[name] = (np.array(M.translation), np.array(M.rotation))
                 if i < traj.n_intervals:
-                    jac[name] = self._point_jacobian(
+                    jac[name] = self.point_jacobian(
                         data, fid, traj.contact_points[i, self.col(name)]
                     )
             self.frames.append(frames)
@@ -79,7 +79,7 @@ class Scene:
     def col(self, name: str) -> int:
         return self.traj.interfaces.index(name)
 
-    def _point_jacobian(self, data, fid: int, point) -> np.ndarray:
+    def point_jacobian(self, data, fid: int, point) -> np.ndarray:
         """6×nv Jacobian (LOCAL_WORLD_ALIGNED) of the link point ``point`` [m, world]."""
         model = self.robot.model
         joint = model.frames[fid].parentJoint
