@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 import time
 from datetime import UTC, datetime
@@ -52,8 +51,8 @@ from sqlalchemy import text
 from table2_rows import EXTRA, PAPER, ROWS, aggregate, table  # noqa: F401 - the rows it measures
 
 from common.errors import LocomanError
-from common.scenario import EXPANSIONS, ORDERS
-from common.scenario_files import load_scenario, resolve
+from common.scenario import ORDERS
+from common.scenario_files import SEARCH_RULES, load_scenario, resolve, with_search
 from common.statuses import RunStatus
 from coordinator.audit import latest_audit
 from coordinator.db import open_reader, open_store
@@ -65,7 +64,7 @@ FINISHED = (RunStatus.DONE, RunStatus.EXHAUSTED)
 PROGRESS_EVERY_S = 30.0
 
 #: the ``[search]`` keys a run may override, with their valid values
-OVERRIDES = {"expansion": EXPANSIONS, "order": ORDERS}
+OVERRIDES = SEARCH_RULES
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -140,15 +139,9 @@ def scenario_source(name: str, wanted: dict[str, str | None], folder: Path):
     label = chosen["expansion"] + ("" if chosen["order"] == "random" else f"-{chosen['order']}")
     if chosen == own:
         return name, label
-    body = path.read_text(encoding="utf-8")
-    for key, value in chosen.items():
-        line = re.compile(rf'^(\s*{key}\s*=\s*)"([a-z]+)"', re.MULTILINE)
-        body, n = line.subn(rf'\1"{value}"', body, count=1)
-        if n == 0:
-            raise LocomanError(f'{path}: no line `{key} = "{own[key]}"` to replace')
+    body = with_search(path.read_text(encoding="utf-8"), str(path), **chosen)
     out = folder / f"{path.stem}-{label}.toml"
     out.write_text(body, encoding="utf-8")
-    load_scenario(out)  # the derived file must still be a valid scenario
     return out, label
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import re
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -92,6 +93,38 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
     """Load and validate a scenario by name or path; raises ``ScenarioError`` in one line."""
     path = resolve(name_or_path)
     return parse_scenario(path.read_text(encoding="utf-8"), source=str(path))
+
+
+#: the ``[search]`` rules a run may choose without editing its file, with their options
+SEARCH_RULES = {"expansion": EXPANSIONS, "order": ORDERS}
+
+
+def with_search(text: str, source: str, **rules: str | None) -> str:
+    """The scenario text with ``[search]`` rules (``SEARCH_RULES``) set to ``rules`` (None
+    keeps the file's): the rule's line in the ``[search]`` table is rewritten, or added
+    under its header; the result must still parse. ``ScenarioError`` (one line, naming
+    the valid options) on an unknown rule or value, or a file without ``[search]``."""
+    table = re.search(r"^\[search\][^\n]*\n(.*?)(?=^\[|\Z)", text, re.MULTILINE | re.DOTALL)
+    if table is None:
+        raise ScenarioError(f"{source}: no [search] table to set {', '.join(rules)} in")
+    body = table.group(1)
+    for key, value in rules.items():
+        if key not in SEARCH_RULES:
+            raise ScenarioError(
+                f"{source}: no [search] rule {key!r}; valid: {', '.join(SEARCH_RULES)}"
+            )
+        if value is None:
+            continue
+        if value not in SEARCH_RULES[key]:
+            valid = ", ".join(SEARCH_RULES[key])
+            raise ScenarioError(f"{source}: search.{key}: {value!r}; valid: {valid}")
+        line = re.compile(rf'^(\s*{key}\s*=\s*)"[^"\n]*"', re.MULTILINE)
+        body, n = line.subn(rf'\g<1>"{value}"', body, count=1)
+        if n == 0:
+            body = f'{key} = "{value}"\n' + body
+    text = text[: table.start(1)] + body + text[table.end(1) :]
+    parse_scenario(text, source)
+    return text
 
 
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:

@@ -22,7 +22,7 @@ from pathlib import Path
 from common.errors import ParameterError, ScenarioError
 from common.robot.urdf import check_locked_joints
 from common.scenario import Scenario
-from common.scenario_files import load_scenario, parse_scenario
+from common.scenario_files import load_scenario, parse_scenario, resolve, with_search
 from coordinator.lease import STALE_AFTER_RANGE
 
 SEED_RANGE = (0, 2**63 - 1)
@@ -83,9 +83,22 @@ def run_params(
     depth: int | None = None,
     seed: int | None = None,
     beta: float | None = None,
+    order: str | None = None,
+    expansion: str | None = None,
 ) -> RunParams:
-    """Load and check everything a run needs; defaults come from the scenario's ``[search]``."""
-    sc = check_scenario(load_scenario(scenario))
+    """Load and check everything a run needs; defaults come from the scenario's ``[search]``.
+    ``order`` / ``expansion`` (``--order``, ``--expansion``) rewrite those ``[search]``
+    lines of the run's scenario text (``common.scenario_files.with_search``), so the run
+    row records the rules it ran with."""
+    if order is None and expansion is None:
+        sc = load_scenario(scenario)
+    else:
+        path = resolve(scenario)
+        text = with_search(
+            path.read_text(encoding="utf-8"), str(path), order=order, expansion=expansion
+        )
+        sc = parse_scenario(text, source=str(path))
+    sc = check_scenario(sc)
     params = RunParams(
         scenario=sc,
         iterations=sc.search.iterations if iterations is None else iterations,

@@ -8,6 +8,7 @@ from contextlib import nullcontext
 
 import typer
 
+from common.scenario import EXPANSIONS, ORDERS
 from common.statuses import RunStatus
 from coordinator import reports, store
 from coordinator.cli.progress import RunProgress
@@ -23,6 +24,17 @@ no_cache_option = typer.Option(
     False,
     "--no-cache",
     help="Neither read nor write the shared result cache: every job is solved (benchmarks).",
+)
+
+order_option = typer.Option(
+    None,
+    "--order",
+    help=f"Successor order instead of the file's [search] order: {' | '.join(ORDERS)}.",
+)
+expansion_option = typer.Option(
+    None,
+    "--expansion",
+    help=f"Expansion rule instead of the file's [search] expansion: {' | '.join(EXPANSIONS)}.",
 )
 
 

@@ -25,10 +25,12 @@ from coordinator import params, store
 from coordinator.cli.options import (
     ZENOH_CONFIG_HELP,
     db_option,
+    expansion_option,
     follow,
     interrupt,
     json_option,
     no_cache_option,
+    order_option,
     print_solutions,
 )
 from coordinator.cli.progress import RunProgress
@@ -95,6 +97,8 @@ def submit(
     seed: int = typer.Option(
         None, help="Seed of the expansion order, 0..2**63-1 (default: scenario's)."
     ),
+    order: str = order_option,
+    expansion: str = expansion_option,
     db: str = db_option,
     wait: bool = typer.Option(False, "--wait", help="Wait until the run ends, show progress."),
     no_cache: bool = no_cache_option,
@@ -103,7 +107,9 @@ def submit(
     """Queue a search run in the database and print its id (a coordinator runs it)."""
     from coordinator.service import submit_run
 
-    run_params = params.run_params(scenario, iterations, depth, seed)
+    run_params = params.run_params(
+        scenario, iterations, depth, seed, order=order, expansion=expansion
+    )
     engine = store.open_store(db)
     try:
         run_id = submit_run(engine, run_params, use_cache=not no_cache)
@@ -131,6 +137,8 @@ def run(
         None, help="Seed of the expansion order, 0..2**63-1 (default: scenario's)."
     ),
     depth: int = typer.Option(None, help="Depth limit (default: the scenario's)."),
+    order: str = order_option,
+    expansion: str = expansion_option,
     workers: int = typer.Option(None, min=1, help="Worker processes (default: CPU count)."),
     db: str = db_option,
     solver: str = typer.Option(
@@ -144,7 +152,8 @@ def run(
     from workers.handlers import resolve
 
     resolve(solver)
-    params.run_params(scenario, iterations, depth, seed)  # refuse before touching --db
+    # refuse before touching --db
+    params.run_params(scenario, iterations, depth, seed, order=order, expansion=expansion)
 
     signal.signal(signal.SIGTERM, interrupt)
     try:
@@ -159,6 +168,8 @@ def run(
                 solver=solver,
                 on_progress=None if bar is None else bar.update,
                 use_cache=not no_cache,
+                order=order,
+                expansion=expansion,
             )
     except KeyboardInterrupt:
         typer.echo(

@@ -77,6 +77,8 @@ CASES = {
     "huge seed": ["submit", "scenario1", "--seed", "99999999999999999999999", "--db", "{db}"],
     "run seed -1": ["run", "scenario1", "--seed", "-1", "--db", "{db}", "--solver", "instant"],
     "iterations 0": ["submit", "scenario1", "--iterations", "0", "--db", "{db}"],
+    "order best": ["submit", "scenario1", "--order", "best", "--db", "{db}"],
+    "run expansion wide": ["run", "scenario1", "--expansion", "wide", "--db", "{db}"],
     "lease-kin -1": ["coordinator", "--lease-kin", "-1", "--db", "{db}"],
     "max-attempts 0": ["coordinator", "--max-attempts", "0", "--db", "{db}"],
     "submit missing dir": ["submit", "scenario1", "--db", "/nonexistent/dir/x.db"],

@@ -85,3 +85,22 @@ def test_a_run_that_cannot_start_is_failed_and_the_others_go_on(coordinator):
     assert bad["status"] == "failed" and "--seed must be an integer" in bad["reason"]
     assert ok["status"] == "running" and good_id in c.scheduler.searches
     assert isinstance(ParameterError("x"), LocomanError)
+
+
+def test_search_rules_are_chosen_per_run_and_recorded():
+    """--order / --expansion rewrite the run's scenario text (so the run row records them)
+    and leave every other line; unknown values are one line listing the valid ones."""
+    from common.scenario_files import resolve, with_search
+
+    p = params.run_params("scenario1", order="stance", expansion="widening")
+    assert (p.scenario.search.order, p.scenario.search.expansion) == ("stance", "widening")
+    base = resolve("scenario1").read_text().splitlines()
+    changed = [a for a, b in zip(base, p.scenario.text.splitlines(), strict=True) if a != b]
+    assert [line.split()[0] for line in changed] == ["expansion", "order"]
+    assert params.run_params("scenario1").scenario.search.order == "random"
+    with pytest.raises(ScenarioError, match="valid: random, object, statics, stance"):
+        params.run_params("scenario1", order="best")
+    text = "\n".join(base).replace('order = "random"', "")  # a file relying on the default
+    assert 'order = "statics"' in with_search(text, "x.toml", order="statics")
+    with pytest.raises(ScenarioError, match=r"no \[search\] rule 'depth'; valid: expansion, order"):
+        with_search(text, "x.toml", depth="3")

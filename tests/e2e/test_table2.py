@@ -13,8 +13,7 @@ from pathlib import Path
 import pytest
 from sqlalchemy import text
 
-from common.errors import LocomanError
-from common.scenario_files import resolve
+from common.scenario_files import load_scenario, resolve
 from coordinator.db import open_reader
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
@@ -195,11 +194,11 @@ def test_audit_row(table2, tmp_path):
         assert again[key] == pytest.approx(run[key]), key
 
 
-def test_widening_needs_the_expansion_line(table2, tmp_path):
-    """A scenario file without an `expansion = ...` line cannot be derived: one error."""
+def test_widening_of_a_file_without_the_expansion_line(table2, tmp_path):
+    """A scenario file without an `expansion = ...` line gets one under [search]."""
     body = resolve("scenario1").read_text()
     lines = [ln for ln in body.splitlines() if not ln.startswith("expansion =")]
     plain = tmp_path / "plain.toml"
     plain.write_text("\n".join(lines) + "\n")
-    with pytest.raises(LocomanError, match="no line"):
-        table2.scenario_source(plain, {"expansion": "widening"}, tmp_path)
+    out, label = table2.scenario_source(plain, {"expansion": "widening"}, tmp_path)
+    assert label == "widening" and load_scenario(out).search.expansion == "widening"
