@@ -100,20 +100,30 @@ def test_statics_rank_reads_whether_the_box_can_be_held():
     assert statics_rank(C0, throw, S2) == UNHELD
 
 
+LIFT = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")
+
+
+def _sorted_by(seed: int, scenario, key) -> tuple[list, list[int]]:
+    """The order ``scenario``'s rule draws for the lift's successors, checked to be the
+    random permutation sorted stably by ``key``: every successor once, keys
+    non-decreasing, the random order kept inside each key. Returns (keys, order)."""
+    succ = successors(LIFT, S2)
+    plain = draw_order(_rng(seed), LIFT, succ, S2)
+    order = draw_order(_rng(seed), LIFT, succ, scenario)
+    keys = [key(LIFT, succ[i], S2) for i in order]
+    assert sorted(order) == list(range(len(succ))) and keys == sorted(keys)
+    for k in set(keys):
+        assert [i for i in order if key(LIFT, succ[i], S2) == k] == [
+            i for i in plain if key(LIFT, succ[i], S2) == k
+        ]
+    return keys, order
+
+
 @pytest.mark.parametrize("seed", [0, 1, 7])
 def test_statics_sorts_the_same_permutation_by_its_rank(seed):
     """ "statics": every successor once, ranks non-decreasing, random order kept per group."""
-    lift = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")
-    succ = successors(lift, S2)
-    plain = draw_order(_rng(seed), lift, succ, S2)
-    order = draw_order(_rng(seed), lift, succ, STATICS)
-    ranks = [statics_rank(lift, succ[i], S2) for i in order]
-    assert sorted(order) == list(range(len(succ))) and ranks == sorted(ranks)
+    ranks, _ = _sorted_by(seed, STATICS, statics_rank)
     assert set(ranks) == {GOAL, LAUNCH, HELD, UNHELD}
-    for group in (GOAL, LAUNCH, HELD, UNHELD):
-        assert [i for i in order if statics_rank(lift, succ[i], S2) == group] == [
-            i for i in plain if statics_rank(lift, succ[i], S2) == group
-        ]
 
 
 def test_changes_stance_reads_whether_a_foot_switches():
@@ -130,17 +140,9 @@ def test_changes_stance_reads_whether_a_foot_switches():
 def test_stance_sorts_by_statics_then_puts_steps_after_the_rest(seed):
     """ "stance": every successor once, keys non-decreasing (the statics group first, then
     feet kept before feet changed), the random order kept inside each key."""
-    lift = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")
-    succ = successors(lift, S2)
-    plain = draw_order(_rng(seed), lift, succ, S2)
-    order = draw_order(_rng(seed), lift, succ, STANCE)
-    keys = [stance_rank(lift, succ[i], S2) for i in order]
-    assert sorted(order) == list(range(len(succ))) and keys == sorted(keys)
+    keys, order = _sorted_by(seed, STANCE, stance_rank)
     assert {k[1] for k in keys} == {False, True}  # both kinds occur, so the sort is tested
-    for key in set(keys):
-        assert [i for i in order if stance_rank(lift, succ[i], S2) == key] == [
-            i for i in plain if stance_rank(lift, succ[i], S2) == key
-        ]
+    lift, succ = LIFT, successors(LIFT, S2)
     # the statics groups alone are in the statics order's sequence
     statics = draw_order(_rng(seed), lift, succ, STATICS)
     assert [statics_rank(lift, succ[i], S2) for i in order] == [
