@@ -33,7 +33,8 @@ with that count n; a missing value prints "—". JSON: ``bench/results/table2.js
 
     .venv/bin/python bench/bench_table2.py [--scenario scenario1 ...] [--seeds 2]
         [--db table2/] [--workers W] [--expansion [SCENARIO=]full|widening ...]
-        [--order [SCENARIO=]random|object|statics|stance ...] [--iterations N]
+        [--order [SCENARIO=]random|object|statics|stance ...]
+        [--goal-only-at-limit [SCENARIO=]true|false ...] [--iterations N]
         [--audit 50] [--solver real|instant] [--out FILE] [--json] [--reuse-only]
 """
 
@@ -87,6 +88,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         metavar="[SCENARIO=]RULE",
         help=f"successor order {' | '.join(ORDERS)}, as --expansion; default: the file's",
     )
+    ap.add_argument(
+        "--goal-only-at-limit",
+        action="append",
+        default=[],
+        metavar="[SCENARIO=]true|false",
+        help="one step above the depth limit only goal modes, as --expansion; default: the file's",
+    )
     ap.add_argument("--iterations", type=int, default=None, help="default: the scenario's")
     ap.add_argument("--audit", type=int, default=50, help="pruned goal prefixes; 0 = skip")
     ap.add_argument("--solver", choices=("real", "instant"), default="real")
@@ -101,6 +109,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args.scenario = args.scenario or ["scenario1", "scenario2"]
     args.expansion = per_scenario(ap, "expansion", args.expansion)
     args.order = per_scenario(ap, "order", args.order)
+    args.goal_only_at_limit = per_scenario(ap, "goal_only_at_limit", args.goal_only_at_limit)
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
     if args.out is None:
@@ -110,12 +119,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def per_scenario(ap: argparse.ArgumentParser, key: str, given: list[str]) -> dict:
-    """``--expansion`` / ``--order`` values -> {scenario or None (every scenario): rule}."""
+    """``--expansion`` / ``--order`` / ``--goal-only-at-limit`` values -> {scenario or None
+    (every scenario): rule}."""
     out: dict[str | None, str] = {}
     for item in given:
         name, _, rule = item.rpartition("=")
         if rule not in OVERRIDES[key]:
-            ap.error(f"--{key} {item}: the rule must be one of {', '.join(OVERRIDES[key])}")
+            flag = key.replace("_", "-")
+            ap.error(f"--{flag} {item}: the rule must be one of {', '.join(OVERRIDES[key])}")
         out[name or None] = rule
     return out
 
@@ -130,19 +141,26 @@ def say(*parts: object) -> None:
 
 def scenario_source(name: str, wanted: dict[str, str | None], folder: Path):
     """(what run_embedded gets, label): the packaged file, or a copy of it in ``folder``
-    whose ``[search]`` lines ask for another expansion rule or successor order. The label
-    is the expansion rule, with ``-<order>`` when the order is not the paper's."""
+    whose ``[search]`` lines ask for another expansion rule, successor order or goal-only
+    rule. The label is the expansion rule, with ``-<order>`` when the order is not the
+    paper's and ``-goalonly`` when goal-only at the limit is on."""
     path = resolve(name)
     search = load_scenario(path).search
-    own = {key: getattr(search, key) for key in OVERRIDES}
+    own = {key: _text(getattr(search, key)) for key in OVERRIDES}
     chosen = {key: wanted.get(key) or own[key] for key in OVERRIDES}
     label = chosen["expansion"] + ("" if chosen["order"] == "random" else f"-{chosen['order']}")
+    label += "-goalonly" if chosen["goal_only_at_limit"] == "true" else ""
     if chosen == own:
         return name, label
     body = with_search(path.read_text(encoding="utf-8"), str(path), **chosen)
     out = folder / f"{path.stem}-{label}.toml"
     out.write_text(body, encoding="utf-8")
     return out, label
+
+
+def _text(value: str | bool) -> str:
+    """A ``[search]`` rule's value as ``with_search`` spells it."""
+    return ("true" if value else "false") if isinstance(value, bool) else value
 
 
 # --- one (scenario, seed) ---------------------------------------------------------------

@@ -96,13 +96,18 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
 
 
 #: the ``[search]`` rules a run may choose without editing its file, with their options
-SEARCH_RULES = {"expansion": EXPANSIONS, "order": ORDERS}
+SEARCH_RULES = {
+    "expansion": EXPANSIONS,
+    "order": ORDERS,
+    "goal_only_at_limit": ("true", "false"),  # a TOML boolean, written unquoted
+}
 
 
-def with_search(text: str, source: str, **rules: str | None) -> str:
+def with_search(text: str, source: str, **rules: str | bool | None) -> str:
     """The scenario text with ``[search]`` rules (``SEARCH_RULES``) set to ``rules`` (None
-    keeps the file's): the rule's line in the ``[search]`` table is rewritten, or added
-    under its header; the result must still parse. ``ScenarioError`` (one line, naming
+    keeps the file's; a boolean rule takes True/False or "true"/"false"): the rule's line
+    in the ``[search]`` table is rewritten, or added under its header; the result must
+    still parse. ``ScenarioError`` (one line, naming
     the valid options) on an unknown rule or value, or a file without ``[search]``."""
     table = re.search(r"^\[search\][^\n]*\n(.*?)(?=^\[|\Z)", text, re.MULTILINE | re.DOTALL)
     if table is None:
@@ -115,13 +120,16 @@ def with_search(text: str, source: str, **rules: str | None) -> str:
             )
         if value is None:
             continue
+        if isinstance(value, bool):
+            value = "true" if value else "false"
         if value not in SEARCH_RULES[key]:
             valid = ", ".join(SEARCH_RULES[key])
             raise ScenarioError(f"{source}: search.{key}: {value!r}; valid: {valid}")
-        line = re.compile(rf'^(\s*{key}\s*=\s*)"[^"\n]*"', re.MULTILINE)
-        body, n = line.subn(rf'\g<1>"{value}"', body, count=1)
+        toml = value if value in ("true", "false") else f'"{value}"'
+        line = re.compile(rf'^(\s*{key}\s*=\s*)(?:"[^"\n]*"|true|false)', re.MULTILINE)
+        body, n = line.subn(lambda m, t=toml: m.group(1) + t, body, count=1)
         if n == 0:
-            body = f'{key} = "{value}"\n' + body
+            body = f"{key} = {toml}\n" + body
     text = text[: table.start(1)] + body + text[table.end(1) :]
     parse_scenario(text, source)
     return text

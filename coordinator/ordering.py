@@ -36,8 +36,15 @@ Both rules start from one seeded permutation of Γ(c_d) (the run's
   1. *launches*: a held object (robot contacts, no support) let go of entirely: it flies,
      the one way to put it beyond the robot's reach;
   2. the rest whose object contacts can carry its weight (or that keep it flying);
-  3. those whose object contacts cannot: tried last, not dropped (a one-palm shove can
-     start a throw).
+  3. those whose object contacts cannot: tried late, not dropped (a one-palm shove can
+     start a throw);
+  4. *refused*: a direct partner switch that no configuration satisfies
+     (``common.contact_rules.impossible_switches``: the box bottom from the floor straight
+     onto the tabletop), a necessary condition of (8) that the kinematic worker decides
+     without a solve. Tried last, not dropped: Γ is the paper's. Fronting them (as goal
+     modes, before 2026-12-22) opened each box-on-the-floor node with a run of certain
+     refusals, each backing up the infeasible cost: in a 250-expansion scenario-1 run
+     (stance, goal-only at the limit, seed 0) 135 of the 250 expansions were such refusals.
 
 - ``stance``: the ``statics`` groups, and within each group the switches that keep the
   robot's stance (no foot made or broken) before those that change it. A switch of the
@@ -54,7 +61,10 @@ all of Γ): measured on scenario 2 (widening, seed 0, 2026-12-17) every depth-3
 expansion then became a goal attempt, 67 of the first 69 kinematically infeasible at
 ~12 s each (two full joint solves to the iteration cap), against cheap dead ends that
 the incremental solve certifies in ~0.1 s and whose J_kin guides the search; the run
-made 139 expansions in 635 s and was stopped.
+made 139 expansions in 635 s and was stopped. Since the relaxation and the statics
+check refuse those attempts cheaply it pays: with widening and ``stance`` on scenario 1
+(250 expansions, seeds 0 and 1, 2026-12-22) it is the best rule measured, 62 and 58
+validated solutions (README); ``locoman run --goal-only-at-limit`` turns it on per run.
 """
 
 from __future__ import annotations
@@ -63,13 +73,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from common.modes import Mode, is_goal_mode
+from common.contact_rules import impossible_switches
+from common.modes import Mode, Prefix, is_goal_mode
 from common.roles import object_contacts, roles
 from common.scenario import Scenario
 from common.statics import holds_weight
 
 SUPPORT, TOUCH, OTHER = 0, 1, 2
-GOAL, LAUNCH, HELD, UNHELD = 0, 1, 2, 3
+GOAL, LAUNCH, HELD, UNHELD, REFUSED = 0, 1, 2, 3, 4
 
 
 def rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
@@ -87,7 +98,10 @@ def rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
 def statics_rank(mode: Mode, successor: Mode, scenario: Scenario) -> int:
     """The ``statics`` prior's group of the switch ``mode`` → ``successor`` (0 first):
     GOAL, then LAUNCH (a held object let go: it flies), HELD (the object's contacts can
-    carry its weight, or it keeps flying), UNHELD (they cannot, ``common.statics``)."""
+    carry its weight, or it keeps flying), UNHELD (they cannot, ``common.statics``),
+    REFUSED (a direct switch no configuration satisfies, ``impossible_switches``)."""
+    if impossible_switches(scenario, Prefix((mode, successor))):
+        return REFUSED
     if is_goal_mode(successor, scenario):
         return GOAL
     if not object_contacts(successor, scenario).faces:  # the object touches nothing: it flies

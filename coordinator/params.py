@@ -85,18 +85,18 @@ def run_params(
     beta: float | None = None,
     order: str | None = None,
     expansion: str | None = None,
+    goal_only_at_limit: bool | None = None,
 ) -> RunParams:
     """Load and check everything a run needs; defaults come from the scenario's ``[search]``.
-    ``order`` / ``expansion`` (``--order``, ``--expansion``) rewrite those ``[search]``
-    lines of the run's scenario text (``common.scenario_files.with_search``), so the run
-    row records the rules it ran with."""
-    if order is None and expansion is None:
+    ``order`` / ``expansion`` / ``goal_only_at_limit`` (``--order``, ``--expansion``,
+    ``--goal-only-at-limit``) rewrite those ``[search]`` lines of the run's scenario text
+    (``common.scenario_files.with_search``), so the run row records the rules it ran with."""
+    rules = {"order": order, "expansion": expansion, "goal_only_at_limit": goal_only_at_limit}
+    if all(v is None for v in rules.values()):
         sc = load_scenario(scenario)
     else:
         path = resolve(scenario)
-        text = with_search(
-            path.read_text(encoding="utf-8"), str(path), order=order, expansion=expansion
-        )
+        text = with_search(path.read_text(encoding="utf-8"), str(path), **rules)
         sc = parse_scenario(text, source=str(path))
     sc = check_scenario(sc)
     params = RunParams(

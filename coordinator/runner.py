@@ -93,11 +93,21 @@ def run_embedded(
     use_cache: bool = True,
     order: str | None = None,
     expansion: str | None = None,
+    goal_only_at_limit: bool | None = None,
 ) -> dict:
     """Run one search end to end; returns the summary (progress + solutions).
     ``use_cache`` False (``--no-cache``): every job is solved, nothing is cached;
-    ``order`` / ``expansion``: the ``[search]`` rules instead of the file's."""
-    run = params.run_params(scenario, iterations, depth, seed, order=order, expansion=expansion)
+    ``order`` / ``expansion`` / ``goal_only_at_limit``: the ``[search]`` rules instead of
+    the file's."""
+    run = params.run_params(
+        scenario,
+        iterations,
+        depth,
+        seed,
+        order=order,
+        expansion=expansion,
+        goal_only_at_limit=goal_only_at_limit,
+    )
     with embedded(db, workers, solver, "locoman run") as (coordinator, pool):
         run_id = submit_run(coordinator.engine, run, use_cache=use_cache)
         if not coordinator.adopt(run_id):

@@ -36,6 +36,12 @@ expansion_option = typer.Option(
     "--expansion",
     help=f"Expansion rule instead of the file's [search] expansion: {' | '.join(EXPANSIONS)}.",
 )
+goal_only_option = typer.Option(
+    None,
+    "--goal-only-at-limit/--all-at-limit",
+    help="One step above the depth limit try only goal modes (or all of Γ, the paper's), "
+    "instead of the file's [search] goal_only_at_limit.",
+)
 
 
 def interrupt(_signum: int, _frame: object) -> None:

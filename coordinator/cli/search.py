@@ -27,6 +27,7 @@ from coordinator.cli.options import (
     db_option,
     expansion_option,
     follow,
+    goal_only_option,
     interrupt,
     json_option,
     no_cache_option,
@@ -99,6 +100,7 @@ def submit(
     ),
     order: str = order_option,
     expansion: str = expansion_option,
+    goal_only_at_limit: bool = goal_only_option,
     db: str = db_option,
     wait: bool = typer.Option(False, "--wait", help="Wait until the run ends, show progress."),
     no_cache: bool = no_cache_option,
@@ -108,7 +110,13 @@ def submit(
     from coordinator.service import submit_run
 
     run_params = params.run_params(
-        scenario, iterations, depth, seed, order=order, expansion=expansion
+        scenario,
+        iterations,
+        depth,
+        seed,
+        order=order,
+        expansion=expansion,
+        goal_only_at_limit=goal_only_at_limit,
     )
     engine = store.open_store(db)
     try:
@@ -139,6 +147,7 @@ def run(
     depth: int = typer.Option(None, help="Depth limit (default: the scenario's)."),
     order: str = order_option,
     expansion: str = expansion_option,
+    goal_only_at_limit: bool = goal_only_option,
     workers: int = typer.Option(None, min=1, help="Worker processes (default: CPU count)."),
     db: str = db_option,
     solver: str = typer.Option(
@@ -153,7 +162,8 @@ def run(
 
     resolve(solver)
     # refuse before touching --db
-    params.run_params(scenario, iterations, depth, seed, order=order, expansion=expansion)
+    rules = {"order": order, "expansion": expansion, "goal_only_at_limit": goal_only_at_limit}
+    params.run_params(scenario, iterations, depth, seed, **rules)
 
     signal.signal(signal.SIGTERM, interrupt)
     try:
@@ -168,8 +178,7 @@ def run(
                 solver=solver,
                 on_progress=None if bar is None else bar.update,
                 use_cache=not no_cache,
-                order=order,
-                expansion=expansion,
+                **rules,
             )
     except KeyboardInterrupt:
         typer.echo(

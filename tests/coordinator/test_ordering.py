@@ -7,8 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from common.contact_rules import impossible_switches
 from common.errors import ScenarioError
-from common.modes import Mode, initial_mode, is_goal_mode, successors
+from common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
 from common.scenario import SearchSettings
 from common.scenario_files import load_scenario, parse_scenario, resolve
 from coordinator.mcts import Search
@@ -17,6 +18,7 @@ from coordinator.ordering import (
     HELD,
     LAUNCH,
     OTHER,
+    REFUSED,
     SUPPORT,
     TOUCH,
     UNHELD,
@@ -98,6 +100,20 @@ def test_statics_rank_reads_whether_the_box_can_be_held():
     assert statics_rank(throw, _mode(box_bottom="free", left_foot="free"), S2) == HELD
     assert statics_rank(C0, one, S2) == UNHELD
     assert statics_rank(C0, throw, S2) == UNHELD
+
+
+def test_statics_rank_puts_a_switch_no_configuration_satisfies_last():
+    """The box bottom from the floor straight onto the tabletop is a goal mode that no
+    configuration reaches (the switch keeps the floor contact at q_1): REFUSED, after
+    every other group, and the worker's rule agrees."""
+    straight = _mode(
+        left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="tabletop:stick"
+    )
+    grasp = _mode(left_hand="box_left:stick", right_hand="box_right:stick")
+    assert statics_rank(C0, straight, S2) == statics_rank(grasp, straight, S2) == REFUSED
+    assert REFUSED > max(GOAL, LAUNCH, HELD, UNHELD)
+    assert impossible_switches(S2, Prefix((grasp, straight)))
+    assert statics_rank(LIFT, _mode(box_bottom="tabletop:stick"), S2) == GOAL
 
 
 LIFT = _mode(left_hand="box_left:stick", right_hand="box_right:stick", box_bottom="free")

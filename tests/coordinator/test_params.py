@@ -104,3 +104,25 @@ def test_search_rules_are_chosen_per_run_and_recorded():
     assert 'order = "statics"' in with_search(text, "x.toml", order="statics")
     with pytest.raises(ScenarioError, match=r"no \[search\] rule 'depth'; valid: expansion, order"):
         with_search(text, "x.toml", depth="3")
+
+
+def test_the_goal_only_rule_is_a_toml_boolean_set_per_run():
+    """--goal-only-at-limit rewrites the boolean line (unquoted, so it parses as a bool),
+    --all-at-limit sets it back, a file without the line gets one, and a non-boolean
+    value is refused naming true, false."""
+    from common.scenario_files import resolve, with_search
+
+    p = params.run_params("scenario1", goal_only_at_limit=True)
+    assert p.scenario.search.goal_only_at_limit is True
+    assert "goal_only_at_limit = true" in p.scenario.text
+    assert params.run_params("scenario1").scenario.search.goal_only_at_limit is False
+    text = with_search(p.scenario.text, "x.toml", goal_only_at_limit=False)
+    assert "goal_only_at_limit = false" in text and "goal_only_at_limit = true" not in text
+    bare = "\n".join(
+        line
+        for line in resolve("scenario1").read_text().splitlines()
+        if not line.startswith("goal_only_at_limit")
+    )
+    assert "goal_only_at_limit = true\n" in with_search(bare, "x.toml", goal_only_at_limit=True)
+    with pytest.raises(ScenarioError, match="goal_only_at_limit: 'yes'; valid: true, false"):
+        with_search(bare, "x.toml", goal_only_at_limit="yes")

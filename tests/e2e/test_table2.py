@@ -138,18 +138,21 @@ def test_widening_uses_a_derived_scenario(table2, tmp_path):
 
 
 def test_order_uses_a_derived_scenario(table2, tmp_path):
-    """--order object writes a copy with that successor order, its own label and file name;
-    a bad order is refused."""
+    """--order object and --goal-only-at-limit true write a copy with those rules, its own
+    label and file name; a bad order or a non-boolean goal-only rule is refused."""
     argv = _argv(tmp_path, "--seeds", "1", "--audit", "0", "--expansion", "widening",
-                 "--order", "object", iterations=10)  # fmt: skip
+                 "--order", "object", "--goal-only-at-limit", "true",
+                 iterations=10)  # fmt: skip
     _run(table2, argv)
-    derived = (tmp_path / "scenario1-widening-object.toml").read_text()
+    derived = (tmp_path / "scenario1-widening-object-goalonly.toml").read_text()
     assert 'order = "object"' in derived and 'expansion = "widening"' in derived
-    db = tmp_path / "scenario1-widening-object-seed0.db"
+    assert "goal_only_at_limit = true" in derived
+    db = tmp_path / "scenario1-widening-object-goalonly-seed0.db"
     [(scenario_text,)] = _query(db, "SELECT scenario_text FROM runs")
-    assert 'order = "object"' in scenario_text
-    with pytest.raises(SystemExit), contextlib.redirect_stderr(io.StringIO()):
-        table2.parse_args(["--order", "best"])
+    assert 'order = "object"' in scenario_text and "goal_only_at_limit = true" in scenario_text
+    for bad in (["--order", "best"], ["--goal-only-at-limit", "yes"]):
+        with pytest.raises(SystemExit), contextlib.redirect_stderr(io.StringIO()):
+            table2.parse_args(bad)
 
 
 def test_reuse_only_starts_nothing(table2, two_seeds):
