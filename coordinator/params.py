@@ -83,15 +83,13 @@ def run_params(
     depth: int | None = None,
     seed: int | None = None,
     beta: float | None = None,
-    order: str | None = None,
-    expansion: str | None = None,
-    goal_only_at_limit: bool | None = None,
+    **rules: str | bool | None,
 ) -> RunParams:
     """Load and check everything a run needs; defaults come from the scenario's ``[search]``.
-    ``order`` / ``expansion`` / ``goal_only_at_limit`` (``--order``, ``--expansion``,
-    ``--goal-only-at-limit``) rewrite those ``[search]`` lines of the run's scenario text
-    (``common.scenario_files.with_search``), so the run row records the rules it ran with."""
-    rules = {"order": order, "expansion": expansion, "goal_only_at_limit": goal_only_at_limit}
+    ``rules`` (``order``, ``expansion``, ``goal_only_at_limit``: ``--order``,
+    ``--expansion``, ``--goal-only-at-limit``; None keeps the file's) rewrite those
+    ``[search]`` lines of the run's scenario text (``common.scenario_files.with_search``),
+    so the run row records the rules it ran with."""
     if all(v is None for v in rules.values()):
         sc = load_scenario(scenario)
     else:

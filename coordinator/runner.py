@@ -91,23 +91,12 @@ def run_embedded(
     on_progress: Callable[[dict], None] | None = None,
     timeout_s: float | None = None,
     use_cache: bool = True,
-    order: str | None = None,
-    expansion: str | None = None,
-    goal_only_at_limit: bool | None = None,
+    search: dict[str, str | bool | None] | None = None,
 ) -> dict:
     """Run one search end to end; returns the summary (progress + solutions).
     ``use_cache`` False (``--no-cache``): every job is solved, nothing is cached;
-    ``order`` / ``expansion`` / ``goal_only_at_limit``: the ``[search]`` rules instead of
-    the file's."""
-    run = params.run_params(
-        scenario,
-        iterations,
-        depth,
-        seed,
-        order=order,
-        expansion=expansion,
-        goal_only_at_limit=goal_only_at_limit,
-    )
+    ``search``: ``[search]`` rules instead of the file's (``params.run_params``)."""
+    run = params.run_params(scenario, iterations, depth, seed, **(search or {}))
     with embedded(db, workers, solver, "locoman run") as (coordinator, pool):
         run_id = submit_run(coordinator.engine, run, use_cache=use_cache)
         if not coordinator.adopt(run_id):

@@ -44,6 +44,11 @@ goal_only_option = typer.Option(
 )
 
 
+def search_rules(order: str | None, expansion: str | None, goal_only: bool | None) -> dict:
+    """The ``[search]`` rules a command line chose (None: the file's)."""
+    return {"order": order, "expansion": expansion, "goal_only_at_limit": goal_only}
+
+
 def interrupt(_signum: int, _frame: object) -> None:
     raise KeyboardInterrupt
 

@@ -33,6 +33,7 @@ from coordinator.cli.options import (
     no_cache_option,
     order_option,
     print_solutions,
+    search_rules,
 )
 from coordinator.cli.progress import RunProgress
 from coordinator.lease import DEFAULT_STALE_AFTER_S
@@ -109,15 +110,8 @@ def submit(
     """Queue a search run in the database and print its id (a coordinator runs it)."""
     from coordinator.service import submit_run
 
-    run_params = params.run_params(
-        scenario,
-        iterations,
-        depth,
-        seed,
-        order=order,
-        expansion=expansion,
-        goal_only_at_limit=goal_only_at_limit,
-    )
+    rules = search_rules(order, expansion, goal_only_at_limit)
+    run_params = params.run_params(scenario, iterations, depth, seed, **rules)
     engine = store.open_store(db)
     try:
         run_id = submit_run(engine, run_params, use_cache=not no_cache)
@@ -162,7 +156,7 @@ def run(
 
     resolve(solver)
     # refuse before touching --db
-    rules = {"order": order, "expansion": expansion, "goal_only_at_limit": goal_only_at_limit}
+    rules = search_rules(order, expansion, goal_only_at_limit)
     params.run_params(scenario, iterations, depth, seed, **rules)
 
     signal.signal(signal.SIGTERM, interrupt)
@@ -178,7 +172,7 @@ def run(
                 solver=solver,
                 on_progress=None if bar is None else bar.update,
                 use_cache=not no_cache,
-                **rules,
+                search=rules,
             )
     except KeyboardInterrupt:
         typer.echo(
