@@ -61,8 +61,9 @@ all of Γ): measured on scenario 2 (widening, seed 0, 2026-12-17) every depth-3
 expansion then became a goal attempt, 67 of the first 69 kinematically infeasible at
 ~12 s each (two full joint solves to the iteration cap), against cheap dead ends that
 the incremental solve certifies in ~0.1 s and whose J_kin guides the search; the run
-made 139 expansions in 635 s and was stopped. Since the relaxation and the statics
-check refuse those attempts cheaply it pays: with widening and ``stance`` on scenario 1
+made 139 expansions in 635 s and was stopped. On scenario 1 it pays: there the goal
+attempts under a carried box are mostly feasible, and the refused ones (direct switches
+from the floor) cost no solve. With widening and ``stance`` on scenario 1
 (250 expansions, seeds 0 and 1, 2026-12-22) it is the best rule measured, 62 and 58
 validated solutions (README); ``locoman run --goal-only-at-limit`` turns it on per run.
 """
