@@ -53,7 +53,7 @@ from table2_rows import EXTRA, PAPER, ROWS, aggregate, table  # noqa: F401 - the
 
 from common.errors import LocomanError
 from common.scenario import ORDERS
-from common.scenario_files import SEARCH_RULES, load_scenario, resolve, with_search
+from common.scenario_files import SEARCH_RULES, load_scenario, resolve, rule_text, with_search
 from common.statuses import RunStatus
 from coordinator.audit import latest_audit
 from coordinator.db import open_reader, open_store
@@ -146,7 +146,7 @@ def scenario_source(name: str, wanted: dict[str, str | None], folder: Path):
     paper's and ``-goalonly`` when goal-only at the limit is on."""
     path = resolve(name)
     search = load_scenario(path).search
-    own = {key: _text(getattr(search, key)) for key in OVERRIDES}
+    own = {key: rule_text(getattr(search, key)) for key in OVERRIDES}
     chosen = {key: wanted.get(key) or own[key] for key in OVERRIDES}
     label = chosen["expansion"] + ("" if chosen["order"] == "random" else f"-{chosen['order']}")
     label += "-goalonly" if chosen["goal_only_at_limit"] == "true" else ""
@@ -156,11 +156,6 @@ def scenario_source(name: str, wanted: dict[str, str | None], folder: Path):
     out = folder / f"{path.stem}-{label}.toml"
     out.write_text(body, encoding="utf-8")
     return out, label
-
-
-def _text(value: str | bool) -> str:
-    """A ``[search]`` rule's value as ``with_search`` spells it."""
-    return ("true" if value else "false") if isinstance(value, bool) else value
 
 
 # --- one (scenario, seed) ---------------------------------------------------------------

@@ -103,6 +103,11 @@ SEARCH_RULES = {
 }
 
 
+def rule_text(value: str | bool) -> str:
+    """A ``[search]`` rule's value as ``SEARCH_RULES`` spells it (booleans: true / false)."""
+    return ("true" if value else "false") if isinstance(value, bool) else value
+
+
 def with_search(text: str, source: str, **rules: str | bool | None) -> str:
     """The scenario text with ``[search]`` rules (``SEARCH_RULES``) set to ``rules`` (None
     keeps the file's; a boolean rule takes True/False or "true"/"false"): the rule's line
@@ -120,8 +125,7 @@ def with_search(text: str, source: str, **rules: str | bool | None) -> str:
             )
         if value is None:
             continue
-        if isinstance(value, bool):
-            value = "true" if value else "false"
+        value = rule_text(value)
         if value not in SEARCH_RULES[key]:
             valid = ", ".join(SEARCH_RULES[key])
             raise ScenarioError(f"{source}: search.{key}: {value!r}; valid: {valid}")
