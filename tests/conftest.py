@@ -50,6 +50,19 @@ def throw_solution():
 
 
 @pytest.fixture(scope="session")
+def step_down_solution():
+    """(scenario, TrajectoryResult) of scenario 2's throw with the left foot lifted in
+    flight and put down as the box lands (c_K), solved once."""
+    from common.modes import Prefix
+    from common.scenario_files import load_scenario
+    from tests.workers.test_trajopt import STEP_DOWN
+    from workers.trajopt import solve_sequence
+
+    sc = load_scenario("scenario2")
+    return sc, solve_sequence(sc, Prefix.parse(";".join(STEP_DOWN), sc))
+
+
+@pytest.fixture(scope="session")
 def lift_file(lift_solution, tmp_path_factory):
     """The lift's trajectory as an .npz file (a real solve; converged or not)."""
     _, result = lift_solution

@@ -12,12 +12,15 @@ from common.modes import Prefix
 from common.scenario_files import load_scenario
 from common.trajectory import Trajectory
 from tests.common.test_modes import LIFT
+from workers.trajopt import solve_sequence
 from workers.validate import validate
 
 FLIGHT = (
     "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free"
 )
 THROW = [LIFT[0], LIFT[2], FLIGHT, LIFT[0].replace("box_bottom=floor", "box_bottom=tabletop")]
+#: the throw with the left foot lifted in flight and put down as the box lands
+STEP_DOWN = [LIFT[0], LIFT[2], FLIGHT.replace("left_foot=floor:stick", "left_foot=free"), THROW[3]]
 
 
 @pytest.fixture(scope="module")
@@ -90,6 +93,47 @@ def test_throw_converges_validates_and_flies(throw_solution):
             robot.collision,
         )
         assert d.min() > 0.0
+
+
+@pytest.mark.slow
+def test_a_foot_put_down_as_the_box_lands_validates(step_down_solution):
+    """A foot lifted for the throw and put down in c_K validates (at rest q_{N-1} = q_N
+    already stands on it), and only knot N − 1 is exempt: that foot through the floor
+    at knot N − 2 fails the collision check."""
+    sc, r = step_down_solution
+    assert r.validated, (r.status, r.iterations, r.failures)
+    traj = r.trajectory
+    n, lf = traj.n_intervals, traj.interfaces.index("left_foot")
+    assert np.all(traj.wrenches[traj.mode_index == 2][:, lf] == 0.0)  # lifted in flight
+    assert traj.hold_wrenches[lf, 2] > 0.0  # and carries weight in the hold of c_K
+    q = np.array(traj.q)
+    q[n - 2, 2] -= 0.02  # the whole robot 2 cm lower, one knot before the exempt one
+    assert "collision" in validate(traj.replace(q=q)).failed_checks
+
+
+@pytest.mark.slow
+def test_a_sibling_solution_warm_starts_another_goal_mode(step_down_solution):
+    """From a validated sibling's trajectory (the same c_0..c_{K-1}), a goal mode that
+    swaps the feet as the box lands is solved from that guess and validates."""
+    sc, sibling = step_down_solution
+    assert sibling.validated
+    lifted = THROW[3].replace("right_foot=floor:stick", "right_foot=free")
+    swap = Prefix.parse(";".join([*STEP_DOWN[:3], lifted]), sc)
+    r = solve_sequence(sc, swap, guess=sibling.trajectory)
+    assert r.validated, (r.status, r.iterations, r.failures)
+    assert r.timings["warm_start"] == "guess"
+    rf = r.trajectory.interfaces.index("right_foot")
+    assert r.trajectory.hold_wrenches[rf].tolist() == [0.0] * 6  # c_K frees it
+
+
+def test_a_guess_with_other_stages_is_one_line_exit_2(lift_file):
+    """``--guess`` with a trajectory of another number of stages: one line, exit 2."""
+    from coordinator.cli import app
+
+    seq = ";".join(LIFT[:3])
+    out = CliRunner().invoke(app, ["trajopt", "scenario1", "-s", seq, "--guess", str(lift_file)])
+    assert out.exit_code == 2, out.output
+    assert "the guess has 3 stages" in out.output and "needs 2 stages" in out.output
 
 
 def test_bad_sequence_is_one_line_exit_2():

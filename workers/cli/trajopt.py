@@ -47,9 +47,16 @@ def trajopt(
         "--nlp-solver",
         help="NLP solver instead of the scenario's [solver.trajopt] nlp_solver: adaptive, ipopt.",
     ),
+    guess: Path = typer.Option(  # noqa: B008
+        None,
+        "--guess",
+        help="Warm-start from this solved trajectory (.npz) of a sibling sequence (same "
+        "number of modes, e.g. another goal mode) instead of problem (8)'s configurations.",
+    ),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Solve the full trajectory optimisation (eq. 10) warm-started from problem (8).
+    """Solve the full trajectory optimisation (eq. 10) warm-started from problem (8)
+    (or from ``--guess``, a sibling's solved trajectory).
 
     Exit 0 when IPOPT converged and the validator accepts the trajectory, 1 otherwise,
     2 on a bad scenario or sequence.
@@ -65,7 +72,12 @@ def trajopt(
         from workers.trajopt.nlp_solvers import with_nlp_solver
 
         sc = with_nlp_solver(sc, nlp_solver)
-    result = solve_sequence(sc, prefix, free_durations=not fixed_durations)
+    seed = None
+    if guess is not None:
+        from common.trajectory import Trajectory
+
+        seed = Trajectory.load(guess)
+    result = solve_sequence(sc, prefix, free_durations=not fixed_durations, guess=seed)
     result.with_j_to(w_jerk(sc))
     if out is not None and result.trajectory is not None:
         result.trajectory.save(out)

@@ -10,7 +10,8 @@ row block on or off for the sequence (an off row has bounds ±inf):
   momentum balances of the robot ((h_{i+1} − h_i)/dt_i vs the wrenches) and of the box
   within ``BOUND_MARGIN`` of ``common.end_state.drift_bounds``;
 * every knot i ≥ 1: h_i = A_G(q_i) v_i, collision distance ≥ ``COLLISION_MARGIN``
-  except the pairs touching by design (``common.contact_rules.exempt_pairs``), and the
+  except the pairs touching by design (``common.contact_rules.exempt_pairs``; at knot
+  N − 1 also those of a foot c_K puts down, ``common.end_state.settling``), and the
   box–table separating plane (exact; off while the box rests on the table);
 * contact (interface, partner) of stage k: sticking over every interval of the stage
   (so a kept contact stays fixed across the transition, eq. 9a), geometry (on the
@@ -37,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.contact_rules import patch_limits, touching
-from common.end_state import LANDING_SPIN, Arrival, arrival, drift_bounds
+from common.end_state import LANDING_SPIN, Arrival, arrival, drift_bounds, settling
 from common.geometry import table_box
 from common.modes import Prefix
 from common.robot.body import GRAVITY
@@ -185,10 +186,12 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
         np.array([g[2] for g in pcs.chunk_groups(ch, len(chunks))]) for ch in range(len(chunks))
     ]
     still = {"robot", "object"} <= resting  # knot N repeats knot N − 1 (fewer exemptions)
+    settle = settling(prefix.modes, scenario)  # at rest, q_{N-1} = q_N touches them
     for j in range(1, N if still else N + 1):
         cur = prefix.modes[j // n if j < N else K]
         prev = prefix.modes[(j - 1) // n]
-        on = [cidx[t] for t in touching(prev, cur) if t in cidx]
+        touch = touching(prev, cur) | (settle if j == N - 1 else set())
+        on = [cidx[t] for t in touch if t in cidx]
         for ch, name in enumerate(chunks):
             exempt = sigs[ch][:, on].any(axis=1) if on else np.zeros(len(sigs[ch]), bool)
             rows = tr.grow(name, j, "collision")

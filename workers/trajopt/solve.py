@@ -20,9 +20,11 @@ import numpy as np
 from common.modes import Prefix
 from common.results import TrajectoryResult
 from common.scenario import Scenario
+from common.trajectory import Trajectory
 from workers.runtime import configure_solver_process
 from workers.trajopt import nlp_solvers
 from workers.trajopt.export import export, jerk
+from workers.trajopt.guess import check_guess, from_trajectory
 from workers.trajopt.problem import Bounds, sequence_bounds
 from workers.trajopt.stall import row_violation
 from workers.trajopt.transcription import Transcription, build_transcription
@@ -116,18 +118,23 @@ class TrajoptProblem:
     bounds: Bounds
     build_s: float
     x0: np.ndarray | None = None  # override of the initial guess (e.g. a previous solution)
+    #: where ``warm`` came from: ``kinematic`` (c_0..c_K) or ``guess`` (a solved trajectory)
+    warm_source: str = "kinematic"
 
 
 def build(
     scenario: Scenario,
     sequence: Prefix,
-    kinematic_configurations,
+    kinematic_configurations=None,
     durations=None,
     compile_: bool = True,
     options: dict | None = None,
     warm_options: dict | None = None,
+    guess: Trajectory | None = None,
 ) -> TrajoptProblem:
-    """Problem (10) for ``sequence`` warm-started from c_0..c_K's configurations.
+    """Problem (10) for ``sequence`` warm-started from c_0..c_K's configurations, or
+    from ``guess``, a solved trajectory of a sibling sequence (``guess.from_trajectory``:
+    same K and knots; then no configurations are needed).
 
     The start x_init is always the scenario's (standing robot, box at its initial
     pose, at rest); ``kinematic_configurations[0]`` is only checked for its length.
@@ -135,18 +142,25 @@ def build(
     ``warm_options``: the same for phase 2 only.
     """
     t0 = time.perf_counter()
-    if len(kinematic_configurations) != sequence.depth + 1:
+    if guess is None and len(kinematic_configurations or ()) != sequence.depth + 1:
         raise ValueError(
             f"need {sequence.depth + 1} configurations (c_0..c_K), got "
-            f"{len(kinematic_configurations)}"
+            f"{len(kinematic_configurations or ())}"
         )
-    from workers.kinematic import initial_configuration
-
+    if guess is not None:  # before the (possibly slow) transcription
+        check_guess(guess, scenario, sequence, scenario.trajopt.knots_per_stage)
     tr = transcription(scenario, sequence.depth, compile_, options, warm_options)
-    configs = [initial_configuration(scenario), *list(kinematic_configurations)[1:]]
-    ws = warm_start(scenario, sequence, configs, tr.pieces.robot, tr.knots, durations)
+    if guess is not None:
+        ws = from_trajectory(scenario, sequence, guess, tr.pieces.robot, tr.knots)
+    else:
+        from workers.kinematic import initial_configuration
+
+        configs = [initial_configuration(scenario), *list(kinematic_configurations)[1:]]
+        ws = warm_start(scenario, sequence, configs, tr.pieces.robot, tr.knots, durations)
     bounds = sequence_bounds(tr, scenario, sequence, ws)
-    return TrajoptProblem(scenario, sequence, tr, ws, bounds, time.perf_counter() - t0)
+    source = "kinematic" if guess is None else "guess"
+    build_s = time.perf_counter() - t0
+    return TrajoptProblem(scenario, sequence, tr, ws, bounds, build_s, warm_source=source)
 
 
 def solve(
@@ -268,7 +282,7 @@ def _run(
         valid, residuals, failures = report.valid, report.residuals, list(report.failures)
     ok = bool(stats.get("success", False)) or status in nlp_solvers.SUCCESS
     T = x[tr.tcol()]
-    timings = dict(tr.timings, problem_build_s=problem.build_s)
+    timings = dict(tr.timings, problem_build_s=problem.build_s, warm_start=problem.warm_source)
     return TrajectoryResult(
         validated=ok and valid,
         valid=valid,
@@ -291,8 +305,9 @@ def _run(
 def solve_sequence(
     scenario: Scenario, prefix: Prefix, configurations=None, free_durations: bool = True, **kw
 ) -> TrajectoryResult:
-    """``build`` + ``solve``; without configurations, solve problem (8) for them first."""
-    if configurations is None:
+    """``build`` + ``solve``; without configurations (and without a ``guess``), solve
+    problem (8) for them first."""
+    if configurations is None and kw.get("guess") is None:
         from workers.kinematic import solve_prefix
 
         configurations = solve_prefix(scenario, prefix).configurations

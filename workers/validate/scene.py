@@ -2,13 +2,15 @@
 
 Collision: at every knot, coal signed distances over ``collision_pairs()`` minus the
 pairs that touch by design (``common.contact_rules.exempt_pairs`` with the contacts
-of the knot's previous and current mode), plus the exact box–table distance unless
-the box rests on the table. Goal (problem (10), ``common.end_state``): c_K puts the
-goal interface on its partner and one of ``goal.support`` in contact; the box bottom
-lies on that surface, upright, centre in ``goal.region_x/region_y``. A *placed* box
-(held in c_{K-1}) is at rest; a *landed* one does not move up, its horizontal speed v
-stops on the surface (v²/(2 μ g) ≤ the distance left to the far edge along v) and it
-spins at most ``LANDING_SPIN``. The robot is at rest unless ``robot_at_rest = false``.
+of the knot's previous and current mode; at knot N − 1 also the contacts of a foot
+c_K puts down while the robot ends at rest, ``common.end_state.settling``), plus the
+exact box–table distance unless the box rests on the table. Goal (problem (10),
+``common.end_state``): c_K puts the goal interface on its partner and one of
+``goal.support`` in contact; the box bottom lies on that surface, upright, centre in
+``goal.region_x/region_y``. A *placed* box (held in c_{K-1}) is at rest; a *landed*
+one does not move up, its horizontal speed v stops on the surface (v²/(2 μ g) ≤ the
+distance left to the far edge along v) and it spins at most ``LANDING_SPIN``. The
+robot is at rest unless ``robot_at_rest = false``.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from common.contact_rules import exempt_pairs, touching
-from common.end_state import LANDING_SPIN, Arrival, arrival
+from common.end_state import LANDING_SPIN, Arrival, arrival, settling
 from common.geometry import passive_patch, table_box
 from common.robot import coal_distances, collision_pairs
 from common.robot.primitives import coal_box_distance
@@ -32,9 +34,10 @@ def check_collision(s: Scene, rec: Recorder) -> None:
     center, half = table_box(sc)
     box_half = np.asarray(sc.box.size) / 2
     masks: dict = {}
+    settle = settling(s.modes, sc)
     for i in range(traj.n_intervals + 1):
         prev, cur = s.mode_at_knot(i)
-        touch = frozenset(touching(prev, cur))
+        touch = frozenset(touching(prev, cur) | (settle if i == traj.n_intervals - 1 else set()))
         if touch not in masks:
             keep = ~exempt_pairs(sc, s.robot, pairs, set(touch))
             masks[touch] = tuple(p for p, k in zip(pairs, keep, strict=True) if k)
