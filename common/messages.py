@@ -29,10 +29,12 @@ import msgpack
 
 from common import wire
 from common.errors import DecodeError
-from common.results import Configurations, KinematicResult, TrajectoryResult
+from common.results import Configurations, KinematicResult, TrajectoryResult, check_trajectory
+from common.trajectory import Trajectory
 
-VERSION = 3
-"""3: results carry the solver's result dataclass, jobs a scenario digest (issue 13)."""
+VERSION = 4
+"""3: results carry the solver's result dataclass, jobs a scenario digest (issue 13);
+4: a TO job may carry a ``guess`` trajectory (a retry seeded with a sibling's solution)."""
 
 MISSING_SCENARIO = "MissingScenario"
 """How the error of a ``JobFailed`` starts when the worker lacked the job's scenario."""
@@ -87,7 +89,8 @@ class Ready(Message):
 @dataclass(frozen=True, eq=False)
 class Job(Message):
     """One solve: ``kind`` 'kin' = problem (8) for ``prefix`` warm-started from the parent's
-    configurations; 'to' = problem (10) seeded with the prefix's kinematic configurations.
+    configurations; 'to' = problem (10) seeded with the prefix's kinematic configurations,
+    or with ``guess``, a sibling's solved trajectory (a retry, ``coordinator.retry``).
     ``scenario_text`` is None when the worker already holds ``scenario_digest``.
     ``token`` is the lease's secret; the result must carry it back."""
 
@@ -104,6 +107,9 @@ class Job(Message):
         wire.optional(wire.check_configs), default=None
     )
     token: str = wire.wired(wire.check_token, default="")
+    guess: Trajectory | None = wire.wired(
+        wire.optional(check_trajectory), encode=Trajectory.to_arrays, default=None
+    )
 
 
 @dataclass(frozen=True, eq=False)

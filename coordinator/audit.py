@@ -168,6 +168,10 @@ class AuditRecorder:
     def warm_start(self, job: dict):
         return self._warm[job["id"]]
 
+    def guess(self, conn: Connection, job: dict) -> None:
+        """An audit solves every pruned prefix from its own configurations: no guess."""
+        return None
+
     def close(self, conn: Connection) -> None:
         """Every verdict is in: the audit is ``done``."""
         conn.execute(

@@ -17,7 +17,10 @@ A row of ``result_cache`` is one solve already paid for, under the key
   TO result ``[solver.kinematic]`` and ``[solver.trajopt]`` (a TO job starts from the
   node's kinematic configurations). Both include ``CACHE_VERSION`` and the wire version
   (``common.messages.VERSION``), so a new result layout starts an empty cache.
-- the prefix text c_0;…;c_d (``Prefix.format``, as in ``jobs.prefix``).
+- the prefix text c_0;…;c_d (``Prefix.format``, as in ``jobs.prefix``); for a TO retry
+  seeded with a sibling's solution (``coordinator.retry``) followed by `` <= `` and that
+  sibling's prefix: the guess is one more input of the solve, itself a cached function
+  of its own key.
 
 (prefix, settings) is a sound key: a kin job of s_d is solved from its parent's
 configurations (the warm start), which are the kin result of s_{d-1}, solved from its
@@ -59,7 +62,7 @@ from common.modes import initial_mode
 from common.results import KinematicResult, TrajectoryResult
 from common.scenario import Scenario
 from common.statuses import JobKind, JobStatus
-from coordinator import codec, gate, store
+from coordinator import codec, gate, retry, store
 from coordinator.schema import result_cache
 
 if TYPE_CHECKING:
@@ -163,16 +166,18 @@ class RunCache:
         self.scenario_digest = solve_digest(scenario)
         self.settings = {kind: settings_digest(scenario, kind) for kind in RESULT_TYPES}
 
-    def key(self, job: dict) -> CacheKey:
+    def key(self, conn: Connection, job: dict) -> CacheKey:
+        """The key of ``job``; a TO retry's prefix names its guess too (``retry.cache_prefix``)."""
         kind = job["kind"]
-        return CacheKey(kind, self.scenario_digest, self.settings[kind], job["prefix"])
+        prefix = retry.cache_prefix(conn, job)
+        return CacheKey(kind, self.scenario_digest, self.settings[kind], prefix)
 
     def lookup(self, conn: Connection, job: dict) -> tuple[int, Any] | None:
         """(entry id, result) of ``job``'s key, or None: off, a miss, or a bad entry
         (warned in one line and deleted, so the next real result replaces it)."""
         if not self.enabled:
             return None
-        key = self.key(job)
+        key = self.key(conn, job)
         where = [result_cache.c[name] == value for name, value in key.values().items()]
         row = conn.execute(select(result_cache.c.id, result_cache.c.result).where(*where)).first()
         if row is None:
@@ -201,7 +206,7 @@ class RunCache:
         if not self.enabled or result.solver in UNCACHED_SOLVERS:
             return False
         values = dict(
-            self.key(job).values(),
+            self.key(conn, job).values(),
             result=codec.encode_result(result),
             solver=result.solver,
             solve_time_s=result.solve_time_s,
@@ -226,5 +231,4 @@ def replay(conn: Connection, run: RunRecorder, job: dict) -> list[dict] | None:
     )
     if job["kind"] == JobKind.KIN:
         return run.kin_done(conn, job, result)
-    run.to_done(conn, job, result)
-    return []
+    return run.to_done(conn, job, result) or []

@@ -48,6 +48,11 @@ def encode_trajectory(trajectory: Trajectory) -> bytes:
     return encode_arrays(trajectory.to_arrays())
 
 
+def decode_trajectory(blob: bytes) -> Trajectory:
+    """Inverse of ``encode_trajectory``; ``DecodeError`` or ``TrajectoryError`` on a bad blob."""
+    return Trajectory.from_arrays(decode_arrays(blob))
+
+
 def encode_result(result: Any) -> bytes:
     """A solver result -> msgpack bytes of its wire fields (the ``result_cache.result`` column)."""
     return msgpack.packb(wire.body_to_wire(result), use_bin_type=True)

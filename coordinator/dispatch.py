@@ -7,7 +7,8 @@ cache answers (``coordinator.cache``) is recorded at once and never published; t
 worker takes the next one (at most ``MAX_HITS_PER_POLL`` hits per poll). Otherwise the
 job is leased in the database (``queued -> leased``, ``attempts + 1``, ``lease_until``),
 committed, and published as a ``Job`` with a fresh 128-bit lease token on the worker's
-own key; the scenario text goes along only while the worker is not known to hold it.
+own key; the scenario text goes along only while the worker is not known to hold it, and a
+TO retry's guess (``coordinator.retry``) goes along as a trajectory.
 
 ``Dispatch`` is the ``Scheduler``'s half that does this; it uses the scheduler's
 ``registry``, ``jobs``, ``searches``, ``begin``, ``session``, ``keys``, ``stats``,
@@ -90,11 +91,12 @@ class Dispatch:
     def _lease(self, worker: WorkerState, job: dict) -> None:
         until = self.clock() + self.lease_s[job["kind"]]
         token = gate.new_token()
+        search = self._source(job)
         with self.begin() as conn:
             if not store.lease_job(conn, job["id"], worker.id, until):
                 return
             self.registry.leased(conn, worker, job["id"])
-        search = self._source(job)
+            guess = search.guess(conn, job) if job["kind"] == "to" else None
         send_text = search.scenario_digest not in worker.scenarios
         job.update(
             status=JobStatus.LEASED,
@@ -114,6 +116,7 @@ class Dispatch:
             scenario_text=search.scenario_text if send_text else None,
             prefix=job["prefix"],
             configurations=search.warm_start(job),
+            guess=guess,
             token=token,
         )
         self.session.put(self.keys.jobs_for(worker.id), message.encode())

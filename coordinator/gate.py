@@ -76,5 +76,4 @@ def record(conn: Connection, run: RunRecorder, job: dict, msg: KinResult | ToRes
     run.cache.remember(conn, job, result)
     if isinstance(msg, KinResult):
         return run.kin_done(conn, job, result)
-    run.to_done(conn, job, result)
-    return []
+    return run.to_done(conn, job, result) or []

@@ -253,6 +253,21 @@ class Search:
             n.cost_sum += j_to
         return Recorded(node, path, j_to, 0)
 
+    def queue_retry(self) -> None:
+        """A second TO solve of a goal node was queued (``coordinator.retry``)."""
+        self.to_pending += 1
+
+    def record_retry(self, node: TreeNode, j_to: float) -> Recorded:
+        """A retry's J_TO replaces the node's: each ``cost_sum`` on the path changes by
+        the difference (no visit), as if the first solve had returned it."""
+        self.to_pending -= 1
+        delta = j_to - (node.j_to if node.j_to is not None else 0.0)
+        node.j_to = j_to
+        path = node.path()
+        for n in path:
+            n.cost_sum += delta
+        return Recorded(node, path, delta, 0)
+
     def record_to_failed(self, node: TreeNode, error: str) -> Recorded:
         """A TO job failed for good: J_TO = the penalty, the reason kept on the node."""
         node.reason = f"trajectory job failed: {error}"

@@ -6,7 +6,8 @@ expansion's kin job, and ``kin_done``/``kin_failed``/``to_done``/``to_failed`` a
 result to the tree and write what it decided: the node row (a ``KinematicResult``
 field by field, ``schema.KIN_COLUMN`` naming the one column that differs), the
 backpropagation along the path, the run's counters and generator state, exhausted
-nodes, the TO job of a goal-reaching child and the ``solutions`` row (a
+nodes, the TO job of a goal-reaching child (and the retries of ``coordinator.retry``)
+and the ``solutions`` row (a
 ``TrajectoryResult`` field by field, and the ``family`` of the node's mode sequence:
 every solution is labelled, validated or not, from its modes and, when it has one, its
 trajectory). Jobs are rows
@@ -29,7 +30,8 @@ from common.results import KinematicResult, TrajectoryResult
 from common.scenario import Scenario
 from common.scenario_files import parse_scenario, scenario_digest
 from common.statuses import JobKind, NodeStatus, RunStatus
-from coordinator import codec, store
+from common.trajectory import Trajectory
+from coordinator import codec, retry, store
 from coordinator.cache import RunCache
 from coordinator.mcts import Search
 from coordinator.schema import KIN_COLUMN
@@ -125,6 +127,11 @@ class RunRecorder:
         """Kin: the parent's configurations; TO: the node's own kinematic configurations."""
         return self.search.nodes[job["node_id"]].configurations
 
+    def guess(self, conn: Connection, job: dict) -> Trajectory | None:
+        """A TO retry's guess: its sibling solution's trajectory (``coordinator.retry``)."""
+        solution = job.get("guess_id")
+        return None if solution is None else retry.guess_trajectory(conn, solution)
+
     # ------------------------------------------------------------ decisions -> rows
     def select(self, conn: Connection) -> dict | None:
         """The next expansion (eq. 17) as a queued kin job row; None if none may start."""
@@ -161,9 +168,14 @@ class RunRecorder:
         store.set_job_child(conn, job["id"], rec.node.id)
         self._write_exhausted(conn, rec)
 
-    def to_done(self, conn: Connection, job: dict, result: TrajectoryResult) -> None:
-        """A TO result: J_TO backpropagated, the ``solutions`` row written (with its family)."""
-        rec = self.search.record_to(self.search.nodes[job["node_id"]], result.j_to)
+    def to_done(self, conn: Connection, job: dict, result: TrajectoryResult) -> list[dict]:
+        """A TO result: J_TO backpropagated (a retry's replaces the node's), the
+        ``solutions`` row written (with its family); the retry jobs it queued."""
+        node = self.search.nodes[job["node_id"]]
+        if job.get("guess_id") is None:
+            rec = self.search.record_to(node, result.j_to)
+        else:
+            rec = self.search.record_retry(node, result.j_to)
         store.update_node(conn, rec.node.id, j_to=rec.node.j_to)
         self._write(conn, rec)
         store.insert_solution(
@@ -174,12 +186,36 @@ class RunRecorder:
             family=family(rec.node.prefix, self.scenario, result.trajectory),
             **solution_columns(result),
         )
+        return self._retries(conn, node, job, result.validated)
 
     def to_failed(self, conn: Connection, job: dict, reason: str) -> None:
-        """A TO job failed for good: the penalty backpropagated, the reason on the node."""
-        rec = self.search.record_to_failed(self.search.nodes[job["node_id"]], reason)
+        """A TO job failed for good: the penalty backpropagated, the reason on the node
+        (a retry's failure keeps the first solve's cost and reason)."""
+        node = self.search.nodes[job["node_id"]]
+        if job.get("guess_id") is not None:
+            self.search.record_retry(node, node.j_to if node.j_to is not None else 0.0)
+            return
+        rec = self.search.record_to_failed(node, reason)
         store.update_node(conn, rec.node.id, j_to=rec.node.j_to, reason=rec.node.reason)
         self._write(conn, rec)
+
+    def _retries(self, conn: Connection, node: TreeNode, job: dict, validated: bool) -> list[dict]:
+        """The retries a TO result earns its siblings or its node (``coordinator.retry``)."""
+        if node.parent is None:
+            return []
+        parent_id = node.parent.id
+        if validated:
+            seed = retry.solution_of_job(conn, job["id"])
+            waiting = retry.waiting_siblings(conn, self.run_id, parent_id, node.id)
+            return [self._queue_retry(conn, n, prefix, seed) for n, prefix in waiting]
+        if job.get("guess_id") is not None or retry.retried(conn, node.id):
+            return []
+        seed = retry.best_sibling(conn, self.run_id, parent_id, node.id)
+        return [] if seed is None else [self._queue_retry(conn, node.id, job["prefix"], seed)]
+
+    def _queue_retry(self, conn: Connection, node_id: int, prefix: str, seed: int) -> dict:
+        self.search.queue_retry()
+        return store.insert_job(conn, self.run_id, node_id, JobKind.TO, prefix, guess_id=seed)
 
     # ------------------------------------------------------------ helpers
     def _child_prefix(self, parent: TreeNode, job: dict) -> Prefix:

@@ -33,14 +33,18 @@ from sqlalchemy import (
 
 from common.statuses import JobStatus, RunStatus
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 """1 (unstamped, ``user_version`` 0): before issue 13; 2: result-named columns, ``validated``;
 3: ``solutions.family`` (``common.families``), the shared ``result_cache`` with ``runs.use_cache``
 and ``jobs.cached`` (``coordinator.cache``); 4: ``audits``, ``audit_verdicts`` and
-``jobs.audit_id`` (``coordinator.audit``). A writer upgrades a version-3 file in place
-(``UPGRADES``: new tables and one nullable column, nothing rewritten)."""
+``jobs.audit_id`` (``coordinator.audit``); 5: ``jobs.guess_id`` (a TO retry warm-started
+from a sibling's solution, ``coordinator.retry``). A writer upgrades a version-3 or 4 file
+in place (``UPGRADES``: new tables and nullable columns, nothing rewritten)."""
 
-UPGRADES = {3: ("ALTER TABLE jobs ADD COLUMN audit_id INTEGER REFERENCES audits (id)",)}
+UPGRADES = {
+    3: ("ALTER TABLE jobs ADD COLUMN audit_id INTEGER REFERENCES audits (id)",),
+    4: ("ALTER TABLE jobs ADD COLUMN guess_id INTEGER",),
+}
 """Version -> the SQL (besides ``create_all``'s new tables) that lifts it to version + 1."""
 
 RUN_STATUSES = tuple(RunStatus)
@@ -128,6 +132,10 @@ jobs = Table(
     Column("cached", Boolean, nullable=False, default=False),  # done from result_cache
     # a pruning audit's TO job (coordinator.audit); NULL: the run's own search
     Column("audit_id", Integer, ForeignKey("audits.id")),
+    # a TO retry: the id of the sibling solution whose trajectory is its warm start
+    # (NULL: the node's own kinematic configurations; coordinator.retry). No foreign
+    # key: solutions.job_id already points here, and the cycle would defeat create_all
+    Column("guess_id", Integer),
     Index("ix_jobs_status", "status", "run_id"),
 )
 

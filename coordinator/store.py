@@ -121,8 +121,10 @@ def insert_job(
     kind: str,
     prefix: str,
     audit_id: int | None = None,
+    guess_id: int | None = None,
 ) -> dict:
-    """A ``queued`` job (of a pruning audit with ``audit_id``); returns its row."""
+    """A ``queued`` job (of a pruning audit with ``audit_id``; a TO retry seeded with the
+    solution ``guess_id``); returns its row."""
     row = conn.execute(
         insert(jobs)
         .values(
@@ -131,6 +133,7 @@ def insert_job(
             kind=kind,
             prefix=prefix,
             audit_id=audit_id,
+            guess_id=guess_id,
             status=JobStatus.QUEUED,
             attempts=0,
             created_at=time.time(),

@@ -1,7 +1,8 @@
 """Job kind -> solver call. Solvers are imported lazily, inside the handler.
 
 ``real`` (the default) calls ``workers.kinematic.solve_prefix`` (problem 8) for ``kin``
-jobs and ``workers.trajopt.solve_sequence`` (problem 10) for ``to`` jobs; the solver's
+jobs and ``workers.trajopt.solve_sequence`` (problem 10, from the job's ``guess`` when it
+carries one) for ``to`` jobs; the solver's
 own result (``common.results``) becomes the message body, with J_TO (eq. 15) set here
 from the scenario's w_jerk. Any exception (including a missing solver module or a
 scenario digest this worker does not hold) or a non-finite cost becomes a
@@ -58,7 +59,10 @@ def _real_to(job: Job, worker: str) -> ToResult:
 
     scenario = scenario_for(job)
     prefix = Prefix.parse(job.prefix, scenario)
-    r = solve_sequence(scenario, prefix, list(job.configurations or ()))
+    if job.guess is not None:  # a retry from a sibling's solution (coordinator.retry)
+        r = solve_sequence(scenario, prefix, guess=job.guess)
+    else:
+        r = solve_sequence(scenario, prefix, list(job.configurations or ()))
     if r.validated and not (math.isfinite(r.j_res) and math.isfinite(r.j_jerk)):
         raise SolverError(
             f"trajectory optimisation returned non-finite costs "

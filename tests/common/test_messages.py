@@ -116,6 +116,7 @@ BY_TYPE = dict(
         prefix=text,
         configurations=st.none() | configs,
         token=tokens,
+        guess=st.sampled_from([None, SMALL_TRAJECTORY]),
     ),
     kin_result=st.builds(
         KinResult,

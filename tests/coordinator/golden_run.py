@@ -52,11 +52,18 @@ def dump(conn, run_id: int) -> dict:
             bool(row["exhausted"]),
         )
     sols = conn.execute(
-        store.solutions.select().where(store.solutions.c.run_id == run_id).order_by("id")
+        store.solutions.select()
+        .add_columns(store.jobs.c.guess_id)
+        .join(store.jobs, store.jobs.c.id == store.solutions.c.job_id)
+        .where(store.solutions.c.run_id == run_id)
+        .order_by(store.solutions.c.id)
     ).mappings()
-    solutions = []
+    solutions, retries = [], []
     for s in sols:
         validated = s["validated"]
+        if s["guess_id"] is not None:  # a retry (coordinator.retry): recorded after the file
+            retries.append({"prefix": by_id[s["node_id"]], "validated": bool(validated)})
+            continue
         solutions.append(
             {
                 "prefix": by_id[s["node_id"]],
@@ -75,6 +82,7 @@ def dump(conn, run_id: int) -> dict:
         "iterations_done": run["iterations_done"],
         "nodes": tree,
         "solutions": solutions,
+        "retries": retries,
     }
 
 

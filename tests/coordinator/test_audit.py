@@ -135,13 +135,16 @@ def test_a_stopped_audit_fails_its_open_jobs(engine):
 
 
 def _version_3_file(path) -> None:
-    """The tables of schema 3: today's, without the audit tables and ``jobs.audit_id``."""
+    """The tables of schema 3: today's, without the audit tables, ``jobs.audit_id`` and
+    ``jobs.guess_id``."""
     con = sqlite3.connect(path)
     for table in metadata.sorted_tables:
         if table.name in ("audits", "audit_verdicts"):
             continue
         ddl = str(CreateTable(table).compile(dialect=sqlite.dialect()))
-        lines = [line for line in ddl.splitlines() if "audit_id" not in line]
+        lines = [
+            line for line in ddl.splitlines() if not ("audit_id" in line or "guess_id" in line)
+        ]
         con.execute(re.sub(r",\s*\)\s*$", "\n)", "\n".join(lines).rstrip()))
     con.execute(
         "INSERT INTO runs (scenario, scenario_text, iterations, depth, beta, seed, status, "
@@ -154,7 +157,8 @@ def _version_3_file(path) -> None:
 
 
 def test_a_version_3_file_is_upgraded_in_place(tmp_path):
-    """A writer lifts a schema-3 file to 4 (audit tables, jobs.audit_id), rows kept."""
+    """A writer lifts a schema-3 file to today's (audit tables, jobs.audit_id and
+    jobs.guess_id), rows kept."""
     path = tmp_path / "v3.db"
     _version_3_file(path)
     with pytest.raises(LocomanError, match="schema version 3"):
@@ -165,7 +169,7 @@ def test_a_version_3_file_is_upgraded_in_place(tmp_path):
         assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
         columns = [r[1] for r in con.execute("PRAGMA table_info(jobs)")]
         tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        assert "audit_id" in columns and set(metadata.tables) <= tables
+        assert {"audit_id", "guess_id"} <= set(columns) and set(metadata.tables) <= tables
         assert con.execute("SELECT count(*) FROM runs").fetchone()[0] == 1
     finally:
         con.close()

@@ -159,7 +159,8 @@ def test_a_bad_entry_is_a_miss_with_one_warning(engine, caplog):
     drive(engine, new_run(engine, seed=1))
     run = new_run(engine, seed=1)
     job = select_job(engine, run)
-    key = run.cache.key(job)
+    with engine.begin() as conn:
+        key = run.cache.key(conn, job)
     table = store.result_cache
     where = [table.c[k] == v for k, v in key.values().items()]
     with engine.begin() as conn:

@@ -126,6 +126,32 @@ def test_a_sibling_solution_warm_starts_another_goal_mode(step_down_solution):
     assert r.trajectory.hold_wrenches[rf].tolist() == [0.0] * 6  # c_K frees it
 
 
+@pytest.mark.slow
+def test_a_to_job_with_a_guess_is_solved_from_it(step_down_solution):
+    """The real handler solves a TO job that carries a guess (a retry) from that
+    trajectory, not from the job's kinematic configurations (it carries none)."""
+    from common.messages import Job, ToResult
+    from common.scenario_files import scenario_digest
+    from workers.handlers import resolve, run_job
+
+    sc, sibling = step_down_solution
+    kept = THROW[3].replace("left_foot=floor:stick", "left_foot=free")  # LF stays lifted
+    job = Job(
+        job_id=7,
+        run_id=1,
+        kind="to",
+        scenario_digest=scenario_digest(sc.text),
+        scenario_name="scenario2",
+        scenario_text=sc.text,
+        prefix=";".join([*STEP_DOWN[:3], kept]),
+        guess=sibling.trajectory,
+    )
+    out = run_job(resolve("real"), job, "w")
+    assert isinstance(out, ToResult), out
+    assert out.result.timings["warm_start"] == "guess"
+    assert out.result.validated, (out.result.status, out.result.failures)
+
+
 def test_a_guess_with_other_stages_is_one_line_exit_2(lift_file):
     """``--guess`` with a trajectory of another number of stages: one line, exit 2."""
     from coordinator.cli import app
