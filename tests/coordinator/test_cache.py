@@ -46,9 +46,11 @@ def solve(run: RunRecorder, job: dict) -> KinResult | ToResult:
     return ToResult(job_id=job["id"], attempt=1, worker="w", result=result)
 
 
-def drive(engine, run: RunRecorder) -> None:
-    """One worker behind the cache: each job is replayed on a hit, else solved and recorded
-    through the gate (which writes the cache), TO jobs right after their kin job."""
+def drive(engine, run: RunRecorder, answer=None) -> None:
+    """One worker behind the cache: each job is replayed on a hit, else solved (by
+    ``answer(run, job)``, default ``solve``) and recorded through the gate (which writes
+    the cache), TO jobs right after their kin job."""
+    answer = answer or solve
     while (job := select_job(engine, run)) is not None:
         todo = [job]
         while todo:
@@ -56,7 +58,7 @@ def drive(engine, run: RunRecorder) -> None:
             with engine.begin() as conn:
                 new = cache.replay(conn, run, job)
                 if new is None:
-                    new = gate.record(conn, run, job, solve(run, job))
+                    new = gate.record(conn, run, job, answer(run, job))
             todo.extend(new)
     with engine.begin() as conn:
         store.update_run(conn, run.run_id, status=RunStatus.DONE)

@@ -6,11 +6,12 @@ import hashlib
 
 from common.messages import KinResult, ToResult
 from common.results import TrajectoryResult
-from coordinator import cache, gate, retry, store
+from coordinator import retry, store
 from coordinator.recorder import RunRecorder
 from coordinator.service import submit_run
 from tests.coordinator.conftest import select
 from tests.coordinator.fakes import kin_result
+from tests.coordinator.test_cache import drive as drive_through_cache
 from workers.scenarios import w_jerk
 
 
@@ -157,23 +158,15 @@ def test_a_second_run_replays_the_retries_from_the_cache(engine):
     """Through the gate and the cache, a second run of the same scenario replays first
     solves and retries alike: every TO job of it is a cache hit."""
 
+    def answer(run, job):
+        if job["kind"] == "kin":
+            return KinResult(
+                job_id=job["id"], attempt=1, worker="w", result=kin_result(job["prefix"])
+            )
+        return _to(run, job, job["guess_id"] is not None or not _fails_first(job["prefix"]))
+
     def through_cache(run):
-        while (job := select(engine, run)) is not None:
-            todo = [job]
-            while todo:
-                job = todo.pop(0)
-                with engine.begin() as conn:
-                    new = cache.replay(conn, run, job)
-                    if new is None:
-                        if job["kind"] == "kin":
-                            r = KinResult(job_id=job["id"], attempt=1, worker="w",
-                                          result=kin_result(job["prefix"]))  # fmt: skip
-                        else:
-                            ok = job["guess_id"] is not None or not _fails_first(job["prefix"])
-                            r = _to(run, job, ok)
-                        store.lease_job(conn, job["id"], "w", 1e18)
-                        new = gate.record(conn, run, job, r)
-                todo.extend(new)
+        drive_through_cache(engine, run, answer)
 
     through_cache(_run(engine))
     second = _run(engine)
