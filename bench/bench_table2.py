@@ -57,7 +57,7 @@ from common.scenario_files import SEARCH_RULES, load_scenario, resolve, rule_tex
 from common.statuses import RunStatus
 from coordinator.audit import latest_audit
 from coordinator.db import open_reader, open_store
-from coordinator.reports import family_counts
+from coordinator.reports import family_counts, progress
 from coordinator.runner import run_audit, run_embedded
 
 RESULTS = Path(__file__).parent / "results"
@@ -272,6 +272,7 @@ def run_row(db: Path, run_id: int, seed: int, reused: bool) -> dict:
                 {"r": run_id},
             ).one()
             families = family_counts(conn, run_id)
+            retried = progress(conn, run_id)
     finally:
         engine.dispose()
     side_file = db.with_suffix(".json")
@@ -291,6 +292,8 @@ def run_row(db: Path, run_id: int, seed: int, reused: bool) -> dict:
         "workers": side.get("workers"),
         **metrics(db, run_id),
         "solver_converged": solver_converged(db, run_id),
+        "retries": retried["retries"],
+        "retries_validated": retried["retries_validated"],
         "families": families,
     }
 

@@ -30,6 +30,8 @@ EXTRA = (
     "workers",
     "to_solves",
     "solver_converged",
+    "retries",
+    "retries_validated",
     "feasible_nodes",
     "pruned_nodes",
 )
@@ -149,7 +151,9 @@ def footnotes(result: dict) -> list[str]:
         out.append(
             f"  TO solves {cell(m['to_solves'], s['to_solves'])}, solver-converged "
             f"{cell(m['solver_converged'], s['solver_converged'])}, validated "
-            f"{cell(m['validated'], s['validated'])}"
+            f"{cell(m['validated'], s['validated'])}; of them retries from a sibling "
+            f"{cell(m['retries'], s['retries'])}, validated "
+            f"{cell(m['retries_validated'], s['retries_validated'])}"
         )
         fams = ", ".join(f"{f} ×{c}" for f, c in sorted(agg["families"].items(), key=_most))
         out.append(f"  families found (validated, all seeds): {fams or '—'}")

@@ -36,7 +36,9 @@ from coordinator.store import (
 def progress(conn: Connection, run_id: int) -> dict:
     """One run at a glance: what ``locoman status`` prints. ``cache_hits`` (per kind:
     ``cache_hits_kin``, ``cache_hits_to``) counts its jobs done from the result cache;
-    ``kin_time_s``/``to_time_s`` are the solver time this run paid (0 for a hit)."""
+    ``kin_time_s``/``to_time_s`` are the solver time this run paid (0 for a hit);
+    ``retries`` the TO retries from a sibling's solution that returned (``coordinator.retry``)
+    and ``retries_validated`` those that validated (both are among ``solutions``)."""
     run = get_run(conn, run_id)
     counts = dict(
         conn.execute(
@@ -65,6 +67,11 @@ def progress(conn: Connection, run_id: int) -> dict:
             .group_by(jobs.c.kind)
         ).all()
     )
+    n_retry, n_retry_ok = conn.execute(
+        select(func.count(), func.sum(case((solutions.c.validated, 1), else_=0)))
+        .select_from(solutions.join(jobs, jobs.c.id == solutions.c.job_id))
+        .where(solutions.c.run_id == run_id, jobs.c.guess_id.is_not(None))
+    ).one()
     start = run["started_at"]
     end = run["finished_at"] or (time.time() if start else None)
     return {
@@ -91,6 +98,8 @@ def progress(conn: Connection, run_id: int) -> dict:
         "cache_hits": sum(hits.values()),
         "cache_hits_kin": hits.get(JobKind.KIN, 0),
         "cache_hits_to": hits.get(JobKind.TO, 0),
+        "retries": n_retry,
+        "retries_validated": int(n_retry_ok or 0),
     }
 
 

@@ -64,6 +64,7 @@ def run_line(p: dict) -> str:
         f"{p['budget']}  feasible {p['feasible']}  pruned {p['pruned']}  in flight "
         f"{p['jobs_in_flight']}  validated {p['validated']}/{p['solutions']}  "
         f"elapsed {p['elapsed_s']:.1f}s  "
+        + (f"retries {p['retries_validated']}/{p['retries']}  " if p.get("retries") else "")
         + (f"cache hits {p['cache_hits']}" if p["use_cache"] else "cache off")
     )
 

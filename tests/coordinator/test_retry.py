@@ -6,7 +6,8 @@ import hashlib
 
 from common.messages import KinResult, ToResult
 from common.results import TrajectoryResult
-from coordinator import retry, store
+from coordinator import reports, retry, store
+from coordinator.cli.options import run_line
 from coordinator.recorder import RunRecorder
 from coordinator.service import submit_run
 from tests.coordinator.conftest import select
@@ -66,7 +67,8 @@ def _rows(engine, table):
 
 def test_a_failed_goal_prefix_is_retried_once_from_a_validated_sibling(engine):
     """Every first solve that failed while a sibling validated gets exactly one retry,
-    seeded with a validated solution of a sibling (same parent, another goal mode)."""
+    seeded with a validated solution of a sibling (same parent, another goal mode);
+    ``locoman status`` counts the retries and how many validated."""
     run = _run(engine)
     _drive(engine, run)
     assert run.finished and run.search.to_pending == 0
@@ -89,6 +91,11 @@ def test_a_failed_goal_prefix_is_retried_once_from_a_validated_sibling(engine):
         if not by_job[j["id"]]["validated"] and nodes[n]["parent_id"] in parents_good
     }  # fmt: skip
     assert {j["node_id"] for j in retries} == should
+    with engine.begin() as conn:
+        p = reports.progress(conn, run.run_id)
+    assert (p["retries"], p["retries_validated"]) == (len(retries), len(retries))
+    assert p["validated"] == sum(1 for s in sols.values() if s["validated"])
+    assert f"retries {len(retries)}/{len(retries)}" in run_line(p)
 
 
 def test_a_retry_replaces_the_nodes_cost_along_its_path(engine):
