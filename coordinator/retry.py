@@ -26,11 +26,17 @@ node's prefix *and* the guess's prefix (``cache_prefix``).
 
 from __future__ import annotations
 
+import logging
+
 from sqlalchemy import Connection, and_, exists, select
 
+from common.clitools import one_line
+from common.errors import DecodeError, TrajectoryError
 from common.trajectory import Trajectory
 from coordinator import codec
 from coordinator.schema import jobs, nodes, solutions
+
+log = logging.getLogger("locoman.retry")
 
 #: joins a node's prefix and its guess's prefix in the cache key
 GUESS_MARK = " <= "
@@ -88,11 +94,20 @@ def waiting_siblings(
 
 
 def guess_trajectory(conn: Connection, solution_id: int) -> Trajectory | None:
-    """The trajectory of solution ``solution_id`` (the guess of a retry), or None."""
+    """The trajectory of solution ``solution_id`` (the guess of a retry), or None: then
+    the retry is solved from the node's own configurations (a blob that does not decode
+    is one warning line, never a lost job)."""
     blob = conn.execute(
         select(solutions.c.trajectory).where(solutions.c.id == solution_id)
     ).scalar()
-    return None if blob is None else codec.decode_trajectory(blob)
+    if blob is None:
+        return None
+    try:
+        return codec.decode_trajectory(blob)
+    except (DecodeError, TrajectoryError) as exc:
+        log.warning("retry: solution %d's trajectory is unusable as a guess: %s", solution_id,
+                    one_line(exc))  # fmt: skip
+        return None
 
 
 def cache_prefix(conn: Connection, job: dict) -> str:

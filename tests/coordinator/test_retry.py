@@ -183,3 +183,23 @@ def test_a_second_run_replays_the_retries_from_the_cache(engine):
     ]
     assert any(j["guess_id"] is not None for j in to)
     assert all(j["cached"] for j in to)
+
+
+def test_an_unreadable_guess_is_one_warning_and_no_guess(engine, caplog):
+    """A seed solution whose trajectory blob does not decode gives no guess (the retry
+    is solved from the node's own configurations) and one warning line."""
+    import logging
+
+    run = _run(engine)
+    _drive(engine, run)
+    (job, *_) = [j for j in _rows(engine, store.jobs) if j["guess_id"] is not None]
+    with engine.begin() as conn:
+        conn.execute(
+            store.solutions.update()
+            .where(store.solutions.c.id == job["guess_id"])
+            .values(trajectory=b"\xc1 not msgpack")
+        )
+        with caplog.at_level(logging.WARNING, logger="locoman.retry"):
+            assert run.guess(conn, job) is None
+    (line,) = [r.getMessage() for r in caplog.records if r.name == "locoman.retry"]
+    assert "unusable as a guess" in line and "\n" not in line
