@@ -96,7 +96,7 @@ class Dispatch:
             if not store.lease_job(conn, job["id"], worker.id, until):
                 return
             self.registry.leased(conn, worker, job["id"])
-            guess = search.guess(conn, job) if job["kind"] == "to" else None
+            guess = search.guess(conn, job) if job["kind"] == JobKind.TO else None
         send_text = search.scenario_digest not in worker.scenarios
         job.update(
             status=JobStatus.LEASED,

@@ -59,10 +59,8 @@ def _real_to(job: Job, worker: str) -> ToResult:
 
     scenario = scenario_for(job)
     prefix = Prefix.parse(job.prefix, scenario)
-    if job.guess is not None:  # a retry from a sibling's solution (coordinator.retry)
-        r = solve_sequence(scenario, prefix, guess=job.guess)
-    else:
-        r = solve_sequence(scenario, prefix, list(job.configurations or ()))
+    # a retry carries a sibling's solution (coordinator.retry): then it is the warm start
+    r = solve_sequence(scenario, prefix, list(job.configurations or ()), guess=job.guess)
     if r.validated and not (math.isfinite(r.j_res) and math.isfinite(r.j_jerk)):
         raise SolverError(
             f"trajectory optimisation returned non-finite costs "

@@ -32,7 +32,8 @@ from workers.trajopt.warmstart import WarmStart, balance
 
 
 def check_guess(traj: Trajectory, scenario: Scenario, prefix: Prefix, knots: int) -> None:
-    """A guess must have this sequence's stages, knots, interfaces and joints."""
+    """A guess must have this sequence's stages, knots and interfaces (its joints are
+    checked against the robot in ``from_trajectory``)."""
     K = prefix.depth
     if traj.n_stages != K or traj.n_intervals != K * knots:
         raise TrajectoryError(
