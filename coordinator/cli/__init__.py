@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from coordinator.cli import reading, scenario, search, viz
+from coordinator.cli import reading, scenario, search, simulate, viz
 from workers.cli import register as register_worker_commands
 
 app = typer.Typer(
@@ -25,6 +25,7 @@ register_worker_commands(app)
 search.register(app)
 reading.register(app)
 viz.register(app)
+simulate.register(app)
 
 
 def main() -> None:

@@ -49,7 +49,7 @@ def _solution_id(text: str, what: str = "solution id") -> int:
         raise LocomanError(f"{text}: not a {what} and not an .npz file") from None
 
 
-def _load(target: str, db: str) -> tuple[Trajectory, str, str]:
+def load_target(target: str, db: str) -> tuple[Trajectory, str, str]:
     """(trajectory, key, title) of a file or a stored solution."""
     path = Path(target)
     if target.endswith(".npz") or path.exists():
@@ -113,7 +113,7 @@ def show(
         items = _best(run_id, best, db)
         default, heading = f"run-{run_id}-best.html", f"locoman run {run_id}"
     else:
-        items = [_load(target, db)]
+        items = [load_target(target, db)]
         key = items[0][1]
         default, heading = f"{'solution-' + key if key.isdigit() else key}.html", items[0][2]
     playbacks = [page.Playback(key, title, traj) for traj, key, title in items]
@@ -133,7 +133,7 @@ def plot(
     """Plot contact forces (normal, tangential), box height and speed, CoM height, modes."""
     _suffix(out, (".png", ".svg"), "plot")
     plotting = _viewer("plot")
-    traj, key, title = _load(target, db)
+    traj, key, title = load_target(target, db)
     path = out or Path(f"{'solution-' + key if key.isdigit() else key}.png")
     size = plotting.write_plot(traj, path, title)
     typer.echo(f"wrote {path} ({size / 1e3:.0f} kB)")

@@ -46,6 +46,8 @@ TIMESTEP = 1e-3
 PAD_HALF_THICKNESS = 0.004
 #: Friction of contacts that no scenario interface names (a knee on the table).
 DEFAULT_FRICTION = 0.5
+#: Contact stiffness (time constant [s], damping ratio): 5 steps, stiff but stable.
+SOLREF = "0.005 1"
 #: Contact points a flat patch resolves into (box-plane: the four corners).
 PATCH_POINTS = 4
 
@@ -213,7 +215,7 @@ def _robot_xml(robot: RobotModel, gains: dict[str, tuple[float, float]]):
 def _pair(a: str, b: str, mu: float, half: tuple[float, float]) -> str:
     torsion = 0.5 * mu * min(half) / PATCH_POINTS
     return (
-        f'<pair geom1="{a}" geom2="{b}" condim="4" '
+        f'<pair geom1="{a}" geom2="{b}" condim="4" solref="{SOLREF}" '
         f'friction="{mu:.6g} {mu:.6g} {torsion:.6g} 0 0"/>'
     )
 
@@ -263,7 +265,7 @@ def build_model(
             f'  <option timestep="{TIMESTEP}" integrator="implicitfast" cone="elliptic" '
             'impratio="10" gravity="0 0 -9.81"/>',
             f'  <default><geom friction="{DEFAULT_FRICTION} 0.005 0.0001" '
-            'solref="0.005 1"/></default>',
+            f'solref="{SOLREF}"/></default>',
             "  <asset>",
             *[f"    {a}" for a in assets],
             "  </asset>",
