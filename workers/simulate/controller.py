@@ -98,7 +98,9 @@ def plan_torques(traj: Trajectory, robot: RobotModel) -> tuple[np.ndarray, np.nd
     if len(traj.hold_wrenches):
         hold = torque(traj.q[-1], zero, zero, traj.hold_wrenches, traj.hold_points)
     else:
-        hold = torque(traj.q[-1], zero, zero, np.zeros_like(traj.wrenches[-1]), traj.contact_points[-1])
+        hold = torque(
+            traj.q[-1], zero, zero, np.zeros_like(traj.wrenches[-1]), traj.contact_points[-1]
+        )
     return taus, hold
 
 

@@ -146,9 +146,8 @@ def _robot_xml(robot: RobotModel, gains: dict[str, tuple[float, float]]):
         kind = type(g).__name__
         if kind.startswith("BVHModel"):
             mesh = f"mesh{k}"
-            assets.append(
-                f'<mesh name="{mesh}" file={quoteattr(obj.meshPath)} scale="{_vec(obj.meshScale)}"/>'
-            )
+            scale = _vec(obj.meshScale)
+            assets.append(f'<mesh name="{mesh}" file={quoteattr(obj.meshPath)} scale="{scale}"/>')
             shape = f'type="mesh" mesh="{mesh}"'
         elif kind == "Cylinder":
             shape = f'type="cylinder" size="{g.radius:.9g} {g.halfLength:.9g}"'
@@ -179,18 +178,22 @@ def _robot_xml(robot: RobotModel, gains: dict[str, tuple[float, float]]):
     def body(j: int, indent: str) -> list[str]:
         name, Y = model.names[j], model.inertias[j]
         link = "pelvis" if j == 1 else name.removesuffix("_joint") + "_link"
-        I = np.asarray(Y.inertia)
+        inertia = np.asarray(Y.inertia)
         out = [
             f"{indent}<body name={quoteattr(link)} {_pose(model.jointPlacements[j])}>",
             f'{indent}  <inertial pos="{_vec(Y.lever)}" mass="{Y.mass:.12g}" '
-            f'fullinertia="{_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>',
+            f'fullinertia="{_vec(inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])}"/>',
         ]
         if j == 1:
             out.append(f'{indent}  <freejoint name="{name}"/>')
         else:
-            lo, hi = model.lowerPositionLimit[model.idx_qs[j]], model.upperPositionLimit[model.idx_qs[j]]
+            lo, hi = (
+                model.lowerPositionLimit[model.idx_qs[j]],
+                model.upperPositionLimit[model.idx_qs[j]],
+            )
+            axis = _vec(_axis(model.joints[j]))
             out.append(
-                f'{indent}  <joint name="{name}" type="hinge" axis="{_vec(_axis(model.joints[j]))}" '
+                f'{indent}  <joint name="{name}" type="hinge" axis="{axis}" '
                 f'range="{lo:.9g} {hi:.9g}" limited="true"/>'
             )
         out += [f"{indent}  {g}" for g in geoms[j]]
@@ -232,9 +235,7 @@ def _contact_pairs(scenario: Scenario, robot: RobotModel) -> list[str]:
         pairs.append(_pair(frame, "table", DEFAULT_FRICTION, robot.contact_patches[frame]))
         pairs.append(_pair(frame, "box", DEFAULT_FRICTION, robot.contact_patches[frame]))
     for frame in _PALM_FRAMES:
-        faces = [
-            mu[n] for n in mu if scenario.interface(n).body == "object"
-        ] or [DEFAULT_FRICTION]
+        faces = [mu[n] for n in mu if scenario.interface(n).body == "object"] or [DEFAULT_FRICTION]
         pairs.append(_pair(frame, "box", min(faces), robot.contact_patches[frame]))
         pairs.append(_pair(frame, "table", DEFAULT_FRICTION, robot.contact_patches[frame]))
         pairs.append(_pair(frame, "floor", DEFAULT_FRICTION, robot.contact_patches[frame]))

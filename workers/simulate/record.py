@@ -88,7 +88,7 @@ def simulated_trajectory(sm: SceneModel, plan: Trajectory, steps, every: int) ->
         hg = pin.computeCentroidalMomentum(model, data, qs, vs)
         h.append(np.concatenate([hg.linear, hg.angular]))
     wrenches = np.array([steps.wrenches[s] for s in rows[:-1]])
-    points = np.array([_points(sm, plan, qi, pi) for qi, pi in zip(q[:-1], pose[:-1])])
+    points = np.array([_points(sm, plan, qi, pi) for qi, pi in zip(q[:-1], pose[:-1], strict=True)])
     interval = np.minimum(np.searchsorted(plan.t, t[:-1], side="right") - 1, plan.n_intervals - 1)
     mode_index = np.asarray(plan.mode_index)[interval]
     durations = np.array([np.sum(np.diff(t)[mode_index == k]) for k in range(plan.n_stages)])

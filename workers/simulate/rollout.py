@@ -20,6 +20,7 @@ from common.scenario_files import parse_scenario, scenario_digest
 from common.trajectory import Trajectory
 from workers.simulate.controller import default_gains, reference
 from workers.simulate.model import SceneModel, build_model
+from workers.simulate.retarget import PERIOD, PalmRetarget
 from workers.simulate.state import StateMap
 
 #: Default settle time after the plan's end [s].
@@ -71,8 +72,11 @@ def scene_model(scenario_text: str) -> SceneModel:
 SITES = ("left_sole", "right_sole", "left_palm", "right_palm")
 
 
-def run_steps(sm: SceneModel, traj: Trajectory, settle: float, record_every: int) -> Steps:
-    """Roll ``traj`` out in ``sm`` and record every step (``Steps``)."""
+def run_steps(
+    sm: SceneModel, traj: Trajectory, settle: float, record_every: int, retarget: bool = True
+) -> Steps:
+    """Roll ``traj`` out in ``sm`` and record every step (``Steps``); ``retarget=False``
+    tracks the plan's joint references alone (no palm retargeting)."""
     import mujoco
 
     from workers.simulate.record import contact_wrenches
@@ -114,12 +118,19 @@ def run_steps(sm: SceneModel, traj: Trajectory, settle: float, record_every: int
         sites=np.empty((n, len(SITES), 3)),
         box_frame=np.empty((n, 3, 3)),
     )
+    palms = PalmRetarget(robot, traj) if retarget else None
+    offset = np.zeros(len(qadr))
+    dt = m.opt.timestep
     for s in range(n):
-        u = kp * (ctrl[s] - d.qpos[qadr]) - kv * d.qvel[dadr]
+        if palms is not None and s % PERIOD == 0:
+            q_sim, _, box_sim, _ = smap.read(d.qpos, d.qvel)
+            q_cmd, squeeze = palms.correct(ref.t[s], PERIOD * dt, q_sim, box_sim, ref.q[s])
+            offset = q_cmd[7:] - ref.q[s, 7:] + squeeze[6:] / kp
+        u = kp * (ctrl[s] + offset - d.qpos[qadr]) - kv * d.qvel[dadr]
         ratio = np.abs(u) / effort
         out.saturated[s] = ratio > 1.0
         out.torque_ratio[s] = ratio.max()
-        d.ctrl[act] = ctrl[s]
+        d.ctrl[act] = ctrl[s] + offset
         if s:  # row 0 is the initial state
             mujoco.mj_step(m, d)
         out.qpos[s], out.qvel[s] = d.qpos, d.qvel
@@ -130,9 +141,9 @@ def run_steps(sm: SceneModel, traj: Trajectory, settle: float, record_every: int
             on_floor = (g[:, 0] == floor) & not_sole[g[:, 1]] | (g[:, 1] == floor) & not_sole[
                 g[:, 0]
             ]
-            on_table = (g[:, 0] == table) & robot_geoms[g[:, 1]] | (
-                g[:, 1] == table
-            ) & robot_geoms[g[:, 0]]
+            on_table = (g[:, 0] == table) & robot_geoms[g[:, 1]] | (g[:, 1] == table) & robot_geoms[
+                g[:, 0]
+            ]
             out.floor_links[s], out.table_links[s] = on_floor.any(), on_table.any()
         if s % record_every == 0:
             out.wrenches[s] = contact_wrenches(sm, d, traj.interfaces)

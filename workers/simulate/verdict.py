@@ -4,14 +4,16 @@
 
 | criterion | holds when |
 | --- | --- |
-| ``box_on_table`` | at the end, the box's bottom rests on the tabletop: centre height within ``SURFACE_TOL`` of top + half height, centre over the top |
+| ``box_on_table`` | at the end, the box rests on the tabletop: centre height within |
+| | ``SURFACE_TOL`` of top + half height, centre over the top |
 | ``box_in_goal`` | at the end, the box centre lies in X_goal (``goal.region_x``, ``region_y``) |
 | ``box_upright`` | at the end, the box's z axis within ``UPRIGHT_TOL`` of the world's |
 | ``box_at_rest`` | at the end, the box's speed ≤ ``REST_SPEED`` |
 | ``robot_stands`` | at the end, the pelvis height within ``PELVIS_TOL`` of the plan's at knot N |
 | ``floor_contacts`` | throughout, no robot geometry but the soles touches the floor |
 | ``table_contacts`` | throughout, no robot geometry touches the table |
-| ``saturation`` | no actuator's commanded torque exceeds its effort limit for longer than ``SATURATION_S`` in a row |
+| ``saturation`` | no actuator's commanded torque exceeds its effort limit for longer |
+| | than ``SATURATION_S`` in a row |
 
 "The end" is the plan's end plus the settle, with the final pose held. The *first failing
 criterion* is the one whose violation began earliest (end-state criteria begin at the
@@ -125,9 +127,10 @@ def _slips(sm: SceneModel, plan: Trajectory, steps: Steps) -> tuple[float, float
     stage = np.minimum(np.searchsorted(plan.t, steps.t, side="right") - 1, plan.n_intervals - 1)
     stage = np.asarray(plan.mode_index)[stage]
     stage[steps.t > plan.t[-1]] = plan.n_stages  # the settle: c_K
-    box_pos = steps.qpos[:, StateMap(sm.model, sm.joint_qpos(), sm.joint_dof()).box_qpos][:, None]
     palm, foot = 0.0, 0.0
-    by_frame = {sc.interface(n).frame: n for n in plan.interfaces if sc.interface(n).body == "robot"}
+    by_frame = {
+        sc.interface(n).frame: n for n in plan.interfaces if sc.interface(n).body == "robot"
+    }
     for k, mode in enumerate(modes):
         rows = np.flatnonzero(stage == k)
         if len(rows) < 2:
@@ -144,7 +147,6 @@ def _slips(sm: SceneModel, plan: Trajectory, steps: Steps) -> tuple[float, float
                 palm = max(palm, float(np.max(np.linalg.norm(local - local[0], axis=1))))
             else:
                 foot = max(foot, float(np.max(np.linalg.norm(p[:, :2] - p[0, :2], axis=1))))
-    del box_pos
     return palm, foot
 
 
@@ -165,7 +167,8 @@ def judge(sm: SceneModel, plan: Trajectory, steps: Steps) -> Verdict:
     over_top = bool(np.all(np.abs(box_pose[:2] - centre[:2]) <= half[:2]))
     g = sc.goal
     in_goal = bool(
-        g.region_x[0] <= box_pose[0] <= g.region_x[1] and g.region_y[0] <= box_pose[1] <= g.region_y[1]
+        g.region_x[0] <= box_pose[0] <= g.region_x[1]
+        and g.region_y[0] <= box_pose[1] <= g.region_y[1]
     )
     tilt = float(np.arccos(np.clip(R_box[2, 2], -1.0, 1.0)))
     speed = float(np.linalg.norm(box_twist[:3]))
@@ -208,7 +211,11 @@ def judge(sm: SceneModel, plan: Trajectory, steps: Steps) -> Verdict:
     began: dict[str, float | None] = {c: (None if held[c] else t_end) for c in CRITERIA[:5]}
     began["floor_contacts"] = _first(steps.floor_links, steps.t)
     began["table_contacts"] = _first(steps.table_links, steps.t)
-    began["saturation"] = _saturation_start(steps.saturated, steps.t, SATURATION_S) if not held["saturation"] else None
+    began["saturation"] = (
+        _saturation_start(steps.saturated, steps.t, SATURATION_S)
+        if not held["saturation"]
+        else None
+    )
     failing = [c for c in CRITERIA if not held[c]]
     first = min(failing, key=lambda c: (began[c], CRITERIA.index(c))) if failing else None
     figures = Figures(
