@@ -7,11 +7,18 @@ them), so the page only replays commands into meshcat's viewer. Paths:
 - ``/locoman/robot/<geometry>``: the G1's decimated link meshes (sent once);
 - ``/locoman/box``, ``/locoman/table``, ``/locoman/floor``;
 - ``/locoman/contacts/<interface>/{point,shaft,head}``: the contact point and its force
-  arrow (force exerted on the interface's own body, length ∝ |f|).
+  arrow (force exerted on the interface's own body, length ∝ |f|);
+- ``/locoman/overlay/robot/<geometry>``, ``/locoman/overlay/box``: a second, translucent
+  robot and box playing an overlaid trajectory (a simulation of the plan). The page's
+  script makes them from the first robot's meshes (same three.js geometry, another
+  material), so the meshes are still sent once.
 
 A trajectory becomes one ``set_animation`` command: position/quaternion tracks of
 every link mesh and of the box at the knots (linear interpolation, slerp), and the
-contact markers per interval (held constant over the interval: discrete tracks).
+contact markers per interval (held constant over the interval: discrete tracks). An
+overlay adds the second robot's and box's tracks to the same command, so both play on one
+clock; after the shorter one ends, its objects hold their last pose (meshcat clamps
+each track at its end).
 """
 
 from __future__ import annotations
@@ -36,6 +43,12 @@ HIDDEN = 1e-4  # scale of a marker that is not shown (free interface)
 DISCRETE = 2300  # THREE.InterpolateDiscrete
 COLORS = (0xE6194B, 0x3CB44B, 0x4363D8, 0xF58231, 0x911EB4, 0x42D4F4, 0xF032E6, 0x9A6324)
 BOX_COLOR, TABLE_COLOR, FLOOR_COLOR = 0xD08C3C, 0x8B6B4A, 0xD8D8D8
+#: Tint and opacity of the overlaid (simulated) robot and box.
+OVERLAY_COLOR, OVERLAY_OPACITY = 0x6F8FB8, 0.45
+#: Scene path of the overlaid robot and box (under /locoman).
+OVERLAY = "overlay"
+#: Float32Array, as meshcat's msgpack codec tags typed arrays (meshcat.geometry).
+_FLOAT32_EXT = 0x17
 #: Camera position and orbit target, world frame (z up) [m]: an oblique view from the
 #: robot's right side: the robot, the box and the table side by side.
 CAMERA = (0.15, -2.0, 1.35)
@@ -116,33 +129,72 @@ def arrow_scale(traj: Trajectory) -> float:
     return ARROW_LENGTH / max(float(force_magnitudes(traj).max(initial=0.0)), 1.0)
 
 
-def animation_command(traj: Trajectory, robot: VisualRobot) -> bytes:
-    """One ``set_animation`` command playing ``traj`` (time in seconds, not started)."""
-    t = [float(x) for x in traj.t]
+def animation_command(
+    traj: Trajectory, robot: VisualRobot, overlay: Trajectory | None = None
+) -> bytes:
+    """One ``set_animation`` command playing ``traj`` (time in seconds, not started), and
+    ``overlay`` on the translucent robot and box (``/locoman/overlay``) on the same clock.
+
+    The overlay shows robot and box only: the force arrows are the plan's.
+    """
     anim = Animation()
-    q_full = robot.full_configuration(traj.q, trajectory_joint_names(traj))
-    poses = np.array([robot.placements(q) for q in q_full])  # (N+1, meshes, 4, 4)
-    for k, mesh in enumerate(robot.meshes):
-        anim.clips[_path("robot", mesh.name)] = _pose_clip(t, poses[:, k])
-    boxes = np.array([pin.XYZQUATToSE3(np.asarray(p)).homogeneous for p in traj.object_pose])
-    anim.clips[_path("box")] = _pose_clip(t, boxes)
+    anim.clips.update(_motion_clips(traj, robot, (), AnimationTrack))
     scale = arrow_scale(traj)
     for k, name in enumerate(traj.interfaces):
         for part, clip in _contact_clips(traj, k, scale).items():
             anim.clips[_path("contacts", name, part)] = clip
+    if overlay is not None:
+        anim.clips.update(_motion_clips(overlay, robot, (OVERLAY,), _PackedTrack))
     return _pack(SetAnimation(anim, play=False, repetitions=1))
 
 
-def _pose_clip(t: list[float], mats: np.ndarray) -> AnimationClip:
+def _motion_clips(
+    traj: Trajectory, robot: VisualRobot, root: tuple[str, ...], track: type[AnimationTrack]
+) -> dict[Path, AnimationClip]:
+    """Pose clips of every link mesh (``root/robot/<mesh>``) and of the box (``root/box``)."""
+    t = [float(x) for x in traj.t]
+    q_full = robot.full_configuration(traj.q, trajectory_joint_names(traj))
+    poses = np.array([robot.placements(q) for q in q_full])  # (N+1, meshes, 4, 4)
+    clips = {
+        _path(*root, "robot", mesh.name): _pose_clip(t, poses[:, k], track)
+        for k, mesh in enumerate(robot.meshes)
+    }
+    boxes = np.array([pin.XYZQUATToSE3(np.asarray(p)).homogeneous for p in traj.object_pose])
+    clips[_path(*root, "box")] = _pose_clip(t, boxes, track)
+    return clips
+
+
+def _pose_clip(
+    t: list[float], mats: np.ndarray, track: type[AnimationTrack] = AnimationTrack
+) -> AnimationClip:
     pos = [[float(v) for v in m[:3, 3]] for m in mats]
     quat = [[float(v) for v in pin.Quaternion(m[:3, :3]).coeffs()] for m in mats]
     return AnimationClip(
         {
-            "position": AnimationTrack("position", "vector3", list(t), pos),
-            "quaternion": AnimationTrack("quaternion", "quaternion", list(t), quat),
+            "position": track("position", "vector3", list(t), pos),
+            "quaternion": track("quaternion", "quaternion", list(t), quat),
         },
         fps=1,
     )
+
+
+class _PackedTrack(AnimationTrack):
+    """A meshcat track sent as two float32 arrays (``times``, ``values``, which three.js's
+    ``KeyframeTrack.parse`` reads as they are) instead of one ``{time, value}`` map per
+    key: ~4 bytes per number instead of ~15, for the densely sampled overlay (100 Hz)."""
+
+    __slots__ = ()
+
+    def lower(self):
+        def f32(x) -> umsgpack.Ext:
+            return umsgpack.Ext(_FLOAT32_EXT, np.asarray(x, dtype="<f4").ravel().tobytes())
+
+        return {
+            "name": "." + self.name,
+            "type": self.jstype,
+            "times": f32(self.frames),
+            "values": f32(self.values),
+        }
 
 
 class _DiscreteTrack(AnimationTrack):
