@@ -6,6 +6,10 @@ meshcat server in between: the commands are built in-process (``viewer.scene``) 
 embedded as base64 msgpack. The robot meshes are sent once; each trajectory adds one
 ``set_animation`` command, so a page with several solutions stays small. Below the 3-D
 view: play/pause, a time slider, speed, loop, the mode timeline and a legend.
+
+A playback may carry an overlay (``locoman show PLAN --overlay SIM.npz``): a simulation
+of the plan drawn as a second, translucent robot and box on the same clock, with its
+own mode timeline under the plan's; the page then runs over the longer of the two.
 """
 
 from __future__ import annotations
@@ -26,15 +30,34 @@ from viewer.meshes import visual_robot
 
 _STATIC = Path(__file__).with_name("static")
 SPEEDS = (0.1, 0.25, 0.5, 1.0, 2.0)
+PLAN_LABEL, OVERLAY_LABEL = "plan", "simulation (MuJoCo)"
 
 
 @dataclass(frozen=True)
 class Playback:
-    """One trajectory of a page: ``key`` selects it (``#solution=KEY``), ``title`` heads it."""
+    """One trajectory of a page: ``key`` selects it (``#solution=KEY``), ``title`` heads it;
+    ``overlay`` (a simulation of it) plays with it on the translucent robot."""
 
     key: str
     title: str
     trajectory: Trajectory
+    overlay: Trajectory | None = None
+
+
+def check_overlay(plan: Trajectory, overlay: Trajectory, name: str = "the overlay") -> None:
+    """Raise ``LocomanError`` unless ``overlay`` is a motion of ``plan``'s problem: the same
+    scenario text, interfaces and modes (what a rollout of the plan records)."""
+    if overlay.scenario != plan.scenario:
+        theirs, ours = overlay.scenario_obj().name, plan.scenario_obj().name
+        detail = f" ({theirs!r}, the plan's is {ours!r})" if theirs != ours else ""
+        raise LocomanError(f"{name}: its scenario differs from the plan's{detail}")
+    if overlay.interfaces != plan.interfaces:
+        raise LocomanError(
+            f"{name}: its interfaces ({', '.join(overlay.interfaces)}) differ from the "
+            f"plan's ({', '.join(plan.interfaces)})"
+        )
+    if overlay.modes != plan.modes:
+        raise LocomanError(f"{name}: its modes differ from the plan's (not a rollout of it)")
 
 
 def _b64(blob: bytes) -> str:
@@ -56,18 +79,28 @@ def page_data(playbacks: list[Playback]) -> dict:
         raise LocomanError("the trajectories of one page must share their interfaces")
     solutions = []
     for p in playbacks:
-        traj = p.trajectory
+        traj, sim = p.trajectory, p.overlay
         newton = scene.ARROW_LENGTH / scene.arrow_scale(traj)  # the largest force [N]
-        solutions.append(
-            {
-                "key": p.key,
-                "title": p.title,
-                "duration": float(traj.t[-1]),
-                "bands": [b.to_dict() for b in timeline.bands(traj)],
-                "arrow": f"force arrows: {scene.ARROW_LENGTH:.1f} m = {newton:.0f} N",
-                "animation": _b64(scene.animation_command(traj, robot)),
+        entry = {
+            "key": p.key,
+            "title": p.title,
+            "duration": float(traj.t[-1]),
+            "bands": [b.to_dict() for b in timeline.bands(traj)],
+            "arrow": f"force arrows: {scene.ARROW_LENGTH:.1f} m = {newton:.0f} N",
+            "overlay": None,
+        }
+        if sim is not None:
+            check_overlay(traj, sim)
+            # one clock over the longer motion; the plan then holds its final pose
+            entry["duration"] = max(entry["duration"], float(sim.t[-1]))
+            entry["overlay"] = {
+                "duration": float(sim.t[-1]),
+                "bands": [b.to_dict() for b in timeline.bands(sim)],
             }
-        )
+            entry["arrow"] = entry["arrow"].replace("force arrows", f"force arrows ({PLAN_LABEL})")
+        entry["animation"] = _b64(scene.animation_command(traj, robot, sim))
+        solutions.append(entry)
+    overlaid = any(p.overlay is not None for p in playbacks)
     return {
         "scene": [_b64(c) for c in scene.scene_commands(first, robot)],
         "target": list(scene.TARGET),
@@ -75,12 +108,24 @@ def page_data(playbacks: list[Playback]) -> dict:
             {"name": n, "color": scene.interface_color(k)} for k, n in enumerate(first.interfaces)
         ],
         "solutions": solutions,
+        # The translucent robot and box: made in the page from the first robot's meshes.
+        "overlay": {
+            "root": ["locoman", scene.OVERLAY],
+            "meshes": [m.name for m in robot.meshes],
+            "color": f"#{scene.OVERLAY_COLOR:06x}",
+            "opacity": scene.OVERLAY_OPACITY,
+            "labels": [PLAN_LABEL, OVERLAY_LABEL],
+        }
+        if overlaid
+        else None,
     }
 
 
 def render(playbacks: list[Playback], heading: str = "locoman") -> str:
     """The whole page as one string (no external resource: scripts, styles, data inline)."""
-    data = json.dumps(page_data(playbacks)).replace("</", "<\\/")
+    content = page_data(playbacks)
+    overlaid = content["overlay"] is not None
+    data = json.dumps(content).replace("</", "<\\/")
     options = "".join(
         f'<option value="{i}">{html.escape(p.title)}</option>' for i, p in enumerate(playbacks)
     )
@@ -94,7 +139,7 @@ def render(playbacks: list[Playback], heading: str = "locoman") -> str:
 <html lang="en">
 <head><meta charset="utf-8"><title>{html.escape(heading)}</title>
 <style>{css}</style></head>
-<body>
+<body{' class="lm-overlay"' if overlaid else ""}>
 <div id="lm-header">{select}<span id="lm-title"></span></div>
 <div id="meshcat-pane"></div>
 <div id="lm-bottom">
@@ -105,7 +150,7 @@ def render(playbacks: list[Playback], heading: str = "locoman") -> str:
     <label>speed <select id="lm-speed">{speeds}</select></label>
     <label><input id="lm-loop" type="checkbox" checked> loop</label>
   </div>
-  <div id="lm-timeline" title="mode timeline: one band per stage"></div>
+{_timeline_rows(overlaid)}
   <div id="lm-final-label"></div>
   <div id="lm-legend"></div>
 </div>
@@ -115,6 +160,26 @@ def render(playbacks: list[Playback], heading: str = "locoman") -> str:
 </body>
 </html>
 """
+
+
+def _timeline_rows(overlay: bool) -> str:
+    """The mode timeline; with an overlay, the plan's and the simulation's, labelled."""
+    tip = "mode timeline: one band per stage"
+    if not overlay:
+        return (
+            f'  <div class="lm-row"><div id="lm-timeline" class="lm-timeline" title="{tip}"></div>'
+            + "</div>"
+        )
+    rows = []
+    for row_id, box_id, label in (
+        ("lm-plan-row", "lm-timeline", PLAN_LABEL),
+        ("lm-overlay-row", "lm-overlay-timeline", OVERLAY_LABEL),
+    ):
+        rows.append(
+            f'  <div class="lm-row" id="{row_id}"><span class="lm-row-label">{label}</span>'
+            f'<div id="{box_id}" class="lm-timeline" title="{label} {tip}"></div></div>'
+        )
+    return "\n".join(rows)
 
 
 def write_show(playbacks: list[Playback], out: str | os.PathLike, heading: str = "locoman") -> int:

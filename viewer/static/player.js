@@ -1,5 +1,7 @@
 // locoman playback: replays meshcat commands into meshcat's viewer, then drives the
-// animation with its own clock (play/pause, time slider, speed, mode timeline).
+// animation with its own clock (play/pause, time slider, speed, mode timeline). With an
+// overlay (a simulation of the plan), a second, translucent robot and box and a second
+// timeline play on the same clock.
 // URL fragment: #solution=KEY&t=SECONDS&paused. Scripting: window.locoman.
 (function () {
   "use strict";
@@ -18,6 +20,23 @@
   viewer.controls.target.set(tx, tz, -ty);
   viewer.controls.update();
   if (viewer.animator.folder && viewer.animator.folder.hide) viewer.animator.folder.hide();
+  if (data.overlay) makeOverlay(data.overlay);
+
+  // The overlaid robot and box: clones of the plan's meshes (three.js clones share their
+  // geometry, so the meshes are sent once) with one translucent tinted material.
+  function makeOverlay(o) {
+    const mesh = (path) => viewer.scene_tree.find([...path, "<object>"]).object;
+    const material = mesh(["locoman", "robot", o.meshes[0]]).material.clone();
+    material.color.set(o.color);
+    Object.assign(material, { transparent: true, opacity: o.opacity, depthWrite: false });
+    const ghost = (src, path) => {
+      const copy = mesh(src).clone();
+      copy.material = material;
+      viewer.set_object(path, copy);
+    };
+    for (const name of o.meshes) ghost(["locoman", "robot", name], [...o.root, "robot", name]);
+    ghost(["locoman", "box"], [...o.root, "box"]);
+  }
 
   const st = { index: -1, t: 0, playing: false, speed: 1, last: null };
   const cur = () => data.solutions[st.index];
@@ -30,19 +49,27 @@
     }
   }
 
+  // [timeline element, its bands] of the plan, and of the overlay when there is one.
+  const tracks = (s) => [[$("lm-timeline"), s.bands]].concat(
+    s.overlay ? [[$("lm-overlay-timeline"), s.overlay.bands]] : []);
+
   function apply() {
     const s = cur();
-    viewer.animator.seek(st.t);
+    viewer.animator.seek(st.t); // each track clamps at its own end: a finished motion holds
     viewer.set_dirty();
     $("lm-slider").value = s.duration > 0 ? Math.round((1000 * st.t) / s.duration) : 0;
     $("lm-time").textContent = `t = ${fmt(st.t)} / ${fmt(s.duration)} s`;
-    $("lm-cursor").style.left = `${s.duration > 0 ? (100 * st.t) / s.duration : 0}%`;
-    const bands = $("lm-timeline").querySelectorAll(".lm-band");
-    bands.forEach((b, k) => {
-      const band = s.bands[k];
-      const on = st.t >= band.start && (st.t < band.end || k === bands.length - 1);
-      b.style.outline = on ? "2px solid #333" : "none";
-    });
+    for (const c of document.querySelectorAll(".lm-cursor")) {
+      c.style.left = `${s.duration > 0 ? (100 * st.t) / s.duration : 0}%`;
+    }
+    for (const [box, all] of tracks(s)) {
+      const bands = box.querySelectorAll(".lm-band");
+      bands.forEach((b, k) => {
+        const band = all[k];
+        const on = st.t >= band.start && (st.t < band.end || k === bands.length - 1);
+        b.style.outline = on ? "2px solid #333" : "none";
+      });
+    }
   }
 
   function setPlaying(on) {
@@ -56,11 +83,10 @@
     apply();
   }
 
-  function timeline(s) {
-    const box = $("lm-timeline");
+  // Bands of one timeline on the page's time axis [0, T] (T: the longer motion).
+  function timeline(box, bands, T) {
     box.innerHTML = "";
-    const T = s.duration || 1;
-    for (const b of s.bands.slice(0, -1)) {
+    for (const b of bands.slice(0, -1)) {
       const d = document.createElement("div");
       d.className = "lm-band";
       d.style.left = `${(100 * b.start) / T}%`;
@@ -70,15 +96,29 @@
       d.addEventListener("click", (e) => { e.stopPropagation(); seek(b.start); });
       box.appendChild(d);
     }
-    const end = s.bands[s.bands.length - 1];
+    const end = bands[bands.length - 1];
     const marker = document.createElement("div");
     marker.className = "lm-final";
+    marker.style.left = `calc(${(100 * end.start) / T}% - 3px)`;
     marker.title = `${end.label}\n${end.mode}`;
     box.appendChild(marker);
     const cursor = document.createElement("div");
-    cursor.id = "lm-cursor";
+    cursor.className = "lm-cursor";
     box.appendChild(cursor);
-    $("lm-final-label").textContent = `at t = ${fmt(end.start)} s: ${end.label}`;
+    return end;
+  }
+
+  function timelines(s) {
+    const T = s.duration || 1;
+    const [[plan, bands], sim] = tracks(s);
+    const end = timeline(plan, bands, T);
+    let text = `at t = ${fmt(end.start)} s: ${end.label}`;
+    if (sim) {
+      timeline(sim[0], sim[1], T);
+      text += ` · ${data.overlay.labels[1]} until t = ${fmt(s.overlay.duration)} s`;
+    }
+    if ($("lm-overlay-row")) $("lm-overlay-row").style.display = sim ? "" : "none";
+    $("lm-final-label").textContent = text;
   }
 
   function select(which) {
@@ -92,7 +132,8 @@
     $("lm-title").textContent = s.title;
     $("lm-arrow").textContent = s.arrow;
     if ($("lm-select")) $("lm-select").value = String(i);
-    timeline(s);
+    if (data.overlay) viewer.scene_tree.find(data.overlay.root).object.visible = !!s.overlay;
+    timelines(s);
     seek(0);
   }
 
@@ -123,20 +164,29 @@
   });
   $("lm-slider").addEventListener("input", (e) => seek((e.target.value / 1000) * cur().duration));
   $("lm-speed").addEventListener("change", (e) => { st.speed = Number(e.target.value); });
-  $("lm-timeline").addEventListener("click", (e) => {
-    const r = e.currentTarget.getBoundingClientRect();
-    seek(((e.clientX - r.left) / r.width) * cur().duration);
-  });
+  for (const box of document.querySelectorAll(".lm-timeline")) {
+    box.addEventListener("click", (e) => {
+      const r = e.currentTarget.getBoundingClientRect();
+      seek(((e.clientX - r.left) / r.width) * cur().duration);
+    });
+  }
   if ($("lm-select")) {
     $("lm-select").addEventListener("change", (e) => select(Number(e.target.value)));
   }
   const legend = $("lm-legend");
-  for (const f of data.interfaces) {
+  const swatch = (style, text) => {
     const span = document.createElement("span");
-    span.innerHTML = `<span class="lm-swatch" style="background:${f.color}"></span>`;
-    span.appendChild(document.createTextNode(f.name));
+    span.innerHTML = `<span class="lm-swatch" style="${style}"></span>`;
+    span.appendChild(document.createTextNode(text));
     legend.appendChild(span);
+  };
+  if (data.overlay) {
+    const [plan, sim] = data.overlay.labels;
+    swatch("background:#8a8f96", `${plan} (solid)`);
+    swatch(`background:${data.overlay.color};opacity:${data.overlay.opacity}`,
+      `${sim}, translucent`);
   }
+  for (const f of data.interfaces) swatch(`background:${f.color}`, f.name);
   legend.appendChild(Object.assign(document.createElement("span"), { id: "lm-arrow" }));
 
   const hash = new URLSearchParams(location.hash.slice(1));
@@ -153,6 +203,7 @@
     pause: () => setPlaying(false),
     get time() { return st.t; },
     get duration() { return cur().duration; },
+    get overlay() { return cur().overlay; },
     get solution() { return cur().key; },
     keys: data.solutions.map((s) => s.key),
     viewer,
