@@ -103,23 +103,40 @@ def show(
         min=1,
         help="The argument is a RUN id: one page with its N best validated solutions.",
     ),
+    overlay: Path = typer.Option(  # noqa: B008
+        None,
+        "--overlay",
+        metavar="SIM.npz",
+        help="Also play this simulation of the plan (locoman simulate --out) as a "
+        "translucent robot and box on the same clock, with its own mode timeline.",
+    ),
     db: str = db_option,
 ) -> None:
     """Write one self-contained HTML page that plays the behaviour offline (meshcat)."""
     _suffix(out, (".html",), "playback")
+    if overlay is not None and best is not None:
+        raise LocomanError("--overlay goes with one plan (a solution id or a file), not --best")
     page = _viewer("page")
+    sim = None
     if best is not None:
         run_id = _solution_id(target, "run id")
         items = _best(run_id, best, db)
         default, heading = f"run-{run_id}-best.html", f"locoman run {run_id}"
     else:
         items = [load_target(target, db)]
-        key = items[0][1]
-        default, heading = f"{'solution-' + key if key.isdigit() else key}.html", items[0][2]
-    playbacks = [page.Playback(key, title, traj) for traj, key, title in items]
+        plan, key, title = items[0]
+        stem = f"{'solution-' + key if key.isdigit() else key}"
+        default, heading = f"{stem}.html", title
+        if overlay is not None:
+            sim = Trajectory.load(overlay)
+            page.check_overlay(plan, sim, str(overlay))
+            heading = f"{title} + simulation {overlay.name}"
+            default, items = f"{stem}-overlay.html", [(plan, key, heading)]
+    playbacks = [page.Playback(key, title, traj, sim) for traj, key, title in items]
     path = out or Path(default)
     size = page.write_show(playbacks, path, heading=heading)
-    typer.echo(f"wrote {path} ({size / 1e6:.2f} MB, {len(playbacks)} trajectories)")
+    what = f"{len(playbacks)} trajectories" + (f", {overlay} overlaid" if sim is not None else "")
+    typer.echo(f"wrote {path} ({size / 1e6:.2f} MB, {what})")
 
 
 @guarded
