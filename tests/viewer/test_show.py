@@ -1,4 +1,5 @@
-"""``locoman show`` on a real solve: one self-contained page that plays offline in Chromium."""
+"""``locoman show`` on a real solve: one self-contained page that plays offline in Chromium,
+alone or with its MuJoCo rollout overlaid (``--overlay``)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from common.scenario_files import resolve
+from common.trajectory import Trajectory
 from coordinator.cli import app
 from tests.viewer.browser import open_page
 
@@ -47,7 +50,7 @@ def loaded(page_file):
             "[...document.querySelectorAll('#lm-timeline .lm-band')].map(b => b.textContent)"
         )
         final = page.js("document.getElementById('lm-final-label').textContent")
-        yield {
+        state = {
             "start": start,
             "end": end,
             "bands": bands,
@@ -55,6 +58,7 @@ def loaded(page_file):
             "errors": list(page.errors),
             "requests": list(page.requests),
         }
+    return state  # the browser is closed: one playwright instance at a time
 
 
 def test_page_is_one_small_file(page_file):
@@ -88,3 +92,147 @@ def test_page_names_the_modes(loaded):
     """The timeline has one band per stage named by its changed interfaces, and the final mode."""
     assert loaded["bands"] == LIFT_BANDS
     assert LIFT_FINAL in loaded["final"]
+
+
+# ---------------------------------------------------------------- --overlay SIM.npz
+OVERLAY = ["locoman", "overlay"]
+
+
+@pytest.fixture(scope="module")
+def sim_file(lift_file, tmp_path_factory):
+    """The lift's MuJoCo rollout as a trajectory file (the plan's stages, 1 s longer)."""
+    pytest.importorskip("mujoco")
+    from workers.simulate import simulate
+
+    path = tmp_path_factory.mktemp("sim") / "lift-sim.npz"
+    simulate(Trajectory.load(lift_file)).trajectory.save(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def overlay_file(lift_file, sim_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("overlay") / "lift-overlay.html"
+    args = ["show", str(lift_file), "--overlay", str(sim_file), "--out", str(out)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    return out
+
+
+@pytest.fixture(scope="module")
+def overlaid(overlay_file, lift_file):
+    """The overlay page's robots, timelines and torso positions over time, and its errors."""
+    plan_end = float(Trajectory.load(lift_file).t[-1])
+    torso = f"""[["locoman", "robot"], [...{OVERLAY}, "robot"]].map((r) =>
+        locoman.viewer.scene_tree.find([...r, "torso_link_0"]).object.position.toArray())"""
+    with open_page(overlay_file) as page:
+        page.js("locoman.pause()")
+        robots = page.js(
+            f"""(() => {{
+            const find = (p) => locoman.viewer.scene_tree.find(p);
+            const names = Object.keys(find(["locoman", "robot"]).children);
+            const mesh = (root, name) => find([...root, name, "<object>"]).object;
+            const pairs = names.map((n) => [mesh(["locoman", "robot"], n),
+                                            mesh([...{OVERLAY}, "robot"], n)]);
+            return {{
+              meshes: names.length,
+              shared: pairs.filter(([a, b]) => b.isMesh && a.geometry === b.geometry).length,
+              plan_opacity: Math.min(...pairs.map(([a]) => a.material.opacity)),
+              overlay_opacity: Math.max(...pairs.map(([, b]) => b.material.opacity)),
+              overlay_box: find([...{OVERLAY}, "box", "<object>"]).object.isMesh === true,
+            }};
+            }})()"""
+        )
+        positions = {}
+        for name, t in (("start", 0.0), ("plan_end", plan_end), ("end", "locoman.duration")):
+            page.js(f"locoman.seek({t})")
+            positions[name] = page.js(torso)
+        rows = page.js(
+            """[...document.querySelectorAll('.lm-row')].map((r) => [
+              r.querySelector('.lm-row-label').textContent,
+              [...r.querySelectorAll('.lm-band')].map((b) => b.textContent)])"""
+        )
+        state = {
+            "plan_end": plan_end,
+            "robots": robots,
+            "positions": positions,
+            "rows": rows,
+            "duration": page.js("locoman.duration"),
+            "legend": page.js("document.getElementById('lm-legend').textContent"),
+            "errors": list(page.errors),
+            "requests": list(page.requests),
+        }
+    return state
+
+
+def test_overlay_page_holds_two_robots_and_both_timelines(overlaid, sim_file):
+    """The page holds a second, translucent robot and box on the plan's meshes (shared
+    geometry), the labelled plan and simulation timelines, and runs over the simulation."""
+    robots = overlaid["robots"]
+    assert robots["meshes"] > 20 and robots["shared"] == robots["meshes"], robots
+    assert robots["plan_opacity"] == 1.0 and robots["overlay_opacity"] < 0.8, robots
+    assert robots["overlay_box"]
+    assert overlaid["rows"] == [["plan", LIFT_BANDS], ["simulation (MuJoCo)", LIFT_BANDS]]
+    assert "plan" in overlaid["legend"] and "simulation (MuJoCo)" in overlaid["legend"]
+    sim_end = float(Trajectory.load(sim_file).t[-1])
+    assert sim_end > overlaid["plan_end"]
+    assert overlaid["duration"] == pytest.approx(sim_end, abs=1e-6)
+
+
+def test_overlay_plays_on_the_plans_clock(overlaid):
+    """Both robots start together, the simulated one moves on after the plan ends, and the
+    planned one holds its final pose until the page's end."""
+    pos = {k: np.array(v) for k, v in overlaid["positions"].items()}  # [plan, overlay] × xyz
+    assert np.linalg.norm(pos["start"][0] - pos["start"][1]) < 1e-3
+    assert np.allclose(pos["plan_end"][0], pos["end"][0], atol=1e-6)
+    assert np.linalg.norm(pos["plan_end"][0] - pos["start"][0]) > 1e-3
+
+
+def test_overlay_page_has_no_javascript_errors(overlaid):
+    """The overlay page, loaded offline, raises no JavaScript error and fetches nothing."""
+    assert overlaid["errors"] == []
+    assert all(url.startswith("file://") for url in overlaid["requests"]), overlaid["requests"]
+
+
+def test_overlay_sends_the_meshes_once(overlay_file, page_file):
+    """The overlay costs its animation only: the page grows by far less than the meshes."""
+    grown = overlay_file.stat().st_size - page_file.stat().st_size
+    assert 0 < grown < 700_000, grown
+
+
+def _tampered(lift_file, path, **changes):
+    Trajectory.load(lift_file).replace(**changes).save(path)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("case", "needle"),
+    [
+        ("missing", "no such trajectory file"),
+        ("not-a-trajectory", "not a readable .npz trajectory"),
+        ("interfaces", "its interfaces"),
+        ("scenario", "its scenario differs from the plan's"),
+        ("modes", "its modes differ from the plan's"),
+        ("best", "not --best"),
+    ],
+)
+def test_mismatched_overlay_exits_2_with_one_line(case, needle, lift_file, tmp_path):
+    """A missing, unreadable or mismatched overlay (other scenario, interfaces or modes), or
+    one with --best: one error line, exit code 2, no page written."""
+    sim = tmp_path / f"{case}.npz"
+    if case == "not-a-trajectory":
+        sim.write_text("not a trajectory")
+    elif case == "interfaces":
+        names = Trajectory.load(lift_file).interfaces
+        _tampered(lift_file, sim, interfaces=names[::-1])
+    elif case == "modes":
+        modes = Trajectory.load(lift_file).modes
+        _tampered(lift_file, sim, modes=(*modes[:-1], modes[0]))
+    elif case == "scenario":
+        _tampered(lift_file, sim, scenario=resolve("scenario2").read_text(encoding="utf-8"))
+    target = ["1", "--best", "3"] if case == "best" else [str(lift_file)]
+    out = tmp_path / "page.html"
+    result = CliRunner().invoke(app, ["show", *target, "--overlay", str(sim), "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0], lines
+    assert not out.exists()
