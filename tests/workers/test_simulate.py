@@ -97,10 +97,12 @@ def one_palm(traj: Trajectory) -> Trajectory:
     q[start + 1 :, 7 + joint] -= 0.4
     for i in range(start, traj.n_intervals):
         fl, fr = w[i, kl], w[i, kr]
-        w[i, kl] = np.concatenate([fl[:3] + fr[:3], fl[3:] + fr[3:] + np.cross(p[i, kr] - p[i, kl], fr[:3])])
+        w[i, kl] = np.concatenate(
+            [fl[:3] + fr[:3], fl[3:] + fr[3:] + np.cross(p[i, kr] - p[i, kl], fr[:3])]
+        )
         w[i, kr] = 0.0
     text = [m.replace("right_hand=box_right:stick", "right_hand=free") for m in traj.modes]
-    return traj.replace(q=q, wrenches=w, modes=tuple(text[: carry]) + tuple(text[carry:]))
+    return traj.replace(q=q, wrenches=w, modes=tuple(text[:carry]) + tuple(text[carry:]))
 
 
 def _box_peak(sim) -> float:
@@ -136,7 +138,7 @@ def test_cli_simulates_a_file_and_writes_the_motion(lift_file, tmp_path):
     "args,needle",
     [
         (["simulate", "/nonexistent/plan.npz"], "plan.npz"),
-        (["simulate", "123456", "--db", "sqlite:///{tmp}/none.db"], "123456"),
+        (["simulate", "123456", "--db", "{tmp}/none.db"], "123456"),
         (["simulate", "notanid"], "notanid"),
     ],
 )
@@ -144,6 +146,9 @@ def test_cli_bad_target_exits_2_with_one_line(args, needle, tmp_path):
     """A missing file, an unknown solution id or a malformed id exits 2 with one line."""
     from coordinator.cli import app
 
+    from coordinator.db import open_store
+
+    open_store(tmp_path / "none.db").dispose()  # an empty database of this schema
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     r = CliRunner().invoke(app, args)
     assert r.exit_code == 2, r.output
