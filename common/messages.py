@@ -9,10 +9,11 @@ cannot be killed by a message.
 
 Flow (one iteration): a worker sends ``Ready`` (a pull credit), the coordinator answers
 with a ``Job`` on that worker's own key carrying an unguessable lease ``token``, the
-worker replies with ``KinResult`` (problem 8), ``ToResult`` (problem 10) or
-``JobFailed``, echoing job id, attempt, its worker id and the token; the coordinator
-applies a result only when all four match the open lease. A result's ``result`` is
-the solver's own result dataclass (``common.results``).
+worker replies with ``KinResult`` (problem 8), ``ToResult`` (problem 10), ``SimResult``
+(a ``sim`` job: the job's ``plan`` rolled out in MuJoCo) or ``JobFailed``, echoing job
+id, attempt, its worker id and the token; the coordinator applies a result only when
+all four match the open lease. A result's ``result`` is the solver's own result
+dataclass (``common.results``).
 
 A job names its scenario by ``scenario_digest`` (SHA-256 of the TOML text); the text
 itself travels only in the first job a worker gets for that digest. A worker that does
@@ -29,12 +30,21 @@ import msgpack
 
 from common import wire
 from common.errors import DecodeError
-from common.results import Configurations, KinematicResult, TrajectoryResult, check_trajectory
+from common.results import (
+    Configurations,
+    KinematicResult,
+    SimulationResult,
+    TrajectoryResult,
+    check_trajectory,
+)
 from common.trajectory import Trajectory
 
-VERSION = 4
+VERSION = 5
 """3: results carry the solver's result dataclass, jobs a scenario digest (issue 13);
-4: a TO job may carry a ``guess`` trajectory (a retry seeded with a sibling's solution)."""
+4: a TO job may carry a ``guess`` trajectory (a retry seeded with a sibling's solution);
+5: the job kind ``sim`` (a validated solution rolled out in MuJoCo): its ``Job`` carries
+the ``plan`` trajectory, the worker answers ``SimResult`` (a ``SimulationResult``); a
+job's ``kind`` is a job kind ('kin', 'to', 'sim'), no longer a worker kind."""
 
 MISSING_SCENARIO = "MissingScenario"
 """How the error of a ``JobFailed`` starts when the worker lacked the job's scenario."""
@@ -90,14 +100,15 @@ class Ready(Message):
 class Job(Message):
     """One solve: ``kind`` 'kin' = problem (8) for ``prefix`` warm-started from the parent's
     configurations; 'to' = problem (10) seeded with the prefix's kinematic configurations,
-    or with ``guess``, a sibling's solved trajectory (a retry, ``coordinator.retry``).
+    or with ``guess``, a sibling's solved trajectory (a retry, ``coordinator.retry``);
+    'sim' = the validated solution ``plan`` of ``prefix`` rolled out in MuJoCo.
     ``scenario_text`` is None when the worker already holds ``scenario_digest``.
     ``token`` is the lease's secret; the result must carry it back."""
 
     TYPE: ClassVar[str] = "job"
     job_id: int
     run_id: int
-    kind: str = wire.wired(wire.check_kind)
+    kind: str = wire.wired(wire.check_job_kind)
     attempt: int = 0
     scenario_digest: str = wire.wired(_digest, default="")
     scenario_name: str = ""
@@ -108,6 +119,9 @@ class Job(Message):
     )
     token: str = wire.wired(wire.check_token, default="")
     guess: Trajectory | None = wire.wired(
+        wire.optional(check_trajectory), encode=Trajectory.to_arrays, default=None
+    )
+    plan: Trajectory | None = wire.wired(
         wire.optional(check_trajectory), encode=Trajectory.to_arrays, default=None
     )
 
@@ -138,6 +152,19 @@ class ToResult(Message):
 
 
 @dataclass(frozen=True, eq=False)
+class SimResult(Message):
+    """Result of a ``sim`` job ``job_id``: the rollout's ``SimulationResult`` (verdict,
+    criteria, figures, the simulated motion or None)."""
+
+    TYPE: ClassVar[str] = "sim_result"
+    job_id: int
+    attempt: int
+    worker: str = wire.wired(wire.check_name)
+    result: SimulationResult = wire.wired(wire.check_body(SimulationResult))
+    token: str = wire.wired(wire.check_token, default="")
+
+
+@dataclass(frozen=True, eq=False)
 class JobFailed(Message):
     """The handler raised (or returned garbage): ``error`` is the one-line reason."""
 
@@ -150,8 +177,8 @@ class JobFailed(Message):
     token: str = wire.wired(wire.check_token, default="")
 
 
-Result = KinResult | ToResult | JobFailed
-MESSAGE_TYPES: tuple[type[Message], ...] = (Ready, Job, KinResult, ToResult, JobFailed)
+Result = KinResult | ToResult | SimResult | JobFailed
+MESSAGE_TYPES: tuple[type[Message], ...] = (Ready, Job, KinResult, ToResult, SimResult, JobFailed)
 
 
 def decode(data: bytes) -> Message:

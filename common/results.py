@@ -1,10 +1,12 @@
 """The result of each solver, from the solve to the database row.
 
-``KinematicResult`` (problem 8) and ``TrajectoryResult`` (problem 10) are what the
-solvers in ``workers`` return, the body of the ``KinResult``/``ToResult`` wire messages
-(their wire schema is derived from these fields, ``common.wire.schema``) and what the
-coordinator's recorder writes: the ``nodes`` and ``solutions`` columns carry these
-field names. Fields declared ``local()`` (solver internals) stay in the worker.
+``KinematicResult`` (problem 8), ``TrajectoryResult`` (problem 10) and
+``SimulationResult`` (a validated plan rolled out in MuJoCo) are what the workers
+return, the body of the ``KinResult``/``ToResult``/``SimResult`` wire messages (their
+wire schema is derived from these fields, ``common.wire.schema``) and what the
+coordinator's recorder writes: the ``nodes``, ``solutions`` and ``simulations`` columns
+carry these field names. Fields declared ``local()`` (solver internals) stay in the
+worker.
 
 J_TO (eq. 15) is the worker's to compute (``j_to``): J_res + w_jerk·J_jerk for a
 validated trajectory with finite costs, else ``INFEASIBLE_COST``.
@@ -170,6 +172,41 @@ class TrajectoryResult:
             "failures": list(self.failures),
             "timings": self.timings,
             "solver": self.solver,
+        }
+
+
+@wire.wire_equality
+@dataclass(eq=False)
+class SimulationResult:
+    """Outcome of rolling a validated plan out in MuJoCo (``workers.simulate``).
+
+    ``executed``: every criterion held; ``first_failure``: the criterion whose violation
+    began first ("" when executed); ``criteria``: criterion name -> whether it held
+    (``workers.simulate.verdict.CRITERIA``); ``figures``: the rollout's figures, name ->
+    value in [m], [rad], [s], [m/s] or a ratio (``Figures``); ``wall_time_s``: the
+    rollout's wall time [s]; ``engine``: what simulated it (``"mujoco 4.2.0"``);
+    ``trajectory``: the simulated motion in the file contract, or None.
+    """
+
+    executed: bool
+    first_failure: str = ""
+    criteria: dict[str, bool] = wire.wired(wire.check_str_bools, default_factory=dict)
+    figures: dict[str, float] = wire.wired(wire.check_str_floats, default_factory=dict)
+    wall_time_s: float = 0.0
+    engine: str = ""
+    trajectory: Trajectory | None = wire.wired(
+        wire.optional(check_trajectory), encode=Trajectory.to_arrays, default=None
+    )
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (without the trajectory)."""
+        return {
+            "executed": self.executed,
+            "first_failure": self.first_failure,
+            "criteria": dict(self.criteria),
+            "figures": dict(self.figures),
+            "wall_time_s": self.wall_time_s,
+            "engine": self.engine,
         }
 
 

@@ -35,6 +35,7 @@ class JobStatus(StrEnum):
 class JobKind(StrEnum):
     KIN = "kin"  # problem (8) for a prefix
     TO = "to"  # problem (10) for a goal-reaching prefix
+    SIM = "sim"  # a validated solution rolled out in MuJoCo (never touches the tree)
 
 
 class WorkerStatus(StrEnum):

@@ -118,9 +118,18 @@ def check_token(v: Any, where: str) -> str:
 
 
 def check_kind(v: Any, where: str) -> str:
+    """A worker's kind: 'kin', 'to' or 'any'."""
     if v not in ("kin", "to", "any"):
         shown = v if isinstance(v, str | int | float | None) else type(v).__name__
         raise DecodeError(f"{where}: expected 'kin', 'to' or 'any', got {shown!r}")
+    return v
+
+
+def check_job_kind(v: Any, where: str) -> str:
+    """A job's kind: 'kin', 'to' or 'sim'."""
+    if v not in ("kin", "to", "sim"):
+        shown = v if isinstance(v, str | int | float | None) else type(v).__name__
+        raise DecodeError(f"{where}: expected 'kin', 'to' or 'sim', got {shown!r}")
     return v
 
 
@@ -150,6 +159,12 @@ def check_str_floats(v: Any, where: str) -> dict[str, float]:
     if not isinstance(v, dict):
         raise DecodeError(f"{where}: expected a map of name -> number")
     return {check_str(k, where): check_float(x, f"{where}.{k}") for k, x in v.items()}
+
+
+def check_str_bools(v: Any, where: str) -> dict[str, bool]:
+    if not isinstance(v, dict):
+        raise DecodeError(f"{where}: expected a map of name -> true/false")
+    return {check_str(k, where): check_bool(x, f"{where}.{k}") for k, x in v.items()}
 
 
 def check_configs(v: Any, where: str) -> tuple[tuple[np.ndarray, np.ndarray], ...]:

@@ -20,10 +20,11 @@ from common.messages import (
     JobFailed,
     KinResult,
     Ready,
+    SimResult,
     ToResult,
     decode,
 )
-from common.results import KinematicResult, TrajectoryResult
+from common.results import KinematicResult, SimulationResult, TrajectoryResult
 from common.trajectory import Trajectory
 
 text = st.text(max_size=30)
@@ -94,6 +95,16 @@ trajectory_results = st.builds(
     j_to=st.none() | floats,
     solver=text,
 )
+simulation_results = st.builds(
+    SimulationResult,
+    executed=st.booleans(),
+    first_failure=text,
+    criteria=st.dictionaries(text, st.booleans(), max_size=8),
+    figures=st.dictionaries(text, floats, max_size=5),
+    wall_time_s=floats,
+    engine=text,
+    trajectory=st.sampled_from([None, SMALL_TRAJECTORY]),
+)
 
 BY_TYPE = dict(
     ready=st.builds(
@@ -108,7 +119,7 @@ BY_TYPE = dict(
         Job,
         job_id=ints,
         run_id=ints,
-        kind=st.sampled_from(["kin", "to"]),
+        kind=st.sampled_from(["kin", "to", "sim"]),
         attempt=ints,
         scenario_digest=st.text(alphabet="0123456789abcdef", max_size=64),
         scenario_name=text,
@@ -117,6 +128,7 @@ BY_TYPE = dict(
         configurations=st.none() | configs,
         token=tokens,
         guess=st.sampled_from([None, SMALL_TRAJECTORY]),
+        plan=st.sampled_from([None, SMALL_TRAJECTORY]),
     ),
     kin_result=st.builds(
         KinResult,
@@ -132,6 +144,14 @@ BY_TYPE = dict(
         attempt=ints,
         worker=names,
         result=trajectory_results,
+        token=tokens,
+    ),
+    sim_result=st.builds(
+        SimResult,
+        job_id=ints,
+        attempt=ints,
+        worker=names,
+        result=simulation_results,
         token=tokens,
     ),
     job_failed=st.builds(
@@ -313,13 +333,17 @@ def test_encoding_refuses_object_arrays():
         wire.to_wire({"x": np.array([object()])})
 
 
-@pytest.mark.parametrize("cls", [KinematicResult, TrajectoryResult], ids=lambda c: c.__name__)
+RESULT_MESSAGE = {KinematicResult: "kin_result", TrajectoryResult: "to_result",
+                  SimulationResult: "sim_result"}  # fmt: skip
+
+
+@pytest.mark.parametrize("cls", list(RESULT_MESSAGE), ids=lambda c: c.__name__)
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_every_result_field_fuzzed(cls, data):
     """A result body with one field replaced, dropped or an extra key: DecodeError or a
     message of that type."""
-    msg = data.draw(BY_TYPE["kin_result" if cls is KinematicResult else "to_result"])
+    msg = data.draw(BY_TYPE[RESULT_MESSAGE[cls]])
     body = _body(msg)
     field = data.draw(st.sampled_from(sorted(body["result"])))
     action = data.draw(st.sampled_from(["replace", "drop", "extra"]))
@@ -334,7 +358,8 @@ def test_every_result_field_fuzzed(cls, data):
 
 def test_wire_schema_is_the_dataclass_fields():
     """A result's wire fields are its dataclass fields minus the local (solver-only) ones."""
-    for cls, local in ((KinematicResult, set()), (TrajectoryResult, {"x", "lam"})):
+    pairs = ((KinematicResult, set()), (TrajectoryResult, {"x", "lam"}), (SimulationResult, set()))
+    for cls, local in pairs:
         names = {f.name for f in dataclasses.fields(cls)}
         assert set(wire.schema(cls)) == names - local
     assert set(wire.schema(Job)) == {f.name for f in dataclasses.fields(Job)}
@@ -351,3 +376,73 @@ def test_solver_field_travels():
     )
     back = decode(msg.encode())
     assert back.result.solver == "other" and back.result.trajectory == SMALL_TRAJECTORY
+
+
+_SIM = SimResult(
+    job_id=3,
+    attempt=1,
+    worker="w",
+    result=SimulationResult(
+        False,
+        "box_on_table",
+        {"box_on_table": False, "saturation": True},
+        {"foot_slip": 0.01},
+        2.5,
+        "mujoco 4.2.0",
+        SMALL_TRAJECTORY,
+    ),
+    token="t",
+)
+
+
+def test_a_sim_job_carries_its_plan():
+    """A sim job's plan and a SimResult's verdict, figures and motion cross the wire intact."""
+    job = Job(job_id=3, run_id=1, kind="sim", prefix="m0;m1", plan=SMALL_TRAJECTORY, token="t")
+    back = decode(job.encode())
+    assert back.kind == "sim" and back.plan == SMALL_TRAJECTORY and back.guess is None
+    out = decode(_SIM.encode())
+    assert isinstance(out, SimResult) and out == _SIM
+    assert out.result.criteria == {"box_on_table": False, "saturation": True}
+    assert out.result.trajectory == SMALL_TRAJECTORY and out.result.engine == "mujoco 4.2.0"
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "needle"),
+    [
+        (("result", "criteria"), {"box_on_table": 1}, "sim_result.result.criteria.box_on_table"),
+        (("result", "criteria"), [True], "map of name -> true/false"),
+        (("result", "figures"), {"foot_slip": "far"}, "sim_result.result.figures.foot_slip"),
+        (("result", "executed"), "yes", "sim_result.result.executed"),
+        (("result", "first_failure"), None, "sim_result.result.first_failure"),
+        (("result", "wall_time_s"), True, "sim_result.result.wall_time_s"),
+        (("result", "trajectory"), {"t": 1}, "sim_result.result.trajectory"),
+        (("result",), {"executed": True}, "missing fields"),
+    ],
+)
+def test_bad_sim_results_are_refused(path, value, needle):
+    """A SimResult with a mistyped criterion, figure, verdict or motion, or missing fields:
+    a DecodeError that names the field."""
+    body = _body(_SIM)
+    target = body
+    for key in path[:-1]:
+        target = target[key]
+    target[path[-1]] = value
+    with pytest.raises(DecodeError, match=needle):
+        decode(msgpack.packb(body, use_bin_type=True))
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "needle"),
+    [
+        ("kind", "any", "expected 'kin', 'to' or 'sim'"),
+        ("kind", "simulate", "expected 'kin', 'to' or 'sim'"),
+        ("plan", {"t": {"__nd__": 1}}, "job.plan"),
+        ("plan", [1, 2], "job.plan"),
+    ],
+)
+def test_bad_sim_jobs_are_refused(field, value, needle):
+    """A job of an unknown kind (a worker kind included) or with a broken plan: DecodeError."""
+    body = _body(Job(job_id=3, run_id=1, kind="sim", plan=SMALL_TRAJECTORY, token="t"))
+    body[field] = value
+    with pytest.raises(DecodeError, match=needle):
+        decode(msgpack.packb(body, use_bin_type=True))
