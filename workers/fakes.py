@@ -3,7 +3,8 @@
 They exist only for tests and benchmarks of the job queue: they return a deterministic
 pseudo-result derived from the prefix text without solving anything (``sleep`` waits
 first, to simulate long jobs). Their results have the real solvers' types
-(``common.results``) with ``solver = "instant"``.
+(``common.results``) with ``solver = "instant"``; a fake rollout (``sim`` job) says
+``engine = "instant (fake, no physics)"``.
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ from collections.abc import Callable
 import numpy as np
 
 from common.errors import SolverError
-from common.messages import Job, KinResult, Result, ToResult
+from common.messages import Job, KinResult, Result, SimResult, ToResult
 from common.modes import Prefix, is_goal_mode
-from common.results import KinematicResult, TrajectoryResult
+from common.results import KinematicResult, SimulationResult, TrajectoryResult
 from common.trajectory import Trajectory
 from workers.scenarios import scenario_for, w_jerk
 
@@ -98,8 +99,46 @@ def still_trajectory(job: Job, stages: int) -> Trajectory:
     )
 
 
+FAKE_ENGINE = "instant (fake, no physics)"
+#: the rollout criteria of ``workers.simulate.verdict.CRITERIA`` (not imported: it loads
+#: the MuJoCo scene modules, which a fake does not need)
+FAKE_CRITERIA = (
+    "box_on_table",
+    "box_in_goal",
+    "box_upright",
+    "box_at_rest",
+    "robot_stands",
+    "floor_contacts",
+    "table_contacts",
+    "saturation",
+)
+
+
+def instant_sim(job: Job, worker: str) -> SimResult:
+    """Pseudo rollout (no physics, nothing simulated): three in four plans 'execute', the
+    others fail one criterion chosen from the prefix; the 'simulated' motion is the plan
+    itself and every figure 0. A job without a plan fails, as the real rollout does."""
+    from workers.handlers import sim_plan
+
+    plan = sim_plan(job)
+    h = _hash("sim:" + job.prefix)
+    failing = None if h % 4 else FAKE_CRITERIA[h % len(FAKE_CRITERIA)]
+    result = SimulationResult(
+        executed=failing is None,
+        first_failure=failing or "",
+        criteria={name: name != failing for name in FAKE_CRITERIA},
+        figures={"box_final_speed": 0.0, "peak_torque_ratio": 0.0},
+        engine=FAKE_ENGINE,
+        trajectory=plan,
+    )
+    return SimResult(job_id=job.job_id, attempt=job.attempt, worker=worker, result=result)
+
+
+_INSTANT: dict[str, Handler] = {"kin": instant_kin, "to": instant_to, "sim": instant_sim}
+
+
 def instant(job: Job, worker: str) -> Result:
-    return instant_kin(job, worker) if job.kind == "kin" else instant_to(job, worker)
+    return _INSTANT[job.kind](job, worker)
 
 
 def resolve(solver: str) -> Handler | None:

@@ -1,14 +1,14 @@
 """Job kind -> solver call. Solvers are imported lazily, inside the handler.
 
 ``real`` (the default) calls ``workers.kinematic.solve_prefix`` (problem 8) for ``kin``
-jobs and ``workers.trajopt.solve_sequence`` (problem 10, from the job's ``guess`` when it
-carries one) for ``to`` jobs; the solver's
-own result (``common.results``) becomes the message body, with J_TO (eq. 15) set here
-from the scenario's w_jerk. Any exception (including a missing solver module or a
-scenario digest this worker does not hold) or a non-finite cost becomes a
-``JobFailed`` with the exception's one-line message; the coordinator retries a bounded
-number of times. The test solvers ``instant`` and ``sleep:SECONDS`` live in
-``workers.fakes``.
+jobs, ``workers.trajopt.solve_sequence`` (problem 10, from the job's ``guess`` when it
+carries one) for ``to`` jobs and ``workers.simulate.simulate`` (the job's ``plan`` rolled
+out in MuJoCo) for ``sim`` jobs; the solver's own result (``common.results``) becomes the
+message body, with J_TO (eq. 15) set here from the scenario's w_jerk. Any exception
+(including a missing solver module or a scenario digest this worker does not hold) or a
+non-finite cost becomes a ``JobFailed`` with the exception's one-line message; the
+coordinator retries a bounded number of times. The test solvers ``instant`` and
+``sleep:SECONDS`` live in ``workers.fakes``.
 """
 
 from __future__ import annotations
@@ -21,8 +21,9 @@ from collections.abc import Callable
 import numpy as np
 
 from common.errors import SolverError
-from common.messages import Job, JobFailed, KinResult, Result, ToResult
+from common.messages import Job, JobFailed, KinResult, Result, SimResult, ToResult
 from common.modes import Prefix
+from common.results import SimulationResult
 from workers.scenarios import scenario_for, w_jerk
 
 Handler = Callable[[Job, str], Result]
@@ -70,8 +71,38 @@ def _real_to(job: Job, worker: str) -> ToResult:
     return ToResult(job_id=job.job_id, attempt=job.attempt, worker=worker, result=r)
 
 
+def _real_sim(job: Job, worker: str) -> SimResult:
+    import mujoco
+
+    from workers.simulate import SETTLE_S, simulate
+
+    plan = sim_plan(job)
+    sim = simulate(plan, settle=SETTLE_S)
+    v = sim.verdict
+    body = SimulationResult(
+        executed=v.executed,
+        first_failure=v.first_failure or "",
+        criteria={k: bool(x) for k, x in v.held.items()},
+        figures={k: float(x) for k, x in dataclasses.asdict(v.figures).items()},
+        wall_time_s=sim.wall_time_s,
+        engine=f"mujoco {mujoco.__version__}",
+        trajectory=sim.trajectory,
+    )
+    return SimResult(job_id=job.job_id, attempt=job.attempt, worker=worker, result=body)
+
+
+def sim_plan(job: Job):
+    """The plan a sim job rolls out; SolverError when the job carries none."""
+    if job.plan is None:
+        raise SolverError(f"sim job {job.job_id} carries no plan to roll out")
+    return job.plan
+
+
+_REAL: dict[str, Handler] = {"kin": _real_kin, "to": _real_to, "sim": _real_sim}
+
+
 def _real(job: Job, worker: str) -> Result:
-    return _real_kin(job, worker) if job.kind == "kin" else _real_to(job, worker)
+    return _REAL[job.kind](job, worker)
 
 
 def resolve(solver: str) -> Handler:

@@ -9,7 +9,7 @@ import threading
 import pytest
 
 from common.errors import SolverError
-from common.messages import MISSING_SCENARIO, Job, JobFailed, KinResult, Ready, decode
+from common.messages import MISSING_SCENARIO, Job, JobFailed, KinResult, Ready, SimResult, decode
 from common.modes import initial_mode
 from common.scenario_files import load_scenario, scenario_digest
 from common.transport import Keys, free_local_endpoint, open_router
@@ -137,3 +137,46 @@ def test_worker_loop_over_loopback():
             s.undeclare()
         router.close()
     assert counters == {"jobs": 1, "failed": 0, "bad_messages": 1}
+
+
+def _sim_job(solver_job=None, plan=True):
+    """A sim job whose plan is the instant solver's still trajectory of one stage."""
+    job = solver_job or _job(kind="to")
+    return dataclasses.replace(
+        job, kind="sim", plan=fakes.still_trajectory(job, 1) if plan else None
+    )
+
+
+def test_instant_answers_a_sim_job_with_a_fake_verdict():
+    """The instant solver answers a sim job with a deterministic SimResult that names its
+    fake engine, covers every rollout criterion and returns the plan as the motion."""
+    from workers.simulate.verdict import CRITERIA
+
+    job = _sim_job()
+    a = handlers.run_job(handlers.resolve("instant"), job, "w")
+    b = handlers.run_job(handlers.resolve("sleep:0"), job, "w")
+    assert isinstance(a, SimResult) and a == b
+    assert fakes.FAKE_CRITERIA == CRITERIA and set(a.result.criteria) == set(CRITERIA)
+    assert a.result.engine == fakes.FAKE_ENGINE and a.result.trajectory == job.plan
+    assert a.result.executed == all(a.result.criteria.values())
+    assert a.result.executed == (a.result.first_failure == "")
+
+
+def test_a_sim_job_without_a_plan_fails():
+    """A sim job that carries no plan is a JobFailed, for the fake and the real handler."""
+    for solver in ("instant", "real"):
+        out = handlers.run_job(handlers.resolve(solver), _sim_job(plan=False), "w")
+        assert isinstance(out, JobFailed) and "no plan" in out.error, out
+
+
+def test_the_real_handler_rolls_the_plan_out_in_mujoco():
+    """The real sim handler returns MuJoCo's verdict on the wire: plain bools per
+    criterion, float figures, the engine's version and the simulated motion."""
+    out = handlers.run_job(handlers.resolve("real"), _sim_job(), "w")
+    assert isinstance(out, SimResult), out
+    r = out.result
+    assert r.engine.startswith("mujoco ") and r.wall_time_s > 0
+    assert all(type(v) is bool for v in r.criteria.values())
+    assert all(type(v) is float for v in r.figures.values()) and "foot_slip" in r.figures
+    assert r.executed == (r.first_failure == "") and r.trajectory is not None
+    assert decode(out.encode()) == out
