@@ -1,6 +1,7 @@
 """The tables of a search database (described column by column in docs/architecture.md).
 
-``runs``, ``nodes``, ``jobs``, ``solutions`` hold the search; ``audits`` and
+``runs``, ``nodes``, ``jobs``, ``solutions`` hold the search and ``simulations`` the
+MuJoCo rollouts of its validated solutions (a run with ``runs.simulate``); ``audits`` and
 ``audit_verdicts`` the pruning audits of finished runs (``coordinator.audit``: the full
 TO of pruned goal prefixes, their jobs marked by ``jobs.audit_id``); ``lease`` holds the one
 coordinator that may write it (``coordinator.lease``) and ``workers`` what that
@@ -11,8 +12,9 @@ The columns holding a solver's result are named after the fields of its result t
 (``common.results``): ``nodes`` carries every ``KinematicResult`` field (``status``
 as ``kin_status``, the node's own ``status`` being the tree's), ``solutions`` every
 ``TrajectoryResult`` wire field and the behaviour ``family`` of its mode sequence
-(``common.families``). ``SCHEMA_VERSION`` is stamped in SQLite's
-``PRAGMA user_version``; ``coordinator.db`` refuses a file of another version.
+(``common.families``), ``simulations`` every ``SimulationResult`` field.
+``SCHEMA_VERSION`` is stamped in SQLite's ``PRAGMA user_version``; ``coordinator.db``
+refuses a file of another version.
 """
 
 from __future__ import annotations
@@ -33,17 +35,24 @@ from sqlalchemy import (
 
 from common.statuses import JobStatus, RunStatus
 
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 """1 (unstamped, ``user_version`` 0): before issue 13; 2: result-named columns, ``validated``;
 3: ``solutions.family`` (``common.families``), the shared ``result_cache`` with ``runs.use_cache``
 and ``jobs.cached`` (``coordinator.cache``); 4: ``audits``, ``audit_verdicts`` and
 ``jobs.audit_id`` (``coordinator.audit``); 5: ``jobs.guess_id`` (a TO retry warm-started
-from a sibling's solution, ``coordinator.retry``). A writer upgrades a version-3 or 4 file
-in place (``UPGRADES``: new tables and nullable columns, nothing rewritten)."""
+from a sibling's solution, ``coordinator.retry``); 6: ``runs.simulate``, ``solutions.executed``,
+``jobs.solution_id`` and ``simulations`` (validated solutions rolled out in MuJoCo). A writer
+upgrades a version-3, 4 or 5 file in place (``UPGRADES``: new tables and columns that are
+nullable or have a default, nothing rewritten)."""
 
 UPGRADES = {
     3: ("ALTER TABLE jobs ADD COLUMN audit_id INTEGER REFERENCES audits (id)",),
     4: ("ALTER TABLE jobs ADD COLUMN guess_id INTEGER",),
+    5: (
+        "ALTER TABLE runs ADD COLUMN simulate BOOLEAN NOT NULL DEFAULT 0",
+        "ALTER TABLE solutions ADD COLUMN executed BOOLEAN",
+        "ALTER TABLE jobs ADD COLUMN solution_id INTEGER",
+    ),
 }
 """Version -> the SQL (besides ``create_all``'s new tables) that lifts it to version + 1."""
 
@@ -69,6 +78,8 @@ runs = Table(
     Column("expansions_failed", Integer, nullable=False, default=0),
     Column("rng_state", Text),
     Column("use_cache", Boolean, nullable=False, default=True),  # off: `--no-cache`
+    # on: `--simulate`, every validated solution gets a sim job (a MuJoCo rollout)
+    Column("simulate", Boolean, nullable=False, default=False),
     Column("created_at", Float, nullable=False),
     Column("started_at", Float),
     Column("finished_at", Float),
@@ -136,6 +147,9 @@ jobs = Table(
     # (NULL: the node's own kinematic configurations; coordinator.retry). No foreign
     # key: solutions.job_id already points here, and the cycle would defeat create_all
     Column("guess_id", Integer),
+    # a sim job: the solutions.id whose trajectory it rolls out (NULL for kin and TO jobs;
+    # no foreign key, for the same reason as guess_id)
+    Column("solution_id", Integer),
     Index("ix_jobs_status", "status", "run_id"),
 )
 
@@ -164,7 +178,28 @@ solutions = Table(
     # the behaviour family of the node's mode sequence (common.families); the recorder
     # labels every solution, validated or not; NULL only for a row written without it
     Column("family", String),
+    # the MuJoCo rollout's verdict (simulations.executed); NULL: not simulated (yet)
+    Column("executed", Boolean),
     Column("created_at", Float, nullable=False),
+)
+
+simulations = Table(
+    "simulations",
+    metadata,
+    Column("id", Integer, primary_key=True),
+    Column("run_id", Integer, ForeignKey("runs.id"), nullable=False),
+    Column("solution_id", Integer, ForeignKey("solutions.id"), nullable=False),
+    Column("job_id", Integer, ForeignKey("jobs.id"), nullable=False, unique=True),
+    # the SimulationResult (common.results), field by field
+    Column("executed", Boolean, nullable=False),
+    Column("first_failure", String),  # NULL when executed
+    Column("criteria", Text, nullable=False, default="{}"),  # JSON name -> held
+    Column("figures", Text, nullable=False, default="{}"),  # JSON name -> value
+    Column("wall_time_s", Float),
+    Column("engine", String),
+    Column("trajectory", LargeBinary),  # the simulated motion (msgpack of the arrays)
+    Column("created_at", Float, nullable=False),
+    Index("ix_simulations_solution", "solution_id"),
 )
 
 result_cache = Table(

@@ -34,6 +34,7 @@ from coordinator.schema import (  # noqa: F401 - re-exported
     nodes,
     result_cache,
     runs,
+    simulations,
     solutions,
     workers,
 )
@@ -70,9 +71,11 @@ def insert_run(
     beta: float,
     seed: int,
     use_cache: bool = True,
+    simulate: bool = False,
 ) -> int:
     """A ``queued`` run; the coordinator picks it up (``locoman submit`` writes this row).
-    ``use_cache`` False (``--no-cache``): the run neither reads nor writes ``result_cache``."""
+    ``use_cache`` False (``--no-cache``): the run neither reads nor writes ``result_cache``;
+    ``simulate`` (``--simulate``): every validated solution gets a sim job."""
     row = conn.execute(
         insert(runs)
         .values(
@@ -83,6 +86,7 @@ def insert_run(
             beta=beta,
             seed=seed,
             use_cache=use_cache,
+            simulate=simulate,
             status=RunStatus.QUEUED,
             created_at=time.time(),
         )
@@ -122,9 +126,11 @@ def insert_job(
     prefix: str,
     audit_id: int | None = None,
     guess_id: int | None = None,
+    solution_id: int | None = None,
 ) -> dict:
     """A ``queued`` job (of a pruning audit with ``audit_id``; a TO retry seeded with the
-    solution ``guess_id``); returns its row."""
+    solution ``guess_id``; a sim job rolling out the solution ``solution_id``); returns
+    its row."""
     row = conn.execute(
         insert(jobs)
         .values(
@@ -134,6 +140,7 @@ def insert_job(
             prefix=prefix,
             audit_id=audit_id,
             guess_id=guess_id,
+            solution_id=solution_id,
             status=JobStatus.QUEUED,
             attempts=0,
             created_at=time.time(),
@@ -264,6 +271,18 @@ def insert_solution(conn: Connection, **values: Any) -> bool:
     """Idempotent by ``job_id`` (ON CONFLICT DO NOTHING); JSON columns as text already."""
     values.setdefault("created_at", time.time())
     return insert_ignore(conn, solutions, values, ["job_id"])
+
+
+# ---------------------------------------------------------------- simulations
+def insert_simulation(conn: Connection, solution_id: int, executed: bool, **values: Any) -> bool:
+    """A sim job's rollout, idempotent by ``job_id``, and its verdict on the solution
+    (``solutions.executed``); False if the job's row was already written."""
+    values.setdefault("created_at", time.time())
+    row = dict(values, solution_id=solution_id, executed=executed)
+    if not insert_ignore(conn, simulations, row, ["job_id"]):
+        return False
+    conn.execute(update(solutions).where(solutions.c.id == solution_id).values(executed=executed))
+    return True
 
 
 def get_job(conn: Connection, job_id: int) -> dict:

@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import json
-import re
 import sqlite3
 
 import pytest
 from sqlalchemy import select
-from sqlalchemy.dialects import sqlite
-from sqlalchemy.schema import CreateTable
 
 from common.errors import LocomanError
 from common.modes import Mode, is_goal_mode
@@ -19,6 +16,7 @@ from coordinator import audit, reports, store
 from coordinator.runner import run_embedded
 from coordinator.schema import SCHEMA_VERSION, audit_verdicts, metadata
 from tests.coordinator.conftest import drive, new_run
+from tests.coordinator.oldschema import old_file
 from tests.coordinator.test_cli_errors import _run
 
 
@@ -134,33 +132,11 @@ def test_a_stopped_audit_fails_its_open_jobs(engine):
         assert audit.latest_audit(conn, run_id) is None
 
 
-def _version_3_file(path) -> None:
-    """The tables of schema 3: today's, without the audit tables, ``jobs.audit_id`` and
-    ``jobs.guess_id``."""
-    con = sqlite3.connect(path)
-    for table in metadata.sorted_tables:
-        if table.name in ("audits", "audit_verdicts"):
-            continue
-        ddl = str(CreateTable(table).compile(dialect=sqlite.dialect()))
-        lines = [
-            line for line in ddl.splitlines() if not ("audit_id" in line or "guess_id" in line)
-        ]
-        con.execute(re.sub(r",\s*\)\s*$", "\n)", "\n".join(lines).rstrip()))
-    con.execute(
-        "INSERT INTO runs (scenario, scenario_text, iterations, depth, beta, seed, status, "
-        "iterations_done, expansions_failed, use_cache, created_at) "
-        "VALUES ('s', 't', 1, 1, 1.0, 0, 'done', 0, 0, 1, 0.0)"
-    )
-    con.execute("PRAGMA user_version = 3")
-    con.commit()
-    con.close()
-
-
 def test_a_version_3_file_is_upgraded_in_place(tmp_path):
     """A writer lifts a schema-3 file to today's (audit tables, jobs.audit_id and
     jobs.guess_id), rows kept."""
     path = tmp_path / "v3.db"
-    _version_3_file(path)
+    old_file(path, 3)
     with pytest.raises(LocomanError, match="schema version 3"):
         store.open_reader(path)  # readers never upgrade
     store.open_store(path).dispose()

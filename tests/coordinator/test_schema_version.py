@@ -9,6 +9,7 @@ import pytest
 from common.errors import StoreError
 from coordinator import store
 from coordinator.service import Coordinator
+from tests.coordinator.oldschema import old_file
 from tests.coordinator.test_cli_errors import _run
 
 
@@ -65,3 +66,36 @@ def test_the_cli_names_the_version_in_one_line(tmp_path):
         assert out.returncode == 2, out.stderr
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and "schema version 0" in lines[0], out.stderr
+
+
+def test_a_version_5_file_is_upgraded_in_place(tmp_path):
+    """A writer lifts a schema-5 file to 6 (runs.simulate, solutions.executed,
+    jobs.solution_id, the simulations table): rows kept, the old run not simulating."""
+    path = tmp_path / "v5.db"
+    old_file(path, 5)
+    with pytest.raises(StoreError, match="schema version 5"):
+        store.open_reader(path)  # readers never upgrade
+    engine = store.open_store(path)
+    try:
+        with engine.begin() as conn:
+            (run,) = conn.execute(store.runs.select()).mappings().all()
+            assert run["simulate"] is False and run["scenario"] == "s"
+            sol = dict(run_id=run["id"], node_id=1, job_id=1, validated=True, valid=True)
+            store.insert_node(conn, run_id=run["id"], depth=0, mode="m", prefix="m", status="root")
+            store.insert_job(conn, run["id"], 1, "to", "m")
+            assert store.insert_solution(conn, **sol)
+            (row,) = conn.execute(store.solutions.select()).mappings().all()
+            assert row["executed"] is None
+    finally:
+        engine.dispose()
+    con = sqlite3.connect(path)
+    try:
+        assert con.execute("PRAGMA user_version").fetchone()[0] == store.SCHEMA_VERSION == 6
+        columns = {t: {r[1] for r in con.execute(f"PRAGMA table_info({t})")} for t in
+                   ("runs", "solutions", "jobs", "simulations")}  # fmt: skip
+        assert "simulate" in columns["runs"] and "executed" in columns["solutions"]
+        assert "solution_id" in columns["jobs"]
+        assert {"job_id", "criteria", "figures", "engine", "trajectory"} <= columns["simulations"]
+    finally:
+        con.close()
+    store.open_reader(path).dispose()
