@@ -40,6 +40,11 @@ every accepted worker result (never for a failed job or a lost worker), first wr
 wins. Results of the test solvers (``UNCACHED_SOLVERS``) are never written, so a
 ``--solver instant`` run cannot feed pseudo-results to a real one. A run with
 ``runs.use_cache`` false (``--no-cache``) neither reads nor writes.
+
+Sim jobs (MuJoCo rollouts, ``coordinator.recorder``) are neither read nor written: a
+rollout is cheap next to a solve, and a key would have to cover the plan's arrays and
+the engine's version. A replayed TO result that validates queues its sim job as a
+worker's would (``RunRecorder.to_done``).
 """
 
 from __future__ import annotations
@@ -174,8 +179,9 @@ class RunCache:
 
     def lookup(self, conn: Connection, job: dict) -> tuple[int, Any] | None:
         """(entry id, result) of ``job``'s key, or None: off, a miss, or a bad entry
-        (warned in one line and deleted, so the next real result replaces it)."""
-        if not self.enabled:
+        (warned in one line and deleted, so the next real result replaces it); never
+        a hit for a kind the cache does not hold (a sim job)."""
+        if not self.enabled or job["kind"] not in RESULT_TYPES:
             return None
         key = self.key(conn, job)
         where = [result_cache.c[name] == value for name, value in key.values().items()]
@@ -202,8 +208,11 @@ class RunCache:
 
     def remember(self, conn: Connection, job: dict, result: Any) -> bool:
         """Store a worker's accepted result of ``job``; False if off, a test solver's, or
-        the key is already stored (the first result stays)."""
-        if not self.enabled or result.solver in UNCACHED_SOLVERS:
+        the key is already stored (the first result stays), or of a kind the cache does
+        not hold."""
+        if not self.enabled or job["kind"] not in RESULT_TYPES:
+            return False
+        if result.solver in UNCACHED_SOLVERS:
             return False
         values = dict(
             self.key(conn, job).values(),

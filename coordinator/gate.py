@@ -1,6 +1,7 @@
 """Results on the wire vs the open lease, and what an accepted result writes.
 
-``mismatch`` is the gate: a ``KinResult``/``ToResult``/``JobFailed`` is applied only if
+``mismatch`` is the gate: a ``KinResult``/``ToResult``/``SimResult``/``JobFailed`` is
+applied only if
 its job is leased right now, to the worker that sent it, for the attempt it names, and
 it carries that lease's token (compared in constant time). Anything else — an unknown
 job id, a late result of an earlier attempt, another worker's result, a forged or
@@ -8,7 +9,9 @@ missing token — is rejected with a reason the scheduler counts and logs.
 
 ``record`` applies an accepted result: the job row (``done`` exactly once), the shared
 result cache (``coordinator.cache``, unless the run has it off), then the run's recorder
-(``coordinator.recorder``: tree, node and solution rows).
+(``coordinator.recorder``: tree, node and solution rows). A rollout (``SimResult``) never
+goes to the cache and never reaches the tree: the recorder writes its ``simulations``
+row, and its wall time is the job's ``solve_time_s``.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from typing import TYPE_CHECKING
 
 from sqlalchemy import Connection
 
-from common.messages import KinResult, Result, ToResult
+from common.messages import KinResult, Result, SimResult, ToResult
 from common.statuses import JobKind, JobStatus
 from coordinator import store
 
@@ -58,19 +61,27 @@ def unusable(kind: str, result) -> str | None:
     return None
 
 
-def unusable_message(job: dict, msg: KinResult | ToResult) -> str | None:
+EXPECTED = {JobKind.KIN: KinResult, JobKind.TO: ToResult, JobKind.SIM: SimResult}
+"""The result message of each job kind."""
+
+
+def unusable_message(job: dict, msg: KinResult | ToResult | SimResult) -> str | None:
     """Why an accepted result message cannot be applied (the attempt fails), or None."""
-    expected = KinResult if job["kind"] == JobKind.KIN else ToResult
+    expected = EXPECTED[JobKind(job["kind"])]
     if not isinstance(msg, expected):
         return f"worker sent {msg.TYPE} for a {job['kind']} job"
     problem = unusable(job["kind"], msg.result)
     return None if problem is None else f"worker sent {problem}"
 
 
-def record(conn: Connection, run: RunRecorder, job: dict, msg: KinResult | ToResult):
+def record(conn: Connection, run: RunRecorder, job: dict, msg: KinResult | ToResult | SimResult):
     """Apply an accepted result; the new job rows it queued, or None if the job had
     already left queued/leased."""
     result = msg.result
+    if isinstance(msg, SimResult):
+        if not store.finish_job(conn, job["id"], JobStatus.DONE, solve_time_s=result.wall_time_s):
+            return None
+        return run.sim_done(conn, job, result)
     if not store.finish_job(conn, job["id"], JobStatus.DONE, solve_time_s=result.solve_time_s):
         return None
     run.cache.remember(conn, job, result)

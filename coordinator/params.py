@@ -8,9 +8,9 @@ with its reason, instead of crashing the coordinator). Every error is a one-line
 Ranges: ``seed`` 0 .. 2**63 − 1 (numpy's ``SeedSequence`` behind PCG64 accepts any
 non-negative integer; the store keeps it in a signed 64-bit INTEGER column, so that is
 the range both accept exactly); ``iterations`` 1 .. 10**7; ``depth`` 1 .. 32; β finite
-and ≥ 0; leases (``--lease-kin``, ``--lease-to``) 0 < s ≤ 7 days; ``--max-attempts``
-1 .. 100; ``--db-lease`` 1 .. 3600 s. The robot model's ``locked_joints`` must be joints
-of the G1 URDF.
+and ≥ 0; leases (``--lease-kin``, ``--lease-to``, ``--lease-sim``) 0 < s ≤ 7 days;
+``--max-attempts`` 1 .. 100; ``--db-lease`` 1 .. 3600 s. The robot model's
+``locked_joints`` must be joints of the G1 URDF.
 """
 
 from __future__ import annotations
@@ -126,7 +126,11 @@ def check_run_row(run: dict) -> Scenario:
 
 
 def coordinator_params(
-    lease_kin: float, lease_to: float, max_attempts: int, db_lease: float
+    lease_kin: float,
+    lease_to: float,
+    max_attempts: int,
+    db_lease: float,
+    lease_sim: float = 300.0,
 ) -> dict[str, float]:
     """Check the coordinator's options; returns the job lease per kind."""
     _int_in("--max-attempts", max_attempts, MAX_ATTEMPTS_RANGE)
@@ -134,4 +138,5 @@ def coordinator_params(
     return {
         "kin": _seconds("--lease-kin", lease_kin, LEASE_RANGE_S, open_low=True),
         "to": _seconds("--lease-to", lease_to, LEASE_RANGE_S, open_low=True),
+        "sim": _seconds("--lease-sim", lease_sim, LEASE_RANGE_S, open_low=True),
     }

@@ -13,20 +13,32 @@ every solution is labelled, validated or not, from its modes and, when it has on
 trajectory). Jobs are rows
 (dicts) as the store returns them. ``cache`` is the run's side of the shared result cache
 (``coordinator.cache``): a cached result is recorded by the same ``kin_done``/``to_done``.
+
+A run with ``runs.simulate`` (``--simulate``) also queues a ``sim`` job for every
+validated solution that has a trajectory, from a worker's result or a cache replay alike
+(``jobs.solution_id`` names the solution); ``plan`` reads that trajectory for the job,
+``sim_done`` writes the ``simulations`` row (a ``SimulationResult`` field by field) and
+``solutions.executed``, ``sim_failed`` only counts the job out. Neither touches the tree:
+a rollout judges a solution, it is no cost of eq. (13). The run is ``finished`` once its
+tree is and no sim job is open.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import time
 from typing import Any
 
+import numpy as np
 from sqlalchemy import Connection
 
 from common import wire
+from common.clitools import one_line
+from common.errors import DecodeError, TrajectoryError
 from common.families import family
 from common.modes import Mode, Prefix
-from common.results import KinematicResult, TrajectoryResult
+from common.results import KinematicResult, SimulationResult, TrajectoryResult
 from common.scenario import Scenario
 from common.scenario_files import parse_scenario, scenario_digest
 from common.statuses import JobKind, NodeStatus, RunStatus
@@ -36,6 +48,8 @@ from coordinator.cache import RunCache
 from coordinator.mcts import Search
 from coordinator.schema import KIN_COLUMN
 from coordinator.tree import Expand, Recorded, TreeNode
+
+log = logging.getLogger("locoman.recorder")
 
 
 class RunRecorder:
@@ -48,6 +62,8 @@ class RunRecorder:
         self.scenario_text: str = run["scenario_text"]
         self.scenario_digest = scenario_digest(self.scenario_text)
         self.cache = RunCache(run, scenario)
+        self.simulate = bool(run.get("simulate", False))
+        self.sim_pending = 0  # sim jobs queued or leased (they keep the run open)
         self.search = Search(
             scenario,
             budget=run["iterations"],
@@ -77,6 +93,8 @@ class RunRecorder:
         for job in store.active_jobs(conn, run_id):
             if job["kind"] == JobKind.KIN:
                 rec.search.resume_expansion(rec.search.nodes[job["node_id"]])
+            elif job["kind"] == JobKind.SIM:
+                rec.sim_pending += 1
             else:
                 rec.search.to_pending += 1
         if run["status"] == RunStatus.QUEUED:
@@ -118,7 +136,8 @@ class RunRecorder:
 
     @property
     def finished(self) -> bool:
-        return self.search.finished
+        """The tree is finished and no sim job is still queued or leased."""
+        return self.search.finished and self.sim_pending == 0
 
     def end_reason(self) -> tuple[str, str]:
         return self.search.end_reason()
@@ -131,6 +150,26 @@ class RunRecorder:
         """A TO retry's guess: its sibling solution's trajectory (``coordinator.retry``)."""
         solution = job.get("guess_id")
         return None if solution is None else retry.guess_trajectory(conn, solution)
+
+    def plan(self, conn: Connection, job: dict) -> Trajectory | None:
+        """A sim job's plan: its solution's trajectory, with the run's scenario text (the
+        rollout builds its scene from it); None if the row holds none that decodes (one
+        warning line)."""
+        blob = store.get_solution(conn, job["solution_id"])["trajectory"]
+        if blob is None:
+            return None
+        try:
+            arrays = codec.decode_arrays(blob)
+            arrays["scenario"] = np.array(self.scenario_text)
+            return Trajectory.from_arrays(arrays)
+        except (DecodeError, TrajectoryError) as exc:
+            log.warning(
+                "sim job %d: solution %d's trajectory is unusable: %s",
+                job["id"],
+                job["solution_id"],
+                one_line(exc),
+            )
+            return None
 
     # ------------------------------------------------------------ decisions -> rows
     def select(self, conn: Connection) -> dict | None:
@@ -178,7 +217,7 @@ class RunRecorder:
             rec = self.search.record_retry(node, result.j_to)
         store.update_node(conn, rec.node.id, j_to=rec.node.j_to)
         self._write(conn, rec)
-        store.insert_solution(
+        written = store.insert_solution(
             conn,
             run_id=self.run_id,
             node_id=rec.node.id,
@@ -186,7 +225,10 @@ class RunRecorder:
             family=family(rec.node.prefix, self.scenario, result.trajectory),
             **solution_columns(result),
         )
-        return self._retries(conn, node, job, result.validated)
+        new = self._retries(conn, node, job, result.validated)
+        if written and self.simulate and result.validated and result.trajectory is not None:
+            new.append(self._queue_sim(conn, node.id, job))
+        return new
 
     def to_failed(self, conn: Connection, job: dict, reason: str) -> None:
         """A TO job failed for good: the penalty backpropagated, the reason on the node
@@ -198,6 +240,33 @@ class RunRecorder:
         rec = self.search.record_to_failed(node, reason)
         store.update_node(conn, rec.node.id, j_to=rec.node.j_to, reason=rec.node.reason)
         self._write(conn, rec)
+
+    def sim_done(self, conn: Connection, job: dict, result: SimulationResult) -> list[dict]:
+        """A rollout's verdict: the ``simulations`` row and ``solutions.executed``; the
+        tree is not touched. No new jobs."""
+        self.sim_pending -= 1
+        store.insert_simulation(
+            conn,
+            job["solution_id"],
+            result.executed,
+            run_id=self.run_id,
+            job_id=job["id"],
+            **simulation_columns(result),
+        )
+        return []
+
+    def sim_failed(self, conn: Connection, job: dict, reason: str) -> None:
+        """A sim job failed for good: its row says so (``jobs.error``); the solution stays
+        not simulated (``solutions.executed`` NULL) and the tree is not touched."""
+        self.sim_pending -= 1
+
+    def _queue_sim(self, conn: Connection, node_id: int, job: dict) -> dict:
+        """The sim job of the solution that TO job ``job`` just wrote."""
+        solution = retry.solution_of_job(conn, job["id"])
+        self.sim_pending += 1
+        return store.insert_job(
+            conn, self.run_id, node_id, JobKind.SIM, job["prefix"], solution_id=solution
+        )
 
     def _retries(self, conn: Connection, node: TreeNode, job: dict, validated: bool) -> list[dict]:
         """The retries a TO result earns its siblings or its node (``coordinator.retry``)."""
@@ -292,6 +361,23 @@ def solution_columns(result: TrajectoryResult) -> dict[str, Any]:
         value = getattr(result, name)
         if name == "trajectory":
             out[name] = codec.encode_trajectory(value) if value is not None else None
+        else:
+            out[name] = _column_value(value)
+    return out
+
+
+def simulation_columns(result: SimulationResult) -> dict[str, Any]:
+    """The ``simulations`` columns of a rollout, one per field (``executed`` apart, it is
+    ``insert_simulation``'s; JSON for maps, NULL ``first_failure`` when executed)."""
+    out = {}
+    for name in wire.schema(SimulationResult):
+        value = getattr(result, name)
+        if name == "executed":
+            continue
+        if name == "trajectory":
+            out[name] = codec.encode_trajectory(value) if value is not None else None
+        elif name == "first_failure":
+            out[name] = value or None
         else:
             out[name] = _column_value(value)
     return out

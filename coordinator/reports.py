@@ -28,6 +28,7 @@ from coordinator.store import (
     jobs,
     make_engine,
     nodes,
+    simulations,
     solutions,
     workers,
 )
@@ -38,7 +39,10 @@ def progress(conn: Connection, run_id: int) -> dict:
     ``cache_hits_kin``, ``cache_hits_to``) counts its jobs done from the result cache;
     ``kin_time_s``/``to_time_s`` are the solver time this run paid (0 for a hit);
     ``retries`` the TO retries from a sibling's solution that returned (``coordinator.retry``)
-    and ``retries_validated`` those that validated (both are among ``solutions``)."""
+    and ``retries_validated`` those that validated (both are among ``solutions``). With
+    ``simulate`` (``--simulate``): ``simulated`` solutions rolled out in MuJoCo, of which
+    ``executed`` executed; ``sim_failed`` sim jobs that failed for good, ``sim_pending``
+    those still queued or leased, ``sim_time_s`` the rollouts' wall time."""
     run = get_run(conn, run_id)
     counts = dict(
         conn.execute(
@@ -72,6 +76,12 @@ def progress(conn: Connection, run_id: int) -> dict:
         .select_from(solutions.join(jobs, jobs.c.id == solutions.c.job_id))
         .where(solutions.c.run_id == run_id, jobs.c.guess_id.is_not(None))
     ).one()
+    n_sim, n_executed = conn.execute(
+        select(func.count(), func.sum(case((simulations.c.executed, 1), else_=0))).where(
+            simulations.c.run_id == run_id
+        )
+    ).one()
+    sim_jobs = {s: n for (k, s), (n, _) in jobs_by.items() if k == JobKind.SIM}
     start = run["started_at"]
     end = run["finished_at"] or (time.time() if start else None)
     return {
@@ -100,12 +110,51 @@ def progress(conn: Connection, run_id: int) -> dict:
         "cache_hits_to": hits.get(JobKind.TO, 0),
         "retries": n_retry,
         "retries_validated": int(n_retry_ok or 0),
+        "simulate": bool(run["simulate"]),
+        "simulated": n_sim,
+        "executed": int(n_executed or 0),
+        "sim_failed": sim_jobs.get(JobStatus.FAILED, 0),
+        "sim_pending": sim_jobs.get(JobStatus.QUEUED, 0) + sim_jobs.get(JobStatus.LEASED, 0),
+        "sim_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.SIM),
     }
 
 
+NOT_SIMULATED = "-"
+SIM_PENDING = "pending"
+SIM_ERROR = "error"
+EXECUTED = "executed"
+
+
+def sim_verdicts(conn: Connection, run_id: int) -> dict[int, str]:
+    """Solution id -> its ``sim`` column: ``executed``, the first failing criterion, or
+    for a solution not (yet) simulated ``pending`` (its sim job is open) or ``error`` (it
+    failed for good); solutions without a sim job are absent (``NOT_SIMULATED``)."""
+    out: dict[int, str] = {}
+    stmt = (
+        select(jobs.c.solution_id, jobs.c.status)
+        .where(jobs.c.run_id == run_id, jobs.c.kind == JobKind.SIM)
+        .order_by(jobs.c.id)
+    )
+    for solution_id, status in conn.execute(stmt).all():
+        if status in (JobStatus.QUEUED, JobStatus.LEASED):
+            out[solution_id] = SIM_PENDING
+        elif status == JobStatus.FAILED:
+            out.setdefault(solution_id, SIM_ERROR)
+    stmt = (
+        select(simulations.c.solution_id, simulations.c.executed, simulations.c.first_failure)
+        .where(simulations.c.run_id == run_id)
+        .order_by(simulations.c.id)
+    )
+    for solution_id, executed, first_failure in conn.execute(stmt).all():
+        out[solution_id] = EXECUTED if executed else (first_failure or "failed")
+    return out
+
+
 def list_solutions(conn: Connection, run_id: int) -> list[dict]:
-    """Solutions of a run, validated first, then by J = J_kin + J_TO (eq. 13)."""
+    """Solutions of a run, validated first, then by J = J_kin + J_TO (eq. 13). ``executed``:
+    the MuJoCo rollout's verdict (None: not simulated); ``sim``: see ``sim_verdicts``."""
     get_run(conn, run_id)
+    sims = sim_verdicts(conn, run_id)
     stmt = (
         select(
             solutions.c.id,
@@ -123,6 +172,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             nodes.c.j_kin,
             nodes.c.prefix,
             solutions.c.trajectory.is_not(None),
+            solutions.c.executed,
         )
         .join(nodes, nodes.c.id == solutions.c.node_id)
         .where(solutions.c.run_id == run_id)
@@ -145,6 +195,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             j_kin,
             prefix,
             has_traj,
+            executed,
         ) = row
         out.append(
             {
@@ -164,6 +215,8 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
                 "family": family,
                 "modes": prefix.split(";"),
                 "has_trajectory": bool(has_traj),
+                "executed": None if executed is None else bool(executed),
+                "sim": sims.get(sid, NOT_SIMULATED),
             }
         )
     out.sort(key=lambda s: (not s["validated"], s["cost"], s["id"]))
@@ -187,14 +240,27 @@ def family_counts(conn: Connection, run_id: int) -> dict[str, int]:
 
 
 def families(conn: Connection, run_id: int) -> list[dict]:
-    """Per behaviour family of the run's validated solutions: ``family``, ``count`` and
-    ``best`` (the id of its lowest-J solution, the one to play), most solutions first."""
+    """Per behaviour family of the run's validated solutions: ``family``, ``count``,
+    ``best`` (the id of its lowest-J solution, the one to play), ``simulated`` (rolled out
+    in MuJoCo) and ``executed`` (of those, executed), most solutions first."""
     best: dict[str, int] = {}
+    simulated: dict[str, int] = {}
+    executed: dict[str, int] = {}
     for sol in list_solutions(conn, run_id):  # validated first, best J first
         if sol["validated"]:
-            best.setdefault(sol["family"] or UNLABELLED, sol["id"])
+            name = sol["family"] or UNLABELLED
+            best.setdefault(name, sol["id"])
+            if sol["executed"] is not None:
+                simulated[name] = simulated.get(name, 0) + 1
+                executed[name] = executed.get(name, 0) + sol["executed"]
     return [
-        {"family": name, "count": n, "best": best[name]}
+        {
+            "family": name,
+            "count": n,
+            "best": best[name],
+            "simulated": simulated.get(name, 0),
+            "executed": executed.get(name, 0),
+        }
         for name, n in family_counts(conn, run_id).items()
     ]
 
@@ -229,7 +295,8 @@ def tree_by_depth(conn: Connection, run_id: int) -> list[dict]:
 
 
 def solve_times(conn: Connection, run_id: int) -> dict[str, list[float]]:
-    """Solver time [s] of every finished job, per kind (``kin``, ``to``)."""
+    """Solver time [s] of every finished job, per kind (``kin``, ``to``; ``sim``: a
+    rollout's wall time)."""
     stmt = select(jobs.c.kind, jobs.c.solve_time_s).where(
         jobs.c.run_id == run_id,
         jobs.c.audit_id.is_(None),

@@ -92,13 +92,16 @@ def run_embedded(
     timeout_s: float | None = None,
     use_cache: bool = True,
     search: dict[str, str | bool | None] | None = None,
+    simulate: bool = False,
 ) -> dict:
     """Run one search end to end; returns the summary (progress + solutions).
     ``use_cache`` False (``--no-cache``): every job is solved, nothing is cached;
-    ``search``: ``[search]`` rules instead of the file's (``params.run_params``)."""
+    ``search``: ``[search]`` rules instead of the file's (``params.run_params``);
+    ``simulate`` (``--simulate``): every validated solution is also rolled out in MuJoCo
+    (a sim job), and the run ends when the last rollout is in."""
     run = params.run_params(scenario, iterations, depth, seed, **(search or {}))
     with embedded(db, workers, solver, "locoman run") as (coordinator, pool):
-        run_id = submit_run(coordinator.engine, run, use_cache=use_cache)
+        run_id = submit_run(coordinator.engine, run, use_cache=use_cache, simulate=simulate)
         if not coordinator.adopt(run_id):
             with coordinator.engine.begin() as conn:
                 raise LocomanError(reports.progress(conn, run_id)["reason"])

@@ -7,7 +7,8 @@ Zenoh has no competing consumers, so the coordinator chooses the worker:
    ``locoman/<c>/ready`` when idle (again every second while idle). A credit counts
    only from a worker whose token is live.
 2. Every idle worker gets one job (``coordinator.dispatch``): TO jobs first (a run's,
-   or a pruning audit's: ``add_audit``, ``coordinator.audit``), then requeued kin jobs,
+   or a pruning audit's: ``add_audit``, ``coordinator.audit``), then sim jobs (MuJoCo
+   rollouts of validated solutions, runs with ``--simulate``), then requeued kin jobs,
    then a new selection by a run's tree; a job the shared cache answers is recorded
    at once instead; otherwise it is leased in the DB and published with a fresh lease
    token on the worker's own key ``locoman/<c>/jobs/<id>``.
@@ -16,7 +17,8 @@ Zenoh has no competing consumers, so the coordinator chooses the worker:
    logged, never applied. ``finish_job`` moves a job out of queued/leased exactly once.
 4. A lease that expires or a liveliness DELETE puts the job back to ``queued``; a
    ``JobFailed`` from the leaseholder does the same; after ``max_attempts`` attempts the
-   job is ``failed`` with its reason and the run goes on.
+   job is ``failed`` with its reason and the run goes on (a failed sim job leaves its
+   solution not simulated and the tree untouched).
 
 Zenoh callbacks only push raw bytes onto a queue; all work happens in ``poll``. Every
 write goes through ``begin`` (the coordinator's lease fence). No message can stop the
@@ -36,7 +38,15 @@ from typing import Any
 from sqlalchemy import Connection, Engine
 
 from common.errors import DecodeError, LeaseError, StoreError
-from common.messages import MISSING_SCENARIO, JobFailed, KinResult, Ready, ToResult, decode
+from common.messages import (
+    MISSING_SCENARIO,
+    JobFailed,
+    KinResult,
+    Ready,
+    SimResult,
+    ToResult,
+    decode,
+)
 from common.ratelog import RateLimitedLog
 from common.statuses import JobKind, JobStatus
 from common.transport import Keys
@@ -47,14 +57,15 @@ from coordinator.registry import Registry, WorkerState
 
 log = logging.getLogger("locoman.scheduler")
 
-DEFAULT_LEASE_S = {"kin": 120.0, "to": 1800.0}
+DEFAULT_LEASE_S = {"kin": 120.0, "to": 1800.0, "sim": 300.0}
+"""Job lease per kind [s]: a rollout of a ~2 s plan takes seconds, plus a one-time model build."""
 DEFAULT_MAX_ATTEMPTS = 3
 #: readies from one id without a liveliness token before the warning (workers send one a
 #: second, so a live worker's token has arrived long before the third)
 UNLIVE_READIES_WARN = 3
 #: ids whose unmatched readies are counted at most (forged ids cannot grow it unbounded)
 UNLIVE_IDS_KEPT = 1024
-_EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, JobFailed)}
+_EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, SimResult, JobFailed)}
 
 
 class Scheduler(Dispatch):
@@ -239,7 +250,7 @@ class Scheduler(Dispatch):
             worker.idle = True
 
     # ------------------------------------------------------------ results
-    def _on_result(self, msg: KinResult | ToResult | JobFailed) -> None:
+    def _on_result(self, msg: KinResult | ToResult | SimResult | JobFailed) -> None:
         job = self.jobs.get(msg.job_id)
         reason = gate.mismatch(job, msg)
         if reason is not None:
@@ -277,7 +288,7 @@ class Scheduler(Dispatch):
         self.jobs.pop(job["id"], None)
         self.stats[f"{job['kind']}_done"] += 1
 
-    def _note_scenario(self, job: dict, msg: KinResult | ToResult | JobFailed, digest: str) -> None:
+    def _note_scenario(self, job: dict, msg: Any, digest: str) -> None:
         """What the worker now holds: the digest it was sent, unless it says it lacks it."""
         worker = self.registry.get(msg.worker)
         if worker is None:
@@ -301,9 +312,16 @@ class Scheduler(Dispatch):
         reason = f"failed after {job['attempts']} attempts: {error}"
         if not store.finish_job(conn, job["id"], JobStatus.FAILED, error=reason):
             return
+        self._failed_for_good(conn, job, reason)
+
+    def _failed_for_good(self, conn: Connection, job: dict, reason: str) -> None:
+        """A job already ``failed`` in its row: its source records it (a kin job's failed
+        child, a TO job's penalty, a sim job counted out), the job leaves the queue."""
         search = self._source(job)
         if job["kind"] == JobKind.KIN:
             search.kin_failed(conn, job, reason)
+        elif job["kind"] == JobKind.SIM:
+            search.sim_failed(conn, job, reason)
         else:
             search.to_failed(conn, job, reason)
         self.jobs.pop(job["id"], None)

@@ -41,9 +41,11 @@ def submit_run(
     seed: int | None = None,
     beta: float | None = None,
     use_cache: bool = True,
+    simulate: bool = False,
 ) -> int:
     """Validate everything (``coordinator.params``) and write a ``queued`` run; with
-    ``use_cache`` False (``--no-cache``) it neither reads nor writes the result cache."""
+    ``use_cache`` False (``--no-cache``) it neither reads nor writes the result cache, with
+    ``simulate`` (``--simulate``) every validated solution is rolled out in MuJoCo."""
     p = (
         scenario
         if isinstance(scenario, params.RunParams)
@@ -59,6 +61,7 @@ def submit_run(
             beta=p.beta,
             seed=p.seed,
             use_cache=use_cache,
+            simulate=simulate,
         )
 
 

@@ -91,6 +91,12 @@ def render_index(report: dict, played: set[int]) -> str:
         f"{p['kin_time_s']:.1f} s, TO jobs {p['to_time_s']:.1f} s · solutions: "
         f"{p['validated']} validated of {p['solutions']}</p>"
     )
+    if p.get("simulate"):
+        summary += (
+            f"<p>MuJoCo rollouts: executed {p['executed']} of {p['simulated']} simulated"
+            f" · {p['sim_pending']} pending · {p['sim_failed']} sim jobs failed · "
+            f"{p['sim_time_s']:.1f} s</p>"
+        )
     depth_rows = [
         [str(d["depth"]), str(d["nodes"]), str(d["feasible"]), str(d["pruned"]), str(d["failed"]),
          str(d["goal"])]
@@ -112,12 +118,13 @@ def render_index(report: dict, played: set[int]) -> str:
         seq = esc(sequence_label(s["modes"], report["scenario_text"]))
         sol_rows.append(
             [str(rank), f"#{s['id']}", "validated" if s["validated"] else "failed",
+             esc(s.get("sim", "-")),
              _num(s["cost"]), _num(s["j_kin"]), _num(s["j_to"]), _num(s["j_res"], ".2e"),
              _num(s["solve_time_s"], ".1f"), f'<span title="{esc(chr(10).join(s["modes"]))}">'
              f"{seq}</span>", links]
         )  # fmt: skip
-    headers = ["rank", "solution", "verdict", "J", "J_kin", "J_TO", "J_res", "TO time [s]",
-               "sequence (changed interfaces)", "playback"]  # fmt: skip
+    headers = ["rank", "solution", "verdict", "sim", "J", "J_kin", "J_TO", "J_res",
+               "TO time [s]", "sequence (changed interfaces)", "playback"]  # fmt: skip
     sols = _table(headers, sol_rows) if sol_rows else "<p>No solutions.</p>"
     fam_rows = [
         [esc(f["family"]), str(f["count"]),
@@ -125,11 +132,14 @@ def render_index(report: dict, played: set[int]) -> str:
          if f["best"] in played else f"solution {f['best']}"]
         for f in report.get("families", [])
     ]  # fmt: skip
-    fams = (
-        _table(["family", "validated", "best solution"], fam_rows)
-        if fam_rows
-        else "<p>No validated solutions.</p>"
-    )
+    fam_headers = ["family", "validated", "best solution"]
+    if p.get("simulate"):  # the executed share of the family's simulated solutions
+        fam_headers.insert(2, "executed in MuJoCo")
+        for row, f in zip(fam_rows, report.get("families", []), strict=True):
+            share = f["executed"] / f["simulated"] if f["simulated"] else None
+            cell = f"{f['executed']} of {f['simulated']}"
+            row.insert(2, cell + (f" ({share:.0%})" if share is not None else ""))
+    fams = _table(fam_headers, fam_rows) if fam_rows else "<p>No validated solutions.</p>"
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>locoman run {p["run_id"]}</title>
 <style>

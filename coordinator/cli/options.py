@@ -25,6 +25,12 @@ no_cache_option = typer.Option(
     "--no-cache",
     help="Neither read nor write the shared result cache: every job is solved (benchmarks).",
 )
+simulate_option = typer.Option(
+    False,
+    "--simulate",
+    help="Roll every validated solution out in MuJoCo (a sim job on a to/any worker); the "
+    "run ends when the last rollout is in. `locoman solutions` shows each verdict.",
+)
 
 order_option = typer.Option(
     None,
@@ -58,12 +64,23 @@ def reader(db: str):
     return store.open_reader(db)
 
 
+def sim_text(p: dict) -> str:
+    """``executed 7 of 9 simulated`` (and the sim jobs still open or failed for good)."""
+    out = f"executed {p['executed']} of {p['simulated']} simulated"
+    if p["sim_pending"]:
+        out += f", {p['sim_pending']} pending"
+    if p["sim_failed"]:
+        out += f", {p['sim_failed']} sim jobs failed"
+    return out
+
+
 def run_line(p: dict) -> str:
     return (
         f"run {p['run_id']} {p['scenario']} {p['status']:<9} iter {p['iterations']}/"
         f"{p['budget']}  feasible {p['feasible']}  pruned {p['pruned']}  in flight "
         f"{p['jobs_in_flight']}  validated {p['validated']}/{p['solutions']}  "
-        f"elapsed {p['elapsed_s']:.1f}s  "
+        + (f"{sim_text(p)}  " if p.get("simulate") else "")
+        + f"elapsed {p['elapsed_s']:.1f}s  "
         + (f"retries {p['retries_validated']}/{p['retries']}  " if p.get("retries") else "")
         + (f"cache hits {p['cache_hits']}" if p["use_cache"] else "cache off")
     )
@@ -90,6 +107,8 @@ def follow(db: str, run_id: int, live: bool) -> dict:
 
 
 def print_solutions(db: str, run_id: int) -> None:
+    """The solutions of a run, one line each with its modes; ``sim``: the MuJoCo verdict
+    (``executed``, the first failing criterion, ``-`` when not simulated)."""
     engine = reader(db)
     with engine.connect() as conn:
         sols = reports.list_solutions(conn, run_id)
@@ -99,7 +118,7 @@ def print_solutions(db: str, run_id: int) -> None:
         mark = "validated" if s["validated"] else "failed   "
         typer.echo(
             f"  #{s['id']:<4} {mark} J {s['cost']:.4g} (kin {s['j_kin'] or 0:.3g}, "
-            f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s  "
+            f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s  sim {s['sim']}  "
             f"{s['family'] or reports.UNLABELLED}"
         )
         for k, mode in enumerate(s["modes"]):

@@ -116,7 +116,8 @@ def solutions(
         "that plays its best one (with --json: an object family -> count).",
     ),
 ) -> None:
-    """Trajectory-optimisation results of a run, validated first, best J first."""
+    """Trajectory-optimisation results of a run, validated first, best J first, each with
+    its MuJoCo verdict ("sim": executed, the first failing criterion, or - if not simulated)."""
     if families:
         engine = reader(db)
         with engine.connect() as conn:
@@ -128,9 +129,11 @@ def solutions(
         total = sum(f["count"] for f in found)
         typer.echo(f"run {run_id}: {total} validated solutions in {len(found)} families")
         width = max((len(f["family"]) for f in found), default=0)
+        simulated = any(f["simulated"] for f in found)
         for f in found:
+            share = f"  executed {f['executed']}/{f['simulated']}" if simulated else ""
             typer.echo(
-                f"  {f['count']:>5}  {f['family']:<{width}}  best #{f['best']}: "
+                f"  {f['count']:>5}  {f['family']:<{width}}{share}  best #{f['best']}: "
                 f"locoman show {f['best']}"
             )
         return

@@ -6,7 +6,8 @@ the database is opened, so a refused command changes nothing. ``--db`` takes a p
 (default ``./locoman.db``) or any SQLAlchemy URL. ``submit`` writes the ``runs`` row
 directly; the coordinator on the same database picks it up within half a second.
 ``--no-cache`` (``run``, ``submit``) is stored on the run row: that run neither reads nor
-writes the shared result cache (``coordinator.cache``).
+writes the shared result cache (``coordinator.cache``). So is ``--simulate``: every
+validated solution of that run is rolled out in MuJoCo by a sim job.
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ from coordinator.cli.options import (
     order_option,
     print_solutions,
     search_rules,
+    sim_text,
+    simulate_option,
 )
 from coordinator.cli.progress import RunProgress
 from coordinator.lease import DEFAULT_STALE_AFTER_S
@@ -52,6 +55,7 @@ def coordinator(
     cluster: str = typer.Option(DEFAULT_CLUSTER, help="Cluster name: keys locoman/<cluster>/…"),
     lease_kin: float = typer.Option(120.0, help="Lease of a kinematic job [s], > 0."),
     lease_to: float = typer.Option(1800.0, help="Lease of a trajectory job [s], > 0."),
+    lease_sim: float = typer.Option(300.0, help="Lease of a MuJoCo rollout job [s], > 0."),
     max_attempts: int = typer.Option(3, help="Attempts per job before it fails (1..100)."),
     db_lease: float = typer.Option(
         DEFAULT_STALE_AFTER_S,
@@ -63,7 +67,7 @@ def coordinator(
     """Run the coordinator in the foreground (Ctrl-C stops it; runs resume on restart)."""
     from coordinator.service import Coordinator
 
-    lease_s = params.coordinator_params(lease_kin, lease_to, max_attempts, db_lease)
+    lease_s = params.coordinator_params(lease_kin, lease_to, max_attempts, db_lease, lease_sim)
     check_endpoint_config(listen, "listen", zenoh_config)
     Keys(cluster)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
@@ -105,6 +109,7 @@ def submit(
     db: str = db_option,
     wait: bool = typer.Option(False, "--wait", help="Wait until the run ends, show progress."),
     no_cache: bool = no_cache_option,
+    simulate: bool = simulate_option,
     json_: bool = json_option,
 ) -> None:
     """Queue a search run in the database and print its id (a coordinator runs it)."""
@@ -114,7 +119,7 @@ def submit(
     run_params = params.run_params(scenario, iterations, depth, seed, **rules)
     engine = store.open_store(db)
     try:
-        run_id = submit_run(engine, run_params, use_cache=not no_cache)
+        run_id = submit_run(engine, run_params, use_cache=not no_cache, simulate=simulate)
     finally:
         engine.dispose()
     if not wait:
@@ -148,6 +153,7 @@ def run(
         "real", help="real | instant | sleep:S (the last two only for tests and benchmarks)."
     ),
     no_cache: bool = no_cache_option,
+    simulate: bool = simulate_option,
     json_: bool = json_option,
 ) -> None:
     """Embedded search: local coordinator + workers, submit, progress, summary, stop."""
@@ -173,6 +179,7 @@ def run(
                 on_progress=None if bar is None else bar.update,
                 use_cache=not no_cache,
                 search=rules,
+                simulate=simulate,
             )
     except KeyboardInterrupt:
         typer.echo(
@@ -191,6 +198,7 @@ def run(
         f"kin {summary['kin_time_s']:.1f}s, TO {summary['to_time_s']:.1f}s, "
         f"wall {summary['elapsed_s']:.1f}s, {summary['workers']} workers, "
         f"{summary['cache_hits']} cache hits"
+        + (f", {sim_text(summary)}" if summary["simulate"] else "")
     )
     print_solutions(db, summary["run_id"])
 
