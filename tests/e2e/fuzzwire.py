@@ -17,10 +17,14 @@ import msgpack
 import numpy as np
 
 from common.errors import DecodeError
-from common.messages import VERSION, Job, JobFailed, KinResult, Ready, ToResult, decode
-from common.results import KinematicResult, TrajectoryResult
+from common.messages import VERSION, Job, JobFailed, KinResult, Ready, SimResult, ToResult, decode
+from common.results import KinematicResult, SimulationResult, TrajectoryResult
 
-EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, JobFailed), "jobs": (Job,)}
+EXPECTED = {
+    "ready": (Ready,),
+    "results": (KinResult, ToResult, SimResult, JobFailed),
+    "jobs": (Job,),
+}
 
 _ARR = {"__nd__": 1, "dtype": "<f8", "shape": [3], "data": b"\x00" * 24}
 TEMPLATES = [
@@ -50,6 +54,15 @@ TEMPLATES = [
         worker="w",
         result=TrajectoryResult(
             True, True, 0.0, 0.0, [0.5], None, status="ok", residuals={"a": 0.0}, j_to=0.0
+        ),
+        token="t" * 32,
+    ),
+    SimResult(
+        job_id=1,
+        attempt=1,
+        worker="w",
+        result=SimulationResult(
+            False, "saturation", {"saturation": False}, {"foot_slip": 0.0}, 1.0, "mujoco"
         ),
         token="t" * 32,
     ),
