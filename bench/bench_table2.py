@@ -27,6 +27,13 @@ MCTS iterations: a selection that reaches a terminal node and backs its value up
 locoman a terminal node is exhausted and never selected again, so every iteration is
 one expansion and ``iterations_paper`` is ``iterations_done``.
 
+With ``--simulate`` every run also rolls each validated solution out in MuJoCo (``locoman
+run --simulate``: a sim job per solution, ``workers.simulate``) into its own file
+``DIR/<scenario>-<expansion>[-<order>]-sim-seed<seed>.db``; each run then has
+``simulated`` and ``executed`` (the rollouts whose every criterion held), and the table a
+row "Executed in MuJoCo". The run's total time then includes the rollouts (it ends with
+the last one); the solve-time rows do not.
+
 Mean ± std (``statistics.stdev``, none for one value) over the seeds whose value exists,
 with that count n; a missing value prints "—". JSON: ``bench/results/table2.json``
 (``table2_instant.json`` with ``--solver instant``, or ``--out FILE``).
@@ -35,7 +42,8 @@ with that count n; a missing value prints "—". JSON: ``bench/results/table2.js
         [--db table2/] [--workers W] [--expansion [SCENARIO=]full|widening ...]
         [--order [SCENARIO=]random|object|statics|stance ...]
         [--goal-only-at-limit [SCENARIO=]true|false ...] [--iterations N]
-        [--audit 50] [--solver real|instant] [--out FILE] [--json] [--reuse-only]
+        [--audit 50] [--solver real|instant] [--simulate] [--out FILE] [--json]
+        [--reuse-only]
 """
 
 from __future__ import annotations
@@ -98,6 +106,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--iterations", type=int, default=None, help="default: the scenario's")
     ap.add_argument("--audit", type=int, default=50, help="pruned goal prefixes; 0 = skip")
     ap.add_argument("--solver", choices=("real", "instant"), default="real")
+    ap.add_argument(
+        "--simulate",
+        action="store_true",
+        help="roll every validated solution out in MuJoCo; adds the executed row",
+    )
     ap.add_argument("--out", type=Path, default=None, help="default: bench/results/table2.json")
     ap.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     ap.add_argument(
@@ -161,8 +174,8 @@ def scenario_source(name: str, wanted: dict[str, str | None], folder: Path):
 # --- one (scenario, seed) ---------------------------------------------------------------
 
 
-def finished_run(db: Path, seed: int, iterations: int) -> int | None:
-    """The id of a finished run of this seed and budget in ``db``, if there is one."""
+def finished_run(db: Path, seed: int, iterations: int, simulate: bool = False) -> int | None:
+    """The id of a finished run of this seed, budget and ``--simulate`` in ``db``, if any."""
     if not db.exists():
         return None
     engine = open_store(db)  # upgrades an older file it knows; otherwise StoreError, kept
@@ -171,10 +184,12 @@ def finished_run(db: Path, seed: int, iterations: int) -> int | None:
             row = conn.execute(
                 text(
                     "SELECT id FROM runs WHERE seed = :s AND iterations = :i "
-                    "AND status IN (:done, :exhausted) ORDER BY id DESC LIMIT 1"
+                    "AND status IN (:done, :exhausted) AND simulate = :sim "
+                    "ORDER BY id DESC LIMIT 1"
                 ),
-                {"s": seed, "i": iterations, "done": FINISHED[0], "exhausted": FINISHED[1]},
-            ).first()
+                {"s": seed, "i": iterations, "done": FINISHED[0], "exhausted": FINISHED[1],
+                 "sim": simulate},
+            ).first()  # fmt: skip
     finally:
         engine.dispose()
     return None if row is None else int(row[0])
@@ -215,6 +230,7 @@ def search(source, db: Path, seed: int, iterations: int, args, label: str) -> in
         solver=args.solver,
         on_progress=progress_printer(label),
         use_cache=False,
+        simulate=args.simulate,
     )
     side = {"run_id": summary["run_id"], "wall_s": time.perf_counter() - t0}
     side["workers"] = summary["workers"]
@@ -272,7 +288,7 @@ def run_row(db: Path, run_id: int, seed: int, reused: bool) -> dict:
                 {"r": run_id},
             ).one()
             families = family_counts(conn, run_id)
-            retried = progress(conn, run_id)
+            figures = progress(conn, run_id)
     finally:
         engine.dispose()
     side_file = db.with_suffix(".json")
@@ -292,8 +308,11 @@ def run_row(db: Path, run_id: int, seed: int, reused: bool) -> dict:
         "workers": side.get("workers"),
         **metrics(db, run_id),
         "solver_converged": solver_converged(db, run_id),
-        "retries": retried["retries"],
-        "retries_validated": retried["retries_validated"],
+        "retries": figures["retries"],
+        "retries_validated": figures["retries_validated"],
+        # None for a run without --simulate: no rollout, no figure
+        "simulated": figures["simulated"] if figures["simulate"] else None,
+        "executed": figures["executed"] if figures["simulate"] else None,
         "families": families,
     }
 
@@ -304,9 +323,10 @@ def one_run(name: str, source, expansion: str, seed: int, args) -> dict | None:
     iterations = args.iterations
     if iterations is None:
         iterations = load_scenario(source).search.iterations
-    db = args.db / f"{Path(name).stem}-{expansion}-seed{seed}.db"
-    label = f"{Path(name).stem} {expansion} seed {seed}"
-    run_id = finished_run(db, seed, iterations)
+    sim = "-sim" if args.simulate else ""
+    db = args.db / f"{Path(name).stem}-{expansion}{sim}-seed{seed}.db"
+    label = f"{Path(name).stem} {expansion}{sim} seed {seed}"
+    run_id = finished_run(db, seed, iterations, args.simulate)
     reused = run_id is not None
     if reused:
         say(f"{label}: reused {db} (run {run_id})")

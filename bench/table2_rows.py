@@ -4,6 +4,8 @@
 ``PAPER`` its values (mean ± std over 5 runs); ``aggregate`` gives mean ± std (n) over
 the seeds of one scenario; ``table`` renders ours next to the paper's with footnotes
 (expansions vs paper iterations, wall time and workers, TO solves, families, audits).
+Runs with ``--simulate`` add ``SIM_ROW`` (validated solutions that executed in MuJoCo;
+the paper has none) and a footnote with the executed share.
 """
 
 from __future__ import annotations
@@ -34,7 +36,10 @@ EXTRA = (
     "retries_validated",
     "feasible_nodes",
     "pruned_nodes",
+    "simulated",
+    "executed",
 )
+SIM_ROW = ("executed", "Executed in MuJoCo (of the validated)")
 
 # Table II of the paper: mean and std over 5 runs (Time per solution has no std there);
 # scenario 1: 250 MCTS iterations, scenario 2: 2000.
@@ -115,7 +120,8 @@ def table(result: dict) -> str:
     for name in names:
         header += [f"{name} ours", f"{name} paper"]
     lines = [header]
-    for key, label in ROWS:
+    simulated = any(agg["n"]["executed"] for agg in result["scenarios"].values())
+    for key, label in ROWS + ((SIM_ROW,) if simulated else ()):
         line = [label]
         for name in names:
             agg = result["scenarios"][name]
@@ -155,6 +161,15 @@ def footnotes(result: dict) -> list[str]:
             f"{cell(m['retries'], s['retries'])}, validated "
             f"{cell(m['retries_validated'], s['retries_validated'])}"
         )
+        if n["executed"]:
+            executed = sum(r["executed"] for r in agg["runs"] if r.get("executed") is not None)
+            total = sum(r["simulated"] for r in agg["runs"] if r.get("simulated") is not None)
+            share = f" ({executed / total:.0%})" if total else ""
+            out.append(
+                f"  executed in MuJoCo {cell(m['executed'], s['executed'], n['executed'])} of "
+                f"{cell(m['simulated'], s['simulated'])} simulated; all seeds {executed} of "
+                f"{total}{share}"
+            )
         fams = ", ".join(f"{f} ×{c}" for f, c in sorted(agg["families"].items(), key=_most))
         out.append(f"  families found (validated, all seeds): {fams or '—'}")
         for r in agg["runs"]:

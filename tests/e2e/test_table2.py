@@ -205,3 +205,21 @@ def test_widening_of_a_file_without_the_expansion_line(table2, tmp_path):
     plain.write_text("\n".join(lines) + "\n")
     out, label = table2.scenario_source(plain, {"expansion": "widening"}, tmp_path)
     assert label == "widening" and load_scenario(out).search.expansion == "widening"
+
+
+def test_simulate_adds_the_executed_row(table2, tmp_path):
+    """--simulate runs into its own file, rolls every validated solution out and fills the
+    executed figure, row and footnote; a run without it has none."""
+    out = _run(table2, _argv(tmp_path, "--seeds", "1", "--audit", "0", "--simulate"))
+    db = tmp_path / "scenario1-full-sim-seed0.db"
+    [(simulate,)] = _query(db, "SELECT simulate FROM runs")
+    [(validated,)] = _query(db, "SELECT count(*) FROM solutions WHERE validated")
+    [(executed,)] = _query(db, "SELECT count(*) FROM simulations WHERE executed")
+    run = json.loads((tmp_path / "x.json").read_text())["scenarios"]["scenario1"]["runs"][0]
+    assert simulate and run["simulated"] == run["validated"] == validated > 0
+    assert run["executed"] == executed
+    assert "Executed in MuJoCo" in out and f"all seeds {executed} of {validated}" in out
+    out = _run(table2, _argv(tmp_path, "--seeds", "1", "--audit", "0"))
+    plain = json.loads((tmp_path / "x.json").read_text())["scenarios"]["scenario1"]["runs"][0]
+    assert plain["executed"] is None and plain["simulated"] is None
+    assert "Executed in MuJoCo" not in out and (tmp_path / "scenario1-full-seed0.db").is_file()
