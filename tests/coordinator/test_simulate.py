@@ -219,3 +219,26 @@ def test_submit_stores_the_simulate_flag(tmp_path):
     with engine.connect() as conn:
         assert [r.simulate for r in conn.execute(select(store.runs.c.simulate))] == [True, False]
     engine.dispose()
+
+
+def test_a_restarted_coordinator_resumes_the_queued_sim_jobs(coordinator, monkeypatch, tmp_path):
+    """A coordinator stopped with sim jobs still queued: the next one rebuilds the run
+    with them open, keeps it running until they are rolled out, then ends it."""
+    db = tmp_path / "restart.db"
+    c1 = coordinator(db=db)
+    run_id = submit_run(c1.engine, "scenario1", iterations=40, seed=2, simulate=True)
+    c1.pickup()
+    with worker(c1):
+        sims = _tree_done_sims_queued(c1, run_id, monkeypatch)
+    c1.close()
+    c2 = coordinator(db=db)
+    recorder = c2.scheduler.searches[run_id]
+    assert recorder.search.finished and recorder.sim_pending == len(sims)
+    c2.step(0.05)
+    assert run_id not in c2.scheduler.finished
+    with worker(c2, worker_id="w2"):
+        _finish(c2, run_id)
+    after = _rows(c2, store.jobs, run_id=run_id, kind=JobKind.SIM)
+    assert [j["id"] for j in after] == [j["id"] for j in sims]
+    assert all(j["status"] == JobStatus.DONE for j in after)
+    assert _progress(c2, run_id)["simulated"] == len(sims)
