@@ -45,6 +45,12 @@ def simulate(
     mjcf: Path = typer.Option(  # noqa: B008
         None, "--mjcf", help="Also write the scene's MuJoCo model (MJCF) to this file."
     ),
+    controller: str = typer.Option(
+        "pd",
+        "--controller",
+        help="pd: the plan's torques + joint PD (default); wbc: the experimental "
+        "whole-body QP (proxsuite) with base feedback.",
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print the verdict as JSON."),
     db: str = db_option,
 ) -> None:
@@ -54,9 +60,11 @@ def simulate(
     """
     if out is not None and out.suffix.lower() != ".npz":
         raise LocomanError(f"{out}: the simulated trajectory file must end in .npz")
+    if controller not in ("pd", "wbc"):
+        raise LocomanError(f"unknown --controller {controller!r}; valid: pd, wbc")
     run = _engine()
     traj, key, title = load_target(target, db)
-    sim = run(traj, settle=settle)
+    sim = run(traj, settle=settle, controller=controller)
     if out is not None:
         sim.trajectory.save(out)
     if mjcf is not None:

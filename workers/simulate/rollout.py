@@ -23,6 +23,8 @@ from workers.simulate.model import SceneModel, build_model
 from workers.simulate.retarget import PERIOD, PalmRetarget
 from workers.simulate.state import StateMap
 
+#: The controllers a rollout may use (``run_steps``).
+CONTROLLERS = ("pd", "wbc")
 #: Default settle time after the plan's end [s].
 SETTLE_S = 1.0
 #: Sampling period of the simulated trajectory file [s].
@@ -73,10 +75,17 @@ SITES = ("left_sole", "right_sole", "left_palm", "right_palm")
 
 
 def run_steps(
-    sm: SceneModel, traj: Trajectory, settle: float, record_every: int, retarget: bool = True
+    sm: SceneModel,
+    traj: Trajectory,
+    settle: float,
+    record_every: int,
+    retarget: bool = True,
+    controller: str = "pd",
 ) -> Steps:
-    """Roll ``traj`` out in ``sm`` and record every step (``Steps``); ``retarget=False``
-    tracks the plan's joint references alone (no palm retargeting)."""
+    """Roll ``traj`` out in ``sm`` and record every step (``Steps``). ``controller``:
+    ``pd`` (the default: the plan's torques plus joint PD, ``workers.simulate.controller``)
+    or ``wbc`` (the experimental whole-body QP, ``workers.simulate.wbc``);
+    ``retarget=False`` drops the palm retargeting."""
     import mujoco
 
     from workers.simulate.record import contact_wrenches
@@ -118,19 +127,36 @@ def run_steps(
         sites=np.empty((n, len(SITES), 3)),
         box_frame=np.empty((n, 3, 3)),
     )
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {controller!r}; valid: {', '.join(CONTROLLERS)}")
     palms = PalmRetarget(robot, traj) if retarget else None
+    qp = None
+    if controller == "wbc":
+        from workers.simulate.wbc import WholeBodyQP  # needs proxsuite
+
+        qp = WholeBodyQP(robot, traj, effort)
     offset = np.zeros(len(qadr))
+    squeeze = np.zeros(robot.model.nv)
+    tau = np.zeros(len(qadr))
     dt = m.opt.timestep
     for s in range(n):
-        if palms is not None and s % PERIOD == 0:
-            q_sim, _, box_sim, _ = smap.read(d.qpos, d.qvel)
-            q_cmd, squeeze = palms.correct(ref.t[s], PERIOD * dt, q_sim, box_sim, ref.q[s])
+        if s % PERIOD == 0 and (palms is not None or qp is not None):
+            q_sim, v_sim, box_sim, _ = smap.read(d.qpos, d.qvel)
+            q_cmd = ref.q[s]
+            if palms is not None:
+                q_cmd, squeeze = palms.correct(ref.t[s], PERIOD * dt, q_sim, box_sim, ref.q[s])
             offset = q_cmd[7:] - ref.q[s, 7:] + squeeze[6:] / kp
-        u = kp * (ctrl[s] + offset - d.qpos[qadr]) - kv * d.qvel[dadr]
+            if qp is not None:
+                tau = qp.torque(ref.t[s], q_sim, v_sim, q_cmd, ref.v[s], squeeze)
+        if qp is not None:  # the servo delivers τ: kp (ctrl − q) − kv q̇ = τ
+            ctrl_s = d.qpos[qadr] + (tau + kv * d.qvel[dadr]) / kp
+        else:
+            ctrl_s = ctrl[s] + offset
+        u = kp * (ctrl_s - d.qpos[qadr]) - kv * d.qvel[dadr]
         ratio = np.abs(u) / effort
         out.saturated[s] = ratio > 1.0
         out.torque_ratio[s] = ratio.max()
-        d.ctrl[act] = ctrl[s] + offset
+        d.ctrl[act] = ctrl_s
         if s:  # row 0 is the initial state
             mujoco.mj_step(m, d)
         out.qpos[s], out.qvel[s] = d.qpos, d.qvel
@@ -167,7 +193,13 @@ class Simulation:
     wall_time_s: float
 
 
-def simulate(traj: Trajectory, *, settle: float = SETTLE_S, scenario: Scenario | None = None):
+def simulate(
+    traj: Trajectory,
+    *,
+    settle: float = SETTLE_S,
+    scenario: Scenario | None = None,
+    controller: str = "pd",
+):
     """Roll the plan ``traj`` out in MuJoCo and judge it (module docstring)."""
     from workers.simulate.record import simulated_trajectory
     from workers.simulate.verdict import judge
@@ -177,7 +209,7 @@ def simulate(traj: Trajectory, *, settle: float = SETTLE_S, scenario: Scenario |
     t0 = time.perf_counter()
     sm = scene_model(traj.scenario) if scenario is None else build_model(scenario)
     every = max(1, int(round(RECORD_DT / sm.model.opt.timestep)))
-    steps = run_steps(sm, traj, settle, every)
+    steps = run_steps(sm, traj, settle, every, controller=controller)
     sim_traj = simulated_trajectory(sm, traj, steps, every)
     verdict = judge(sm, traj, steps)
     return Simulation(verdict=verdict, trajectory=sim_traj, wall_time_s=time.perf_counter() - t0)
