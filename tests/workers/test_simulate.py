@@ -163,3 +163,21 @@ def test_cli_refuses_a_corrupt_file(tmp_path):
     bad.write_bytes(b"not a zip archive")
     r = CliRunner().invoke(app, ["simulate", str(bad)])
     assert r.exit_code == 2 and "bad.npz" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_whole_body_qp_stays_inside_the_torque_margin(lift):
+    """The experimental whole-body QP never commands more than 95 % of an effort limit."""
+    from workers.simulate.rollout import run_steps, scene_model
+    from workers.simulate.wbc import TORQUE_MARGIN
+
+    steps = run_steps(scene_model(lift.scenario), lift, 0.2, 10, controller="wbc")
+    assert steps.torque_ratio.max() <= TORQUE_MARGIN + 1e-6
+    assert not steps.saturated.any()
+
+
+def test_cli_unknown_controller_exits_2(lift_file):
+    """``--controller`` other than pd or wbc exits 2 with one line naming the valid ones."""
+    from coordinator.cli import app
+
+    r = CliRunner().invoke(app, ["simulate", str(lift_file), "--controller", "mpc"])
+    assert r.exit_code == 2 and "pd, wbc" in r.stderr and len(r.stderr.strip().splitlines()) == 1
