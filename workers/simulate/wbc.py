@@ -19,8 +19,10 @@ retargeted to the box by ``retarget``), w_p the plan's palm wrenches (plus the g
 squeeze), f_plan the plan's sole wrenches. The torque is the joint rows of the dynamics
 at the solution; it is held until the next QP.
 
-Gains (module constants): base K_p = 100 s⁻², K_d = 20 s⁻¹ (critically damped, 10 rad/s)
-with weight 10; joints K_p = 400 s⁻², K_d = 40 s⁻¹ (20 rad/s) with weight 1; sole
+Gains (module constants): base and joints K_p = 400 s⁻², K_d = 40 s⁻¹ (critically
+damped, 20 rad/s), the base with weight 100 and each joint with weight 1 (measured on
+the scenario-2 throw: base weight 10 with 100 s⁻² let the pelvis drift 1.7 m, 100 with
+400 s⁻² keeps it within 6 cm); sole
 velocity damping K_c = 20 s⁻¹; ε = 1e-4 N⁻². When the QP fails, the previous torque is
 kept (proxsuite stops after ``MAX_ITER`` iterations).
 """
@@ -37,7 +39,7 @@ from common.robot import RobotModel
 from common.trajectory import Trajectory
 
 PERIOD = 2
-BASE_KP, BASE_KD, BASE_W = 100.0, 20.0, 10.0
+BASE_KP, BASE_KD, BASE_W = 400.0, 40.0, 100.0
 JOINT_KP, JOINT_KD, JOINT_W = 400.0, 40.0, 1.0
 CONTACT_KD = 20.0
 WRENCH_REG = 1e-4
