@@ -21,8 +21,11 @@ Contacts. The designed contacts (soles on the floor, palms on the box faces, the
 the floor and the tabletop) are explicit pairs with the scenario's friction μ of the
 partner interface and condim 4: sliding friction plus torsional friction about the
 normal. Each patch is resolved by MuJoCo as several contact points (box-box, box-plane),
-which carry the tipping moments as a real patch does; the torsional coefficient is the
-patch's torsion radius 0.5·μ·min(h_x, h_y) shared by four points. Every other robot link
+which carry the tipping moments as a real patch does; the torsional coefficient of every
+point is the patch's torsion radius 0.5·μ·min(h_x, h_y) (``common.contact_rules``): MuJoCo
+bounds each point's torsion by that coefficient times the point's normal force, so the
+patch carries 0.5·μ·min(h)·f_n in all, the planner's own limit, however many points it
+resolves into. Every other robot link
 collides with the floor, the table and the box (default friction); the robot does not
 collide with itself (the plans keep no self-collision margin either).
 """
@@ -36,6 +39,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import pinocchio as pin
 
+from common.contact_rules import TORSION
 from common.geometry import table_box
 from common.robot import RobotModel, load_robot
 from common.scenario import Scenario
@@ -48,8 +52,6 @@ PAD_HALF_THICKNESS = 0.004
 DEFAULT_FRICTION = 0.5
 #: Contact stiffness (time constant [s], damping ratio): 5 steps, stiff but stable.
 SOLREF = "0.005 1"
-#: Contact points a flat patch resolves into (box-plane: the four corners).
-PATCH_POINTS = 4
 
 _SOLE_LINKS = {"left_sole": "left_ankle_roll_link", "right_sole": "right_ankle_roll_link"}
 _PALM_FRAMES = ("left_palm", "right_palm")
@@ -216,7 +218,7 @@ def _robot_xml(robot: RobotModel, gains: dict[str, tuple[float, float]]):
 
 
 def _pair(a: str, b: str, mu: float, half: tuple[float, float]) -> str:
-    torsion = 0.5 * mu * min(half) / PATCH_POINTS
+    torsion = TORSION * mu * min(half)
     return (
         f'<pair geom1="{a}" geom2="{b}" condim="4" solref="{SOLREF}" '
         f'friction="{mu:.6g} {mu:.6g} {torsion:.6g} 0 0"/>'
