@@ -1,11 +1,12 @@
 """Benchmark of the MuJoCo rollouts: every validated solution of a run, simulated.
 
 For each validated solution of ``--run`` in ``--db`` (or each ``--file``): one rollout
-(``workers.simulate.simulate``, default settle 1 s), its verdict and wall time. Prints,
-per behaviour family (``common.families``), how many execute and the first failing
-criterion of each failure, then the median wall time per rollout and per simulated
-second; writes ``bench/results/simulate.json`` (or ``--out``) with the date, the commit
-and the command. The model build is timed apart (once per scenario, cached after).
+(``workers.simulate.simulate``, default settle 1 s, ``--controller``), its verdict and
+wall time. Prints, per behaviour family (``common.families``), how many execute, the
+first failing criterion of each failure and how often each criterion failed, then the
+median wall time per rollout and per simulated second. Writes
+``bench/results/simulate.json`` (or ``--out``) with the date, the commit and the
+command. The model build is timed apart (once per scenario, cached after).
 
 Run: ``.venv/bin/python bench/bench_simulate.py --db runs/s1.db --run 1``
      ``.venv/bin/python bench/bench_simulate.py --file lift.npz --file throw.npz``
@@ -49,9 +50,9 @@ def _plans(args) -> list[tuple[str, str, Trajectory]]:
     plans = [(Path(f).stem, "file", Trajectory.load(f)) for f in args.file]
     if args.db is not None:
         from coordinator import reports
-        from coordinator.db import reader
+        from coordinator.db import open_reader
 
-        engine = reader(args.db)
+        engine = open_reader(args.db)
         try:
             with engine.connect() as conn:
                 rows = [s for s in reports.list_solutions(conn, args.run) if s["validated"]]
@@ -76,7 +77,7 @@ def measure(args) -> dict:
             builds[traj.scenario] = time.perf_counter() - t0
     rows = []
     for key, family, traj in plans:
-        sim = simulate(traj, settle=args.settle)
+        sim = simulate(traj, settle=args.settle, controller=args.controller)
         v = sim.verdict
         span = float(traj.t[-1] - traj.t[0]) + args.settle
         rows.append(
@@ -85,6 +86,7 @@ def measure(args) -> dict:
                 "family": family,
                 "executed": v.executed,
                 "first_failure": v.first_failure,
+                "failed": [c for c, held in v.held.items() if not held],
                 "wall_time_s": sim.wall_time_s,
                 "simulated_s": span,
                 "figures": vars(v.figures),
@@ -94,21 +96,25 @@ def measure(args) -> dict:
         print(f"{key:>8}  {family:<28} {shown:<28} {sim.wall_time_s:6.2f} s wall / {span:.2f} s")
     families: dict[str, dict] = defaultdict(lambda: {"solutions": 0, "executed": 0})
     failures: dict[str, Counter] = defaultdict(Counter)
+    failed: dict[str, Counter] = defaultdict(Counter)
     for r in rows:
         f = families[r["family"]]
         f["solutions"] += 1
         f["executed"] += r["executed"]
         if not r["executed"]:
             failures[r["family"]][r["first_failure"]] += 1
+        failed[r["family"]].update(r["failed"])
     for name, f in families.items():
         f["share_executed"] = f["executed"] / f["solutions"]
         f["first_failures"] = dict(failures[name])
+        f["failed_criteria"] = dict(failed[name])
     walls = [r["wall_time_s"] for r in rows]
     return {
         "measured": datetime.now(UTC).isoformat(timespec="seconds"),
         "commit": _commit(),
         "command": " ".join(["bench/bench_simulate.py", *sys.argv[1:]]),
         "settle_s": args.settle,
+        "controller": args.controller,
         "model_build_s": list(builds.values()),
         "rollouts": len(rows),
         "executed": sum(r["executed"] for r in rows),
@@ -128,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--file", action="append", default=[], help="a trajectory file (.npz)")
     p.add_argument("--limit", type=int, default=None, help="at most N solutions, best first")
     p.add_argument("--settle", type=float, default=1.0, help="settle time [s]")
+    p.add_argument("--controller", default="pd", choices=("pd", "wbc"), help="default pd")
     p.add_argument("--out", type=Path, default=OUT, help="JSON output")
     args = p.parse_args(argv)
     if args.db is None and not args.file:
@@ -139,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{name:<28} executed {f['executed']:>3} of {f['solutions']:>3}"
             f"  ({100 * f['share_executed']:.0f} %)  first failures: {f['first_failures']}"
         )
+        print(f"{'':<28} criteria failed: {f['failed_criteria']}")
     if res["rollouts"]:
         print(
             f"median wall time per rollout {res['median_wall_time_s']:.2f} s "

@@ -113,14 +113,12 @@ class Reference:
         q: robot configuration per step (n, nq), pinocchio order.
         v: robot velocity per step (n, nv).
         tau: feedforward torque per step (n, nv) [N·m] (joint rows used).
-        interval: the plan's interval of each step (n,); N during the settle.
     """
 
     t: np.ndarray
     q: np.ndarray
     v: np.ndarray
     tau: np.ndarray
-    interval: np.ndarray
 
 
 def reference(traj: Trajectory, robot: RobotModel, dt: float, settle: float) -> Reference:
@@ -144,4 +142,4 @@ def reference(traj: Trajectory, robot: RobotModel, dt: float, settle: float) -> 
         v[s] = traj.v[i + 1]
         q[s] = pin.integrate(model, traj.q[i], (t[s] - traj.t[i]) * traj.v[i + 1])
         tau[s] = taus[i]
-    return Reference(t=t, q=q, v=v, tau=tau, interval=interval)
+    return Reference(t=t, q=q, v=v, tau=tau)
