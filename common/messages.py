@@ -40,7 +40,7 @@ from common.results import (
 from common.trajectory import Trajectory
 
 VERSION = 5
-"""3: results carry the solver's result dataclass, jobs a scenario digest (issue 13);
+"""3: results carry the solver's result dataclass, jobs a scenario digest;
 4: a TO job may carry a ``guess`` trajectory (a retry seeded with a sibling's solution);
 5: the job kind ``sim`` (a validated solution rolled out in MuJoCo): its ``Job`` carries
 the ``plan`` trajectory, the worker answers ``SimResult`` (a ``SimulationResult``); a

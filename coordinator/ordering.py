@@ -1,4 +1,4 @@
-"""The order in which a node's successors Γ(c_d) are tried (``[search] order``, issue 15).
+"""The order in which a node's successors Γ(c_d) are tried (``[search] order``).
 
 Both rules start from one seeded permutation of Γ(c_d) (the run's
 ``numpy.random.Generator``: a run and its resumption draw the same orders):

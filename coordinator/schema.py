@@ -36,7 +36,7 @@ from sqlalchemy import (
 from common.statuses import JobStatus, RunStatus
 
 SCHEMA_VERSION = 6
-"""1 (unstamped, ``user_version`` 0): before issue 13; 2: result-named columns, ``validated``;
+"""1 (unstamped, ``user_version`` 0): the first layout; 2: result-named columns, ``validated``;
 3: ``solutions.family`` (``common.families``), the shared ``result_cache`` with ``runs.use_cache``
 and ``jobs.cached`` (``coordinator.cache``); 4: ``audits``, ``audit_verdicts`` and
 ``jobs.audit_id`` (``coordinator.audit``); 5: ``jobs.guess_id`` (a TO retry warm-started

@@ -1,4 +1,4 @@
-"""Progressive widening: how many children a node of the MCTS may hold (issue 15).
+"""Progressive widening: how many children a node of the MCTS may hold.
 
 The paper's rule (``[search] expansion = "full"``) tries all |Γ(c_d)| successors of a
 node before selection descends below it, so depth 3 needs hundreds of iterations.
