@@ -21,6 +21,7 @@ from common.modes import Prefix, is_goal_mode
 from common.results import KinematicResult, SimulationResult, TrajectoryResult
 from common.trajectory import Trajectory
 from workers.scenarios import scenario_for, w_jerk
+from workers.simulate.verdict import CRITERIA
 
 Handler = Callable[[Job, str], Result]
 
@@ -100,8 +101,8 @@ def still_trajectory(job: Job, stages: int) -> Trajectory:
 
 
 FAKE_ENGINE = "instant (fake, no physics)"
-#: the rollout criteria of ``workers.simulate.verdict.CRITERIA`` (not imported: it loads
-#: the MuJoCo scene modules, which a fake does not need)
+#: the rollout criteria a fake verdict judges: the real ones
+FAKE_CRITERIA = CRITERIA
 FAKE_CRITERIA = (
     "box_on_table",
     "box_in_goal",

@@ -104,15 +104,15 @@ def _angle(R: np.ndarray) -> float:
     return float(np.linalg.norm(pin.log3(R)))
 
 
-def _longest_run(flags: np.ndarray, dt: float) -> float:
-    """Longest run of consecutive True per column, in [s]."""
-    best = 0
-    for col in np.atleast_2d(flags.T):
-        run = 0
-        for f in col:
-            run = run + 1 if f else 0
-            best = max(best, run)
-    return best * dt
+def _saturation_runs(flags: np.ndarray) -> np.ndarray:
+    """Per step, the longest run of consecutive saturated steps ending there over all
+    actuators (n,) [steps]."""
+    run = np.zeros(flags.shape[1], dtype=int)
+    out = np.zeros(len(flags), dtype=int)
+    for s, row in enumerate(flags):
+        run = np.where(row, run + 1, 0)
+        out[s] = run.max(initial=0)
+    return out
 
 
 def _first(flags: np.ndarray, t: np.ndarray) -> float | None:
@@ -173,7 +173,8 @@ def judge(sm: SceneModel, plan: Trajectory, steps: Steps) -> Verdict:
     tilt = float(np.arccos(np.clip(R_box[2, 2], -1.0, 1.0)))
     speed = float(np.linalg.norm(box_twist[:3]))
     pelvis_err = float(q_end[2] - plan.q[-1, 2])
-    sat = _longest_run(steps.saturated, dt)
+    runs = _saturation_runs(steps.saturated) * dt  # [s]
+    sat = float(runs.max(initial=0.0))
 
     # tracking over the plan
     in_plan = steps.t <= plan.t[-1] + 1e-12
@@ -211,11 +212,7 @@ def judge(sm: SceneModel, plan: Trajectory, steps: Steps) -> Verdict:
     began: dict[str, float | None] = {c: (None if held[c] else t_end) for c in CRITERIA[:5]}
     began["floor_contacts"] = _first(steps.floor_links, steps.t)
     began["table_contacts"] = _first(steps.table_links, steps.t)
-    began["saturation"] = (
-        _saturation_start(steps.saturated, steps.t, SATURATION_S)
-        if not held["saturation"]
-        else None
-    )
+    began["saturation"] = None if held["saturation"] else _first(runs > SATURATION_S, steps.t)
     failing = [c for c in CRITERIA if not held[c]]
     first = min(failing, key=lambda c: (began[c], CRITERIA.index(c))) if failing else None
     figures = Figures(
@@ -237,15 +234,3 @@ def judge(sm: SceneModel, plan: Trajectory, steps: Steps) -> Verdict:
     return Verdict(
         executed=not failing, held=held, began=began, first_failure=first, figures=figures
     )
-
-
-def _saturation_start(flags: np.ndarray, t: np.ndarray, bound: float) -> float | None:
-    """Time at which some actuator's saturation run first exceeded ``bound`` [s]."""
-    dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
-    need = int(np.floor(bound / dt)) + 1
-    run = np.zeros(flags.shape[1], dtype=int)
-    for s, row in enumerate(flags):
-        run = np.where(row, run + 1, 0)
-        if np.any(run >= need):
-            return float(t[s])
-    return None
