@@ -103,6 +103,19 @@ EXPANSIONS = ("full", "widening")
 ORDERS = ("random", "object", "statics", "stance")
 
 
+#: ``[search] rules``: named rule sets; a file's own ``expansion`` / ``order`` /
+#: ``goal_only_at_limit`` keys override its preset. "discovery" (the default) is what
+#: finds the most behaviours on the shipped scenes (progressive widening, the "stance"
+#: order, goal modes only at the depth limit); "paper" is the paper's Table II setting
+#: (try every successor before descending, in a seeded random order, all of Γ at the
+#: limit).
+RULES: dict[str, dict[str, str | bool]] = {
+    "discovery": {"expansion": "widening", "order": "stance", "goal_only_at_limit": True},
+    "paper": {"expansion": "full", "order": "random", "goal_only_at_limit": False},
+}
+DEFAULT_RULES = "discovery"
+
+
 @dataclass(frozen=True)
 class SearchSettings:
     """MCTS settings (Sec. III-C): depth limit, β of eq. (17), iterations, Γ's max_changes,
@@ -122,8 +135,14 @@ class SearchSettings:
     #: child at the limit that is not a goal mode can never reach the goal); false (the
     #: default, the paper's rule): all of Γ
     goal_only_at_limit: bool = False
+    #: the preset (``RULES``) the file named, or "custom" when its keys differ from it
+    rules: str = "paper"
 
     def __post_init__(self) -> None:
+        if self.rules not in (*RULES, "custom"):
+            raise ScenarioError(
+                f"search.rules: unknown value {self.rules!r}; valid: " + ", ".join(RULES)
+            )
         if not isinstance(self.goal_only_at_limit, bool):
             raise ScenarioError(
                 f"search.goal_only_at_limit: must be true or false, got {self.goal_only_at_limit!r}"

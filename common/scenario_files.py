@@ -23,10 +23,12 @@ from common.modes import initial_mode
 from common.scenario import (
     BODIES,
     CONTACT_TYPES,
+    DEFAULT_RULES,
     EXPANSIONS,
     FACES,
     KINEMATIC_NLP_SOLVERS,
     ORDERS,
+    RULES,
     TRAJOPT_NLP_SOLVERS,
     BoxSpec,
     Goal,
@@ -72,6 +74,20 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in folder.glob("*.toml"))
 
 
+def scenario_descriptions() -> dict[str, str]:
+    """Name → one-line ``description`` of every scenario ``scenario_names`` lists (a file
+    that does not parse says so in its line instead)."""
+    folder = Path(os.environ.get("LOCOMAN_SCENARIOS") or shipped_dir())
+    out = {}
+    for name in scenario_names():
+        try:
+            table = tomllib.loads((folder / f"{name}.toml").read_text(encoding="utf-8"))
+            out[name] = str(table.get("description", "-"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            out[name] = f"(unreadable: {exc})"
+    return out
+
+
 def resolve(name_or_path: str | os.PathLike) -> Path:
     """A scenario name (``scenario1``) or a path to a ``.toml`` file -> the file's path."""
     path = Path(name_or_path)
@@ -109,26 +125,32 @@ def rule_text(value: str | bool) -> str:
 
 
 def with_search(text: str, source: str, **rules: str | bool | None) -> str:
-    """The scenario text with ``[search]`` rules (``SEARCH_RULES``) set to ``rules`` (None
-    keeps the file's; a boolean rule takes True/False or "true"/"false"): the rule's line
-    in the ``[search]`` table is rewritten, or added under its header; the result must
-    still parse. ``ScenarioError`` (one line, naming
-    the valid options) on an unknown rule or value, or a file without ``[search]``."""
+    """The scenario text with ``[search]`` rules set (None keeps the file's; a boolean
+    rule takes True/False or "true"/"false"). ``rules`` is the preset (``RULES``): set,
+    it replaces the file's preset *and* drops the file's own ``SEARCH_RULES`` lines, so
+    ``rules="paper"`` is the paper's setting exactly; the ``SEARCH_RULES`` keys given
+    then override it. Each line is rewritten in the ``[search]`` table, or added under
+    its header; the result must still parse. ``ScenarioError`` (one line, naming the
+    valid options) on an unknown rule or value, or a file without ``[search]``."""
     table = re.search(r"^\[search\][^\n]*\n(.*?)(?=^\[|\Z)", text, re.MULTILINE | re.DOTALL)
     if table is None:
         raise ScenarioError(f"{source}: no [search] table to set {', '.join(rules)} in")
     body = table.group(1)
-    for key, value in rules.items():
-        if key not in SEARCH_RULES:
-            raise ScenarioError(
-                f"{source}: no [search] rule {key!r}; valid: {', '.join(SEARCH_RULES)}"
-            )
+    valid = {"rules": tuple(RULES), **SEARCH_RULES}
+    for key in rules:
+        if key not in valid:
+            raise ScenarioError(f"{source}: no [search] rule {key!r}; valid: {', '.join(valid)}")
+    if rules.get("rules") is not None:
+        for key in SEARCH_RULES:
+            body = re.sub(rf"^\s*{key}\s*=[^\n]*\n", "", body, flags=re.MULTILINE)
+    for key, value in sorted(rules.items(), key=lambda kv: kv[0] != "rules"):
         if value is None:
             continue
         value = rule_text(value)
-        if value not in SEARCH_RULES[key]:
-            valid = ", ".join(SEARCH_RULES[key])
-            raise ScenarioError(f"{source}: search.{key}: {value!r}; valid: {valid}")
+        if value not in valid[key]:
+            raise ScenarioError(
+                f"{source}: search.{key}: {value!r}; valid: {', '.join(valid[key])}"
+            )
         toml = value if value in ("true", "false") else f'"{value}"'
         line = re.compile(rf'^(\s*{key}\s*=\s*)(?:"[^"\n]*"|true|false)', re.MULTILINE)
         body, n = line.subn(lambda m, t=toml: m.group(1) + t, body, count=1)
@@ -316,20 +338,25 @@ def _search(f: Fields) -> SearchSettings:
             "widening_alpha",
             "order",
             "goal_only_at_limit",
+            "rules",
         )
     )
+    preset_name = f.string("rules", default=DEFAULT_RULES, choices=tuple(RULES))
+    preset = RULES[preset_name]
     values = dict(
         depth=f.integer("depth", low=1),
         beta=f.number("beta", low=0.0),
         iterations=f.integer("iterations", low=1),
         max_changes=f.integer("max_changes", low=1),
         seed=f.integer("seed", default=0, low=0),
-        expansion=f.string("expansion", default="full", choices=EXPANSIONS),
+        expansion=f.string("expansion", default=preset["expansion"], choices=EXPANSIONS),
         widening_k=f.number("widening_k", default=1.0),
         widening_alpha=f.number("widening_alpha", default=0.5),
-        order=f.string("order", default="random", choices=ORDERS),
-        goal_only_at_limit=f.boolean("goal_only_at_limit", default=False),
+        order=f.string("order", default=preset["order"], choices=ORDERS),
+        goal_only_at_limit=f.boolean("goal_only_at_limit", default=preset["goal_only_at_limit"]),
     )
+    same = all(values[key] == value for key, value in preset.items())
+    values["rules"] = preset_name if same else "custom"
     try:  # the expansion rule's ranges are checked by SearchSettings itself
         return SearchSettings(**values)
     except ScenarioError as exc:

@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from common import door
 from common.errors import ParameterError, ScenarioError
 from common.robot.urdf import check_locked_joints
 from common.scenario import Scenario
@@ -59,14 +60,17 @@ class RunParams:
     depth: int
     beta: float
     seed: int
+    #: the door's warnings (``common.door``): e.g. a goal a lift cannot reach
+    warnings: tuple[str, ...] = ()
 
 
-def check_scenario(scenario: Scenario) -> Scenario:
-    """What a run needs of its scenario beyond the file's own schema."""
+def check_scenario(scenario: Scenario) -> door.DoorReport:
+    """What a run needs of its scenario beyond the file's own schema: a ``[search]``
+    table, known locked joints and a scene that passes the door (``common.door``)."""
     if scenario.search is None:
         raise ScenarioError(f"{scenario.source}: a run needs a [search] table")
     check_locked_joints(scenario)
-    return scenario
+    return door.check_scenario(scenario)
 
 
 def check_search(iterations: object, depth: object, seed: object, beta: object) -> None:
@@ -96,13 +100,14 @@ def run_params(
         path = resolve(scenario)
         text = with_search(path.read_text(encoding="utf-8"), str(path), **rules)
         sc = parse_scenario(text, source=str(path))
-    sc = check_scenario(sc)
+    report = check_scenario(sc)
     params = RunParams(
         scenario=sc,
         iterations=sc.search.iterations if iterations is None else iterations,
         depth=sc.search.depth if depth is None else depth,
         beta=sc.search.beta if beta is None else beta,
         seed=sc.search.seed if seed is None else seed,
+        warnings=tuple(f.message for f in report.warnings),
     )
     check_search(params.iterations, params.depth, params.seed, params.beta)
     return params
@@ -120,7 +125,8 @@ def check_count(name: str, value: object) -> int:
 
 def check_run_row(run: dict) -> Scenario:
     """A ``runs`` row the coordinator is about to start or resume: the same checks."""
-    sc = check_scenario(parse_scenario(run["scenario_text"], source=f"run {run['id']}"))
+    sc = parse_scenario(run["scenario_text"], source=f"run {run['id']}")
+    check_scenario(sc)
     check_search(run["iterations"], run["depth"], run["seed"], run["beta"])
     return sc
 

@@ -60,12 +60,15 @@ def drive(
     on_progress: Callable[[dict], None] | None,
     timeout_s: float | None,
     what: str,
-) -> None:
+    time_limit_s: float | None = None,
+) -> bool:
     """Start the workers and step the coordinator until ``done()``; ``report()`` goes to
-    ``on_progress`` every ``PROGRESS_PERIOD_S`` and once at the end."""
+    ``on_progress`` every ``PROGRESS_PERIOD_S`` and once at the end. ``time_limit_s``:
+    stop quietly after that many seconds (returns False; ``timeout_s`` is an error)."""
     pool.start()
     started = time.monotonic()
     last = 0.0
+    finished = True
     while not done():
         coordinator.step(0.05)
         now = time.monotonic()
@@ -76,8 +79,12 @@ def drive(
             raise LocomanError("every worker process exited; see their messages above")
         if timeout_s is not None and now - started > timeout_s:
             raise LocomanError(f"{what} did not finish within {timeout_s} s")
+        if time_limit_s is not None and now - started > time_limit_s:
+            finished = False
+            break
     if on_progress is not None:
         on_progress(report())
+    return finished
 
 
 def run_embedded(
@@ -93,19 +100,22 @@ def run_embedded(
     use_cache: bool = True,
     search: dict[str, str | bool | None] | None = None,
     simulate: bool = False,
+    time_limit_s: float | None = None,
 ) -> dict:
     """Run one search end to end; returns the summary (progress + solutions).
     ``use_cache`` False (``--no-cache``): every job is solved, nothing is cached;
     ``search``: ``[search]`` rules instead of the file's (``params.run_params``);
     ``simulate`` (``--simulate``): every validated solution is also rolled out in MuJoCo
-    (a sim job), and the run ends when the last rollout is in."""
+    (a sim job), and the run ends when the last rollout is in; ``time_limit_s``
+    (``--time-limit``): the search stops after that many seconds of wall time, the run
+    stays ``running`` (resumable, like Ctrl-C) and the summary's ``stopped`` says so."""
     run = params.run_params(scenario, iterations, depth, seed, **(search or {}))
     with embedded(db, workers, solver, "locoman run") as (coordinator, pool):
         run_id = submit_run(coordinator.engine, run, use_cache=use_cache, simulate=simulate)
         if not coordinator.adopt(run_id):
             with coordinator.engine.begin() as conn:
                 raise LocomanError(reports.progress(conn, run_id)["reason"])
-        drive(
+        finished = drive(
             coordinator,
             pool,
             lambda: run_id in coordinator.scheduler.finished,
@@ -113,8 +123,15 @@ def run_embedded(
             on_progress,
             timeout_s,
             f"run {run_id}",
+            time_limit_s,
         )
         summary = status(coordinator, run_id)
+        summary["stopped"] = None if finished else f"time limit {time_limit_s:g} s"
+        if not finished:
+            summary["reason"] = (
+                f"stopped at the time limit ({time_limit_s:g} s); the run resumes with "
+                "`locoman coordinator` on the same --db"
+            )
         with coordinator.engine.begin() as conn:
             summary["solution_list"] = reports.list_solutions(conn, run_id)
         summary["workers"] = pool.count

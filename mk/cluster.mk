@@ -28,3 +28,10 @@ run: $(VENV)/.installed
 TABLE2_ARGS ?=
 table2: $(VENV)/.installed
 	$(BIN)/python bench/bench_table2.py $(TABLE2_ARGS)
+
+## zoo: every shipped scene but the paper's two, searched with its default rules and a
+## time budget (bench/bench_zoo.py); e.g. ZOO_ARGS="--budget 300 --order statics"
+ZOO_ARGS ?=
+.PHONY: zoo
+zoo: $(VENV)/.installed
+	$(BIN)/python bench/bench_zoo.py $(ZOO_ARGS)

@@ -19,6 +19,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # plain click help: wraps at any width, no markup eats [search]
 )
 app.add_typer(scenario.app, name="scenario")
 register_worker_commands(app)

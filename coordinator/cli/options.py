@@ -8,7 +8,7 @@ from contextlib import nullcontext
 
 import typer
 
-from common.scenario import EXPANSIONS, ORDERS
+from common.scenario import EXPANSIONS, ORDERS, RULES
 from common.statuses import RunStatus
 from coordinator import reports, store
 from coordinator.cli.progress import RunProgress
@@ -32,6 +32,13 @@ simulate_option = typer.Option(
     "run ends when the last rollout is in. `locoman solutions` shows each verdict.",
 )
 
+rules_option = typer.Option(
+    None,
+    "--rules",
+    help=f"Search rules preset instead of the file's [search] rules: {' | '.join(RULES)} "
+    "(paper: the paper's Table II setting). --order, --expansion and --goal-only-at-limit "
+    "override it.",
+)
 order_option = typer.Option(
     None,
     "--order",
@@ -50,9 +57,22 @@ goal_only_option = typer.Option(
 )
 
 
-def search_rules(order: str | None, expansion: str | None, goal_only: bool | None) -> dict:
+def warn(run_params) -> None:
+    """The door's warnings of a run's scene, one ``warning:`` line each on stderr."""
+    for message in run_params.warnings:
+        typer.echo(f"warning: {run_params.scenario.source}: {message}", err=True)
+
+
+def search_rules(
+    order: str | None, expansion: str | None, goal_only: bool | None, rules: str | None = None
+) -> dict:
     """The ``[search]`` rules a command line chose (None: the file's)."""
-    return {"order": order, "expansion": expansion, "goal_only_at_limit": goal_only}
+    return {
+        "rules": rules,
+        "order": order,
+        "expansion": expansion,
+        "goal_only_at_limit": goal_only,
+    }
 
 
 def interrupt(_signum: int, _frame: object) -> None:

@@ -1,24 +1,68 @@
-"""``locoman scenario list|show``: the scenario files and their contact-mode graphs."""
+"""``locoman scenario list|check|show``: the scenario files, the door checks, the graphs."""
 
 from __future__ import annotations
 
 import typer
 
+from common import door
 from common.clitools import emit_json, guarded
 from common.modes import describe
-from common.scenario_files import load_scenario, scenario_names
+from common.scenario_files import load_scenario, scenario_descriptions
 
 app = typer.Typer(
-    help="Inspect scenario files and their contact-mode graphs.", no_args_is_help=True
+    help="Inspect scenario files, check them at the door, show their contact-mode graphs.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
 )
 
 
 @app.command("list")
 @guarded
-def list_() -> None:
-    """List the scenarios shipped with locoman (or those in $LOCOMAN_SCENARIOS)."""
-    for name in scenario_names():
-        typer.echo(name)
+def list_(json_: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+    """List the scenarios shipped with locoman (or those in $LOCOMAN_SCENARIOS), each with
+    its one-line description.
+
+    Example: locoman scenario list
+    """
+    scenes = scenario_descriptions()
+    if json_:
+        emit_json(scenes)
+        return
+    width = max(map(len, scenes), default=0)
+    for name, description in scenes.items():
+        typer.echo(f"{name:<{width}}  {description}")
+
+
+@app.command()
+@guarded
+def check(
+    scenario: str = typer.Argument(..., help="Scenario name (scenario1) or path to a .toml file."),
+    json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
+) -> None:
+    """Check a scene at the door: x_init clear of every collision margin, its contacts
+    holding, the goal region on the tabletop, palm patches that fit, the table off the
+    robot's footprint; warn when a lift cannot reach the goal. One line per finding;
+    exit 0 when it passes (warnings allowed), 2 when refused.
+
+    Example: locoman scenario check my_scene.toml
+    """
+    report = door.inspect(load_scenario(scenario))
+    if json_:
+        emit_json(
+            {
+                "source": report.source,
+                "ok": report.ok,
+                "errors": [vars(f) for f in report.errors],
+                "warnings": [vars(f) for f in report.warnings],
+                "reach_m": report.reach,
+            }
+        )
+    else:
+        for line in report.lines():
+            typer.echo(line, err=True)
+        if report.ok:
+            typer.echo(f"{report.source}: passes the door ({len(report.warnings)} warnings)")
+    raise typer.Exit(0 if report.ok else 2)
 
 
 @app.command()
@@ -27,11 +71,19 @@ def show(
     scenario: str = typer.Argument(..., help="Scenario name (scenario1) or path to a .toml file."),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Validate a scenario and show its interfaces, mode count and Γ of the initial mode."""
-    info = describe(load_scenario(scenario))
+    """Validate a scenario (file and door checks) and show its interfaces, mode count and
+    Γ of the initial mode.
+
+    Example: locoman scenario show scenario2
+    """
+    sc = load_scenario(scenario)
+    report = door.check_scenario(sc)
+    info = describe(sc)
     if json_:
-        emit_json(info)
+        emit_json({**info, "warnings": [f.message for f in report.warnings]})
         return
+    for line in report.lines():
+        typer.echo(line, err=True)
     typer.echo(f"{info['name']}: {info['description']}")
     typer.echo(f"  active interfaces:  {', '.join(info['interfaces']['active'])}")
     typer.echo(f"  passive interfaces: {', '.join(info['interfaces']['passive'])}")

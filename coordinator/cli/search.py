@@ -34,9 +34,11 @@ from coordinator.cli.options import (
     no_cache_option,
     order_option,
     print_solutions,
+    rules_option,
     search_rules,
     sim_text,
     simulate_option,
+    warn,
 )
 from coordinator.cli.progress import RunProgress
 from coordinator.lease import DEFAULT_STALE_AFTER_S
@@ -103,6 +105,7 @@ def submit(
     seed: int = typer.Option(
         None, help="Seed of the expansion order, 0..2**63-1 (default: scenario's)."
     ),
+    rules: str = rules_option,
     order: str = order_option,
     expansion: str = expansion_option,
     goal_only_at_limit: bool = goal_only_option,
@@ -115,8 +118,9 @@ def submit(
     """Queue a search run in the database and print its id (a coordinator runs it)."""
     from coordinator.service import submit_run
 
-    rules = search_rules(order, expansion, goal_only_at_limit)
-    run_params = params.run_params(scenario, iterations, depth, seed, **rules)
+    search = search_rules(order, expansion, goal_only_at_limit, rules)
+    run_params = params.run_params(scenario, iterations, depth, seed, **search)
+    warn(run_params)
     engine = store.open_store(db)
     try:
         run_id = submit_run(engine, run_params, use_cache=not no_cache, simulate=simulate)
@@ -144,6 +148,7 @@ def run(
         None, help="Seed of the expansion order, 0..2**63-1 (default: scenario's)."
     ),
     depth: int = typer.Option(None, help="Depth limit (default: the scenario's)."),
+    rules: str = rules_option,
     order: str = order_option,
     expansion: str = expansion_option,
     goal_only_at_limit: bool = goal_only_option,
@@ -154,6 +159,12 @@ def run(
     ),
     no_cache: bool = no_cache_option,
     simulate: bool = simulate_option,
+    time_limit: float = typer.Option(
+        None,
+        "--time-limit",
+        min=1.0,
+        help="Stop the search after S seconds of wall time (the run stays resumable).",
+    ),
     json_: bool = json_option,
 ) -> None:
     """Embedded search: local coordinator + workers, submit, progress, summary, stop."""
@@ -162,8 +173,8 @@ def run(
 
     resolve(solver)
     # refuse before touching --db
-    rules = search_rules(order, expansion, goal_only_at_limit)
-    params.run_params(scenario, iterations, depth, seed, **rules)
+    search = search_rules(order, expansion, goal_only_at_limit, rules)
+    warn(params.run_params(scenario, iterations, depth, seed, **search))
 
     signal.signal(signal.SIGTERM, interrupt)
     try:
@@ -178,8 +189,9 @@ def run(
                 solver=solver,
                 on_progress=None if bar is None else bar.update,
                 use_cache=not no_cache,
-                search=rules,
+                search=search,
                 simulate=simulate,
+                time_limit_s=time_limit,
             )
     except KeyboardInterrupt:
         typer.echo(

@@ -1,4 +1,5 @@
-"""The golden search: scenario 1, seed 5, one instant worker; its tree node by node.
+"""The golden search: scenario 1 with the paper's rules, seed 5, one instant worker; its
+tree node by node.
 
 ``python -m tests.coordinator.golden_run`` (re)writes ``golden/instant-seed5.json``;
 ``test_golden.py`` runs the same search and compares node by node. The file was
@@ -15,6 +16,7 @@ from pathlib import Path
 
 from common.transport import free_local_endpoint
 from coordinator import store
+from coordinator.params import run_params
 from coordinator.service import Coordinator, submit_run
 from workers.pool import Pool
 from workers.service import WorkerConfig
@@ -92,7 +94,8 @@ def record(db: Path, timeout_s: float = 120.0) -> dict:
 
     c = Coordinator(db, free_local_endpoint(), cluster="golden", pickup_s=0.1).open()
     try:
-        run_id = submit_run(c.engine, "scenario1", iterations=ITERATIONS, depth=DEPTH, seed=SEED)
+        run = run_params("scenario1", ITERATIONS, DEPTH, SEED, rules="paper")
+        run_id = submit_run(c.engine, run)
         config = WorkerConfig(connect=c.listen, cluster="golden", solver="instant")
         with Pool(config, 1):
             deadline = time.monotonic() + timeout_s

@@ -88,41 +88,66 @@ def test_a_run_that_cannot_start_is_failed_and_the_others_go_on(coordinator):
 
 
 def test_search_rules_are_chosen_per_run_and_recorded():
-    """--order / --expansion rewrite the run's scenario text (so the run row records them)
-    and leave every other line; unknown values are one line listing the valid ones."""
+    """--order / --expansion add their lines to the run's scenario text (so the run row
+    records them) and leave every other line; unknown values are one line listing the
+    valid ones."""
     from common.scenario_files import resolve, with_search
 
-    p = params.run_params("scenario1", order="stance", expansion="widening")
-    assert (p.scenario.search.order, p.scenario.search.expansion) == ("stance", "widening")
+    p = params.run_params("scenario1", order="statics", expansion="full")
+    assert (p.scenario.search.order, p.scenario.search.expansion) == ("statics", "full")
+    assert p.scenario.search.rules == "custom"
     base = resolve("scenario1").read_text().splitlines()
-    changed = [a for a, b in zip(base, p.scenario.text.splitlines(), strict=True) if a != b]
-    assert [line.split()[0] for line in changed] == ["expansion", "order"]
-    assert params.run_params("scenario1").scenario.search.order == "random"
+    added = [line for line in p.scenario.text.splitlines() if line not in base]
+    assert sorted(line.split()[0] for line in added) == ["expansion", "order"]
+    assert len(p.scenario.text.splitlines()) == len(base) + 2
+    assert params.run_params("scenario1").scenario.search.order == "stance"
     with pytest.raises(ScenarioError, match="valid: random, object, statics, stance"):
         params.run_params("scenario1", order="best")
-    text = "\n".join(base).replace('order = "random"', "")  # a file relying on the default
+    text = with_search("\n".join(base), "x.toml", order="object")
     assert 'order = "statics"' in with_search(text, "x.toml", order="statics")
-    with pytest.raises(ScenarioError, match=r"no \[search\] rule 'depth'; valid: expansion, order"):
+    with pytest.raises(
+        ScenarioError, match=r"no \[search\] rule 'depth'; valid: rules, expansion, order"
+    ):
         with_search(text, "x.toml", depth="3")
 
 
 def test_the_goal_only_rule_is_a_toml_boolean_set_per_run():
-    """--goal-only-at-limit rewrites the boolean line (unquoted, so it parses as a bool),
-    --all-at-limit sets it back, a file without the line gets one, and a non-boolean
-    value is refused naming true, false."""
+    """--all-at-limit writes the boolean line (unquoted, so it parses as a bool),
+    --goal-only-at-limit sets it back, and a non-boolean value is refused naming true,
+    false."""
     from common.scenario_files import resolve, with_search
 
-    p = params.run_params("scenario1", goal_only_at_limit=True)
-    assert p.scenario.search.goal_only_at_limit is True
-    assert "goal_only_at_limit = true" in p.scenario.text
-    assert params.run_params("scenario1").scenario.search.goal_only_at_limit is False
-    text = with_search(p.scenario.text, "x.toml", goal_only_at_limit=False)
-    assert "goal_only_at_limit = false" in text and "goal_only_at_limit = true" not in text
-    bare = "\n".join(
-        line
-        for line in resolve("scenario1").read_text().splitlines()
-        if not line.startswith("goal_only_at_limit")
-    )
-    assert "goal_only_at_limit = true\n" in with_search(bare, "x.toml", goal_only_at_limit=True)
+    p = params.run_params("scenario1", goal_only_at_limit=False)
+    assert p.scenario.search.goal_only_at_limit is False
+    assert "goal_only_at_limit = false" in p.scenario.text
+    assert params.run_params("scenario1").scenario.search.goal_only_at_limit is True
+    text = with_search(p.scenario.text, "x.toml", goal_only_at_limit=True)
+    assert "goal_only_at_limit = true" in text and "goal_only_at_limit = false" not in text
+    bare = resolve("scenario1").read_text()
     with pytest.raises(ScenarioError, match="goal_only_at_limit: 'yes'; valid: true, false"):
         with_search(bare, "x.toml", goal_only_at_limit="yes")
+
+
+def test_a_rules_preset_sets_three_keys_and_the_keys_override_it():
+    """The shipped scenes use the discovery preset; --rules paper is the paper's setting
+    exactly (even over a file's own keys); a key in the file, or a flag, overrides its
+    preset; an unknown preset is one line naming the valid ones."""
+    from common.scenario import RULES
+    from common.scenario_files import parse_scenario, resolve, with_search
+
+    def rules_of(search):
+        return {k: getattr(search, k) for k in ("expansion", "order", "goal_only_at_limit")}
+
+    shipped = params.run_params("scenario2").scenario.search
+    assert shipped.rules == "discovery" and rules_of(shipped) == RULES["discovery"]
+    paper = params.run_params("scenario1", rules="paper").scenario.search
+    assert paper.rules == "paper" and rules_of(paper) == RULES["paper"]
+    mixed = params.run_params("scenario1", rules="paper", order="stance").scenario.search
+    assert (mixed.expansion, mixed.order, mixed.rules) == ("full", "stance", "custom")
+    base = resolve("scenario1").read_text()
+    own = with_search(base, "x.toml", rules="paper", order="object")
+    assert parse_scenario(own).search.order == "object"  # the file's key beats its preset
+    back = parse_scenario(with_search(own, "x.toml", rules="paper")).search
+    assert rules_of(back) == RULES["paper"]  # --rules drops the file's own keys
+    with pytest.raises(ScenarioError, match="search.rules: 'best'; valid: discovery, paper"):
+        params.run_params("scenario1", rules="best")

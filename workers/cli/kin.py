@@ -22,10 +22,10 @@ def kin(
 ) -> None:
     """Check a prefix's kinematic feasibility (eq. 8, 9a, 9b) and print J_kin (eq. 14)."""
     from common.modes import Prefix
-    from common.scenario_files import load_scenario
+    from common.door import load_checked
     from workers.kinematic import solve_prefix
 
-    sc = load_scenario(scenario)
+    sc = load_checked(scenario)
     result = solve_prefix(sc, Prefix.parse(sequence, sc))
     if json_:
         emit_json(result.to_dict())

@@ -62,11 +62,11 @@ def trajopt(
     2 on a bad scenario or sequence.
     """
     from common.modes import Prefix
-    from common.scenario_files import load_scenario
+    from common.door import load_checked
     from workers.scenarios import w_jerk
     from workers.trajopt import solve_sequence
 
-    sc = load_scenario(scenario)
+    sc = load_checked(scenario)
     prefix = Prefix.parse(sequence, sc)
     if nlp_solver is not None:
         from workers.trajopt.nlp_solvers import with_nlp_solver

@@ -15,7 +15,8 @@ import numpy as np
 
 from common.contact_rules import consist_on, contact_on, exempt_pairs, patch_limits, touching
 from common.errors import SolverError
-from common.geometry import table_box, yaw_quat
+from common.geometry import table_box
+from common.initial_state import Config, initial_configuration
 from common.modes import Prefix, check_sequence
 from common.robot import RobotModel, load_robot
 from common.scenario import Scenario
@@ -23,7 +24,6 @@ from workers.kinematic.background import BackgroundSolver
 from workers.kinematic.nlp import KinematicNLP, structure_key
 from workers.runtime import configure_solver_process
 
-Config = tuple[np.ndarray, np.ndarray]  # (q [nq], object pose [7]: p [m], quat x y z w)
 _NLPS: dict[tuple, BackgroundSolver] = {}
 #: Normal alignment bound: n_A · n_P ≤ −0.5 picks the opposed branch of the contact.
 NORMAL_OPPOSED = -0.5
@@ -57,16 +57,6 @@ def get_nlp(
             )
         _NLPS[key] = BackgroundSolver(scenario, depth, options)
     return _NLPS[key].wait() if wait else _NLPS[key].get()
-
-
-def initial_configuration(scenario: Scenario) -> Config:
-    """x_init: the standing robot at ``robot.base_xy``/``base_yaw`` and the box's initial pose."""
-    robot = load_robot(scenario.robot.locked_joints)
-    q = np.array(robot.q_standing, dtype=float)
-    q[0:2] = scenario.robot.base_xy
-    q[3:7] = yaw_quat(scenario.robot.base_yaw)
-    obj = np.concatenate([scenario.box.initial_position, yaw_quat(scenario.box.initial_yaw)])
-    return q, obj
 
 
 @dataclass
