@@ -52,7 +52,8 @@ def metrics(db: Path, run_id: int) -> dict:
     with engine.connect() as conn:
         out = {k: conn.execute(text(q), {"r": run_id}).scalar() for k, q in METRICS_SQL.items()}
     engine.dispose()
-    out["time_per_solution_s"] = (out["total_s"] / out["validated"]) if out["validated"] else None
+    ended = out["validated"] and out["total_s"] is not None  # None: stopped, not finished
+    out["time_per_solution_s"] = out["total_s"] / out["validated"] if ended else None
     return out
 
 

@@ -39,7 +39,8 @@ with that count n; a missing value prints "—". JSON: ``bench/results/table2.js
 (``table2_instant.json`` with ``--solver instant``, or ``--out FILE``).
 
     .venv/bin/python bench/bench_table2.py [--scenario scenario1 ...] [--seeds 2]
-        [--db table2/] [--workers W] [--expansion [SCENARIO=]full|widening ...]
+        [--db table2/] [--workers W] [--rules paper|discovery]
+        [--expansion [SCENARIO=]full|widening ...]
         [--order [SCENARIO=]random|object|statics|stance ...]
         [--goal-only-at-limit [SCENARIO=]true|false ...] [--iterations N]
         [--audit 50] [--solver real|instant] [--simulate] [--out FILE] [--json]
@@ -60,7 +61,7 @@ from sqlalchemy import text
 from table2_rows import EXTRA, PAPER, ROWS, aggregate, table  # noqa: F401 - the rows it measures
 
 from common.errors import LocomanError
-from common.scenario import ORDERS
+from common.scenario import ORDERS, RULES
 from common.scenario_files import SEARCH_RULES, load_scenario, resolve, rule_text, with_search
 from common.statuses import RunStatus
 from coordinator.audit import latest_audit
@@ -83,25 +84,32 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--db", type=Path, default=Path("table2"), help="folder of the run files")
     ap.add_argument("--workers", type=int, default=None, help="default: CPU count")
     ap.add_argument(
+        "--rules",
+        choices=tuple(RULES),
+        default="paper",
+        help="the [search] preset every scenario starts from (default: paper, Table II's "
+        "setting); --expansion, --order and --goal-only-at-limit override it",
+    )
+    ap.add_argument(
         "--expansion",
         action="append",
         default=[],
         metavar="[SCENARIO=]RULE",
-        help="full | widening, for every scenario or one (repeatable); default: the file's",
+        help="full | widening, for every scenario or one (repeatable); default: the preset's",
     )
     ap.add_argument(
         "--order",
         action="append",
         default=[],
         metavar="[SCENARIO=]RULE",
-        help=f"successor order {' | '.join(ORDERS)}, as --expansion; default: the file's",
+        help=f"successor order {' | '.join(ORDERS)}, as --expansion; default: the preset's",
     )
     ap.add_argument(
         "--goal-only-at-limit",
         action="append",
         default=[],
         metavar="[SCENARIO=]true|false",
-        help="one step above the depth limit only goal modes, as --expansion; default: the file's",
+        help="one step above the depth limit only goal modes, as --expansion; default: preset",
     )
     ap.add_argument("--iterations", type=int, default=None, help="default: the scenario's")
     ap.add_argument("--audit", type=int, default=50, help="pruned goal prefixes; 0 = skip")
@@ -152,15 +160,16 @@ def say(*parts: object) -> None:
 # --- the scenario file of a run ---------------------------------------------------------
 
 
-def scenario_source(name: str, wanted: dict[str, str | None], folder: Path):
+def scenario_source(name: str, wanted: dict[str, str | None], folder: Path, rules: str):
     """(what run_embedded gets, label): the packaged file, or a copy of it in ``folder``
     whose ``[search]`` lines ask for another expansion rule, successor order or goal-only
-    rule. The label is the expansion rule, with ``-<order>`` when the order is not the
-    paper's and ``-goalonly`` when goal-only at the limit is on."""
+    rule than the file's: ``rules``' preset with ``wanted`` over it. The label is the
+    expansion rule, with ``-<order>`` when the order is not the paper's and ``-goalonly``
+    when goal-only at the limit is on."""
     path = resolve(name)
     search = load_scenario(path).search
     own = {key: rule_text(getattr(search, key)) for key in OVERRIDES}
-    chosen = {key: wanted.get(key) or own[key] for key in OVERRIDES}
+    chosen = {key: wanted.get(key) or rule_text(RULES[rules][key]) for key in OVERRIDES}
     label = chosen["expansion"] + ("" if chosen["order"] == "random" else f"-{chosen['order']}")
     label += "-goalonly" if chosen["goal_only_at_limit"] == "true" else ""
     if chosen == own:
@@ -352,7 +361,7 @@ def measure(args: argparse.Namespace) -> dict:
         wanted = {
             key: getattr(args, key).get(name, getattr(args, key).get(None)) for key in OVERRIDES
         }
-        source, expansion = scenario_source(name, wanted, args.db)
+        source, expansion = scenario_source(name, wanted, args.db, args.rules)
         runs = [one_run(name, source, expansion, seed, args) for seed in range(args.seeds)]
         runs = [r for r in runs if r is not None]
         scenarios[name] = aggregate(runs)

@@ -96,7 +96,8 @@ def sim_text(p: dict) -> str:
 
 def run_line(p: dict) -> str:
     return (
-        f"run {p['run_id']} {p['scenario']} {p['status']:<9} iter {p['iterations']}/"
+        f"run {p['run_id']} {p['scenario']} {p['status']:<9} "
+        f"rules {reports.rules_text(p.get('search_rules'))}  iter {p['iterations']}/"
         f"{p['budget']}  feasible {p['feasible']}  pruned {p['pruned']}  in flight "
         f"{p['jobs_in_flight']}  validated {p['validated']}/{p['solutions']}  "
         + (f"{sim_text(p)}  " if p.get("simulate") else "")
@@ -132,8 +133,11 @@ def print_solutions(db: str, run_id: int) -> None:
     engine = reader(db)
     with engine.connect() as conn:
         sols = reports.list_solutions(conn, run_id)
+        families = reports.family_counts(conn, run_id)
     engine.dispose()
     typer.echo(f"run {run_id}: {sum(s['validated'] for s in sols)} validated of {len(sols)}")
+    if families:
+        typer.echo("  families: " + ", ".join(f"{k} ×{n}" for k, n in families.items()))
     for s in sols:
         mark = "validated" if s["validated"] else "failed   "
         typer.echo(

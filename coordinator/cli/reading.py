@@ -61,7 +61,11 @@ def status(
     json_: bool = json_option,
     watch: bool = typer.Option(False, "--watch", help="Refresh the line until the run ends."),
 ) -> None:
-    """Runs (iterations, nodes, jobs, solutions) and the coordinator with its counters."""
+    """Runs (iterations, nodes, jobs, solutions) and the coordinator with its counters.
+
+    \b
+    Example: locoman status 1 --watch
+    """
     if run_id is not None and watch and not json_:
         follow(db, run_id, live=True)
         return
@@ -89,7 +93,11 @@ def workers(
     all_: bool = typer.Option(False, "--all", help="Also list workers that left."),
     json_: bool = json_option,
 ) -> None:
-    """Workers connected to the coordinator of this database: kind, host, pid, job, counts."""
+    """Workers connected to the coordinator of this database: kind, host, pid, job, counts.
+
+    \b
+    Example: locoman workers --all
+    """
     engine = reader(db)
     with engine.connect() as conn:
         rows = reports.worker_list(conn, include_gone=all_)
@@ -117,7 +125,11 @@ def solutions(
     ),
 ) -> None:
     """Trajectory-optimisation results of a run, validated first, best J first, each with
-    its MuJoCo verdict ("sim": executed, the first failing criterion, or - if not simulated)."""
+    its MuJoCo verdict ("sim": executed, the first failing criterion, or - if not simulated).
+
+    \b
+    Example: locoman solutions 1 --families
+    """
     if families:
         engine = reader(db)
         with engine.connect() as conn:
@@ -153,7 +165,11 @@ def export(
     file: str = typer.Argument(..., help="Output .npz file (the trajectory contract)."),
     db: str = db_option,
 ) -> None:
-    """Write a solution's trajectory to an .npz file (t, q, v, h, object_pose, ...)."""
+    """Write a solution's trajectory to an .npz file (t, q, v, h, object_pose, ...).
+
+    \b
+    Example: locoman export 7 best.npz
+    """
     if not file.endswith(".npz"):
         raise StoreError(f"{file}: the export file must end in .npz")
     if not Path(file).resolve().parent.is_dir():
@@ -186,7 +202,11 @@ def query(
         False, "--blobs", help="With --json: blobs in full (base64), not size + sha256."
     ),
 ) -> None:
-    """Run a read-only SQL query on the search database (writes are refused)."""
+    """Run a read-only SQL query on the search database (writes are refused).
+
+    \b
+    Example: locoman query "SELECT status, count(*) FROM nodes GROUP BY status"
+    """
     columns, rows = reports.readonly_query(db, sql)
     if json_:
         emit_json([dict(zip(columns, r, strict=True)) for r in rows], blobs=blobs)

@@ -22,6 +22,7 @@ def list_(json_: bool = typer.Option(False, "--json", help="Print one JSON objec
     """List the scenarios shipped with locoman (or those in $LOCOMAN_SCENARIOS), each with
     its one-line description.
 
+    \b
     Example: locoman scenario list
     """
     scenes = scenario_descriptions()
@@ -44,6 +45,7 @@ def check(
     robot's footprint; warn when a lift cannot reach the goal. One line per finding;
     exit 0 when it passes (warnings allowed), 2 when refused.
 
+    \b
     Example: locoman scenario check my_scene.toml
     """
     report = door.inspect(load_scenario(scenario))
@@ -74,6 +76,7 @@ def show(
     """Validate a scenario (file and door checks) and show its interfaces, mode count and
     Γ of the initial mode.
 
+    \b
     Example: locoman scenario show scenario2
     """
     sc = load_scenario(scenario)

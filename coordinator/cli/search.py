@@ -22,7 +22,7 @@ import typer
 from common.clitools import emit_json, guarded
 from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys
 from common.zenoh_config import check_endpoint_config
-from coordinator import params, store
+from coordinator import params, reports, store
 from coordinator.cli.options import (
     ZENOH_CONFIG_HELP,
     db_option,
@@ -66,7 +66,11 @@ def coordinator(
     ),
     zenoh_config: str = typer.Option(None, help=ZENOH_CONFIG_HELP),
 ) -> None:
-    """Run the coordinator in the foreground (Ctrl-C stops it; runs resume on restart)."""
+    """Run the coordinator in the foreground (Ctrl-C stops it; runs resume on restart).
+
+    \b
+    Example: locoman coordinator --db locoman.db --listen tcp/127.0.0.1:7447
+    """
     from coordinator.service import Coordinator
 
     lease_s = params.coordinator_params(lease_kin, lease_to, max_attempts, db_lease, lease_sim)
@@ -115,7 +119,11 @@ def submit(
     simulate: bool = simulate_option,
     json_: bool = json_option,
 ) -> None:
-    """Queue a search run in the database and print its id (a coordinator runs it)."""
+    """Queue a search run in the database and print its id (a coordinator runs it).
+
+    \b
+    Example: locoman submit scenario1 --rules paper --wait
+    """
     from coordinator.service import submit_run
 
     search = search_rules(order, expansion, goal_only_at_limit, rules)
@@ -167,7 +175,12 @@ def run(
     ),
     json_: bool = json_option,
 ) -> None:
-    """Embedded search: local coordinator + workers, submit, progress, summary, stop."""
+    """Embedded search: local coordinator + workers, submit, progress, summary, stop.
+
+    \b
+    Example: locoman run scenario1 --time-limit 600
+             locoman run my_scene.toml --rules paper
+    """
     from coordinator.runner import run_embedded
     from workers.handlers import resolve
 
@@ -205,7 +218,8 @@ def run(
         return
     sys.stderr.write(f"{summary['reason']}\n")
     typer.echo(
-        f"run {summary['run_id']}: {summary['iterations']} iterations, "
+        f"run {summary['run_id']}: rules {reports.rules_text(summary['search_rules'])}, "
+        f"{summary['iterations']} iterations, "
         f"{summary['feasible']} feasible / {summary['pruned']} pruned nodes, "
         f"kin {summary['kin_time_s']:.1f}s, TO {summary['to_time_s']:.1f}s, "
         f"wall {summary['elapsed_s']:.1f}s, {summary['workers']} workers, "
@@ -229,7 +243,11 @@ def audit(
     solver: str = typer.Option("real", help="real | instant | sleep:S (tests and benchmarks)."),
     json_: bool = json_option,
 ) -> None:
-    """Pruning audit: the full TO of N pruned goal prefixes; verdicts and the FN rate."""
+    """Pruning audit: the full TO of N pruned goal prefixes; verdicts and the FN rate.
+
+    \b
+    Example: locoman audit 1 --false-negatives 25
+    """
     from coordinator.audit import describe
     from coordinator.runner import run_audit
     from workers.handlers import resolve

@@ -56,6 +56,7 @@ def simulate(
 ) -> None:
     """Track a planned motion in MuJoCo (1 kHz, feedforward + PD) and judge it.
 
+    \b
     Example: locoman simulate 7 --db s1.db --out sim-7.npz
     """
     if out is not None and out.suffix.lower() != ".npz":

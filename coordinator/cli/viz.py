@@ -112,7 +112,11 @@ def show(
     ),
     db: str = db_option,
 ) -> None:
-    """Write one self-contained HTML page that plays the behaviour offline (meshcat)."""
+    """Write one self-contained HTML page that plays the behaviour offline (meshcat).
+
+    \b
+    Example: locoman show 7 --overlay sim.npz   (or: locoman show 1 --best 3)
+    """
     _suffix(out, (".html",), "playback")
     if overlay is not None and best is not None:
         raise LocomanError("--overlay goes with one plan (a solution id or a file), not --best")
@@ -147,7 +151,11 @@ def plot(
     ),
     db: str = db_option,
 ) -> None:
-    """Plot contact forces (normal, tangential), box height and speed, CoM height, modes."""
+    """Plot contact forces (normal, tangential), box height and speed, CoM height, modes.
+
+    \b
+    Example: locoman plot 7 --out forces.svg
+    """
     _suffix(out, (".png", ".svg"), "plot")
     plotting = _viewer("plot")
     traj, key, title = load_target(target, db)
@@ -166,7 +174,11 @@ def report(
     db: str = db_option,
 ) -> None:
     """Write an HTML report of a run: tree per depth, solve times, behaviour families (each
-    with its best solution's playback), ranked solutions."""
+    with its best solution's playback), ranked solutions.
+
+    \b
+    Example: locoman report 1 --best 5
+    """
     writer = _viewer("report")
     engine = reader(db)
     try:

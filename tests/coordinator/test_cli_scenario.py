@@ -68,10 +68,41 @@ def test_unknown_support_interface_is_one_line_exit_2(tmp_path):
     assert "valid: left_hand, right_hand, left_foot, right_foot" in lines[0]
 
 
-def test_list_names_both():
-    """`scenario list` prints the shipped scenario names."""
+def test_list_names_the_paper_scenes_and_a_zoo_each_with_its_description():
+    """`scenario list` prints the paper's two scenes and at least eight more, one line
+    each with its one-line description; `--json` maps name to description."""
+    from common.scenario_files import load_scenario
+
     out = run("scenario", "list")
-    assert out.returncode == 0 and out.stdout.split() == ["scenario1", "scenario2"]
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    names = [line.split()[0] for line in lines]
+    assert {"scenario1", "scenario2"} <= set(names) and len(names) >= 10
+    for name, line in zip(names, lines, strict=True):
+        assert line.split(None, 1)[1] == load_scenario(name).description
+    as_json = json.loads(run("scenario", "list", "--json").stdout)
+    assert list(as_json) == names
+
+
+def test_the_zoo_spans_the_scene_axes():
+    """The shipped scenes span tables 0.5-1.6 m, boxes 0.5-3 kg of at least three shapes,
+    a box off-centre and turned, a table to the side and a narrow goal region."""
+    from common.scenario_files import load_scenario, scenario_names
+
+    scenes = [load_scenario(n) for n in scenario_names()]
+    tops = [s.table.top for s in scenes]
+    masses = [s.box.mass for s in scenes]
+    assert min(tops) <= 0.5 and max(tops) >= 1.6
+    assert min(masses) <= 0.5 and max(masses) >= 3.0
+    shapes = {tuple(sorted(round(x / max(s.box.size), 2) for x in s.box.size)) for s in scenes}
+    assert len(shapes) >= 3
+    assert any(s.box.initial_yaw != 0 and s.box.initial_position[1] != 0 for s in scenes)
+    assert any(s.table.center_xy[1] - s.table.size[1] / 2 > 0 for s in scenes)  # to the side
+    assert any(
+        (s.goal.region_x[1] - s.goal.region_x[0]) * (s.goal.region_y[1] - s.goal.region_y[0])
+        <= 0.01
+        for s in scenes
+    )
 
 
 @pytest.mark.parametrize(
@@ -95,4 +126,4 @@ def test_malformed_file_is_one_line_exit_2(tmp_path, content, needle):
 def test_unknown_name_exit_2():
     """An unknown scenario name exits 2 with the valid names."""
     out = run("scenario", "show", "nope")
-    assert out.returncode == 2 and "valid: scenario1, scenario2" in out.stderr
+    assert out.returncode == 2 and "valid: " in out.stderr and "scenario1, scenario2" in out.stderr

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from sqlalchemy import text
 
-from common.scenario_files import load_scenario, resolve
+from common.scenario_files import load_scenario
 from coordinator.db import open_reader
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
@@ -197,14 +197,15 @@ def test_audit_row(table2, tmp_path):
         assert again[key] == pytest.approx(run[key]), key
 
 
-def test_widening_of_a_file_without_the_expansion_line(table2, tmp_path):
-    """A scenario file without an `expansion = ...` line gets one under [search]."""
-    body = resolve("scenario1").read_text()
-    lines = [ln for ln in body.splitlines() if not ln.startswith("expansion =")]
-    plain = tmp_path / "plain.toml"
-    plain.write_text("\n".join(lines) + "\n")
-    out, label = table2.scenario_source(plain, {"expansion": "widening"}, tmp_path)
-    assert label == "widening" and load_scenario(out).search.expansion == "widening"
+def test_the_paper_preset_with_one_key_over_it(table2, tmp_path):
+    """The shipped file (discovery preset, no rule lines) run with --rules paper and
+    --expansion widening gets explicit lines: widening, the paper's order and limit rule."""
+    out, label = table2.scenario_source("scenario1", {"expansion": "widening"}, tmp_path, "paper")
+    search = load_scenario(out).search
+    assert label == "widening" and search.expansion == "widening"
+    assert (search.order, search.goal_only_at_limit) == ("random", False)
+    same, label = table2.scenario_source("scenario1", {}, tmp_path, "discovery")
+    assert same == "scenario1" and label == "widening-stance-goalonly"
 
 
 def test_simulate_adds_the_executed_row(table2, tmp_path):

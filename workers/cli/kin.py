@@ -20,9 +20,15 @@ def kin(
     ),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Check a prefix's kinematic feasibility (eq. 8, 9a, 9b) and print J_kin (eq. 14)."""
-    from common.modes import Prefix
+    """Check a prefix's kinematic feasibility (eq. 8, 9a, 9b) and print J_kin (eq. 14).
+
+    \b
+    Example: locoman kin scenario1 -s "$SEQ"
+    (SEQ: modes c_0;c_1;... in text form, e.g. a node's prefix from
+    locoman query "SELECT prefix FROM nodes WHERE id = 5")
+    """
     from common.door import load_checked
+    from common.modes import Prefix
     from workers.kinematic import solve_prefix
 
     sc = load_checked(scenario)

@@ -60,9 +60,13 @@ def trajopt(
 
     Exit 0 when IPOPT converged and the validator accepts the trajectory, 1 otherwise,
     2 on a bad scenario or sequence.
+
+    \b
+    Example: locoman trajopt scenario1 -s "$SEQ" --out plan.npz
+    (SEQ: modes c_0;...;c_K, e.g. a goal node's prefix from locoman query)
     """
-    from common.modes import Prefix
     from common.door import load_checked
+    from common.modes import Prefix
     from workers.scenarios import w_jerk
     from workers.trajopt import solve_sequence
 

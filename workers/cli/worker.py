@@ -41,7 +41,11 @@ def worker(
 ) -> None:
     """Run workers in the foreground (spawned processes; Ctrl-C stops them all).
 
-    A worker that dies is respawned (at most 5 times a minute per process)."""
+    A worker that dies is respawned (at most 5 times a minute per process).
+
+    \b
+    Example: locoman worker --count 2 --connect tcp/127.0.0.1:7447
+    """
     import logging
     import signal
     import threading
