@@ -7,9 +7,12 @@ fixes q_0 = x_init, so such a scene makes every successor infeasible and the sea
 ends with nothing said. ``inspect`` runs these checks on x_init (pinocchio FK and
 coal distances, the validator's own primitives, in well under a second):
 
-* ``clearance``: every collision pair that does not touch by design in c_init keeps
-  ``solver.kinematic.collision_margin`` (robot–box, robot–table, robot–floor, the
-  robot's own arms, box–table, box–floor), the closest pair of each kind named;
+* ``clearance``: x_init satisfies problem (8)'s own collision rows: in every group of
+  pairs not touching by design in c_init (a limb against the box, the table or the
+  floor, an arm against the body, the box against the table) the soft minimum keeps
+  ``solver.kinematic.collision_margin`` — so one pair below the margin fails, and so do
+  several pairs just above it — and the exact box–table distance keeps it too; the
+  closest pair of a failing group is named with its distance;
 * ``contacts``: every contact of c_init holds at x_init (the box rests on what
   c_init puts it on, the soles lie flat on the floor), and robot and box each
   touch something;
@@ -20,12 +23,7 @@ coal distances, the validator's own primitives, in well under a second):
   the contact margin (``common.contact_rules.patch_limits``);
 * ``footprint``: the table does not overlap the standing robot's footprint.
 
-Warnings, not errors (``reach``): a goal the standing robot cannot reach with the
-box held at its faces, with the reach used: pelvis → shoulder → elbow → palm
-segment lengths added. The legs are straight in the standing posture, so the pelvis
-cannot rise: the sum bounds how high the palms go however arms and torso turn, and
-the warning fires only for a goal above that (a box on the floor is always within a
-squat's reach, so x_init gets no reach check).
+A warning, not an error (``reach``, ``common.reach``): a goal a lift cannot reach.
 """
 
 from __future__ import annotations
@@ -37,11 +35,12 @@ import pinocchio as pin
 
 from common.contact_rules import exempt_pairs, touching
 from common.errors import ScenarioError
-from common.geometry import face_frame, fixed_surface, object_surface, passive_patch, table_box
+from common.geometry import fixed_surface, object_surface, passive_patch, table_box
 from common.initial_state import initial_configuration
 from common.modes import initial_mode
+from common.reach import fit_region, goal_face, lift_reach
 from common.robot import coal_distances, collision_pairs, load_robot
-from common.robot.primitives import coal_box_distance
+from common.robot.primitives import coal_box_distance, group_softmin, pair_groups
 from common.scenario import Scenario
 
 CHECKS = ("clearance", "contacts", "joint_limits", "goal_region", "palm_patch", "footprint")
@@ -50,8 +49,6 @@ WARNINGS = ("reach",)
 CONTACT_GAP = 1e-4
 #: How far [rad] an x_init contact's normals may be from opposed.
 CONTACT_ANGLE = 1e-3
-#: The links whose segment lengths make the reach of each hand (pelvis first).
-ARM_CHAIN = ("pelvis", "{side}_shoulder_pitch_link", "{side}_elbow_link", "{side}_palm")
 
 
 @dataclass(frozen=True)
@@ -113,36 +110,49 @@ def inspect(scenario: Scenario) -> DoorReport:
     errors += _goal_region(scenario)
     errors += _palm_patches(scenario)
     errors += _footprint(scenario, robot, data)
-    reach, warnings = _reach(scenario, robot, data)
+    reach, messages = lift_reach(scenario, robot, data)
+    warnings = [Finding("reach", m) for m in messages]
     return DoorReport(scenario.source, tuple(errors), tuple(warnings), reach)
 
 
 def _clearance(scenario, robot, q, pose, c0) -> list[Finding]:
+    """Problem (8)'s collision rows at x_init: every group's soft minimum over the pairs not
+    touching by design in c_init at least the margin (a pair below it, or several pairs
+    just above it, fail), and the exact box–table distance unless the box is on the table."""
     margin = scenario.kinematic.collision_margin
     pairs = collision_pairs(spheres=robot.collision)
-    keep = ~exempt_pairs(scenario, robot, pairs, touching(c0, c0))
-    live = tuple(p for p, k in zip(pairs, keep, strict=True) if k)
+    live = ~exempt_pairs(scenario, robot, pairs, touching(c0, c0))
     center, half = table_box(scenario)
     box_half = np.asarray(scenario.box.size) / 2
-    d = coal_distances(robot.model, q, pose, box_half, center, half, live, robot.collision)
-    closest: dict[str, tuple[float, str, str]] = {}
-    for pr, dist in zip(live, d, strict=True):
-        if pr.kind == "object_table":  # sample points; the exact box-table distance is below
-            continue
-        if pr.kind not in closest or dist < closest[pr.kind][0]:
-            closest[pr.kind] = (float(dist), _name(pr.a), _name(pr.b))
+    d = coal_distances(robot.model, q, pose, box_half, center, half, pairs, robot.collision)
+    groups = pair_groups(pairs, robot.collision)
+    rows = group_softmin(d, groups, live.astype(float))
+    out = []
+    for g in np.flatnonzero(rows < margin - 1e-9):  # a scene built exactly at the margin passes
+        members = np.flatnonzero((groups == g) & live)
+        j = members[np.argmin(d[members])]
+        pr, dist = pairs[j], float(d[j])
+        what = f"{-dist * 1e3:.1f} mm inside" if dist < 0 else f"{_mm(dist)} apart"
+        near = int(np.sum(d[members] < margin + 0.01))
+        group = f" ({near} pairs of its group within 1 cm of the margin)" if near > 1 else ""
+        out.append(
+            Finding(
+                "clearance",
+                f"at x_init {_name(pr.a)} vs {_name(pr.b)} is {what}{group}: problem (8)'s "
+                f"collision row is {_mm(float(rows[g]))}, below the collision margin "
+                f"{_mm(margin)} (solver.kinematic.collision_margin)",
+            )
+        )
     on_table = any(scenario.interface(p).body == "table" for _, p in touching(c0, c0))
     if not on_table:
         table_pose = np.concatenate([center, [0.0, 0.0, 0.0, 1.0]])
-        closest["box_table"] = (coal_box_distance(pose, box_half, table_pose, half), "box", "table")
-    out = []
-    for dist, a, b in closest.values():
-        if dist < margin - 1e-9:  # a scene built exactly at the margin passes
+        dist = coal_box_distance(pose, box_half, table_pose, half)
+        if dist < margin - 1e-9:
             what = f"{-dist * 1e3:.1f} mm inside" if dist < 0 else f"{_mm(dist)} apart"
             out.append(
                 Finding(
                     "clearance",
-                    f"at x_init {a} vs {b} is {what}, below the collision margin "
+                    f"at x_init box vs table is {what} (exact), below the collision margin "
                     f"{_mm(margin)} (solver.kinematic.collision_margin)",
                 )
             )
@@ -209,40 +219,6 @@ def _joint_limits(robot, q) -> list[Finding]:
     return out
 
 
-def _goal_face(scenario) -> tuple[float, float, float]:
-    """Half extents [m] of the box's goal face (x, y in the world at the box's initial
-    yaw, rounded to the face's own axes) and the box's half height above it."""
-    goal = scenario.goal
-    iface = scenario.interface(goal.interface)
-    half = np.asarray(scenario.box.size) / 2
-    origin, _, (hx, hy) = face_frame(iface.face, half)
-    return hx, hy, float(np.linalg.norm(origin))
-
-
-def fit_region(scenario) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    """The parts [m] of the goal region where the box's goal face lies wholly on the goal
-    surface, at its initial yaw and turned by 90° (empty: it fits nowhere)."""
-    goal = scenario.goal
-    partner = scenario.interface(goal.partner)
-    hx, hy, _ = _goal_face(scenario)
-    if partner.body == "floor":
-        return [(goal.region_x, goal.region_y)]
-    center, half = table_box(scenario)
-    out = []
-    for ex, ey in ((hx, hy), (hy, hx)):
-        x = (
-            max(goal.region_x[0], center[0] - half[0] + ex),
-            min(goal.region_x[1], center[0] + half[0] - ex),
-        )
-        y = (
-            max(goal.region_y[0], center[1] - half[1] + ey),
-            min(goal.region_y[1], center[1] + half[1] - ey),
-        )
-        if x[0] <= x[1] and y[0] <= y[1]:
-            out.append((x, y))
-    return out
-
-
 def _goal_region(scenario) -> list[Finding]:
     goal = scenario.goal
     if goal is None:
@@ -272,7 +248,7 @@ def _goal_region(scenario) -> list[Finding]:
                 )
             )
     if not out and not fit_region(scenario):
-        hx, hy, _ = _goal_face(scenario)
+        hx, hy, _ = goal_face(scenario)
         out.append(
             Finding(
                 "goal_region",
@@ -341,68 +317,6 @@ def _footprint(scenario, robot, data) -> list[Finding]:
             )
         ]
     return []
-
-
-def _reach(scenario, robot, data) -> tuple[dict[str, float], list[Finding]]:
-    model = robot.model
-    reach: dict[str, float] = {}
-    for side in ("left", "right"):
-        points = [data.oMf[model.getFrameId(f.format(side=side))].translation for f in ARM_CHAIN]
-        reach[side] = float(
-            sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:], strict=True))
-        )
-    pelvis = data.oMf[model.getFrameId(ARM_CHAIN[0])].translation
-    hands = _hand_faces(scenario)
-    if not hands:
-        return reach, []
-    yaw = scenario.box.initial_yaw
-    Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
-    half = np.asarray(scenario.box.size) / 2
-
-    def shortfall(center) -> tuple[float, str, float]:
-        """(distance pelvis-palm [m], hand, its reach [m]) of the hand worst off."""
-        rows = []
-        for hand, face in hands:
-            palm = np.asarray(center) + Rz @ face_frame(face, half)[0]
-            rows.append((float(np.linalg.norm(palm - pelvis)), hand, reach[hand.split("_")[0]]))
-        return max(rows, key=lambda r: r[0] - r[2])
-
-    out: list[Finding] = []
-    goal = scenario.goal
-    if goal is None or scenario.interface(goal.partner).body != "table" or not fit_region(scenario):
-        return reach, out
-    lift = scenario.table.top + _goal_face(scenario)[2]  # box centre height on the top [m]
-    d, hand, r = min(
-        (
-            shortfall([np.clip(pelvis[0], *x), np.clip(pelvis[1], *y), lift])
-            for x, y in fit_region(scenario)
-        ),
-        key=lambda r: r[0] - r[2],
-    )
-    if d > r:
-        out.append(
-            Finding(
-                "reach",
-                f"a lift is out of reach: to set the box on the {scenario.table.top:.2f} m top "
-                f"{hand} would be {d:.2f} m from the pelvis, the standing robot reaches "
-                f"{r:.2f} m (pelvis-shoulder-elbow-palm); the box must be thrown",
-            )
-        )
-    return reach, out
-
-
-def _hand_faces(scenario) -> list[tuple[str, str]]:
-    """(robot interface, box face) of every hand contact the scenario allows."""
-    out = []
-    for name in scenario.active:
-        own = scenario.interface(name)
-        if own.body != "robot" or not own.frame.endswith("palm"):
-            continue
-        for partner, _ in dict.fromkeys(scenario.allowed[name]):
-            p = scenario.interface(partner)
-            if p.body == "object":
-                out.append((name, p.face))
-    return out
 
 
 def check_scenario(scenario: Scenario) -> DoorReport:

@@ -180,6 +180,33 @@ def collision_pairs(
     return tuple(out)
 
 
+#: Sharpness k [1/m] of the collision soft minimum of problem (8)'s grouped rows.
+SOFTMIN_K = 300.0
+#: ε of the soft minimum: caps it at log(1/ε)/k ≈ 0.23 m.
+SOFTMIN_EPS = 1e-30
+
+
+def pair_groups(pairs: Sequence[Pair], spheres: Sequence[Sphere] = SPHERES) -> np.ndarray:
+    """Group index per pair: (kind, group of a, group of b) in order of appearance."""
+    group = {s.name: s.group for s in spheres}
+    keys: dict[tuple, int] = {}
+    out = []
+    for pr in pairs:
+        key = (pr.kind, group.get(pr.a, "object"), group.get(pr.b, pr.b))
+        out.append(keys.setdefault(key, len(keys)))
+    return np.array(out, dtype=int)
+
+
+def group_softmin(d: np.ndarray, groups: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Problem (8)'s collision row per group [m]: −log(ε + Σ_j w_j exp(−k d_j)) / k over the
+    group's pairs j (weights w_j ∈ {0, 1}: 0 exempts a pair touching by design). It never
+    exceeds the group's smallest distance, so a configuration that keeps every row at the
+    margin keeps every pair apart; several pairs near the margin pull it below."""
+    terms = np.zeros(int(groups.max()) + 1)
+    np.add.at(terms, groups, weights * np.exp(-SOFTMIN_K * np.asarray(d, dtype=float)))
+    return -np.log(SOFTMIN_EPS + terms) / SOFTMIN_K
+
+
 # ---------------------------------------------------------------------- coal checker
 def _tf(R, p) -> coal.Transform3s:
     return coal.Transform3s(np.asarray(R, dtype=float), np.asarray(p, dtype=float))

@@ -40,23 +40,33 @@ def test_a_box_against_the_standing_foot_is_refused_naming_the_pair_and_distance
         ("initial_position = [0.27, 0.0, 0.125]", "initial_position = [0.23, 0.0, 0.06]"),
     )
     assert checks(report) == {"clearance"}
-    (finding,) = report.errors
-    assert "foot" in finding.message and "vs box" in finding.message
-    assert "mm inside" in finding.message and "collision margin 10.0 mm" in finding.message
+    for finding in report.errors:  # each foot
+        assert "foot" in finding.message and "vs box" in finding.message
+        assert "mm inside" in finding.message and "collision margin 10.0 mm" in finding.message
     with pytest.raises(ScenarioError, match=r"^tampered.toml: clearance: at x_init .*foot"):
         report.require()
 
 
 def test_a_table_edge_through_the_standing_hand_is_refused():
     """A 1.4 m table 2 cm closer than scenario 1's: the standing hand is inside the table,
-    named with its penetration; the lift-out-of-reach warning comes with it."""
+    named with its penetration."""
     report = tampered(
         ("center_xy = [0.70, 0.0]", "center_xy = [0.68, 0.0]"),
         ("size = [0.60, 1.00, 0.80]", "size = [0.60, 1.00, 1.40]"),
     )
     messages = [f.message for f in report.errors]
     assert any("hand" in m and "vs table" in m and "mm inside" in m for m in messages)
-    assert [f.check for f in report.warnings] == ["reach"]
+
+
+def test_several_pairs_just_above_the_margin_are_refused_as_problem_8_would():
+    """The box's front face 10.5 mm from the table: the exact distance keeps the 10 mm
+    margin, but the soft minimum of problem (8)'s box-table row over the face's eight
+    sample points does not, so every successor would be infeasible: refused, naming both."""
+    report = tampered(("initial_position = [0.27,", "initial_position = [0.2895,"))
+    (finding,) = report.errors
+    assert "box vs table is 10.5 mm apart (8 pairs of its group" in finding.message
+    assert "problem (8)'s collision row is 3.6 mm" in finding.message
+    assert tampered(("initial_position = [0.27,", "initial_position = [0.26,")).ok
 
 
 def test_a_box_touching_the_table_at_x_init_is_refused():
@@ -135,12 +145,14 @@ def test_a_table_over_the_standing_footprint_is_refused():
 
 
 def test_a_goal_above_reach_is_a_warning_not_an_error():
-    """A 1.4 m table passes the door with a reach warning naming the reach used."""
-    report = tampered(("size = [0.60, 1.00, 0.80]", "size = [0.60, 1.00, 1.40]"))
+    """A 1.6 m table passes the door with a reach warning naming the reach used; a 1.4 m
+    table (the robot steps to its edge) is within reach."""
+    report = tampered(("size = [0.60, 1.00, 0.80]", "size = [0.60, 1.00, 1.60]"))
     assert report.ok and [f.check for f in report.warnings] == ["reach"]
     assert "the box must be thrown" in report.warnings[0].message
     assert f"reaches {report.reach['left']:.2f} m" in report.warnings[0].message
     assert door.inspect(parse_scenario(BASE, source="s1")).warnings == ()
+    assert tampered(("size = [0.60, 1.00, 0.80]", "size = [0.60, 1.00, 1.40]")).warnings == ()
 
 
 def test_run_and_submit_refuse_a_bad_scene_before_the_database(tmp_path):

@@ -11,6 +11,7 @@ from coordinator import store
 from coordinator.recorder import RunRecorder
 from coordinator.service import Coordinator, submit_run
 from tests.coordinator.fakes import kin_result, to_result
+from tests.paper import paper_file
 from workers.scenarios import w_jerk
 
 
@@ -43,7 +44,9 @@ def select(engine, run: RunRecorder) -> dict | None:
 
 
 def new_run(engine, iterations=50, depth=3, seed=0) -> RunRecorder:
-    run_id = submit_run(engine, "scenario1", iterations=iterations, depth=depth, seed=seed)
+    run_id = submit_run(
+        engine, paper_file("scenario1"), iterations=iterations, depth=depth, seed=seed
+    )
     with engine.begin() as conn:
         return RunRecorder.load(conn, run_id)
 

@@ -191,7 +191,7 @@ def test_a_bad_entry_is_a_miss_with_one_warning(engine, caplog):
         ("size = [0.60, 1.00, 0.80]", "size = [0.60, 1.00, 0.90]", {"kin", "to"}),
         ("seed = 0 ", "seed = 7 ", set()),
         ("iterations = 250", "iterations = 1000", set()),
-        ('expansion = "full" ', 'expansion = "widening" ', set()),
+        ('rules = "discovery" ', 'rules = "paper" ', set()),
         ("depth = 3 ", "depth = 4 ", set()),
         ('name = "scenario1"', 'name = "scenario1-copy"', set()),
         ("mass = 1.0 ", "mass = 1", set()),

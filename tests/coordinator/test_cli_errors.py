@@ -51,6 +51,8 @@ def world(tmp_path_factory):
         [
             "run",
             "scenario1",
+            "--rules",
+            "paper",  # solutions within 6 expansions
             "--iterations",
             "6",
             "--workers",

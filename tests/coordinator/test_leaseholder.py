@@ -8,6 +8,7 @@ from coordinator import store
 from coordinator.service import submit_run
 from tests.coordinator.conftest import wait_for
 from tests.e2e.fuzzwire import forged_kin
+from tests.paper import paper_file
 from workers.pool import Pool
 from workers.service import WorkerConfig
 
@@ -34,7 +35,7 @@ def test_forged_result_with_the_wrong_token_changes_nothing(coordinator):
     """A result with the right job id, attempt and worker but a wrong token is rejected;
     the tree and the jobs stay as they were, the real result is applied later."""
     c = coordinator(lease_s={"kin": 60.0})
-    run_id = submit_run(c.engine, "scenario1", iterations=2, depth=1, seed=0)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=2, depth=1, seed=0)
     client = open_client(c.listen)
     try:
         with _pool(c, "sleep:1.5"):
@@ -62,7 +63,7 @@ def test_stale_job_failed_changes_nothing(coordinator):
     """A JobFailed for an earlier attempt, or from another worker, even with the lease's
     token, neither requeues nor fails the job (max_attempts 1) held by a healthy worker."""
     c = coordinator(lease_s={"kin": 60.0}, max_attempts=1)
-    run_id = submit_run(c.engine, "scenario1", iterations=1, depth=1, seed=0)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=1, depth=1, seed=0)
     client = open_client(c.listen)
     try:
         with _pool(c, "sleep:1.5"):
@@ -99,7 +100,7 @@ def test_stale_job_failed_changes_nothing(coordinator):
 def test_ready_without_liveliness_gets_no_job(coordinator):
     """Credits from an id that holds no liveliness token are counted and never leased a job."""
     c = coordinator()
-    run_id = submit_run(c.engine, "scenario1", iterations=4, depth=2, seed=0)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=4, depth=2, seed=0)
     client = open_client(c.listen)
     try:
         ghost = Ready(worker="ghost", kind="any", host="h", pid=1, bad_messages=0).encode()

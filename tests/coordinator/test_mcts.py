@@ -12,12 +12,12 @@ import numpy as np
 
 from common.modes import Prefix, all_modes, initial_mode, is_goal_mode, successors
 from common.results import INFEASIBLE_COST, KinematicResult
-from common.scenario_files import load_scenario
 from common.statuses import NodeStatus
 from coordinator.mcts import Search
 from tests.coordinator.fakes import kin_result
+from tests.paper import paper_scenario
 
-S1 = load_scenario("scenario1")
+S1 = paper_scenario("scenario1")
 ROOT = Path(__file__).resolve().parents[2]
 
 

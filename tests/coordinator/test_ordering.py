@@ -11,7 +11,7 @@ from common.contact_rules import impossible_switches
 from common.errors import ScenarioError
 from common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
 from common.scenario import SearchSettings
-from common.scenario_files import load_scenario, parse_scenario, resolve
+from common.scenario_files import parse_scenario
 from coordinator.mcts import Search
 from coordinator.ordering import (
     GOAL,
@@ -29,9 +29,10 @@ from coordinator.ordering import (
     statics_rank,
 )
 from tests.coordinator.fakes import kin_result
+from tests.paper import paper_scenario, paper_text
 
-S2 = load_scenario("scenario2")
-TEXT = resolve("scenario2").read_text()
+S2 = paper_scenario("scenario2")
+TEXT = paper_text("scenario2")
 C0 = initial_mode(S2)
 OBJECT = dataclasses.replace(S2, search=dataclasses.replace(S2.search, order="object"))
 STATICS = dataclasses.replace(S2, search=dataclasses.replace(S2.search, order="statics"))

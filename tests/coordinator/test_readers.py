@@ -33,7 +33,13 @@ def readonly(tmp_path):
     rw.mkdir()
     ro.mkdir()
     run_embedded(
-        "scenario1", iterations=6, workers=1, db=rw / "r.db", solver="instant", timeout_s=60
+        "scenario1",
+        iterations=6,
+        workers=1,
+        db=rw / "r.db",
+        solver="instant",
+        timeout_s=60,
+        search={"rules": "paper"},  # solutions within 6 expansions
     )
     mount = subprocess.run(
         f"mount --bind {rw} {ro} && mount -o remount,ro,bind {ro}",

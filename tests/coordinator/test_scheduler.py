@@ -10,6 +10,7 @@ from coordinator import store
 from coordinator.service import submit_run
 from tests.coordinator.conftest import wait_for
 from tests.e2e.fuzzwire import forged_kin
+from tests.paper import paper_file
 from workers.pool import Pool
 from workers.service import WorkerConfig
 
@@ -48,7 +49,7 @@ def _check_tree(c, run_id):
 def test_instant_run_completes_with_invariants(coordinator):
     """Two instant workers finish a 40-iteration run; tree invariants hold, nothing left."""
     c = coordinator()
-    run_id = submit_run(c.engine, "scenario1", iterations=40, seed=3)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=40, seed=3)
     with _pool(c, "instant", 2):
         _run_to_end(c, run_id)
     rows = _check_tree(c, run_id)
@@ -59,7 +60,7 @@ def test_instant_run_completes_with_invariants(coordinator):
 def test_scenario_text_goes_once_per_worker(coordinator):
     """Jobs name the scenario by digest: each worker gets its text with its first job only."""
     c = coordinator()
-    run_id = submit_run(c.engine, "scenario1", iterations=15, seed=1)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=15, seed=1)
     with _pool(c, "instant", 1):
         _run_to_end(c, run_id)
     assert c.scheduler.stats["leased"] >= 15
@@ -71,7 +72,7 @@ def test_a_worker_missing_the_scenario_gets_the_text_with_the_retry(coordinator)
     """If the coordinator wrongly believes a worker holds the digest, the worker answers
     MissingScenario and the retry carries the text; the run completes."""
     c = coordinator()
-    run_id = submit_run(c.engine, "scenario1", iterations=5, seed=1)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=5, seed=1)
     c.pickup()
     digest = c.scheduler.searches[run_id].scenario_digest
     join = c.scheduler.registry.join
@@ -94,7 +95,7 @@ def test_lease_expiry_requeues_and_late_result_is_ignored(coordinator):
     """An expired lease requeues the job to another worker; the frozen holder's late result
     is rejected."""
     c = coordinator(lease_s={"kin": 2.0}, max_attempts=5)
-    run_id = submit_run(c.engine, "scenario1", iterations=1, depth=1, seed=0)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=1, depth=1, seed=0)
     with _pool(c, "sleep:0.5", 2):
         wait_for(
             lambda: any(j["status"] == "leased" for j in _jobs(c, run_id)),
@@ -118,7 +119,7 @@ def test_lease_expiry_requeues_and_late_result_is_ignored(coordinator):
 def test_sigkilled_worker_costs_one_retry_and_no_node(coordinator):
     """SIGKILL mid-job: liveliness DELETE requeues it; one extra attempt, no lost node."""
     c = coordinator(lease_s={"kin": 60.0})
-    run_id = submit_run(c.engine, "scenario1", iterations=1, depth=1, seed=0)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=1, depth=1, seed=0)
     with _pool(c, "sleep:1.5", 2):
         wait_for(
             lambda: any(j["status"] == "leased" for j in _jobs(c, run_id)),
@@ -137,7 +138,7 @@ def test_sigkilled_worker_costs_one_retry_and_no_node(coordinator):
 def test_bad_and_duplicate_wire_messages_are_counted_not_fatal(coordinator):
     """Garbage on the results key and a replayed result are counted; the run goes on."""
     c = coordinator()
-    run_id = submit_run(c.engine, "scenario1", iterations=6, seed=1)
+    run_id = submit_run(c.engine, paper_file("scenario1"), iterations=6, seed=1)
     client = open_client(c.listen)
     try:
         with _pool(c, "instant", 1):
@@ -161,7 +162,7 @@ def test_coordinator_restart_resumes_the_run(coordinator, tmp_path):
     """A coordinator stopped mid-run resumes on the same DB: tree intact, budget completed."""
     db = tmp_path / "restart.db"
     c1 = coordinator(db=db)
-    run_id = submit_run(c1.engine, "scenario1", iterations=30, seed=2)
+    run_id = submit_run(c1.engine, paper_file("scenario1"), iterations=30, seed=2)
     c1.pickup()
     with _pool(c1, "sleep:0.05", 2):
         wait_for(

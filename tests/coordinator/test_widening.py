@@ -11,14 +11,15 @@ from common.errors import ScenarioError
 from common.modes import successors
 from common.results import KinematicResult
 from common.scenario import SearchSettings
-from common.scenario_files import load_scenario, parse_scenario, resolve
+from common.scenario_files import parse_scenario
 from common.statuses import NodeStatus
 from coordinator.mcts import Search
 from coordinator.widening import Widening
 from tests.coordinator.fakes import kin_result
+from tests.paper import paper_scenario, paper_text
 
-S1 = load_scenario("scenario1")
-TEXT = resolve("scenario1").read_text()
+S1 = paper_scenario("scenario1")
+TEXT = paper_text("scenario1")
 RULE = Widening(k=1.0, alpha=0.5)
 
 

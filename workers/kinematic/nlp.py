@@ -38,12 +38,11 @@ import numpy as np
 from common.contact_rules import combos
 from common.geometry import AXIS, FACE_AXES
 from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
+from common.robot.primitives import SOFTMIN_EPS, SOFTMIN_K, pair_groups
 from common.scenario import Scenario
 from workers.kinematic.surfaces import contact_residuals, pose_mismatch, relative_pose
 
 NOBJ = 7  # object pose: position [m] (3) + quaternion x y z w (4)
-SOFTMIN_K = 300.0  # sharpness k of the collision soft minimum [1/m]
-SOFTMIN_EPS = 1e-30  # ε: caps the soft minimum at log(1/ε)/k ≈ 0.23 m
 
 
 @dataclass
@@ -220,14 +219,3 @@ def ipopt_options(scenario: Scenario) -> dict:
         "ipopt.mu_strategy": "adaptive",
         "error_on_fail": False,
     }
-
-
-def pair_groups(pairs, spheres) -> np.ndarray:
-    """Group index per pair: (kind, group of a, group of b) in order of appearance."""
-    group = {s.name: s.group for s in spheres}
-    keys: dict[tuple, int] = {}
-    out = []
-    for pr in pairs:
-        key = (pr.kind, group.get(pr.a, "object"), group.get(pr.b, pr.b))
-        out.append(keys.setdefault(key, len(keys)))
-    return np.array(out, dtype=int)
