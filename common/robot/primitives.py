@@ -115,6 +115,7 @@ PAIR_KINDS = (
     "robot_floor",
     "arm_body",
     "arm_arm",
+    "leg_leg",
     "object_table",
     "object_floor",
 )
@@ -150,7 +151,8 @@ def collision_pairs(
 
     ``arm_body``: arm spheres vs torso and leg spheres, except each upper arm vs the
     torso (they overlap at the shoulder by construction). ``arm_arm``: left arm vs
-    right arm. ``object_table``/``object_floor``: the object's 20 / 8 sample points.
+    right arm. ``leg_leg``: left leg vs right leg (a swinging foot may not pass
+    through the stance leg). ``object_table``/``object_floor``: the object's 20 / 8 sample points.
     """
     kinds = tuple(kinds)
     bad = [k for k in kinds if k not in PAIR_KINDS]
@@ -172,6 +174,10 @@ def collision_pairs(
         elif kind == "arm_arm":
             left = [s for s in arms if s.group == "left_arm"]
             right = [s for s in arms if s.group == "right_arm"]
+            out += [Pair(kind, a.name, b.name) for a in left for b in right]
+        elif kind == "leg_leg":
+            left = [s for s in spheres if s.group == "left_leg"]
+            right = [s for s in spheres if s.group == "right_leg"]
             out += [Pair(kind, a.name, b.name) for a in left for b in right]
         elif kind == "object_table":
             out += [Pair(kind, f"object:{k}", "table") for k in range(N_OBJECT_SAMPLES)]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -235,6 +236,21 @@ def test_penetration_fails(scenario):
     report = validate(resting(scenario, (0.10, 0.0, 0.125), partner="floor"))
     assert "collision" in report.failed_checks
     assert report.residuals["collision"] < -0.01
+
+
+def test_a_leg_swung_through_the_stance_leg_fails_collision(on_table):
+    """The left leg swung across the right one (hip roll -0.6 rad at one knot) fails
+    collision, naming a left and a right leg sphere: the legs are a collision pair."""
+    robot = load_robot()
+    traj = on_table
+    q = np.array(traj.q)
+    j = 7 + robot.joint_names.index("left_hip_roll_joint")
+    q[4, j] = -0.6
+    report = validate(traj.replace(q=q))
+    (line,) = [f for f in report.failures if f.startswith("collision")]
+    legs = r"knot 4, left_(hip|thigh|shin|foot)_\d vs right_(hip|thigh|shin|foot)_\d"
+    assert re.search(legs, line), line
+    assert validate(traj).valid
 
 
 def test_goal_missed_fails(scenario):
