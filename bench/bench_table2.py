@@ -62,7 +62,8 @@ from table2_rows import EXTRA, PAPER, ROWS, aggregate, table  # noqa: F401 - the
 
 from common.errors import LocomanError
 from common.scenario import ORDERS, RULES
-from common.scenario_files import SEARCH_RULES, load_scenario, resolve, rule_text, with_search
+from common.scenario_files import load_scenario, resolve
+from common.search_rules import SEARCH_RULES, rule_text, with_search
 from common.statuses import RunStatus
 from coordinator.audit import latest_audit
 from coordinator.db import open_reader, open_store

@@ -12,7 +12,6 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import re
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -109,56 +108,6 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
     """Load and validate a scenario by name or path; raises ``ScenarioError`` in one line."""
     path = resolve(name_or_path)
     return parse_scenario(path.read_text(encoding="utf-8"), source=str(path))
-
-
-#: the ``[search]`` rules a run may choose without editing its file, with their options
-SEARCH_RULES = {
-    "expansion": EXPANSIONS,
-    "order": ORDERS,
-    "goal_only_at_limit": ("true", "false"),  # a TOML boolean, written unquoted
-}
-
-
-def rule_text(value: str | bool) -> str:
-    """A ``[search]`` rule's value as ``SEARCH_RULES`` spells it (booleans: true / false)."""
-    return ("true" if value else "false") if isinstance(value, bool) else value
-
-
-def with_search(text: str, source: str, **rules: str | bool | None) -> str:
-    """The scenario text with ``[search]`` rules set (None keeps the file's; a boolean
-    rule takes True/False or "true"/"false"). ``rules`` is the preset (``RULES``): set,
-    it replaces the file's preset *and* drops the file's own ``SEARCH_RULES`` lines, so
-    ``rules="paper"`` is the paper's setting exactly; the ``SEARCH_RULES`` keys given
-    then override it. Each line is rewritten in the ``[search]`` table, or added under
-    its header; the result must still parse. ``ScenarioError`` (one line, naming the
-    valid options) on an unknown rule or value, or a file without ``[search]``."""
-    table = re.search(r"^\[search\][^\n]*\n(.*?)(?=^\[|\Z)", text, re.MULTILINE | re.DOTALL)
-    if table is None:
-        raise ScenarioError(f"{source}: no [search] table to set {', '.join(rules)} in")
-    body = table.group(1)
-    valid = {"rules": tuple(RULES), **SEARCH_RULES}
-    for key in rules:
-        if key not in valid:
-            raise ScenarioError(f"{source}: no [search] rule {key!r}; valid: {', '.join(valid)}")
-    if rules.get("rules") is not None:
-        for key in SEARCH_RULES:
-            body = re.sub(rf"^\s*{key}\s*=[^\n]*\n", "", body, flags=re.MULTILINE)
-    for key, value in sorted(rules.items(), key=lambda kv: kv[0] != "rules"):
-        if value is None:
-            continue
-        value = rule_text(value)
-        if value not in valid[key]:
-            raise ScenarioError(
-                f"{source}: search.{key}: {value!r}; valid: {', '.join(valid[key])}"
-            )
-        toml = value if value in ("true", "false") else f'"{value}"'
-        line = re.compile(rf'^(\s*{key}\s*=\s*)(?:"[^"\n]*"|true|false)', re.MULTILINE)
-        body, n = line.subn(lambda m, t=toml: m.group(1) + t, body, count=1)
-        if n == 0:
-            body = f"{key} = {toml}\n" + body
-    text = text[: table.start(1)] + body + text[table.end(1) :]
-    parse_scenario(text, source)
-    return text
 
 
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:

@@ -23,7 +23,8 @@ from common import door
 from common.errors import ParameterError, ScenarioError
 from common.robot.urdf import check_locked_joints
 from common.scenario import Scenario
-from common.scenario_files import load_scenario, parse_scenario, resolve, with_search
+from common.scenario_files import load_scenario, parse_scenario, resolve
+from common.search_rules import with_search
 from coordinator.lease import STALE_AFTER_RANGE
 
 SEED_RANGE = (0, 2**63 - 1)

@@ -9,7 +9,6 @@ export``/``show``/``plot`` read; the repository functions that write live in
 
 from __future__ import annotations
 
-import functools
 import json
 import time
 from pathlib import Path
@@ -18,8 +17,8 @@ import numpy as np
 from sqlalchemy import Connection, case, func, inspect, select
 from sqlalchemy.exc import DBAPIError, OperationalError
 
-from common.errors import LocomanError, StoreError
-from common.scenario_files import parse_scenario
+from common.errors import StoreError
+from common.search_rules import recorded_rules
 from common.statuses import JobKind, JobStatus, NodeStatus, WorkerStatus
 from common.trajectory import Trajectory
 from coordinator import lease as leases
@@ -34,34 +33,6 @@ from coordinator.store import (
     solutions,
     workers,
 )
-
-
-@functools.lru_cache(maxsize=64)
-def search_rules(scenario_text: str) -> dict | None:
-    """The ``[search]`` rules a run's recorded scenario text ran with: the preset name
-    (``discovery``, ``paper`` or ``custom``) and its three keys; None if it does not parse."""
-    try:
-        s = parse_scenario(scenario_text, source="run").search
-    except LocomanError:
-        return None
-    if s is None:
-        return None
-    return {
-        "rules": s.rules,
-        "expansion": s.expansion,
-        "order": s.order,
-        "goal_only_at_limit": s.goal_only_at_limit,
-    }
-
-
-def rules_text(rules: dict | None) -> str:
-    """``discovery`` / ``paper``, or ``custom (widening, statics, goal only at limit)``."""
-    if rules is None:
-        return "?"
-    if rules["rules"] != "custom":
-        return rules["rules"]
-    limit = "goal only at limit" if rules["goal_only_at_limit"] else "all of Γ at limit"
-    return f"custom ({rules['expansion']}, {rules['order']}, {limit})"
 
 
 def progress(conn: Connection, run_id: int) -> dict:
@@ -123,7 +94,7 @@ def progress(conn: Connection, run_id: int) -> dict:
         "budget": run["iterations"],
         "depth": run["depth"],
         "seed": run["seed"],
-        "search_rules": search_rules(run["scenario_text"]),
+        "search_rules": recorded_rules(run["scenario_text"]),
         "expansions_failed": run["expansions_failed"],
         "feasible": counts.get(NodeStatus.FEASIBLE, 0),
         "pruned": counts.get(NodeStatus.INFEASIBLE, 0),

@@ -1,4 +1,4 @@
-# Search targets (issue 6); the top-level Makefile defines VENV and $(VENV)/.installed
+# Search targets; the top-level Makefile defines VENV and $(VENV)/.installed
 # and includes this file.
 LOCOMAN ?= $(VENV)/bin/locoman
 CLUSTER_DB ?= locoman.db

@@ -13,7 +13,8 @@ from functools import cache
 from pathlib import Path
 
 from common.scenario import Scenario
-from common.scenario_files import parse_scenario, resolve, with_search
+from common.scenario_files import parse_scenario, resolve
+from common.search_rules import with_search
 
 PAPER_RULES = {
     "rules": "paper",

@@ -84,6 +84,16 @@ def reader(db: str):
     return store.open_reader(db)
 
 
+def rules_text(rules: dict | None) -> str:
+    """``discovery`` / ``paper``, or ``custom (widening, statics, goal only at limit)``."""
+    if rules is None:
+        return "?"
+    if rules["rules"] != "custom":
+        return rules["rules"]
+    limit = "goal only at limit" if rules["goal_only_at_limit"] else "all of Γ at limit"
+    return f"custom ({rules['expansion']}, {rules['order']}, {limit})"
+
+
 def sim_text(p: dict) -> str:
     """``executed 7 of 9 simulated`` (and the sim jobs still open or failed for good)."""
     out = f"executed {p['executed']} of {p['simulated']} simulated"
@@ -97,7 +107,7 @@ def sim_text(p: dict) -> str:
 def run_line(p: dict) -> str:
     return (
         f"run {p['run_id']} {p['scenario']} {p['status']:<9} "
-        f"rules {reports.rules_text(p.get('search_rules'))}  iter {p['iterations']}/"
+        f"rules {rules_text(p.get('search_rules'))}  iter {p['iterations']}/"
         f"{p['budget']}  feasible {p['feasible']}  pruned {p['pruned']}  in flight "
         f"{p['jobs_in_flight']}  validated {p['validated']}/{p['solutions']}  "
         + (f"{sim_text(p)}  " if p.get("simulate") else "")

@@ -22,7 +22,7 @@ import typer
 from common.clitools import emit_json, guarded
 from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys
 from common.zenoh_config import check_endpoint_config
-from coordinator import params, reports, store
+from coordinator import params, store
 from coordinator.cli.options import (
     ZENOH_CONFIG_HELP,
     db_option,
@@ -35,6 +35,7 @@ from coordinator.cli.options import (
     order_option,
     print_solutions,
     rules_option,
+    rules_text,
     search_rules,
     sim_text,
     simulate_option,
@@ -218,7 +219,7 @@ def run(
         return
     sys.stderr.write(f"{summary['reason']}\n")
     typer.echo(
-        f"run {summary['run_id']}: rules {reports.rules_text(summary['search_rules'])}, "
+        f"run {summary['run_id']}: rules {rules_text(summary['search_rules'])}, "
         f"{summary['iterations']} iterations, "
         f"{summary['feasible']} feasible / {summary['pruned']} pruned nodes, "
         f"kin {summary['kin_time_s']:.1f}s, TO {summary['to_time_s']:.1f}s, "

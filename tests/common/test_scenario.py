@@ -150,7 +150,7 @@ def test_malformed_scenario_is_one_clear_line(label, edit, message, tmp_path):
 
 def test_unknown_scenario_name_lists_valid():
     """An unknown name lists the valid scenario names."""
-    with pytest.raises(ScenarioError, match="valid: scenario1, scenario2"):
+    with pytest.raises(ScenarioError, match=r"valid: .*scenario1, scenario2"):
         load_scenario("scenario9")
 
 

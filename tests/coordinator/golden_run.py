@@ -3,7 +3,7 @@ tree node by node.
 
 ``python -m tests.coordinator.golden_run`` (re)writes ``golden/instant-seed5.json``;
 ``test_golden.py`` runs the same search and compares node by node. The file was
-recorded before the coordinator was split into tree logic and recorder (issue 13), so a
+recorded before the coordinator was split into tree logic and recorder, so a
 match says the refactor kept the search's behaviour.
 """
 

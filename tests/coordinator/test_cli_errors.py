@@ -105,7 +105,7 @@ CASES = {
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_bad_input_is_one_line_exit_2_and_changes_nothing(world, name):
-    """Each bad input of issue 14 exits 2 with one `error:` line, no traceback, and leaves
+    """Each bad input exits 2 with one `error:` line, no traceback, and leaves
     the database (row counts and file hash) and /etc/passwd as they were."""
     db = world / "x.db"
     args = [a.format(db=db, root=world) for a in CASES[name]]

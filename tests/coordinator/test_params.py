@@ -91,7 +91,8 @@ def test_search_rules_are_chosen_per_run_and_recorded():
     """--order / --expansion add their lines to the run's scenario text (so the run row
     records them) and leave every other line; unknown values are one line listing the
     valid ones."""
-    from common.scenario_files import resolve, with_search
+    from common.scenario_files import resolve
+    from common.search_rules import with_search
 
     p = params.run_params("scenario1", order="statics", expansion="full")
     assert (p.scenario.search.order, p.scenario.search.expansion) == ("statics", "full")
@@ -115,7 +116,8 @@ def test_the_goal_only_rule_is_a_toml_boolean_set_per_run():
     """--all-at-limit writes the boolean line (unquoted, so it parses as a bool),
     --goal-only-at-limit sets it back, and a non-boolean value is refused naming true,
     false."""
-    from common.scenario_files import resolve, with_search
+    from common.scenario_files import resolve
+    from common.search_rules import with_search
 
     p = params.run_params("scenario1", goal_only_at_limit=False)
     assert p.scenario.search.goal_only_at_limit is False
@@ -133,7 +135,8 @@ def test_a_rules_preset_sets_three_keys_and_the_keys_override_it():
     exactly (even over a file's own keys); a key in the file, or a flag, overrides its
     preset; an unknown preset is one line naming the valid ones."""
     from common.scenario import RULES
-    from common.scenario_files import parse_scenario, resolve, with_search
+    from common.scenario_files import parse_scenario, resolve
+    from common.search_rules import with_search
 
     def rules_of(search):
         return {k: getattr(search, k) for k in ("expansion", "order", "goal_only_at_limit")}

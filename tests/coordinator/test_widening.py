@@ -1,4 +1,4 @@
-"""Progressive widening (issue 15): the children bound, depth sooner, the settings."""
+"""Progressive widening: the children bound, depth sooner, the settings."""
 
 from __future__ import annotations
 

@@ -18,9 +18,9 @@ configurations and a goal attraction ``w_goal · dist(box at q_d, X_goal)²``, s
 q_d is the prefix's closest approach to X_goal and J_kin (eq. 14) says how close
 the prefix can bring the box (our addition to eq. 8; it changes no constraint).
 
-Collision: the 610 sphere/box distances d_j are folded into 24 rows per
+Collision: the 710 sphere/box distances d_j are folded into 25 rows per
 configuration, one per group (a limb against the box, the table or the floor;
-an arm against the torso or a leg; arm against arm; the box against the table or
+an arm against the torso or a leg; arm against arm; leg against leg; the box against the table or
 the floor), each a weighted soft minimum
 ``-1/k · log(ε + Σ_j w_j exp(−k d_j)) ≥ margin``. It never exceeds min_j d_j, so
 the rows are conservative; the weights w_j ∈ {0, 1} are parameters that exempt
