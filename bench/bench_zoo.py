@@ -14,8 +14,8 @@ searched scenes. ``--order`` runs every scene with another successor order (the 
 of the preset stays) to compare orders across the zoo. JSON:
 ``bench/results/zoo[-<order>].json``.
 
-    .venv/bin/python bench/bench_zoo.py [--scene NAME ...] [--budget 120]
-        [--throw-budget 360] [--order stance|statics|...] [--workers W] [--db zoo/]
+    .venv/bin/python bench/bench_zoo.py [--scene NAME ...] [--budget 90]
+        [--throw-budget 300] [--order stance|statics|...] [--workers W] [--db zoo/]
         [--seed 0] [--out FILE]
 """
 
@@ -45,8 +45,8 @@ PAPER_SCENES = ("scenario1", "scenario2")
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", action="append", help="repeatable; default: the zoo")
-    ap.add_argument("--budget", type=float, default=120.0, help="[s] per reachable scene")
-    ap.add_argument("--throw-budget", type=float, default=360.0, help="[s] per throw scene")
+    ap.add_argument("--budget", type=float, default=90.0, help="[s] per reachable scene")
+    ap.add_argument("--throw-budget", type=float, default=300.0, help="[s] per throw scene")
     ap.add_argument("--order", choices=ORDERS, default=None, help="default: the preset's")
     ap.add_argument("--workers", type=int, default=None, help="default: CPU count")
     ap.add_argument("--db", type=Path, default=Path("zoo"), help="folder of the run files")

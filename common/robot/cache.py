@@ -14,12 +14,13 @@ import hashlib
 import logging
 import os
 import shutil
-import subprocess
 import tempfile
 import warnings
 from pathlib import Path
 
 import casadi as ca
+
+from common.robot.compiler import run_compiler
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +72,7 @@ def compiled(fn: ca.Function, cache_dir: str | os.PathLike | None = None) -> ca.
             c_file = gen.generate(tmp + os.sep)
             tmp_so = Path(tmp) / so.name
             cmd = [cc, *CFLAGS, c_file, "-o", str(tmp_so), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
+            proc = run_compiler(cmd)
             if proc.returncode != 0:
                 warnings.warn(
                     f"compiling {fn.name()} failed, using the interpreted function: "

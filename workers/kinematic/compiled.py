@@ -24,7 +24,6 @@ import json
 import logging
 import os
 import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
@@ -34,6 +33,7 @@ import numpy as np
 import common.robot
 from common.robot import Pair
 from common.robot.cache import CFLAGS, default_cache_dir
+from common.robot.compiler import run_compiler
 from common.scenario import Scenario
 from workers.kinematic import nlp as nlp_module
 from workers.kinematic import surfaces
@@ -136,7 +136,9 @@ def finish(tmp: Path, folder: Path, cc: str) -> None:
     """Compile the staged C code and move the entry into place (no CasADi: any thread)."""
     try:
         cmd = [cc, *CFLAGS, str(tmp / "nlp.c"), "-o", str(tmp / "nlp.so"), "-lm"]
-        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        proc = run_compiler(cmd)
+        if proc.returncode != 0:
+            raise OSError(f"{cc} exited {proc.returncode}: {proc.stderr[-500:]}")
         (tmp / "nlp.c").unlink()
         os.replace(tmp, folder)  # atomic; fails if another process stored it first
     except OSError:
