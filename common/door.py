@@ -92,6 +92,11 @@ def _mm(d: float) -> str:
     return f"{d * 1e3:.1f} mm"
 
 
+def _gap(d: float) -> str:
+    """A signed distance [m] in words: ``3.2 mm apart`` / ``1.3 mm inside``."""
+    return f"{-d * 1e3:.1f} mm inside" if d < 0 else f"{_mm(d)} apart"
+
+
 def _name(part: str) -> str:
     return "box" if part.startswith("object") else part
 
@@ -132,13 +137,12 @@ def _clearance(scenario, robot, q, pose, c0) -> list[Finding]:
         members = np.flatnonzero((groups == g) & live)
         j = members[np.argmin(d[members])]
         pr, dist = pairs[j], float(d[j])
-        what = f"{-dist * 1e3:.1f} mm inside" if dist < 0 else f"{_mm(dist)} apart"
         near = int(np.sum(d[members] < margin + 0.01))
         group = f" ({near} pairs of its group within 1 cm of the margin)" if near > 1 else ""
         out.append(
             Finding(
                 "clearance",
-                f"at x_init {_name(pr.a)} vs {_name(pr.b)} is {what}{group}: problem (8)'s "
+                f"at x_init {_name(pr.a)} vs {_name(pr.b)} is {_gap(dist)}{group}: problem (8)'s "
                 f"collision row is {_mm(float(rows[g]))}, below the collision margin "
                 f"{_mm(margin)} (solver.kinematic.collision_margin)",
             )
@@ -148,11 +152,10 @@ def _clearance(scenario, robot, q, pose, c0) -> list[Finding]:
         table_pose = np.concatenate([center, [0.0, 0.0, 0.0, 1.0]])
         dist = coal_box_distance(pose, box_half, table_pose, half)
         if dist < margin - 1e-9:
-            what = f"{-dist * 1e3:.1f} mm inside" if dist < 0 else f"{_mm(dist)} apart"
             out.append(
                 Finding(
                     "clearance",
-                    f"at x_init box vs table is {what} (exact), below the collision margin "
+                    f"at x_init box vs table is {_gap(dist)} (exact), below the collision margin "
                     f"{_mm(margin)} (solver.kinematic.collision_margin)",
                 )
             )
@@ -198,7 +201,7 @@ def _contacts(scenario, robot, data, pose, c0) -> list[Finding]:
         if names and all(c0[n].free for n in names):
             what = "the robot" if body == "robot" else "the box"
             out.append(
-                Finding("contacts", f"c_init has {what} touch nothing ({', '.join(names)} free)")
+                Finding("contacts", f"in c_init {what} touches nothing ({', '.join(names)} free)")
             )
     return out
 

@@ -5,7 +5,7 @@ The estimate: the robot may step to the table's edge (its pelvis ``STANCE_OFF_TA
 outside the footprint) but not rise (the legs are straight when standing), and the
 palms hold the box as low on its faces as the patch allows; a lift needs a palm within
 pelvis → shoulder → elbow → palm (segment lengths added, 0.77 m) of the pelvis. It
-matches the searches: lifts are found onto a 1.4 m table (within reach by the estimate),
+matches the searches: lifts are found onto a 1.4 m table (standing on one leg, leaning),
 none onto 1.5 m or 1.6 m (0.80 m, 0.89 m from the pelvis). A box on the floor is always
 within a squat's reach, so x_init gets no reach check.
 """

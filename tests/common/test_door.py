@@ -84,7 +84,7 @@ def test_a_box_that_floats_or_sinks_at_x_init_is_refused():
     assert checks(above) == {"contacts"}
     assert "box_bottom on floor but at x_init it is 5.0 mm above it" in above.errors[0].message
     free = tampered(('box_bottom=floor:stick"', 'box_bottom=free"'))
-    assert any("the box touch nothing" in f.message for f in free.errors)
+    assert any("the box touches nothing" in f.message for f in free.errors)
 
 
 def test_a_robot_that_touches_nothing_at_x_init_is_refused():
@@ -92,7 +92,7 @@ def test_a_robot_that_touches_nothing_at_x_init_is_refused():
     report = tampered(
         ("left_foot=floor:stick,right_foot=floor:stick", "left_foot=free,right_foot=free")
     )
-    assert any("the robot touch nothing" in f.message for f in report.errors)
+    assert any("the robot touches nothing" in f.message for f in report.errors)
 
 
 def test_the_standing_posture_outside_a_joint_limit_is_refused():
