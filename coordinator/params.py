@@ -18,14 +18,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from common import door
 from common.errors import ParameterError, ScenarioError
 from common.robot.urdf import check_locked_joints
 from common.scenario import Scenario
 from common.scenario_files import load_scenario, parse_scenario, resolve
 from common.search_rules import with_search
 from coordinator.lease import STALE_AFTER_RANGE
+
+if TYPE_CHECKING:
+    from common.door import DoorReport
 
 SEED_RANGE = (0, 2**63 - 1)
 ITERATIONS_RANGE = (1, 10**7)
@@ -65,12 +68,14 @@ class RunParams:
     warnings: tuple[str, ...] = ()
 
 
-def check_scenario(scenario: Scenario) -> door.DoorReport:
+def check_scenario(scenario: Scenario) -> DoorReport:
     """What a run needs of its scenario beyond the file's own schema: a ``[search]``
     table, known locked joints and a scene that passes the door (``common.door``)."""
     if scenario.search is None:
         raise ScenarioError(f"{scenario.source}: a run needs a [search] table")
     check_locked_joints(scenario)
+    from common import door  # pinocchio and coal: not for every command's start-up
+
     return door.check_scenario(scenario)
 
 

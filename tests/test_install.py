@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from common.scenario_files import scenario_names
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("common", "workers", "coordinator", "viewer")
 
@@ -26,8 +28,9 @@ def _copy_sources(dest: Path) -> Path:
 
 
 @pytest.mark.slow
-def test_pip_install_outside_the_checkout_lists_both_scenarios(tmp_path):
-    """A fresh venv (deps reused from this one, no index) runs `locoman scenario list`."""
+def test_pip_install_outside_the_checkout_lists_the_shipped_scenes(tmp_path):
+    """A fresh venv (deps reused from this one, no index) runs `locoman scenario list`: the
+    paper's two scenes and the zoo, as in the checkout."""
     src = _copy_sources(tmp_path / "src")
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
@@ -63,5 +66,6 @@ def test_pip_install_outside_the_checkout_lists_both_scenarios(tmp_path):
         timeout=120,
     )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["scenario1", "scenario2"]
+    listed = [line.split()[0] for line in out.stdout.splitlines()]
+    assert listed == scenario_names() and {"scenario1", "scenario2"} <= set(listed)
     assert str(ROOT) not in out.stdout + out.stderr

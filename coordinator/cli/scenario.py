@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import typer
 
-from common import door
 from common.clitools import emit_json, guarded
 from common.modes import describe
 from common.scenario_files import load_scenario, scenario_descriptions
@@ -48,6 +47,8 @@ def check(
     \b
     Example: locoman scenario check my_scene.toml
     """
+    from common import door  # pinocchio and coal: only for the commands that need them
+
     report = door.inspect(load_scenario(scenario))
     if json_:
         emit_json(
@@ -79,6 +80,8 @@ def show(
     \b
     Example: locoman scenario show scenario2
     """
+    from common import door
+
     sc = load_scenario(scenario)
     report = door.check_scenario(sc)
     info = describe(sc)
