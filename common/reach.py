@@ -62,7 +62,6 @@ def fit_region(scenario) -> list[tuple[tuple[float, float], tuple[float, float]]
 def lift_reach(scenario: Scenario, robot, data) -> tuple[dict[str, float], list]:
     """(hand → reach [m], messages): one message when no part of the goal region is
     within the estimate's reach; ``data`` holds the FK of x_init."""
-
     model = robot.model
     reach: dict[str, float] = {}
     for side in ("left", "right"):
@@ -81,9 +80,10 @@ def lift_reach(scenario: Scenario, robot, data) -> tuple[dict[str, float], list]
     base = np.asarray(scenario.robot.base_xy, dtype=float)
     center, half = table_box(scenario)
     keep_off = half[:2] + STANCE_OFF_TABLE  # the pelvis stays this far outside the table [m]
-    worst = None
+    best = None  # the region part whose worst-off hand is nearest to reaching
     for x, y in regions:
         box = np.array([np.clip(base[0], *x), np.clip(base[1], *y), lift])
+        worst = None
         for hand, partner in hands:
             palm = _lowest_palm(scenario, hand, partner, box, base)
             rel = palm[:2] - center[:2]
@@ -96,8 +96,10 @@ def lift_reach(scenario: Scenario, robot, data) -> tuple[dict[str, float], list]
             if worst is None or d - r > worst[0] - worst[2]:
                 worst = (d, hand, r)
         if worst[0] <= worst[2]:
-            return reach, []  # one part of the region is within reach
-    d, hand, r = worst
+            return reach, []  # this part of the region is within reach
+        if best is None or worst[0] - worst[2] < best[0] - best[2]:
+            best = worst
+    d, hand, r = best
     return reach, [
         (
             f"a lift is out of reach: to set the box on the {scenario.table.top:.2f} m top "
