@@ -91,8 +91,11 @@ def test_phase_1_stops_early_only_when_phase_2_follows(monkeypatch):
     from workers.trajopt.solve import ipopt_options
     from workers.trajopt.transcription import Transcription
 
+    # the grasp-lift-place: the adaptive rule converges on it with margin (its iterates'
+    # pace within 1.7x of the first ones'); on the direct lift its multipliers diverge
+    # and the fallback solves it (a slow-iterations stop)
     sc = load_scenario("scenario1")
-    prefix = Prefix.parse(";".join([LIFT[0], LIFT[2], LIFT[3]]), sc)
+    prefix = Prefix.parse(";".join(LIFT), sc)
     problem = build(sc, prefix, solve_prefix(sc, prefix).configurations)
     calls, real = [], Transcription.solvers
 

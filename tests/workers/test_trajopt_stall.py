@@ -108,6 +108,21 @@ def test_iterations_that_slow_down_stop_the_solve():
     assert set(_feed(cb, [0.5] * 40)) == {0} and cb.stop_status is None
 
 
+def test_slowdown_counts_the_solving_threads_cpu_time_not_wall_time():
+    """Iterates that wait (a busy host: wall time passes, the thread's CPU time does
+    not) never stop a solve as slow; the default clock is the thread's CPU time."""
+    import time
+
+    cb = StallStop("t_wait", 2, 3, 0)
+    cb.reset(np.zeros(3), np.zeros(3))
+    assert set(_feed(cb, [0.5] * 16)) == {0}
+    t0 = time.perf_counter()
+    for _ in range(6):
+        time.sleep(1.2 * SLOW_FLOOR)
+        assert _feed(cb, [0.5]) == [0]
+    assert time.perf_counter() - t0 > 6 * SLOW_FLOOR and cb.stop_status is None
+
+
 @pytest.mark.slow
 def test_one_palm_lift_stops_as_stalled_before_the_cap():
     """A palm that would have to pull the box up: the solve stops as stalled infeasible

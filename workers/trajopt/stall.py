@@ -27,7 +27,10 @@ iterate needs more factorisations, 0.08 → 12 s, and the stall rule's 300 itera
 would take hours. The callback stops a solve (``SLOW_ITERATIONS``, no verdict: the
 fallback runs, and a fallback that slows down too ends there, not validated) when the
 median duration of the last ``SLOW_WINDOW`` iterates exceeds ``SLOWDOWN`` times the
-median of iterates 2..11 and ``SLOW_FLOOR`` [s]. Measured on the bench's four
+median of iterates 2..11 and ``SLOW_FLOOR`` [s]. Durations are the solving thread's
+CPU time (``time.thread_time``), not wall time: a neighbour that takes the core (a
+compile, a second solve, a CI host's other jobs) stretches wall time and once stopped a
+converging lift as slow; the diverging solve's factorisations cost CPU. Measured on the bench's four
 sequences and a validated depth-3 lift (2026-12-20): the converging solves' worst
 ratio is 2.3, the wandering opening of the grasp-then-throw 6.4.
 """
@@ -74,7 +77,7 @@ class StallStop(ca.Callback):
 
     ``reset(lbg, ubg[, opening])`` before each solve; ``stalled_at`` is the iteration it
     stopped at, or ``None``, and ``stop_status`` why (``STATUS``, ``SLOW_OPENING`` or
-    ``SLOW_ITERATIONS``); ``history`` the violations seen, ``stamps`` when [s, ``clock``].
+    ``SLOW_ITERATIONS``); ``history`` the violations seen, ``stamps`` when [s, ``clock``: the thread's CPU time].
     """
 
     def __init__(
@@ -85,7 +88,7 @@ class StallStop(ca.Callback):
         np_: int,
         start=START,
         window=WINDOW,
-        clock=time.perf_counter,
+        clock=time.thread_time,
     ):
         ca.Callback.__init__(self)
         if window < 1 or start < window:
