@@ -77,7 +77,8 @@ class StallStop(ca.Callback):
 
     ``reset(lbg, ubg[, opening])`` before each solve; ``stalled_at`` is the iteration it
     stopped at, or ``None``, and ``stop_status`` why (``STATUS``, ``SLOW_OPENING`` or
-    ``SLOW_ITERATIONS``); ``history`` the violations seen, ``stamps`` when [s, ``clock``: the thread's CPU time].
+    ``SLOW_ITERATIONS``); ``history`` the violations seen, ``stamps`` when [s, ``clock``:
+    the thread's CPU time].
     """
 
     def __init__(
