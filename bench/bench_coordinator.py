@@ -23,8 +23,8 @@ from common.messages import Job
 from common.results import TrajectoryResult
 from common.transport import free_local_endpoint
 from coordinator import store
-from coordinator.recorder import RunRecorder
-from coordinator.service import Coordinator, submit_run
+from coordinator.owners.run import RunRecorder
+from coordinator.queue.service import Coordinator, submit_run
 from workers import handlers
 from workers.pool import Pool
 from workers.scenarios import w_jerk

@@ -4,7 +4,7 @@ Each repeat runs ``locoman run`` (embedded coordinator + W spawned workers, real
 Zenoh on loopback, a fresh SQLite file) and reads Table II's metrics back with SQL:
 validated TO solutions, time to first validated solution, time per solution, total
 time, kinematic and TO solve times. With ``--false-negatives N`` it also runs the
-pruning audit (``coordinator.audit``, ``locoman audit``) of up to N goal-reaching
+pruning audit (``coordinator.owners.audit``, ``locoman audit``) of up to N goal-reaching
 prefixes that problem (8) pruned: the fraction whose trajectory optimisation (10)
 converges and validates, with its 95 % interval. ``bench_table2.py`` builds Table II
 from these figures over seeds.
@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from coordinator.runner import run_audit, run_embedded
+from coordinator.queue.runner import run_audit, run_embedded
 from coordinator.store import make_engine
 
 _RUN_JOBS = (
@@ -58,7 +58,7 @@ def metrics(db: Path, run_id: int) -> dict:
 
 
 def false_negatives(db: Path, run_id: int, limit: int, seed: int, workers: int | None) -> dict:
-    """The pruning audit (``coordinator.audit``) of up to ``limit`` pruned goal prefixes."""
+    """The pruning audit (``coordinator.owners.audit``) of up to ``limit`` pruned goal prefixes."""
     out = run_audit(db, run_id, limit, seed, workers=workers)
     out.pop("verdicts")
     return out

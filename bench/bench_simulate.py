@@ -50,7 +50,7 @@ def _plans(args) -> list[tuple[str, str, Trajectory]]:
     plans = [(Path(f).stem, "file", Trajectory.load(f)) for f in args.file]
     if args.db is not None:
         from coordinator import reports
-        from coordinator.db import open_reader
+        from coordinator.store.db import open_reader
 
         engine = open_reader(args.db)
         try:

@@ -1,11 +1,11 @@
 """Table II as a command: seeded searches per scenario, mean ± std next to the paper's values.
 
 For every scenario and seed 0..N-1 one search runs through ``locoman run``'s machinery
-(``coordinator.runner.run_embedded``: embedded coordinator, W spawned workers, real
+(``coordinator.queue.runner.run_embedded``: embedded coordinator, W spawned workers, real
 Zenoh on loopback, no result cache, so every job is a full solve) into its own SQLite
 file ``DIR/<scenario>-<expansion>[-<order>]-seed<seed>.db``; a file that already holds a finished
 run of the same seed and budget is reused, not run again. With ``--audit N`` (default
-50) the pruned goal-reaching prefixes of each run are audited (``coordinator.audit``:
+50) the pruned goal-reaching prefixes of each run are audited (``coordinator.owners.audit``:
 problem (10) solved for up to N of them) for the false-negative row.
 
 The nine rows are Table II's; units are seconds of this machine:
@@ -65,10 +65,10 @@ from common.scenario import ORDERS, RULES
 from common.scenario_files import load_scenario, resolve
 from common.search_rules import SEARCH_RULES, rule_text, with_search
 from common.statuses import RunStatus
-from coordinator.audit import latest_audit
-from coordinator.db import open_reader, open_store
+from coordinator.owners.audit import latest_audit
+from coordinator.queue.runner import run_audit, run_embedded
 from coordinator.reports import family_counts, progress
-from coordinator.runner import run_audit, run_embedded
+from coordinator.store.db import open_reader, open_store
 
 RESULTS = Path(__file__).parent / "results"
 FINISHED = (RunStatus.DONE, RunStatus.EXHAUSTED)

@@ -34,9 +34,9 @@ from bench_search import metrics
 from common import door
 from common.scenario import ORDERS
 from common.scenario_files import load_scenario, scenario_names
-from coordinator.db import open_reader
+from coordinator.queue.runner import run_embedded
 from coordinator.reports import family_counts
-from coordinator.runner import run_embedded
+from coordinator.store.db import open_reader
 
 RESULTS = Path(__file__).parent / "results"
 PAPER_SCENES = ("scenario1", "scenario2")

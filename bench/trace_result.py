@@ -141,9 +141,9 @@ def _answer(job: Job) -> KinResult:
 
 
 def measure(db: Path) -> dict[str, Events]:
-    from coordinator import scheduler as scheduler_mod
     from coordinator import store
-    from coordinator.service import submit_run
+    from coordinator.queue import scheduler as scheduler_mod
+    from coordinator.queue.service import submit_run
 
     engine = store.open_store(db)
     keys = Keys("trace")

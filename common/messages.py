@@ -100,7 +100,7 @@ class Ready(Message):
 class Job(Message):
     """One solve: ``kind`` 'kin' = problem (8) for ``prefix`` warm-started from the parent's
     configurations; 'to' = problem (10) seeded with the prefix's kinematic configurations,
-    or with ``guess``, a sibling's solved trajectory (a retry, ``coordinator.retry``);
+    or with ``guess``, a sibling's solved trajectory (a retry, ``coordinator.search.retry``);
     'sim' = the validated solution ``plan`` of ``prefix`` rolled out in MuJoCo.
     ``scenario_text`` is None when the worker already holds ``scenario_digest``.
     ``token`` is the lease's secret; the result must carry it back."""

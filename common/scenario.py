@@ -91,12 +91,12 @@ class Goal:
 
 #: ``[search] expansion``: "full" tries every successor of a node before selection
 #: descends below it (the paper's rule); "widening" is progressive widening: a node v
-#: holds at most ⌈k·N(v)^α⌉ children (``coordinator.widening``).
+#: holds at most ⌈k·N(v)^α⌉ children (``coordinator.search.widening``).
 EXPANSIONS = ("full", "widening")
 #: ``[search] order``: the order in which a node's successors are tried. "random" is the
 #: paper's (a seeded permutation of Γ(c_d)); "object" tries first the successors that
 #: change how the object is supported, then those that change what touches it, then the
-#: rest, each group in the same seeded random order (``coordinator.ordering``); "statics"
+#: rest, each group in the same seeded random order (``coordinator.search.ordering``); "statics"
 #: tries the goal modes first, then the switches that let a held object fly, then those
 #: whose object contacts can carry its weight, last those that cannot (``common.statics``);
 #: "stance" is "statics" with, in each group, the switches that leave the feet alone first.

@@ -8,7 +8,7 @@ sticking to the floor) and falls into the surface it rested on (the re-check of 
 refuses that one). Problem (10) fails on the first after half a minute of work. This
 module tells the first apart without a solve: ``unheld_modes`` names such modes, which
 the kinematic worker refuses before solving (8) (``[solver.kinematic] statics_check``),
-and the ``statics`` successor order (``coordinator.ordering``) tries them last.
+and the ``statics`` successor order (``coordinator.search.ordering``) tries them last.
 
 ``holds_weight(mode, scenario)``: whether the *forces* of the object's contacts in
 ``mode`` can sum to its weight's opposite, (0, 0, m g) (moments ignored, so this is a

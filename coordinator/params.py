@@ -25,7 +25,7 @@ from common.robot.urdf import check_locked_joints
 from common.scenario import Scenario
 from common.scenario_files import load_scenario, parse_scenario, resolve
 from common.search_rules import with_search
-from coordinator.lease import STALE_AFTER_RANGE
+from coordinator.store.lease import STALE_AFTER_RANGE
 
 if TYPE_CHECKING:
     from common.door import DoorReport

@@ -21,8 +21,6 @@ from common.errors import StoreError
 from common.search_rules import recorded_rules
 from common.statuses import JobKind, JobStatus, NodeStatus, WorkerStatus
 from common.trajectory import Trajectory
-from coordinator import lease as leases
-from coordinator.codec import decode_arrays
 from coordinator.store import (
     get_run,
     get_solution,
@@ -33,14 +31,17 @@ from coordinator.store import (
     solutions,
     workers,
 )
+from coordinator.store import lease as leases
+from coordinator.store.codec import decode_arrays
 
 
 def progress(conn: Connection, run_id: int) -> dict:
     """One run at a glance: what ``locoman status`` prints. ``cache_hits`` (per kind:
     ``cache_hits_kin``, ``cache_hits_to``) counts its jobs done from the result cache;
     ``kin_time_s``/``to_time_s`` are the solver time this run paid (0 for a hit);
-    ``retries`` the TO retries from a sibling's solution that returned (``coordinator.retry``)
-    and ``retries_validated`` those that validated (both are among ``solutions``). With
+    ``retries`` the TO retries from a sibling's solution that returned
+    (``coordinator.search.retry``) and ``retries_validated`` those that validated (both
+    are among ``solutions``). With
     ``simulate`` (``--simulate``): ``simulated`` solutions rolled out in MuJoCo, of which
     ``executed`` executed; ``sim_failed`` sim jobs that failed for good, ``sim_pending``
     those still queued or leased, ``sim_time_s`` the rollouts' wall time."""

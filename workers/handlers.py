@@ -60,7 +60,7 @@ def _real_to(job: Job, worker: str) -> ToResult:
 
     scenario = scenario_for(job)
     prefix = Prefix.parse(job.prefix, scenario)
-    # a retry carries a sibling's solution (coordinator.retry): then it is the warm start
+    # a retry carries a sibling's solution (coordinator.search.retry): then it is the warm start
     r = solve_sequence(scenario, prefix, list(job.configurations or ()), guess=job.guess)
     if r.validated and not (math.isfinite(r.j_res) and math.isfinite(r.j_jerk)):
         raise SolverError(

@@ -1,6 +1,6 @@
 """The commands that only read: status, workers, solutions, export, query.
 
-They open the database read-only (``coordinator.db``: ``mode=ro``, or ``immutable=1``
+They open the database read-only (``coordinator.store.db``: ``mode=ro``, or ``immutable=1``
 in a directory they cannot write), so they work without write access and cannot
 change it. ``--json`` prints one complete document; blobs appear as their size and
 sha256 (or base64 with ``query --blobs``).
@@ -25,7 +25,7 @@ from coordinator.cli.options import (
     reader,
     run_line,
 )
-from coordinator.schema import RUN_STATUSES
+from coordinator.store.schema import RUN_STATUSES
 
 
 def register(app: typer.Typer) -> None:

@@ -1,12 +1,12 @@
 """The commands that start things: coordinator, submit, run, audit.
 
-Thin Typer faces over ``coordinator.service`` and ``coordinator.runner``. Every
+Thin Typer faces over ``coordinator.queue.service`` and ``coordinator.queue.runner``. Every
 parameter is checked (``coordinator.params``, the endpoint and its Zenoh config) before
 the database is opened, so a refused command changes nothing. ``--db`` takes a path
 (default ``./locoman.db``) or any SQLAlchemy URL. ``submit`` writes the ``runs`` row
 directly; the coordinator on the same database picks it up within half a second.
 ``--no-cache`` (``run``, ``submit``) is stored on the run row: that run neither reads nor
-writes the shared result cache (``coordinator.cache``). So is ``--simulate``: every
+writes the shared result cache (``coordinator.store.cache``). So is ``--simulate``: every
 validated solution of that run is rolled out in MuJoCo by a sim job.
 """
 
@@ -42,7 +42,7 @@ from coordinator.cli.options import (
     warn,
 )
 from coordinator.cli.progress import RunProgress
-from coordinator.lease import DEFAULT_STALE_AFTER_S
+from coordinator.store.lease import DEFAULT_STALE_AFTER_S
 
 
 def register(app: typer.Typer) -> None:
@@ -72,7 +72,7 @@ def coordinator(
     \b
     Example: locoman coordinator --db locoman.db --listen tcp/127.0.0.1:7447
     """
-    from coordinator.service import Coordinator
+    from coordinator.queue.service import Coordinator
 
     lease_s = params.coordinator_params(lease_kin, lease_to, max_attempts, db_lease, lease_sim)
     check_endpoint_config(listen, "listen", zenoh_config)
@@ -125,7 +125,7 @@ def submit(
     \b
     Example: locoman submit scenario1 --rules paper --wait
     """
-    from coordinator.service import submit_run
+    from coordinator.queue.service import submit_run
 
     search = search_rules(order, expansion, goal_only_at_limit, rules)
     run_params = params.run_params(scenario, iterations, depth, seed, **search)
@@ -182,7 +182,7 @@ def run(
     Example: locoman run scenario1 --time-limit 600
              locoman run my_scene.toml --rules paper
     """
-    from coordinator.runner import run_embedded
+    from coordinator.queue.runner import run_embedded
     from workers.handlers import resolve
 
     resolve(solver)
@@ -249,8 +249,8 @@ def audit(
     \b
     Example: locoman audit 1 --false-negatives 25
     """
-    from coordinator.audit import describe
-    from coordinator.runner import run_audit
+    from coordinator.owners.audit import describe
+    from coordinator.queue.runner import run_audit
     from workers.handlers import resolve
 
     resolve(solver)

@@ -9,7 +9,7 @@ from common.errors import TrajectoryError
 from common.modes import initial_mode
 from common.scenario_files import load_scenario
 from common.trajectory import FIELDS, Trajectory, load
-from coordinator.codec import decode_arrays, encode_arrays
+from coordinator.store.codec import decode_arrays, encode_arrays
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ import pytest
 
 from common.transport import free_local_endpoint
 from coordinator import store
-from coordinator.recorder import RunRecorder
-from coordinator.service import Coordinator, submit_run
+from coordinator.owners.run import RunRecorder
+from coordinator.queue.service import Coordinator, submit_run
 from tests.coordinator.fakes import kin_result, to_result
 from tests.paper import paper_file
 from workers.scenarios import w_jerk

@@ -17,7 +17,7 @@ from pathlib import Path
 from common.transport import free_local_endpoint
 from coordinator import store
 from coordinator.params import run_params
-from coordinator.service import Coordinator, submit_run
+from coordinator.queue.service import Coordinator, submit_run
 from workers.pool import Pool
 from workers.service import WorkerConfig
 
@@ -63,7 +63,7 @@ def dump(conn, run_id: int) -> dict:
     solutions, retries = [], []
     for s in sols:
         validated = s["validated"]
-        if s["guess_id"] is not None:  # a retry (coordinator.retry): recorded after the file
+        if s["guess_id"] is not None:  # a retry (coordinator.search.retry): recorded after the file
             retries.append({"prefix": by_id[s["node_id"]], "validated": bool(validated)})
             continue
         solutions.append(

@@ -1,6 +1,6 @@
 """Database files of an older schema version, for the in-place upgrade tests.
 
-``old_file(path, version)`` writes today's tables (``coordinator.schema.metadata``) less
+``old_file(path, version)`` writes today's tables (``coordinator.store.schema.metadata``) less
 what every later version added (``ADDED``), one run row, and stamps ``user_version``.
 """
 
@@ -12,7 +12,7 @@ import sqlite3
 from sqlalchemy.dialects import sqlite
 from sqlalchemy.schema import CreateTable
 
-from coordinator.schema import metadata
+from coordinator.store.schema import metadata
 
 ADDED = {
     4: ({"audits", "audit_verdicts"}, {"audit_id"}),

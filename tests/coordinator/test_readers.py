@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from common.transport import free_local_endpoint
-from coordinator.runner import run_embedded
+from coordinator.queue.runner import run_embedded
 from tests.e2e.cluster import Proc
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))

@@ -103,7 +103,7 @@ def wait_until(predicate, timeout: float = 60.0, what: str = "condition") -> Non
 
 
 def lease_row(db) -> dict | None:
-    from coordinator import lease
+    from coordinator.store import lease
 
     def get(conn):
         try:

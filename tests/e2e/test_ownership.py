@@ -85,8 +85,8 @@ def test_run_advances_only_its_own_run(tmp_path):
     """`run` on a database with an interrupted run (running, leased jobs) finishes its own
     run and leaves the other one exactly as it was."""
     from common.transport import free_local_endpoint as ep
-    from coordinator.runner import run_embedded
-    from coordinator.service import Coordinator, submit_run
+    from coordinator.queue.runner import run_embedded
+    from coordinator.queue.service import Coordinator, submit_run
     from tests.coordinator.conftest import wait_for
     from tests.e2e.cluster import read
     from workers.pool import Pool

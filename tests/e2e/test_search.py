@@ -16,7 +16,7 @@ import pytest
 
 from common.transport import free_local_endpoint
 from coordinator import reports, store
-from coordinator.runner import run_embedded
+from coordinator.queue.runner import run_embedded
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))
 

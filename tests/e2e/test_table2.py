@@ -14,7 +14,7 @@ import pytest
 from sqlalchemy import text
 
 from common.scenario_files import load_scenario
-from coordinator.db import open_reader
+from coordinator.store.db import open_reader
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
 

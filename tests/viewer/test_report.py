@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from coordinator import reports, store
 from coordinator.cli import app
-from coordinator.runner import run_embedded
+from coordinator.queue.runner import run_embedded
 from tests.viewer.browser import open_page
 
 

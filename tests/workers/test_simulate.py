@@ -145,7 +145,7 @@ def test_cli_simulates_a_file_and_writes_the_motion(lift_file, tmp_path):
 def test_cli_bad_target_exits_2_with_one_line(args, needle, tmp_path):
     """A missing file, an unknown solution id or a malformed id exits 2 with one line."""
     from coordinator.cli import app
-    from coordinator.db import open_store
+    from coordinator.store.db import open_store
 
     open_store(tmp_path / "none.db").dispose()  # an empty database of this schema
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]

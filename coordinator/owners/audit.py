@@ -1,0 +1,288 @@
+"""The pruning audit (Table II's false-negative row): full TO solves of pruned prefixes.
+
+A prefix that problem (8) pruned (an ``infeasible`` node) and whose last mode is a goal
+mode (``is_goal_mode``) would have had its trajectory optimisation (10) had (8) accepted
+it. ``start`` samples N of these *candidates* without replacement (an explicit
+``numpy.random.Generator``, PCG64 of ``--seed``; the sample of a run and a seed is
+always the same) and queues one ordinary TO job each, marked ``jobs.audit_id`` so the
+run's own figures never count it. A job is warm-started like a search's: its robot and
+box configurations are the parent's kinematic ones, the last repeated for the pruned
+mode (the pruned node has none of its own). Workers solve and validate it as any TO job;
+``AuditRecorder`` writes one ``audit_verdicts`` row per job:
+
+- ``false_negative``: the TO converged and the independent validator accepted the
+  trajectory (kept in the row): (8) pruned a sequence that is physically feasible;
+- ``pruned_rightly``: it did not (the solver's status and the validator's failures kept);
+- ``failed``: the job failed for good (no verdict; not counted in the rate).
+
+The false-negative rate is false negatives / answered verdicts, with the 95 % Wilson
+score interval (``wilson``; it stays informative at 0 of n). An audit runs through the
+same scheduler as a search (``Scheduler.add_audit``; ``coordinator.queue.runner.run_audit``
+is the embedded ``locoman audit``) and never reads or writes the shared result cache:
+its warm start differs from a search's TO job, so the cache's key would not cover it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+from sqlalchemy import Connection, func, select, update
+
+from common.errors import ParameterError, StoreError
+from common.modes import Mode, is_goal_mode
+from common.results import TrajectoryResult
+from common.scenario_files import parse_scenario, scenario_digest
+from common.statuses import JobKind, NodeStatus, RunStatus
+from coordinator import store
+from coordinator.owners.run import solution_columns
+from coordinator.params import check_count, check_seed
+from coordinator.store import codec
+from coordinator.store.cache import RunCache
+from coordinator.store.schema import audit_verdicts, audits, jobs, nodes
+
+AUDITABLE = (RunStatus.DONE, RunStatus.EXHAUSTED)
+RUNNING, DONE, STOPPED = "running", "done", "stopped"
+FALSE_NEGATIVE, PRUNED_RIGHTLY, FAILED = "false_negative", "pruned_rightly", "failed"
+Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+
+
+def wilson(k: int, n: int, z: float = Z_95) -> tuple[float, float] | None:
+    """The Wilson score interval of a binomial proportion k/n; None for n = 0."""
+    if n <= 0:
+        return None
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    # exact at the ends (the formula gives 0 and 1 there, up to rounding)
+    return (0.0 if k == 0 else centre - half), (1.0 if k == n else centre + half)
+
+
+def candidates(conn: Connection, run_id: int, scenario) -> list[dict]:
+    """The run's pruned nodes whose last mode is a goal mode and whose parent holds
+    kinematic configurations (the warm start), in node-id order."""
+    parent = nodes.alias("parent")
+    rows = conn.execute(
+        select(nodes.c.id, nodes.c.mode, nodes.c.prefix)
+        .join(parent, nodes.c.parent_id == parent.c.id)
+        .where(
+            nodes.c.run_id == run_id,
+            nodes.c.status == NodeStatus.INFEASIBLE,
+            parent.c.configurations.is_not(None),
+        )
+        .order_by(nodes.c.id)
+    ).mappings()
+    modes: dict[str, Mode] = {}
+    out = []
+    for row in rows:
+        if row["mode"] not in modes:
+            modes[row["mode"]] = Mode.parse(row["mode"], scenario)
+        if is_goal_mode(modes[row["mode"]], scenario):
+            out.append(dict(row))
+    return out
+
+
+def start(conn: Connection, run_id: int, count: int, seed: int = 0) -> int:
+    """Write an audit of ``count`` sampled candidates of a finished run (its TO jobs and
+    empty verdict rows); returns the audit id. Bad input is one ``LocomanError`` line."""
+    check_count("--false-negatives", count)
+    check_seed(seed)
+    run = store.get_run(conn, run_id)
+    if run["status"] not in AUDITABLE:
+        raise ParameterError(
+            f"run {run_id} is {run['status']}; an audit needs a finished run "
+            f"({' or '.join(AUDITABLE)})"
+        )
+    scenario = parse_scenario(run["scenario_text"], source=run["scenario"])
+    pool = candidates(conn, run_id, scenario)
+    rng = np.random.Generator(np.random.PCG64(seed))
+    picked = sorted(rng.choice(len(pool), size=min(count, len(pool)), replace=False).tolist())
+    now = time.time()
+    audit_id = conn.execute(
+        audits.insert()
+        .values(
+            run_id=run_id,
+            seed=seed,
+            requested=count,
+            candidates=len(pool),
+            status=RUNNING,
+            created_at=now,
+        )
+        .returning(audits.c.id)
+    ).scalar_one()
+    for k in picked:
+        node = pool[k]
+        job = store.insert_job(
+            conn, run_id, node["id"], JobKind.TO, node["prefix"], audit_id=audit_id
+        )
+        conn.execute(
+            audit_verdicts.insert().values(
+                audit_id=audit_id, node_id=node["id"], job_id=job["id"], prefix=node["prefix"]
+            )
+        )
+    return int(audit_id)
+
+
+class AuditRecorder:
+    """One audit as a job source of the scheduler (the face ``RunRecorder`` shows it for
+    TO jobs): scenario, warm starts, the cache, and the verdict rows."""
+
+    def __init__(self, audit: dict, run: dict, warm: dict[int, Any]) -> None:
+        self.audit_id: int = audit["id"]
+        self.run_id: int = run["id"]
+        self.scenario = parse_scenario(run["scenario_text"], source=run["scenario"])
+        self.scenario_name: str = run["scenario"]
+        self.scenario_text: str = run["scenario_text"]
+        self.scenario_digest = scenario_digest(self.scenario_text)
+        # off: an audit's warm start is not a search's, so its results share no key
+        self.cache = RunCache({**run, "use_cache": False}, self.scenario)
+        self._warm = warm  # job id -> configurations
+        self.pending = len(warm)
+
+    @classmethod
+    def load(cls, conn: Connection, audit_id: int) -> AuditRecorder:
+        """An audit's unanswered jobs and their warm starts, from the rows."""
+        audit = conn.execute(select(audits).where(audits.c.id == audit_id)).mappings().first()
+        if audit is None:
+            raise StoreError(f"unknown audit {audit_id}")
+        parent = nodes.alias("parent")
+        rows = conn.execute(
+            select(audit_verdicts.c.job_id, parent.c.configurations)
+            .join(nodes, nodes.c.id == audit_verdicts.c.node_id)
+            .join(parent, parent.c.id == nodes.c.parent_id)
+            .where(audit_verdicts.c.audit_id == audit_id, audit_verdicts.c.verdict.is_(None))
+        ).all()
+        warm = {}
+        for job_id, blob in rows:
+            configs = list(codec.decode_configurations(blob))
+            warm[job_id] = [*configs, configs[-1]]  # the pruned mode starts where c_{d-1} ends
+        return cls(dict(audit), store.get_run(conn, audit["run_id"]), warm)
+
+    # ------------------------------------------------------------ what the scheduler reads
+    @property
+    def finished(self) -> bool:
+        return self.pending == 0
+
+    def warm_start(self, job: dict):
+        return self._warm[job["id"]]
+
+    def guess(self, conn: Connection, job: dict) -> None:
+        """An audit solves every pruned prefix from its own configurations: no guess."""
+        return None
+
+    def close(self, conn: Connection) -> None:
+        """Every verdict is in: the audit is ``done``."""
+        conn.execute(
+            update(audits)
+            .where(audits.c.id == self.audit_id)
+            .values(status=DONE, finished_at=time.time())
+        )
+
+    # ------------------------------------------------------------ results -> verdicts
+    def to_done(self, conn: Connection, job: dict, result: TrajectoryResult) -> None:
+        """A TO result: the verdict (false negative iff validated) and its figures, the
+        ``solutions`` columns of the same names (``recorder.solution_columns``)."""
+        values = {k: v for k, v in solution_columns(result).items() if k in audit_verdicts.c}
+        if not result.validated:
+            values["trajectory"] = None  # kept for a false negative only
+        verdict = FALSE_NEGATIVE if result.validated else PRUNED_RIGHTLY
+        self._verdict(conn, job, verdict=verdict, **values)
+
+    def to_failed(self, conn: Connection, job: dict, reason: str) -> None:
+        """A TO job failed for good: no verdict (``failed``), not counted in the rate."""
+        self._verdict(conn, job, verdict=FAILED, reason=reason)
+
+    def _verdict(self, conn: Connection, job: dict, **values: Any) -> None:
+        res = conn.execute(
+            update(audit_verdicts)
+            .where(audit_verdicts.c.job_id == job["id"], audit_verdicts.c.verdict.is_(None))
+            .values(finished_at=time.time(), **values)
+        )
+        if res.rowcount == 1:
+            self.pending -= 1
+            self._warm.pop(job["id"], None)
+
+
+def stop(conn: Connection, audit_id: int, reason: str) -> None:
+    """An audit interrupted before its last verdict: ``stopped``, its open jobs failed."""
+    conn.execute(
+        update(audits)
+        .where(audits.c.id == audit_id, audits.c.status == RUNNING)
+        .values(status=STOPPED, reason=reason, finished_at=time.time())
+    )
+    store.fail_jobs(conn, reason, jobs.c.audit_id == audit_id)
+
+
+def summary(conn: Connection, audit_id: int) -> dict:
+    """An audit's figures: counts per verdict, the FN rate and its 95 % interval."""
+    audit = conn.execute(select(audits).where(audits.c.id == audit_id)).mappings().first()
+    if audit is None:
+        raise StoreError(f"unknown audit {audit_id}")
+    counts = dict(
+        conn.execute(
+            select(audit_verdicts.c.verdict, func.count())
+            .where(audit_verdicts.c.audit_id == audit_id)
+            .group_by(audit_verdicts.c.verdict)
+        ).all()
+    )
+    solve = conn.execute(
+        select(func.sum(audit_verdicts.c.solve_time_s)).where(audit_verdicts.c.audit_id == audit_id)
+    ).scalar()
+    fn, right = counts.get(FALSE_NEGATIVE, 0), counts.get(PRUNED_RIGHTLY, 0)
+    answered = fn + right
+    return {
+        "audit_id": audit["id"],
+        "run_id": audit["run_id"],
+        "seed": audit["seed"],
+        "status": audit["status"],
+        "requested": audit["requested"],
+        "candidates": audit["candidates"],
+        "sampled": sum(counts.values()),
+        "audited": answered,
+        "false_negatives": fn,
+        "pruned_rightly": right,
+        "failed_jobs": counts.get(FAILED, 0),
+        "pending": counts.get(None, 0),
+        "false_negative_rate": fn / answered if answered else None,
+        "interval_95": list(wilson(fn, answered)) if answered else None,
+        "solve_time_s": solve or 0.0,
+    }
+
+
+def verdicts(conn: Connection, audit_id: int) -> list[dict]:
+    """The verdict rows of an audit (without trajectories), in job order."""
+    cols = [c for c in audit_verdicts.c if c.name != "trajectory"]
+    rows = conn.execute(
+        select(*cols).where(audit_verdicts.c.audit_id == audit_id).order_by(audit_verdicts.c.job_id)
+    ).mappings()
+    return [dict(r) for r in rows]
+
+
+def latest_audit(conn: Connection, run_id: int) -> dict | None:
+    """The summary of the run's newest ``done`` audit, or None."""
+    audit_id = conn.execute(
+        select(audits.c.id)
+        .where(audits.c.run_id == run_id, audits.c.status == DONE)
+        .order_by(audits.c.id.desc())
+        .limit(1)
+    ).scalar()
+    return None if audit_id is None else summary(conn, audit_id)
+
+
+def describe(out: dict) -> str:
+    """One line of a summary: what was audited and the FN rate with its 95 % interval."""
+    head = (
+        f"audit {out['audit_id']} of run {out['run_id']}: {out['audited']} of "
+        f"{out['candidates']} pruned goal prefixes audited (seed {out['seed']}, "
+        f"{out['failed_jobs']} failed jobs)"
+    )
+    if not out["audited"]:
+        return f"{head}; no false-negative rate"
+    low, high = out["interval_95"]
+    return (
+        f"{head}; {out['false_negatives']} false negatives, rate "
+        f"{out['false_negative_rate']:.4f} (95 % Wilson interval {low:.4f}..{high:.4f})"
+    )

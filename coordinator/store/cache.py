@@ -1,0 +1,246 @@
+"""The shared result cache: solver results that every later run of the database reuses.
+
+A row of ``result_cache`` is one solve already paid for, under the key
+
+    (kind, scenario digest, settings digest, prefix text)
+
+- ``kind``: ``kin`` (problem 8) or ``to`` (problem 10).
+- scenario digest (``solve_digest``): SHA-256 of a canonical JSON of what a solve depends
+  on, taken from the parsed ``Scenario`` (so TOML comments, whitespace, key order or
+  ``1`` vs ``1.0`` change nothing): the robot, the box, the floor's friction, the table,
+  the interfaces in order (body, frame, face, patch, friction, active), the allowed
+  contacts, c_init and the goal. Not the name, the description, the file text nor
+  ``[search]``: depth, β, iterations, seed, expansion rule, successor order and Γ's
+  ``max_changes`` decide *which* prefixes are solved, never the outcome of a solve, so
+  another seed, a larger budget or a resumed run hits.
+- settings digest (``settings_digest``): ``[solver.kinematic]`` for a kin result; for a
+  TO result ``[solver.kinematic]`` and ``[solver.trajopt]`` (a TO job starts from the
+  node's kinematic configurations). Both include ``CACHE_VERSION`` and the wire version
+  (``common.messages.VERSION``), so a new result layout starts an empty cache.
+- the prefix text c_0;…;c_d (``Prefix.format``, as in ``jobs.prefix``); for a TO retry
+  seeded with a sibling's solution (``coordinator.search.retry``) followed by `` <= `` and that
+  sibling's prefix: the guess is one more input of the solve, itself a cached function
+  of its own key.
+
+(prefix, settings) is a sound key: a kin job of s_d is solved from its parent's
+configurations (the warm start), which are the kin result of s_{d-1}, solved from its
+own parent's, and so on down to c_init; every input of the solve is thus a
+deterministic function of the prefix, the scenario and the settings. A TO job starts
+from the node's own configurations: the same argument. (Up to the solvers' own
+run-to-run determinism: the cache keeps the first answer paid for.)
+
+Reads: the scheduler calls ``replay`` just before it would lease a queued job; on a hit
+the job is ``done`` (``jobs.cached``, ``solve_time_s`` 0: no solver time was spent by
+this run) and the cached result goes through the recorder exactly as a worker's would
+(``RunRecorder.kin_done``/``to_done``: the same node, backpropagation and ``solutions``
+rows); the job is never published. A TO result's embedded trajectory gets this run's
+scenario text. An entry that does not decode is a miss: one warning line, the entry
+deleted, the job solved again. Writes: ``gate.record`` calls ``RunCache.remember`` for
+every accepted worker result (never for a failed job or a lost worker), first writer
+wins. Results of the test solvers (``UNCACHED_SOLVERS``) are never written, so a
+``--solver instant`` run cannot feed pseudo-results to a real one. A run with
+``runs.use_cache`` false (``--no-cache``) neither reads nor writes.
+
+Sim jobs (MuJoCo rollouts, ``coordinator.owners.run``) are neither read nor written: a
+rollout is cheap next to a solve, and a key would have to cover the plan's arrays and
+the engine's version. A replayed TO result that validates queues its sim job as a
+worker's would (``RunRecorder.to_done``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from sqlalchemy import Connection, delete, select, update
+
+from common.clitools import one_line
+from common.errors import DecodeError
+from common.messages import VERSION as WIRE_VERSION
+from common.modes import initial_mode
+from common.results import KinematicResult, TrajectoryResult
+from common.scenario import Scenario
+from common.statuses import JobKind, JobStatus
+from coordinator import store
+from coordinator.queue import gate
+from coordinator.search import retry
+from coordinator.store import codec
+from coordinator.store.schema import result_cache
+
+if TYPE_CHECKING:
+    from coordinator.owners.run import RunRecorder
+
+log = logging.getLogger("locoman.cache")
+
+CACHE_VERSION = 3
+"""Part of every settings digest: bump it when a change of the solvers' code or of this
+key makes the stored results wrong for the new code. 2 (2026-12-17): the kinematic
+re-check's unlaunched-flight rule also holds for a box a palm touches while it sticks
+to its support, and a refused prefix's reason lists every attempt. 3 (2026-12-22): a
+foot that the goal mode puts down is exempt from collision at knot N − 1
+(``common.end_state.settling``): such sequences, cached as failures before, now solve."""
+
+UNCACHED_SOLVERS = frozenset({"instant"})
+"""``result.solver`` of the test solvers (``workers.fakes``): never written."""
+
+RESULT_TYPES: dict[str, type] = {JobKind.KIN: KinematicResult, JobKind.TO: TrajectoryResult}
+KEY_COLUMNS = ["kind", "scenario_digest", "settings_digest", "prefix"]
+
+
+def _plain(value: Any) -> Any:
+    """Dataclasses, maps and sequences -> JSON values; every number as a float."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if value is None or isinstance(value, bool | str):
+        return value
+    if isinstance(value, int | float):
+        return float(value)
+    raise TypeError(f"cannot digest a {type(value).__name__}")
+
+
+def _digest(value: Any) -> str:
+    text = json.dumps(_plain(value), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def solve_digest(scenario: Scenario) -> str:
+    """The key's scenario digest: what a solve depends on, without ``[search]``."""
+    return _digest(
+        {
+            "robot": scenario.robot,
+            "box": scenario.box,
+            "floor_friction": scenario.floor_friction,
+            "table": scenario.table,
+            "interfaces": scenario.interfaces,
+            "allowed": scenario.allowed,
+            "initial_mode": initial_mode(scenario).format(),
+            "goal": scenario.goal,
+        }
+    )
+
+
+def settings_digest(scenario: Scenario, kind: str) -> str:
+    """The key's settings digest of a ``kind`` result (see the module doc)."""
+    settings: dict[str, Any] = {"cache": CACHE_VERSION, "wire": WIRE_VERSION}
+    settings["kinematic"] = scenario.kinematic
+    if kind == JobKind.TO:
+        settings["trajopt"] = scenario.trajopt
+    return _digest(settings)
+
+
+@dataclass(frozen=True)
+class CacheKey:
+    kind: str
+    scenario_digest: str
+    settings_digest: str
+    prefix: str
+
+    def values(self) -> dict[str, str]:
+        return dataclasses.asdict(self)
+
+
+def cache_key(scenario: Scenario, kind: str, prefix: str) -> CacheKey:
+    """The key of the ``kind`` result of ``prefix`` (its text form) in ``scenario``."""
+    return CacheKey(kind, solve_digest(scenario), settings_digest(scenario, kind), prefix)
+
+
+def _usable(kind: str, result: Any) -> None:
+    """What the scheduler asks of a worker's result (``gate.unusable``), asked again of a
+    stored one, and a feasible kinematic result must have a finite J_kin."""
+    problem = gate.unusable(kind, result)
+    if problem is not None:
+        raise DecodeError(problem)
+    if kind == JobKind.KIN and result.feasible and not math.isfinite(result.j_kin):
+        raise DecodeError("a feasible kinematic result without a finite J_kin")
+
+
+class RunCache:
+    """One run's side of the cache: on or off (``runs.use_cache``) and its digests."""
+
+    def __init__(self, run: dict, scenario: Scenario) -> None:
+        self.run_id: int = run["id"]
+        self.enabled = bool(run.get("use_cache", True))
+        self.scenario_text: str = run["scenario_text"]
+        self.scenario_digest = solve_digest(scenario)
+        self.settings = {kind: settings_digest(scenario, kind) for kind in RESULT_TYPES}
+
+    def key(self, conn: Connection, job: dict) -> CacheKey:
+        """The key of ``job``; a TO retry's prefix names its guess too (``retry.cache_prefix``)."""
+        kind = job["kind"]
+        prefix = retry.cache_prefix(conn, job)
+        return CacheKey(kind, self.scenario_digest, self.settings[kind], prefix)
+
+    def lookup(self, conn: Connection, job: dict) -> tuple[int, Any] | None:
+        """(entry id, result) of ``job``'s key, or None: off, a miss, or a bad entry
+        (warned in one line and deleted, so the next real result replaces it); never
+        a hit for a kind the cache does not hold (a sim job)."""
+        if not self.enabled or job["kind"] not in RESULT_TYPES:
+            return None
+        key = self.key(conn, job)
+        where = [result_cache.c[name] == value for name, value in key.values().items()]
+        row = conn.execute(select(result_cache.c.id, result_cache.c.result).where(*where)).first()
+        if row is None:
+            return None
+        try:
+            result = codec.decode_result(RESULT_TYPES[key.kind], row.result)
+            _usable(key.kind, result)
+        except DecodeError as exc:
+            log.warning(
+                "result cache: entry %d (%s job %d of run %d) is unusable, solving it again: %s",
+                row.id,
+                key.kind,
+                job["id"],
+                self.run_id,
+                one_line(exc),
+            )
+            conn.execute(delete(result_cache).where(result_cache.c.id == row.id))
+            return None
+        if isinstance(result, TrajectoryResult) and result.trajectory is not None:
+            result.trajectory = result.trajectory.replace(scenario=self.scenario_text)
+        return row.id, result
+
+    def remember(self, conn: Connection, job: dict, result: Any) -> bool:
+        """Store a worker's accepted result of ``job``; False if off, a test solver's, or
+        the key is already stored (the first result stays), or of a kind the cache does
+        not hold."""
+        if not self.enabled or job["kind"] not in RESULT_TYPES:
+            return False
+        if result.solver in UNCACHED_SOLVERS:
+            return False
+        values = dict(
+            self.key(conn, job).values(),
+            result=codec.encode_result(result),
+            solver=result.solver,
+            solve_time_s=result.solve_time_s,
+            run_id=self.run_id,
+            created_at=time.time(),
+            hits=0,
+        )
+        return store.insert_ignore(conn, result_cache, values, KEY_COLUMNS)
+
+
+def replay(conn: Connection, run: RunRecorder, job: dict) -> list[dict] | None:
+    """A hit: ``job`` done from the cache, its result recorded as a worker's would be;
+    the job rows it queued (a TO job of a goal-reaching child). None on a miss."""
+    found = run.cache.lookup(conn, job)
+    if found is None:
+        return None
+    entry, result = found
+    if not store.finish_job(conn, job["id"], JobStatus.DONE, solve_time_s=0.0, cached=True):
+        return None
+    conn.execute(
+        update(result_cache).where(result_cache.c.id == entry).values(hits=result_cache.c.hits + 1)
+    )
+    if job["kind"] == JobKind.KIN:
+        return run.kin_done(conn, job, result)
+    return run.to_done(conn, job, result) or []

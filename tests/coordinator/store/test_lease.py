@@ -1,0 +1,62 @@
+"""The database lease: one holder, refusal naming it, stale takeover, the write fence."""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import pytest
+from sqlalchemy import update
+
+from common.errors import LeaseError
+from coordinator import store
+from coordinator.store import lease
+
+
+def test_second_acquire_is_refused_naming_the_holder(engine):
+    """While the lease is live, acquire raises LeaseError with the holder's id, host and pid."""
+    first = lease.acquire(engine, "locoman coordinator", 15.0, "tcp/127.0.0.1:1", "c")
+    with pytest.raises(LeaseError) as info:
+        lease.acquire(engine, "locoman run")
+    text = str(info.value)
+    assert first.holder in text and f"pid {os.getpid()}" in text and "tcp/127.0.0.1:1" in text
+
+
+def test_released_lease_is_free_at_once(engine):
+    """After release the next coordinator takes the lease without waiting."""
+    first = lease.acquire(engine, "a")
+    first.release({"bad_messages": 3})
+    second = lease.acquire(engine, "b")
+    with engine.begin() as conn:
+        row = lease.read(conn)
+    assert row["holder"] == second.holder and row["released_at"] is None
+
+
+def test_stale_lease_is_taken_over_and_logged_and_fences_the_old_holder(engine, caplog):
+    """A lease without heartbeat for its stale_after_s is taken over (logged); the old
+    holder's next heartbeat and its next write transaction raise LeaseError."""
+    old = lease.acquire(engine, "old", stale_after_s=5.0)
+    with engine.begin() as conn:
+        conn.execute(update(store.schema.lease).values(heartbeat_at=lease.read(conn)["heartbeat_at"] - 6))
+    with caplog.at_level(logging.WARNING, logger="locoman.lease"):
+        new = lease.acquire(engine, "new")
+    assert f"took over the stale lease of coordinator {old.holder}" in caplog.text
+    with pytest.raises(LeaseError, match=new.holder):
+        old.heartbeat(force=True)
+    with pytest.raises(LeaseError):
+        with old.begin() as conn:
+            store.update_run(conn, 1, status="done")
+    with new.begin() as conn:  # the holder's own writes go through
+        assert lease.read(conn)["holder"] == new.holder
+
+
+def test_heartbeat_keeps_the_lease_and_stores_counters(engine):
+    """A heartbeat moves heartbeat_at forward and stores the counters shown by `status`."""
+    held = lease.acquire(engine, "c", stale_after_s=5.0)
+    with engine.begin() as conn:
+        t0 = lease.read(conn)["heartbeat_at"]
+    assert held.heartbeat({"bad_messages": 7}, force=True)
+    with engine.begin() as conn:
+        row = lease.read(conn)
+    assert row["heartbeat_at"] >= t0 and '"bad_messages": 7' in row["counters"]
+    assert lease.is_live(row) and not lease.is_live(row, now=row["heartbeat_at"] + 6)
