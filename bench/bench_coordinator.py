@@ -44,27 +44,27 @@ def overhead(iterations: int = 250) -> dict:
         while True:
             t0 = time.perf_counter()
             with engine.begin() as conn:
-                row = run.select(conn)
+                row = run.choose(conn)
             if row is None:
                 break
             t1 = time.perf_counter()
             job = Job(
-                job_id=row["id"],
+                job_id=row.id,
                 run_id=run_id,
                 kind="kin",
                 attempt=1,
                 scenario_digest=run.scenario_digest,
                 scenario_name=run.scenario_name,
                 scenario_text=run.scenario_text,
-                prefix=row["prefix"],
+                prefix=row.prefix,
                 configurations=run.warm_start(row),
             )
             res = instant(job, "bench")
             t2 = time.perf_counter()
             with engine.begin() as conn:
-                store.finish_job(conn, row["id"], "done", solve_time_s=0.0)
+                store.finish_job(conn, row.id, "done", solve_time_s=0.0)
                 for to_job in run.kin_done(conn, row, res.result):
-                    store.finish_job(conn, to_job["id"], "done")
+                    store.finish_job(conn, to_job.id, "done")
                     result = TrajectoryResult(True, True, 0.0, 1.0, [0.5], None)
                     run.to_done(conn, to_job, result.with_j_to(w_jerk(run.scenario)))
             times.append((t1 - t0) + (time.perf_counter() - t2))

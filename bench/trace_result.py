@@ -162,9 +162,9 @@ def measure(db: Path) -> dict[str, Events]:
     second = submit_run(engine, "scenario1", iterations=20, depth=3, seed=5)
     owner = sched.add_run(second)
     with sched.begin() as conn:
-        queued = owner.select(conn)
-    sched.jobs[queued["id"]] = queued
-    hit, replay = record(lambda: sched._replay(queued))
+        queued = owner.choose(conn)
+    sched.jobs[queued.id] = queued
+    hit, replay = record(lambda: sched.dispatcher.replay(queued))
     assert hit, "the second run's first job was not answered by the cache"
     engine.dispose()
     return {"wire": wire, "replay": replay}

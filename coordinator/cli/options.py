@@ -126,7 +126,7 @@ def follow(db: str, run_id: int, live: bool) -> dict:
                 with engine.connect() as conn:
                     p = reports.progress(conn, run_id)
                 if bar is not None:
-                    bar.update(p)
+                    bar.show(p)
                 if p["status"] not in (RunStatus.QUEUED, RunStatus.RUNNING):
                     break
                 time.sleep(0.5)

@@ -79,7 +79,7 @@ class RunProgress:
             self._bar.start()
         return self
 
-    def update(self, p: dict) -> None:
+    def show(self, p: dict) -> None:
         """Show the latest state (the bar redraws; the plain line prints if it is due)."""
         self._last = p
         rate, eta = self.rate_eta(p)
@@ -93,7 +93,8 @@ class RunProgress:
             }
             if self._task is None:
                 self._task = self._bar.add_task("", total=p["budget"], **fields)
-            self._bar.update(self._task, completed=p["iterations"], total=p["budget"], **fields)
+            redraw = self._bar.update  # rich's Progress.update: the task's count and fields
+            redraw(self._task, completed=p["iterations"], total=p["budget"], **fields)
             self._bar.refresh()
             return
         now = time.monotonic()

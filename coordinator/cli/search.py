@@ -201,7 +201,7 @@ def run(
                 workers=workers,
                 db=db,
                 solver=solver,
-                on_progress=None if bar is None else bar.update,
+                on_progress=None if bar is None else bar.show,
                 use_cache=not no_cache,
                 search=search,
                 simulate=simulate,

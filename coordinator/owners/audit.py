@@ -26,22 +26,23 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
-from sqlalchemy import Connection, func, select, update
+from sqlalchemy import Connection
 
 from common.errors import ParameterError, StoreError
+from common.messages import Configurations
 from common.modes import Mode, is_goal_mode
-from common.results import TrajectoryResult
+from common.results import KinematicResult, SimulationResult, TrajectoryResult
 from common.scenario_files import parse_scenario, scenario_digest
-from common.statuses import JobKind, NodeStatus, RunStatus
+from common.statuses import JobKind, RunStatus
 from coordinator import store
-from coordinator.owners.run import solution_columns
 from coordinator.params import check_count, check_seed
-from coordinator.store import codec
+from coordinator.store import audit_rows, codec
 from coordinator.store.cache import RunCache
-from coordinator.store.schema import audit_verdicts, audits, jobs, nodes
+from coordinator.store.columns import solution_columns
+from coordinator.store.job_rows import AUDIT, JobRow, OwnerKey
 
 AUDITABLE = (RunStatus.DONE, RunStatus.EXHAUSTED)
 RUNNING, DONE, STOPPED = "running", "done", "stopped"
@@ -64,24 +65,13 @@ def wilson(k: int, n: int, z: float = Z_95) -> tuple[float, float] | None:
 def candidates(conn: Connection, run_id: int, scenario) -> list[dict]:
     """The run's pruned nodes whose last mode is a goal mode and whose parent holds
     kinematic configurations (the warm start), in node-id order."""
-    parent = nodes.alias("parent")
-    rows = conn.execute(
-        select(nodes.c.id, nodes.c.mode, nodes.c.prefix)
-        .join(parent, nodes.c.parent_id == parent.c.id)
-        .where(
-            nodes.c.run_id == run_id,
-            nodes.c.status == NodeStatus.INFEASIBLE,
-            parent.c.configurations.is_not(None),
-        )
-        .order_by(nodes.c.id)
-    ).mappings()
     modes: dict[str, Mode] = {}
     out = []
-    for row in rows:
+    for row in audit_rows.pruned_rows(conn, run_id):
         if row["mode"] not in modes:
             modes[row["mode"]] = Mode.parse(row["mode"], scenario)
         if is_goal_mode(modes[row["mode"]], scenario):
-            out.append(dict(row))
+            out.append(row)
     return out
 
 
@@ -101,37 +91,31 @@ def start(conn: Connection, run_id: int, count: int, seed: int = 0) -> int:
     rng = np.random.Generator(np.random.PCG64(seed))
     picked = sorted(rng.choice(len(pool), size=min(count, len(pool)), replace=False).tolist())
     now = time.time()
-    audit_id = conn.execute(
-        audits.insert()
-        .values(
-            run_id=run_id,
-            seed=seed,
-            requested=count,
-            candidates=len(pool),
-            status=RUNNING,
-            created_at=now,
-        )
-        .returning(audits.c.id)
-    ).scalar_one()
+    audit_id = audit_rows.insert_audit(
+        conn,
+        run_id=run_id,
+        seed=seed,
+        requested=count,
+        candidates=len(pool),
+        status=RUNNING,
+        created_at=now,
+    )
     for k in picked:
         node = pool[k]
         job = store.insert_job(
             conn, run_id, node["id"], JobKind.TO, node["prefix"], audit_id=audit_id
         )
-        conn.execute(
-            audit_verdicts.insert().values(
-                audit_id=audit_id, node_id=node["id"], job_id=job["id"], prefix=node["prefix"]
-            )
-        )
-    return int(audit_id)
+        audit_rows.insert_verdict(conn, audit_id, node["id"], job.id, node["prefix"])
+    return audit_id
 
 
 class AuditRecorder:
-    """One audit as a job source of the scheduler (the face ``RunRecorder`` shows it for
-    TO jobs): scenario, warm starts, the cache, and the verdict rows."""
+    """One audit as the owner of its TO jobs (``coordinator.owners.owner.JobOwner``):
+    scenario, warm starts, the cache (off), and the verdict rows."""
 
-    def __init__(self, audit: dict, run: dict, warm: dict[int, Any]) -> None:
+    def __init__(self, audit: dict, run: dict, warm: dict[int, Configurations]) -> None:
         self.audit_id: int = audit["id"]
+        self.key = OwnerKey(AUDIT, self.audit_id)
         self.run_id: int = run["id"]
         self.scenario = parse_scenario(run["scenario_text"], source=run["scenario"])
         self.scenario_name: str = run["scenario"]
@@ -145,92 +129,88 @@ class AuditRecorder:
     @classmethod
     def load(cls, conn: Connection, audit_id: int) -> AuditRecorder:
         """An audit's unanswered jobs and their warm starts, from the rows."""
-        audit = conn.execute(select(audits).where(audits.c.id == audit_id)).mappings().first()
+        audit = audit_rows.get_audit(conn, audit_id)
         if audit is None:
             raise StoreError(f"unknown audit {audit_id}")
-        parent = nodes.alias("parent")
-        rows = conn.execute(
-            select(audit_verdicts.c.job_id, parent.c.configurations)
-            .join(nodes, nodes.c.id == audit_verdicts.c.node_id)
-            .join(parent, parent.c.id == nodes.c.parent_id)
-            .where(audit_verdicts.c.audit_id == audit_id, audit_verdicts.c.verdict.is_(None))
-        ).all()
         warm = {}
-        for job_id, blob in rows:
+        for job_id, blob in audit_rows.unanswered(conn, audit_id):
             configs = list(codec.decode_configurations(blob))
             warm[job_id] = [*configs, configs[-1]]  # the pruned mode starts where c_{d-1} ends
-        return cls(dict(audit), store.get_run(conn, audit["run_id"]), warm)
+        return cls(audit, store.get_run(conn, audit["run_id"]), warm)
 
     # ------------------------------------------------------------ what the scheduler reads
     @property
     def finished(self) -> bool:
         return self.pending == 0
 
-    def warm_start(self, job: dict):
-        return self._warm[job["id"]]
+    def warm_start(self, job: JobRow) -> Configurations:
+        return self._warm[job.id]
 
-    def guess(self, conn: Connection, job: dict) -> None:
+    def guess(self, conn: Connection, job: JobRow) -> None:
         """An audit solves every pruned prefix from its own configurations: no guess."""
+        return None
+
+    def plan(self, conn: Connection, job: JobRow) -> None:
+        return _no_jobs_of(self, job.kind)
+
+    def choose(self, conn: Connection) -> None:
+        """An audit's jobs are all queued by ``start``: it never chooses a new one."""
         return None
 
     def close(self, conn: Connection) -> None:
         """Every verdict is in: the audit is ``done``."""
-        conn.execute(
-            update(audits)
-            .where(audits.c.id == self.audit_id)
-            .values(status=DONE, finished_at=time.time())
-        )
+        audit_rows.set_status(conn, self.audit_id, DONE)
 
     # ------------------------------------------------------------ results -> verdicts
-    def to_done(self, conn: Connection, job: dict, result: TrajectoryResult) -> None:
+    def to_done(self, conn: Connection, job: JobRow, result: TrajectoryResult) -> list[JobRow]:
         """A TO result: the verdict (false negative iff validated) and its figures, the
-        ``solutions`` columns of the same names (``recorder.solution_columns``)."""
-        values = {k: v for k, v in solution_columns(result).items() if k in audit_verdicts.c}
+        ``solutions`` columns of the same names (``columns.solution_columns``). No new
+        jobs."""
+        columns = solution_columns(result).items()
+        values = {k: v for k, v in columns if k in audit_rows.VERDICT_COLUMNS}
         if not result.validated:
             values["trajectory"] = None  # kept for a false negative only
         verdict = FALSE_NEGATIVE if result.validated else PRUNED_RIGHTLY
         self._verdict(conn, job, verdict=verdict, **values)
+        return []
 
-    def to_failed(self, conn: Connection, job: dict, reason: str) -> None:
+    def to_failed(self, conn: Connection, job: JobRow, reason: str) -> None:
         """A TO job failed for good: no verdict (``failed``), not counted in the rate."""
         self._verdict(conn, job, verdict=FAILED, reason=reason)
 
-    def _verdict(self, conn: Connection, job: dict, **values: Any) -> None:
-        res = conn.execute(
-            update(audit_verdicts)
-            .where(audit_verdicts.c.job_id == job["id"], audit_verdicts.c.verdict.is_(None))
-            .values(finished_at=time.time(), **values)
-        )
-        if res.rowcount == 1:
+    def kin_done(self, conn: Connection, job: JobRow, result: KinematicResult) -> list[JobRow]:
+        return _no_jobs_of(self, job.kind)
+
+    def kin_failed(self, conn: Connection, job: JobRow, reason: str) -> None:
+        _no_jobs_of(self, job.kind)
+
+    def sim_done(self, conn: Connection, job: JobRow, result: SimulationResult) -> list[JobRow]:
+        return _no_jobs_of(self, job.kind)
+
+    def sim_failed(self, conn: Connection, job: JobRow, reason: str) -> None:
+        _no_jobs_of(self, job.kind)
+
+    def _verdict(self, conn: Connection, job: JobRow, **values: Any) -> None:
+        if audit_rows.write_verdict(conn, job.id, **values):
             self.pending -= 1
-            self._warm.pop(job["id"], None)
+            self._warm.pop(job.id, None)
+
+
+def _no_jobs_of(audit: AuditRecorder, kind: str) -> NoReturn:
+    raise TypeError(f"audit {audit.audit_id} queues TO jobs only, never a {kind} job")
 
 
 def stop(conn: Connection, audit_id: int, reason: str) -> None:
     """An audit interrupted before its last verdict: ``stopped``, its open jobs failed."""
-    conn.execute(
-        update(audits)
-        .where(audits.c.id == audit_id, audits.c.status == RUNNING)
-        .values(status=STOPPED, reason=reason, finished_at=time.time())
-    )
-    store.fail_jobs(conn, reason, jobs.c.audit_id == audit_id)
+    audit_rows.stop(conn, audit_id, RUNNING, STOPPED, reason)
 
 
 def summary(conn: Connection, audit_id: int) -> dict:
     """An audit's figures: counts per verdict, the FN rate and its 95 % interval."""
-    audit = conn.execute(select(audits).where(audits.c.id == audit_id)).mappings().first()
+    audit = audit_rows.get_audit(conn, audit_id)
     if audit is None:
         raise StoreError(f"unknown audit {audit_id}")
-    counts = dict(
-        conn.execute(
-            select(audit_verdicts.c.verdict, func.count())
-            .where(audit_verdicts.c.audit_id == audit_id)
-            .group_by(audit_verdicts.c.verdict)
-        ).all()
-    )
-    solve = conn.execute(
-        select(func.sum(audit_verdicts.c.solve_time_s)).where(audit_verdicts.c.audit_id == audit_id)
-    ).scalar()
+    counts, solve = audit_rows.verdict_counts(conn, audit_id)
     fn, right = counts.get(FALSE_NEGATIVE, 0), counts.get(PRUNED_RIGHTLY, 0)
     answered = fn + right
     return {
@@ -248,27 +228,18 @@ def summary(conn: Connection, audit_id: int) -> dict:
         "pending": counts.get(None, 0),
         "false_negative_rate": fn / answered if answered else None,
         "interval_95": list(wilson(fn, answered)) if answered else None,
-        "solve_time_s": solve or 0.0,
+        "solve_time_s": solve,
     }
 
 
 def verdicts(conn: Connection, audit_id: int) -> list[dict]:
     """The verdict rows of an audit (without trajectories), in job order."""
-    cols = [c for c in audit_verdicts.c if c.name != "trajectory"]
-    rows = conn.execute(
-        select(*cols).where(audit_verdicts.c.audit_id == audit_id).order_by(audit_verdicts.c.job_id)
-    ).mappings()
-    return [dict(r) for r in rows]
+    return audit_rows.verdict_rows(conn, audit_id)
 
 
 def latest_audit(conn: Connection, run_id: int) -> dict | None:
     """The summary of the run's newest ``done`` audit, or None."""
-    audit_id = conn.execute(
-        select(audits.c.id)
-        .where(audits.c.run_id == run_id, audits.c.status == DONE)
-        .order_by(audits.c.id.desc())
-        .limit(1)
-    ).scalar()
+    audit_id = audit_rows.latest(conn, run_id, DONE)
     return None if audit_id is None else summary(conn, audit_id)
 
 

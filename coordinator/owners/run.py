@@ -1,7 +1,7 @@
 """The tree's decisions <-> rows, in the caller's transaction.
 
 ``RunRecorder`` pairs one run's ``Search`` (``coordinator.search.mcts``, pure) with the store:
-``load`` rebuilds the tree from the rows (or starts it), ``select`` writes the chosen
+``load`` rebuilds the tree from the rows (or starts it), ``choose`` writes the chosen
 expansion's kin job, and ``kin_done``/``kin_failed``/``to_done``/``to_failed`` apply a
 result to the tree and write what it decided: the node row (a ``KinematicResult``
 field by field, ``schema.KIN_COLUMN`` naming the one column that differs), the
@@ -10,9 +10,10 @@ nodes, the TO job of a goal-reaching child (and the retries of ``coordinator.sea
 and the ``solutions`` row (a
 ``TrajectoryResult`` field by field, and the ``family`` of the node's mode sequence:
 every solution is labelled, validated or not, from its modes and, when it has one, its
-trajectory). Jobs are rows
-(dicts) as the store returns them. ``cache`` is the run's side of the shared result cache
-(``coordinator.store.cache``): a cached result is recorded by the same ``kin_done``/``to_done``.
+trajectory). Jobs are ``JobRow``s as the store returns them. ``cache`` is the run's side
+of the shared result cache (``coordinator.store.cache``): a cached result is recorded by
+the same ``kin_done``/``to_done``. A ``RunRecorder`` is a ``JobOwner``
+(``coordinator.owners.owner``), the face the job queue sees.
 
 A run with ``runs.simulate`` (``--simulate``) also queues a ``sim`` job for every
 validated solution that has a trajectory, from a worker's result or a cache replay alike
@@ -33,10 +34,10 @@ from typing import Any
 import numpy as np
 from sqlalchemy import Connection
 
-from common import wire
 from common.clitools import one_line
 from common.errors import DecodeError, TrajectoryError
 from common.families import family
+from common.messages import Configurations
 from common.modes import Mode, Prefix
 from common.results import KinematicResult, SimulationResult, TrajectoryResult
 from common.scenario import Scenario
@@ -44,12 +45,12 @@ from common.scenario_files import parse_scenario, scenario_digest
 from common.statuses import JobKind, NodeStatus, RunStatus
 from common.trajectory import Trajectory
 from coordinator import store
-from coordinator.search import retry
 from coordinator.search.mcts import Search
 from coordinator.search.tree import Expand, Recorded, TreeNode
-from coordinator.store import codec
+from coordinator.store import codec, retries
 from coordinator.store.cache import RunCache
-from coordinator.store.schema import KIN_COLUMN
+from coordinator.store.columns import kin_columns, simulation_columns, solution_columns
+from coordinator.store.job_rows import RUN, JobRow, OwnerKey
 
 log = logging.getLogger("locoman.recorder")
 
@@ -59,6 +60,7 @@ class RunRecorder:
 
     def __init__(self, run: dict, scenario: Scenario) -> None:
         self.run_id: int = run["id"]
+        self.key = OwnerKey(RUN, self.run_id)
         self.scenario = scenario
         self.scenario_name: str = run["scenario"]
         self.scenario_text: str = run["scenario_text"]
@@ -77,7 +79,6 @@ class RunRecorder:
             failed=run["expansions_failed"],
         )
         self._modes: dict[str, Mode] = {}
-        self._expanding: dict[int, Prefix] = {}  # kin job id -> the child prefix it solves
 
     # ------------------------------------------------------------ loading
     @classmethod
@@ -93,9 +94,9 @@ class RunRecorder:
         for row in rows:
             rec.search.attach(rec._from_row(row))
         for job in store.active_jobs(conn, run_id):
-            if job["kind"] == JobKind.KIN:
-                rec.search.resume_expansion(rec.search.nodes[job["node_id"]])
-            elif job["kind"] == JobKind.SIM:
+            if job.kind == JobKind.KIN:
+                rec.search.resume_expansion(rec.search.nodes[job.node_id])
+            elif job.kind == JobKind.SIM:
                 rec.sim_pending += 1
             else:
                 rec.search.to_pending += 1
@@ -144,20 +145,26 @@ class RunRecorder:
     def end_reason(self) -> tuple[str, str]:
         return self.search.end_reason()
 
-    def warm_start(self, job: dict):
+    def close(self, conn: Connection) -> str:
+        """The run ended: its status and reason written; the line to log."""
+        status, reason = self.end_reason()
+        store.update_run(conn, self.run_id, status=status, reason=reason, finished_at=time.time())
+        return f"run {self.run_id} {status}: {reason}"
+
+    def warm_start(self, job: JobRow) -> Configurations | None:
         """Kin: the parent's configurations; TO: the node's own kinematic configurations."""
-        return self.search.nodes[job["node_id"]].configurations
+        return self.search.nodes[job.node_id].configurations
 
-    def guess(self, conn: Connection, job: dict) -> Trajectory | None:
+    def guess(self, conn: Connection, job: JobRow) -> Trajectory | None:
         """A TO retry's guess: its sibling solution's trajectory (``coordinator.search.retry``)."""
-        solution = job.get("guess_id")
-        return None if solution is None else retry.guess_trajectory(conn, solution)
+        solution = job.guess_id
+        return None if solution is None else retries.guess_trajectory(conn, solution)
 
-    def plan(self, conn: Connection, job: dict) -> Trajectory | None:
+    def plan(self, conn: Connection, job: JobRow) -> Trajectory | None:
         """A sim job's plan: its solution's trajectory, with the run's scenario text (the
         rollout builds its scene from it); None if the row holds none that decodes (one
         warning line)."""
-        blob = store.get_solution(conn, job["solution_id"])["trajectory"]
+        blob = store.get_solution(conn, job.solution_id)["trajectory"]
         if blob is None:
             return None
         try:
@@ -167,53 +174,53 @@ class RunRecorder:
         except (DecodeError, TrajectoryError) as exc:
             log.warning(
                 "sim job %d: solution %d's trajectory is unusable: %s",
-                job["id"],
-                job["solution_id"],
+                job.id,
+                job.solution_id,
                 one_line(exc),
             )
             return None
 
     # ------------------------------------------------------------ decisions -> rows
-    def select(self, conn: Connection) -> dict | None:
+    def choose(self, conn: Connection) -> JobRow | None:
         """The next expansion (eq. 17) as a queued kin job row; None if none may start."""
-        expand: Expand | None = self.search.select()
+        expand: Expand | None = self.search.choose()
         if expand is None:
             return None
         parent = expand.parent
         store.update_node(conn, parent.id, next_successor=parent.next_successor)
         return store.insert_job(conn, self.run_id, parent.id, JobKind.KIN, expand.prefix.format())
 
-    def kin_done(self, conn: Connection, job: dict, result: KinematicResult) -> list[dict]:
+    def kin_done(self, conn: Connection, job: JobRow, result: KinematicResult) -> list[JobRow]:
         """A kin result: the child row and everything it changed; new (TO) job rows."""
-        parent = self.search.nodes[job["node_id"]]
+        parent = self.search.nodes[job.node_id]
         rec = self.search.record_kin(parent, self._child_prefix(parent, job), result)
-        self._insert_node(conn, rec.node, kin_job_id=job["id"], result=result)
+        self._insert_node(conn, rec.node, kin_job_id=job.id, result=result)
         self._write(conn, rec)
         store.update_run(conn, self.run_id, iterations_done=self.search.iterations)
         if rec.drew:
             self._save_rng(conn)
-        store.set_job_child(conn, job["id"], rec.node.id)
+        store.set_job_child(conn, job.id, rec.node.id)
         new = []
         if rec.queue_to:
             node = rec.node
-            new.append(store.insert_job(conn, self.run_id, node.id, JobKind.TO, job["prefix"]))
+            new.append(store.insert_job(conn, self.run_id, node.id, JobKind.TO, job.prefix))
         self._write_exhausted(conn, rec)
         return new
 
-    def kin_failed(self, conn: Connection, job: dict, reason: str) -> None:
+    def kin_failed(self, conn: Connection, job: JobRow, reason: str) -> None:
         """A kin job failed for good: a ``failed`` child, the budget spent."""
-        parent = self.search.nodes[job["node_id"]]
+        parent = self.search.nodes[job.node_id]
         rec = self.search.record_kin_failed(parent, self._child_prefix(parent, job), reason)
-        self._insert_node(conn, rec.node, kin_job_id=job["id"])
+        self._insert_node(conn, rec.node, kin_job_id=job.id)
         store.update_run(conn, self.run_id, expansions_failed=self.search.failed)
-        store.set_job_child(conn, job["id"], rec.node.id)
+        store.set_job_child(conn, job.id, rec.node.id)
         self._write_exhausted(conn, rec)
 
-    def to_done(self, conn: Connection, job: dict, result: TrajectoryResult) -> list[dict]:
+    def to_done(self, conn: Connection, job: JobRow, result: TrajectoryResult) -> list[JobRow]:
         """A TO result: J_TO backpropagated (a retry's replaces the node's), the
         ``solutions`` row written (with its family); the retry jobs it queued."""
-        node = self.search.nodes[job["node_id"]]
-        if job.get("guess_id") is None:
+        node = self.search.nodes[job.node_id]
+        if job.guess_id is None:
             rec = self.search.record_to(node, result.j_to)
         else:
             rec = self.search.record_retry(node, result.j_to)
@@ -223,7 +230,7 @@ class RunRecorder:
             conn,
             run_id=self.run_id,
             node_id=rec.node.id,
-            job_id=job["id"],
+            job_id=job.id,
             family=family(rec.node.prefix, self.scenario, result.trajectory),
             **solution_columns(result),
         )
@@ -232,76 +239,74 @@ class RunRecorder:
             new.append(self._queue_sim(conn, node.id, job))
         return new
 
-    def to_failed(self, conn: Connection, job: dict, reason: str) -> None:
+    def to_failed(self, conn: Connection, job: JobRow, reason: str) -> None:
         """A TO job failed for good: the penalty backpropagated, the reason on the node
         (a retry's failure keeps the first solve's cost and reason)."""
-        node = self.search.nodes[job["node_id"]]
-        if job.get("guess_id") is not None:
+        node = self.search.nodes[job.node_id]
+        if job.guess_id is not None:
             self.search.record_retry(node, node.j_to if node.j_to is not None else 0.0)
             return
         rec = self.search.record_to_failed(node, reason)
         store.update_node(conn, rec.node.id, j_to=rec.node.j_to, reason=rec.node.reason)
         self._write(conn, rec)
 
-    def sim_done(self, conn: Connection, job: dict, result: SimulationResult) -> list[dict]:
+    def sim_done(self, conn: Connection, job: JobRow, result: SimulationResult) -> list[JobRow]:
         """A rollout's verdict: the ``simulations`` row and ``solutions.executed``; the
         tree is not touched. No new jobs."""
         self.sim_pending -= 1
         store.insert_simulation(
             conn,
-            job["solution_id"],
+            job.solution_id,
             result.executed,
             run_id=self.run_id,
-            job_id=job["id"],
+            job_id=job.id,
             **simulation_columns(result),
         )
         return []
 
-    def sim_failed(self, conn: Connection, job: dict, reason: str) -> None:
+    def sim_failed(self, conn: Connection, job: JobRow, reason: str) -> None:
         """A sim job failed for good: its row says so (``jobs.error``); the solution stays
         not simulated (``solutions.executed`` NULL) and the tree is not touched."""
         self.sim_pending -= 1
 
-    def _queue_sim(self, conn: Connection, node_id: int, job: dict) -> dict:
+    def _queue_sim(self, conn: Connection, node_id: int, job: JobRow) -> JobRow:
         """The sim job of the solution that TO job ``job`` just wrote."""
-        solution = retry.solution_of_job(conn, job["id"])
+        solution = retries.solution_of_job(conn, job.id)
         self.sim_pending += 1
         return store.insert_job(
-            conn, self.run_id, node_id, JobKind.SIM, job["prefix"], solution_id=solution
+            conn, self.run_id, node_id, JobKind.SIM, job.prefix, solution_id=solution
         )
 
-    def _retries(self, conn: Connection, node: TreeNode, job: dict, validated: bool) -> list[dict]:
+    def _retries(
+        self, conn: Connection, node: TreeNode, job: JobRow, validated: bool
+    ) -> list[JobRow]:
         """The retries a TO result earns its siblings or its node (``coordinator.search.retry``)."""
         if node.parent is None:
             return []
         parent_id = node.parent.id
         if validated:
-            seed = retry.solution_of_job(conn, job["id"])
-            waiting = retry.waiting_siblings(conn, self.run_id, parent_id, node.id)
+            seed = retries.solution_of_job(conn, job.id)
+            waiting = retries.waiting_siblings(conn, self.run_id, parent_id, node.id)
             return [self._queue_retry(conn, n, prefix, seed) for n, prefix in waiting]
-        if job.get("guess_id") is not None or retry.retried(conn, node.id):
+        if job.guess_id is not None or retries.retried(conn, node.id):
             return []
-        seed = retry.best_sibling(conn, self.run_id, parent_id, node.id)
-        return [] if seed is None else [self._queue_retry(conn, node.id, job["prefix"], seed)]
+        seed = retries.best_sibling(conn, self.run_id, parent_id, node.id)
+        return [] if seed is None else [self._queue_retry(conn, node.id, job.prefix, seed)]
 
-    def _queue_retry(self, conn: Connection, node_id: int, prefix: str, seed: int) -> dict:
+    def _queue_retry(self, conn: Connection, node_id: int, prefix: str, seed: int) -> JobRow:
         self.search.queue_retry()
         return store.insert_job(conn, self.run_id, node_id, JobKind.TO, prefix, guess_id=seed)
 
     # ------------------------------------------------------------ helpers
-    def _child_prefix(self, parent: TreeNode, job: dict) -> Prefix:
-        """The prefix a kin job solved (selected by this process, or read from its row)."""
-        prefix = self._expanding.pop(job["id"], None)
-        if prefix is None:  # selected before a restart
-            prefix = Prefix.parse(job["prefix"], self.scenario, check_chain=False)
-        return prefix
+    def _child_prefix(self, parent: TreeNode, job: JobRow) -> Prefix:
+        """The prefix a kin job solved, read from its row."""
+        return Prefix.parse(job.prefix, self.scenario, check_chain=False)
 
     def _write(self, conn: Connection, rec: Recorded) -> None:
         store.backpropagate(conn, [(n.id, n.visits, n.cost_sum) for n in rec.path])
 
     def _write_exhausted(self, conn: Connection, rec: Recorded) -> None:
-        for node in rec.exhausted:
-            store.update_node(conn, node.id, exhausted=True)
+        store.mark_exhausted(conn, [node.id for node in rec.exhausted])
 
     def _save_rng(self, conn: Connection) -> None:
         store.update_run(conn, self.run_id, rng_state=self.search.rng_state())
@@ -331,55 +336,9 @@ class RunRecorder:
             reason=node.reason,
         )
         if result is not None:
-            values.update(kin_columns(result))
-            values.update(
-                j_kin=node.j_kin,
-                configurations=codec.encode_configurations(node.configurations)
-                if node.configurations
-                else None,
+            values |= kin_columns(result)
+            values["j_kin"] = node.j_kin
+            values["configurations"] = (
+                codec.encode_configurations(node.configurations) if node.configurations else None
             )
         self.search.index(node, store.insert_node(conn, **values))
-
-
-def _column_value(value: Any) -> Any:
-    if isinstance(value, dict | list | tuple):
-        return codec.to_json(value)
-    return value
-
-
-def kin_columns(result: KinematicResult) -> dict[str, Any]:
-    """The ``nodes`` columns of a kinematic result, one per field (JSON for maps)."""
-    out = {}
-    for name in wire.schema(KinematicResult):
-        if name not in ("configurations", "j_kin"):  # kept only when feasible and finite
-            out[KIN_COLUMN.get(name, name)] = _column_value(getattr(result, name))
-    return out
-
-
-def solution_columns(result: TrajectoryResult) -> dict[str, Any]:
-    """The ``solutions`` columns of a trajectory result, one per wire field."""
-    out = {}
-    for name in wire.schema(TrajectoryResult):
-        value = getattr(result, name)
-        if name == "trajectory":
-            out[name] = codec.encode_trajectory(value) if value is not None else None
-        else:
-            out[name] = _column_value(value)
-    return out
-
-
-def simulation_columns(result: SimulationResult) -> dict[str, Any]:
-    """The ``simulations`` columns of a rollout, one per field (``executed`` apart, it is
-    ``insert_simulation``'s; JSON for maps, NULL ``first_failure`` when executed)."""
-    out = {}
-    for name in wire.schema(SimulationResult):
-        value = getattr(result, name)
-        if name == "executed":
-            continue
-        if name == "trajectory":
-            out[name] = codec.encode_trajectory(value) if value is not None else None
-        elif name == "first_failure":
-            out[name] = value or None
-        else:
-            out[name] = _column_value(value)
-    return out

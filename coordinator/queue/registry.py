@@ -10,8 +10,8 @@ messages it dropped.
 The ``workers`` table mirrors this for ``locoman workers``: one row per worker id seen
 by the current coordinator (``status`` live/gone, ``current_job``, ``jobs_done``,
 ``jobs_failed``, ``bad_messages``). A coordinator marks every row ``gone`` when it
-starts (the liveliness history then re-adds the live ones). The writes go into the
-caller's transaction.
+starts (the liveliness history then re-adds the live ones). The writes
+(``coordinator.store.worker_rows``) go into the caller's transaction.
 """
 
 from __future__ import annotations
@@ -20,11 +20,10 @@ import logging
 import time
 from dataclasses import dataclass, field
 
-from sqlalchemy import Connection, delete, insert, update
+from sqlalchemy import Connection
 
 from common.messages import Ready
-from common.statuses import WorkerStatus
-from coordinator.store.schema import workers as table
+from coordinator.store import worker_rows
 
 log = logging.getLogger("locoman.coordinator")
 LAST_SEEN_PERIOD_S = 10.0
@@ -60,31 +59,14 @@ class Registry:
 
     def reset(self, conn: Connection) -> None:
         """Coordinator start: rows of an earlier coordinator's workers are not live now."""
-        conn.execute(
-            update(table)
-            .where(table.c.status == WorkerStatus.LIVE)
-            .values(status=WorkerStatus.GONE, current_job=None, left_at=time.time())
-        )
+        worker_rows.mark_all_gone(conn)
 
     def join(self, conn: Connection, kind: str, worker_id: str) -> WorkerState | None:
         """Liveliness PUT; None if the worker was already live."""
         if worker_id in self.workers:
             return None
         worker = self.workers[worker_id] = WorkerState(worker_id, kind)
-        now = time.time()
-        conn.execute(delete(table).where(table.c.id == worker_id))
-        conn.execute(
-            insert(table).values(
-                id=worker_id,
-                kind=kind,
-                status=WorkerStatus.LIVE,
-                jobs_done=0,
-                jobs_failed=0,
-                bad_messages=0,
-                joined_at=now,
-                last_seen=now,
-            )
-        )
+        worker_rows.joined(conn, worker_id, kind, time.time())
         log.info("worker %s (%s) joined", worker_id, kind)
         return worker
 
@@ -93,12 +75,7 @@ class Registry:
         worker = self.workers.pop(worker_id, None)
         if worker is None:
             return None
-        now = time.time()
-        conn.execute(
-            update(table)
-            .where(table.c.id == worker_id)
-            .values(status=WorkerStatus.GONE, current_job=None, left_at=now, last_seen=now)
-        )
+        worker_rows.left(conn, worker_id, time.time())
         job = f", its job {worker.job_id} goes back to the queue" if worker.job_id else ""
         log.info(
             "worker %s (%s) left after %d jobs%s", worker_id, worker.kind, worker.jobs_done, job
@@ -119,18 +96,12 @@ class Registry:
             worker.host, worker.pid, worker.bad_messages = msg.host, msg.pid, msg.bad_messages
             worker.last_seen_written = now
             with conn_factory() as conn:
-                conn.execute(
-                    update(table)
-                    .where(table.c.id == worker.id)
-                    .values(
-                        host=msg.host, pid=msg.pid, bad_messages=msg.bad_messages, last_seen=now
-                    )
-                )
+                worker_rows.seen(conn, worker.id, msg.host, msg.pid, msg.bad_messages, now)
         return worker
 
     def leased(self, conn: Connection, worker: WorkerState, job_id: int) -> None:
         worker.idle, worker.job_id = False, job_id
-        conn.execute(update(table).where(table.c.id == worker.id).values(current_job=job_id))
+        worker_rows.current_job(conn, worker.id, job_id)
 
     def finished(self, conn: Connection, worker_id: str, failed: bool) -> None:
         """The worker's job ended (result applied or failure recorded)."""
@@ -138,16 +109,11 @@ class Registry:
         if worker is not None:
             worker.job_id, worker.idle = None, True
             worker.jobs_done += 1
-        column = table.c.jobs_failed if failed else table.c.jobs_done
-        conn.execute(
-            update(table)
-            .where(table.c.id == worker_id)
-            .values({column: column + 1, "current_job": None, "last_seen": time.time()})
-        )
+        worker_rows.job_ended(conn, worker_id, failed)
 
     def released(self, conn: Connection, job_id: int) -> None:
         """A job was taken back (requeued or failed for good): nobody holds it now."""
         for worker in self.workers.values():
             if worker.job_id == job_id:
                 worker.job_id = None
-                conn.execute(update(table).where(table.c.id == worker.id).values(current_job=None))
+                worker_rows.current_job(conn, worker.id, None)

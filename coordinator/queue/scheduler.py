@@ -14,7 +14,9 @@ Zenoh has no competing consumers, so the coordinator chooses the worker:
    token on the worker's own key ``locoman/<c>/jobs/<id>``.
 3. A result on ``locoman/<c>/results`` is applied only if job id, attempt, worker and
    token match the open lease (``coordinator.queue.gate``); anything else is counted and
-   logged, never applied. ``finish_job`` moves a job out of queued/leased exactly once.
+   logged, never applied. An accepted result goes to ``gate.apply``, the same function
+   that applies a cached one: it writes the job row and hands the result to the job's
+   owner (``coordinator.owners``). ``finish_job`` moves a job out of queued/leased exactly once.
 4. A lease that expires or a liveliness DELETE puts the job back to ``queued``; a
    ``JobFailed`` from the leaseholder does the same; after ``max_attempts`` attempts the
    job is ``failed`` with its reason and the run goes on (a failed sim job leaves its
@@ -43,6 +45,7 @@ from common.messages import (
     JobFailed,
     KinResult,
     Ready,
+    Result,
     SimResult,
     ToResult,
     decode,
@@ -51,10 +54,13 @@ from common.ratelog import RateLimitedLog
 from common.statuses import JobKind, JobStatus
 from common.transport import Keys
 from coordinator import store
+from coordinator.owners.audit import AuditRecorder
+from coordinator.owners.owner import JobOwner
 from coordinator.owners.run import RunRecorder
 from coordinator.queue import gate
 from coordinator.queue.dispatch import Dispatch
 from coordinator.queue.registry import Registry, WorkerState
+from coordinator.store.job_rows import RUN, JobRow
 
 log = logging.getLogger("locoman.scheduler")
 
@@ -69,8 +75,10 @@ UNLIVE_IDS_KEPT = 1024
 _EXPECTED = {"ready": (Ready,), "results": (KinResult, ToResult, SimResult, JobFailed)}
 
 
-class Scheduler(Dispatch):
-    """Leases jobs of the registered runs to idle workers and records their results."""
+class Scheduler:
+    """Leases jobs of the registered runs and audits to idle workers and applies their
+    results. ``runs`` and ``audits`` are the job owners (``JobOwner``) by id; ``jobs``
+    the active (queued/leased) ``JobRow``s by id."""
 
     def __init__(
         self,
@@ -90,9 +98,9 @@ class Scheduler(Dispatch):
         self.clock = clock
         self.events: queue.SimpleQueue = queue.SimpleQueue()
         self.registry = Registry()
-        self.searches: dict[int, RunRecorder] = {}
-        self.audits: dict[int, Any] = {}  # coordinator.owners.audit.AuditRecorder by audit id
-        self.jobs: dict[int, dict] = {}  # active (queued/leased) job rows (+ "token")
+        self.runs: dict[int, RunRecorder] = {}
+        self.audits: dict[int, AuditRecorder] = {}
+        self.jobs: dict[int, JobRow] = {}
         self.stats: Counter = Counter()
         self.finished: list[int] = []
         self.finished_audits: list[int] = []
@@ -100,7 +108,19 @@ class Scheduler(Dispatch):
         # credits per id that holds no liveliness token (bounded: ids can be forged)
         self._unlive: Counter = Counter()
         self._subs: list[Any] = []
-        self._rr = 0
+        self.dispatcher = Dispatch(
+            jobs=self.jobs,
+            runs=self.runs,
+            owner_of=self.owner_of,
+            registry=self.registry,
+            begin=self.begin,
+            session=session,
+            keys=keys,
+            lease_s=self.lease_s,
+            clock=clock,
+            stats=self.stats,
+            fail_for_good=self._failed_for_good,
+        )
 
     @property
     def workers(self) -> dict[str, WorkerState]:
@@ -138,26 +158,30 @@ class Scheduler(Dispatch):
     def add_run(self, run_id: int) -> RunRecorder:
         """Start (or resume) a run: its tree and its active jobs come from the store."""
         with self.begin() as conn:
-            search = RunRecorder.load(conn, run_id)
+            owner = RunRecorder.load(conn, run_id)
             active = store.active_jobs(conn, run_id)
         for job in active:
-            self.jobs[job["id"]] = job
-        self.searches[run_id] = search
-        return search
+            self.jobs[job.id] = job
+        self.runs[run_id] = owner
+        return owner
 
-    def add_audit(self, audit: Any) -> None:
-        """A pruning audit's TO jobs (``coordinator.owners.audit.AuditRecorder``, loaded by the
-        caller): dispatched like a run's, their results written as its verdicts."""
+    def add_audit(self, audit: AuditRecorder) -> None:
+        """A pruning audit's TO jobs (the audit loaded by the caller): dispatched like a
+        run's, their results written as its verdicts."""
         with self.begin() as conn:
             active = store.active_jobs(conn, audit_id=audit.audit_id)
         for job in active:
-            self.jobs[job["id"]] = job
+            self.jobs[job.id] = job
         self.audits[audit.audit_id] = audit
 
-    def _source(self, job: dict) -> Any:
-        """Whose job it is: the run's recorder, or the audit's (``jobs.audit_id``)."""
-        audit_id = job.get("audit_id")
-        return self.searches[job["run_id"]] if audit_id is None else self.audits[audit_id]
+    def owner_of(self, job: JobRow) -> JobOwner:
+        """Whose job it is: the run's search, or the audit's (``JobRow.owner``)."""
+        kind, owner_id = job.owner
+        return self.runs[owner_id] if kind == RUN else self.audits[owner_id]
+
+    def dispatch(self) -> None:
+        """Every idle worker gets a job (``coordinator.queue.dispatch``)."""
+        self.dispatcher.dispatch()
 
     # ------------------------------------------------------------ main step
     def poll(self, timeout: float = 0.05) -> int:
@@ -226,7 +250,7 @@ class Scheduler(Dispatch):
                 return
             self.stats["workers_lost"] += 1
             job = self.jobs.get(worker.job_id) if worker.job_id is not None else None
-            if job is not None and job["status"] == JobStatus.LEASED and job["worker"] == worker_id:
+            if job is not None and job.status == JobStatus.LEASED and job.worker == worker_id:
                 self._attempt_failed(conn, job, f"worker {worker_id} disappeared (liveliness lost)")
 
     def _on_ready(self, msg: Ready) -> None:
@@ -266,8 +290,8 @@ class Scheduler(Dispatch):
                 reason.replace("_", " "),
             )
             return
-        search = self._source(job)
-        self._note_scenario(job, msg, search.scenario_digest)
+        owner = self.owner_of(job)
+        self._note_scenario(job, msg, owner.scenario_digest)
         with self.begin() as conn:
             if isinstance(msg, JobFailed):
                 self.registry.finished(conn, msg.worker, failed=True)
@@ -278,18 +302,18 @@ class Scheduler(Dispatch):
                 self.registry.finished(conn, msg.worker, failed=True)
                 self._attempt_failed(conn, job, problem)
                 return
-            new_jobs = gate.record(conn, search, job, msg)
+            new_jobs = gate.apply(conn, owner, job, msg.result)
             if new_jobs is None:
                 self.stats["rejected_results"] += 1
                 self.stats["rejected_not_leased"] += 1
                 return
             self.registry.finished(conn, msg.worker, failed=False)
         for row in new_jobs:
-            self.jobs[row["id"]] = row
-        self.jobs.pop(job["id"], None)
-        self.stats[f"{job['kind']}_done"] += 1
+            self.jobs[row.id] = row
+        self.jobs.pop(job.id, None)
+        self.stats[f"{job.kind}_done"] += 1
 
-    def _note_scenario(self, job: dict, msg: Any, digest: str) -> None:
+    def _note_scenario(self, job: JobRow, msg: Result, digest: str) -> None:
         """What the worker now holds: the digest it was sent, unless it says it lacks it."""
         worker = self.registry.get(msg.worker)
         if worker is None:
@@ -297,37 +321,37 @@ class Scheduler(Dispatch):
         if isinstance(msg, JobFailed) and msg.error.startswith(MISSING_SCENARIO):
             worker.scenarios.discard(digest)
             self.stats["scenario_resent"] += 1
-        elif job.get("sent_text"):
+        elif job.sent_text:
             worker.scenarios.add(digest)
 
-    def _attempt_failed(self, conn: Connection, job: dict, error: str) -> None:
+    def _attempt_failed(self, conn: Connection, job: JobRow, error: str) -> None:
         """Requeue, or fail for good after ``max_attempts`` (the run goes on)."""
-        self.registry.released(conn, job["id"])
-        if job["attempts"] < self.max_attempts:
-            store.requeue_job(conn, job["id"], error)
-            job.update(
+        self.registry.released(conn, job.id)
+        if job.attempts < self.max_attempts:
+            store.requeue_job(conn, job.id, error)
+            self.jobs[job.id] = job.replace(
                 status=JobStatus.QUEUED, worker=None, lease_until=None, error=error, token=None
             )
             self.stats["requeued"] += 1
             return
-        reason = f"failed after {job['attempts']} attempts: {error}"
-        if not store.finish_job(conn, job["id"], JobStatus.FAILED, error=reason):
+        reason = f"failed after {job.attempts} attempts: {error}"
+        if not store.finish_job(conn, job.id, JobStatus.FAILED, error=reason):
             return
         self._failed_for_good(conn, job, reason)
 
-    def _failed_for_good(self, conn: Connection, job: dict, reason: str) -> None:
-        """A job already ``failed`` in its row: its source records it (a kin job's failed
+    def _failed_for_good(self, conn: Connection, job: JobRow, reason: str) -> None:
+        """A job already ``failed`` in its row: its owner records it (a kin job's failed
         child, a TO job's penalty, a sim job counted out), the job leaves the queue."""
-        search = self._source(job)
-        if job["kind"] == JobKind.KIN:
-            search.kin_failed(conn, job, reason)
-        elif job["kind"] == JobKind.SIM:
-            search.sim_failed(conn, job, reason)
+        owner = self.owner_of(job)
+        if job.kind == JobKind.KIN:
+            owner.kin_failed(conn, job, reason)
+        elif job.kind == JobKind.SIM:
+            owner.sim_failed(conn, job, reason)
         else:
-            search.to_failed(conn, job, reason)
-        self.jobs.pop(job["id"], None)
+            owner.to_failed(conn, job, reason)
+        self.jobs.pop(job.id, None)
         self.stats["failed"] += 1
-        log.warning("job %s (%s) %s", job["id"], job["kind"], reason)
+        log.warning("job %s (%s) %s", job.id, job.kind, reason)
 
     # ------------------------------------------------------------ leases
     def expire_leases(self) -> None:
@@ -335,31 +359,26 @@ class Scheduler(Dispatch):
         expired = [
             j
             for j in self.jobs.values()
-            if j["status"] == JobStatus.LEASED
-            and j["lease_until"] is not None
-            and j["lease_until"] < now
+            if j.status == JobStatus.LEASED and j.lease_until is not None and j.lease_until < now
         ]
         for job in expired:
-            worker = self.registry.get(job["worker"])
+            worker = self.registry.get(job.worker)
             if worker is not None:
                 worker.idle = False  # presumed stuck until it sends a credit again
             with self.begin() as conn:
-                self._attempt_failed(conn, job, f"lease expired on worker {job['worker']}")
+                self._attempt_failed(conn, job, f"lease expired on worker {job.worker}")
             self.stats["leases_expired"] += 1
 
     # ------------------------------------------------------------ runs ending
     def _close_finished(self) -> None:
-        for run_id, search in list(self.searches.items()):
-            if not search.finished:
+        for run_id, owner in list(self.runs.items()):
+            if not owner.finished:
                 continue
-            status, reason = search.end_reason()
             with self.begin() as conn:
-                store.update_run(
-                    conn, run_id, status=status, reason=reason, finished_at=time.time()
-                )
-            del self.searches[run_id]
+                line = owner.close(conn)
+            del self.runs[run_id]
             self.finished.append(run_id)
-            log.info("run %s %s: %s", run_id, status, reason)
+            log.info("%s", line)
         for audit_id, audit in list(self.audits.items()):
             if audit.finished:
                 with self.begin() as conn:

@@ -144,7 +144,7 @@ class Coordinator:
             reason = f"cannot start: {one_line(exc)}"
             with self.lease.begin() as conn:
                 store.fail_run(conn, run_id, reason)
-            self.scheduler.searches.pop(run_id, None)
+            self.scheduler.runs.pop(run_id, None)
             self.scheduler.finished.append(run_id)
             log.warning("run %d failed: %s", run_id, reason)
             return False

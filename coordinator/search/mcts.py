@@ -18,7 +18,7 @@ the rows, so a restarted coordinator continues the same tree.
   state is saved after every draw, ``Recorded.drew``), by ``[search] order``
   (``coordinator.search.ordering``: the paper's random permutation, or the object prior); one
   step above the depth limit, with ``goal_only_at_limit = true``, only the goal modes.
-  ``select`` returns ``Expand``.
+  ``choose`` returns ``Expand``.
 - *Node value* (eq. 13-16): J = J_kin + J_TO. On a kin result the child is created
   (``feasible``/``infeasible``) and J_kin is backpropagated along the path (one visit
   each). An infeasible child backpropagates one visit of ``INFEASIBLE_COST`` = 1.0:
@@ -183,7 +183,7 @@ class Search:
         # widening at its bound, but no child to descend into: widen anyway (no stall)
         return node if node.untried else None
 
-    def select(self) -> Expand | None:
+    def choose(self) -> Expand | None:
         """The next expansion by eq. (17), now in flight; None if none may start."""
         if self.budget_left <= 0 or self.root is None:
             return None

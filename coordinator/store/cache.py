@@ -29,13 +29,14 @@ deterministic function of the prefix, the scenario and the settings. A TO job st
 from the node's own configurations: the same argument. (Up to the solvers' own
 run-to-run determinism: the cache keeps the first answer paid for.)
 
-Reads: the scheduler calls ``replay`` just before it would lease a queued job; on a hit
-the job is ``done`` (``jobs.cached``, ``solve_time_s`` 0: no solver time was spent by
-this run) and the cached result goes through the recorder exactly as a worker's would
-(``RunRecorder.kin_done``/``to_done``: the same node, backpropagation and ``solutions``
-rows); the job is never published. A TO result's embedded trajectory gets this run's
+Reads: the dispatcher asks ``RunCache.lookup`` just before it would lease a queued job
+(``coordinator.queue.gate.replay``); on a hit the job is ``done`` (``jobs.cached``,
+``solve_time_s`` 0: no solver time was spent by this run) and the cached result is
+applied by ``gate.apply`` exactly as a worker's would be (the same node,
+backpropagation and ``solutions`` rows); the job is never published, and the entry's
+``hits`` goes up (``count_hit``). A TO result's embedded trajectory gets this run's
 scenario text. An entry that does not decode is a miss: one warning line, the entry
-deleted, the job solved again. Writes: ``gate.record`` calls ``RunCache.remember`` for
+deleted, the job solved again. Writes: ``gate.apply`` calls ``RunCache.remember`` for
 every accepted worker result (never for a failed job or a lost worker), first writer
 wins. Results of the test solvers (``UNCACHED_SOLVERS``) are never written, so a
 ``--solver instant`` run cannot feed pseudo-results to a real one. A run with
@@ -53,10 +54,9 @@ import dataclasses
 import hashlib
 import json
 import logging
-import math
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from sqlalchemy import Connection, delete, select, update
 
@@ -66,15 +66,14 @@ from common.messages import VERSION as WIRE_VERSION
 from common.modes import initial_mode
 from common.results import KinematicResult, TrajectoryResult
 from common.scenario import Scenario
-from common.statuses import JobKind, JobStatus
-from coordinator import store
-from coordinator.queue import gate
+from common.statuses import JobKind
 from coordinator.search import retry
+from coordinator.search.results import unusable_stored
 from coordinator.store import codec
+from coordinator.store.conflict import insert_ignore
+from coordinator.store.job_rows import JobRow
+from coordinator.store.retries import solution_prefix
 from coordinator.store.schema import result_cache
-
-if TYPE_CHECKING:
-    from coordinator.owners.run import RunRecorder
 
 log = logging.getLogger("locoman.cache")
 
@@ -154,14 +153,15 @@ def cache_key(scenario: Scenario, kind: str, prefix: str) -> CacheKey:
     return CacheKey(kind, solve_digest(scenario), settings_digest(scenario, kind), prefix)
 
 
-def _usable(kind: str, result: Any) -> None:
-    """What the scheduler asks of a worker's result (``gate.unusable``), asked again of a
-    stored one, and a feasible kinematic result must have a finite J_kin."""
-    problem = gate.unusable(kind, result)
-    if problem is not None:
-        raise DecodeError(problem)
-    if kind == JobKind.KIN and result.feasible and not math.isfinite(result.j_kin):
-        raise DecodeError("a feasible kinematic result without a finite J_kin")
+Result = KinematicResult | TrajectoryResult
+
+
+@dataclass(frozen=True)
+class CacheHit:
+    """A stored result that answers a job: its ``result_cache`` row id and the result."""
+
+    entry: int
+    result: Result
 
 
 class RunCache:
@@ -174,17 +174,17 @@ class RunCache:
         self.scenario_digest = solve_digest(scenario)
         self.settings = {kind: settings_digest(scenario, kind) for kind in RESULT_TYPES}
 
-    def key(self, conn: Connection, job: dict) -> CacheKey:
+    def key(self, conn: Connection, job: JobRow) -> CacheKey:
         """The key of ``job``; a TO retry's prefix names its guess too (``retry.cache_prefix``)."""
-        kind = job["kind"]
-        prefix = retry.cache_prefix(conn, job)
-        return CacheKey(kind, self.scenario_digest, self.settings[kind], prefix)
+        guess = None if job.guess_id is None else solution_prefix(conn, job.guess_id)
+        prefix = retry.cache_prefix(job.prefix, guess)
+        return CacheKey(job.kind, self.scenario_digest, self.settings[job.kind], prefix)
 
-    def lookup(self, conn: Connection, job: dict) -> tuple[int, Any] | None:
-        """(entry id, result) of ``job``'s key, or None: off, a miss, or a bad entry
+    def lookup(self, conn: Connection, job: JobRow) -> CacheHit | None:
+        """The entry and result of ``job``'s key, or None: off, a miss, or a bad entry
         (warned in one line and deleted, so the next real result replaces it); never
         a hit for a kind the cache does not hold (a sim job)."""
-        if not self.enabled or job["kind"] not in RESULT_TYPES:
+        if not self.enabled or job.kind not in RESULT_TYPES:
             return None
         key = self.key(conn, job)
         where = [result_cache.c[name] == value for name, value in key.values().items()]
@@ -193,13 +193,15 @@ class RunCache:
             return None
         try:
             result = codec.decode_result(RESULT_TYPES[key.kind], row.result)
-            _usable(key.kind, result)
+            problem = unusable_stored(key.kind, result)
+            if problem is not None:
+                raise DecodeError(problem)
         except DecodeError as exc:
             log.warning(
                 "result cache: entry %d (%s job %d of run %d) is unusable, solving it again: %s",
                 row.id,
                 key.kind,
-                job["id"],
+                job.id,
                 self.run_id,
                 one_line(exc),
             )
@@ -207,13 +209,21 @@ class RunCache:
             return None
         if isinstance(result, TrajectoryResult) and result.trajectory is not None:
             result.trajectory = result.trajectory.replace(scenario=self.scenario_text)
-        return row.id, result
+        return CacheHit(row.id, result)
 
-    def remember(self, conn: Connection, job: dict, result: Any) -> bool:
+    def count_hit(self, conn: Connection, hit: CacheHit) -> None:
+        """The entry answered a job of this run."""
+        conn.execute(
+            update(result_cache)
+            .where(result_cache.c.id == hit.entry)
+            .values(hits=result_cache.c.hits + 1)
+        )
+
+    def remember(self, conn: Connection, job: JobRow, result: Result) -> bool:
         """Store a worker's accepted result of ``job``; False if off, a test solver's, or
         the key is already stored (the first result stays), or of a kind the cache does
         not hold."""
-        if not self.enabled or job["kind"] not in RESULT_TYPES:
+        if not self.enabled or job.kind not in RESULT_TYPES:
             return False
         if result.solver in UNCACHED_SOLVERS:
             return False
@@ -226,21 +236,4 @@ class RunCache:
             created_at=time.time(),
             hits=0,
         )
-        return store.insert_ignore(conn, result_cache, values, KEY_COLUMNS)
-
-
-def replay(conn: Connection, run: RunRecorder, job: dict) -> list[dict] | None:
-    """A hit: ``job`` done from the cache, its result recorded as a worker's would be;
-    the job rows it queued (a TO job of a goal-reaching child). None on a miss."""
-    found = run.cache.lookup(conn, job)
-    if found is None:
-        return None
-    entry, result = found
-    if not store.finish_job(conn, job["id"], JobStatus.DONE, solve_time_s=0.0, cached=True):
-        return None
-    conn.execute(
-        update(result_cache).where(result_cache.c.id == entry).values(hits=result_cache.c.hits + 1)
-    )
-    if job["kind"] == JobKind.KIN:
-        return run.kin_done(conn, job, result)
-    return run.to_done(conn, job, result) or []
+        return insert_ignore(conn, result_cache, values, KEY_COLUMNS)

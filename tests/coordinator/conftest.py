@@ -20,8 +20,8 @@ def complete_kin(engine, run: RunRecorder, job_id: int) -> None:
     with engine.begin() as conn:
         job = store.get_job(conn, job_id)
         assert store.finish_job(conn, job_id, "done", solve_time_s=0.0)
-        for to_job in run.kin_done(conn, job, kin_result(job["prefix"])):
-            assert store.finish_job(conn, to_job["id"], "done")
+        for to_job in run.kin_done(conn, job, kin_result(job.prefix)):
+            assert store.finish_job(conn, to_job.id, "done")
             run.to_done(conn, to_job, to_result(w_jerk(run.scenario)))
 
 
@@ -30,8 +30,8 @@ def record_root_to(engine, run: RunRecorder, result) -> dict:
     and return the ``solutions`` row it wrote."""
     job = select(engine, run)
     with engine.begin() as conn:
-        store.finish_job(conn, job["id"], "done")
-        to = store.insert_job(conn, run.run_id, job["node_id"], "to", job["prefix"])
+        store.finish_job(conn, job.id, "done")
+        to = store.insert_job(conn, run.run_id, job.node_id, "to", job.prefix)
         run.search.to_pending += 1
         run.to_done(conn, to, result)
         (sol,) = conn.execute(store.solutions.select()).mappings().all()
@@ -40,7 +40,7 @@ def record_root_to(engine, run: RunRecorder, result) -> dict:
 
 def select(engine, run: RunRecorder) -> dict | None:
     with engine.begin() as conn:
-        return run.select(conn)
+        return run.choose(conn)
 
 
 def new_run(engine, iterations=50, depth=3, seed=0) -> RunRecorder:
@@ -59,7 +59,7 @@ def drive(engine, run: RunRecorder, parallel: int = 1, rng=None) -> None:
             job = select(engine, run)
             if job is None:
                 break
-            pending.append(job["id"])
+            pending.append(job.id)
         if not pending:
             return
         k = int(rng.integers(len(pending))) if rng is not None else 0

@@ -83,7 +83,7 @@ def test_a_run_that_cannot_start_is_failed_and_the_others_go_on(coordinator):
     with c.engine.begin() as conn:
         bad, ok = store.get_run(conn, bad_id), store.get_run(conn, good_id)
     assert bad["status"] == "failed" and "--seed must be an integer" in bad["reason"]
-    assert ok["status"] == "running" and good_id in c.scheduler.searches
+    assert ok["status"] == "running" and good_id in c.scheduler.runs
     assert isinstance(ParameterError("x"), LocomanError)
 
 

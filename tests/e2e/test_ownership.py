@@ -97,7 +97,7 @@ def test_run_advances_only_its_own_run(tmp_path):
     old = submit_run(c.engine, "scenario1", iterations=30, seed=2)
     c.pickup()
     with Pool(WorkerConfig(connect=c.listen, cluster="old", solver="sleep:0.05"), 2):
-        wait_for(lambda: c.scheduler.searches[old].iterations >= 5, 30, step=lambda: c.step(0.05))
+        wait_for(lambda: c.scheduler.runs[old].iterations >= 5, 30, step=lambda: c.step(0.05))
     c.session.close()  # abrupt: leased jobs stay leased, the lease is released below
     c.session = None
     c.close()

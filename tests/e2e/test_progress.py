@@ -30,7 +30,7 @@ def test_plain_lines_when_not_a_terminal():
     stream = io.StringIO()
     with RunProgress(stream, period_s=0.0) as bar:
         for it in range(0, 11, 5):
-            bar.update(_state(it))
+            bar.show(_state(it))
             time.sleep(0.01)
     lines = stream.getvalue().splitlines()
     assert len(lines) == 3 and not CONTROL.search(stream.getvalue())

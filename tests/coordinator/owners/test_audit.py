@@ -101,9 +101,9 @@ def test_verdicts_and_the_rate(engine):
         audit_id = audit.start(conn, run_id, 3, seed=0)
         rec = audit.AuditRecorder.load(conn, audit_id)
         jobs = store.active_jobs(conn, audit_id=audit_id)
-        assert len(jobs) == 3 and all(j["audit_id"] == audit_id for j in jobs)
+        assert len(jobs) == 3 and all(j.audit_id == audit_id for j in jobs)
         assert store.active_jobs(conn, run_id) == []  # not the run's own jobs
-        assert len(rec.warm_start(jobs[0])) == jobs[0]["prefix"].count(";") + 1
+        assert len(rec.warm_start(jobs[0])) == jobs[0].prefix.count(";") + 1
         rec.to_done(conn, jobs[0], result(True))
         rec.to_done(conn, jobs[0], result(False))  # a duplicate changes nothing
         rec.to_done(conn, jobs[1], result(False))
@@ -113,7 +113,7 @@ def test_verdicts_and_the_rate(engine):
         rec.close(conn)
         s = audit.summary(conn, audit_id)
         rows = {v["job_id"]: v for v in audit.verdicts(conn, audit_id)}
-    assert [rows[j["id"]]["verdict"] for j in jobs] == [
+    assert [rows[j.id]["verdict"] for j in jobs] == [
         "false_negative",
         "pruned_rightly",
         "failed",

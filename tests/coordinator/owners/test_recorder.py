@@ -61,7 +61,7 @@ def test_tree_reloads_identically_from_the_store(engine):
     """RunRecorder.load rebuilds visits, costs, exhaustion and in-flight counts."""
     run = new_run(engine, iterations=80, depth=3)
     for _ in range(30):
-        complete_kin(engine, run, select(engine, run)["id"])
+        complete_kin(engine, run, select(engine, run).id)
     inflight = [select(engine, run) for _ in range(3)]
     with engine.begin() as conn:
         again = RunRecorder.load(conn, run.run_id)
@@ -77,10 +77,10 @@ def test_tree_reloads_identically_from_the_store(engine):
             node.order,
         )
         assert abs(o.cost_sum - node.cost_sum) < 1e-9
-    assert {j["node_id"] for j in inflight} <= set(other.nodes)
+    assert {j.node_id for j in inflight} <= set(other.nodes)
     assert other.rng.bit_generator.state == search.rng.bit_generator.state
     for job in inflight:  # results of jobs selected before the reload still apply
-        complete_kin(engine, again, job["id"])
+        complete_kin(engine, again, job.id)
     assert other.iterations == search.iterations + 3
 
 
@@ -102,9 +102,9 @@ def test_node_columns_are_the_kinematic_result_fields(engine):
         solver="ipopt",
     )
     with engine.begin() as conn:
-        store.finish_job(conn, job["id"], "done")
+        store.finish_job(conn, job.id, "done")
         run.kin_done(conn, job, result)
-        row = next(r for r in store.run_nodes(conn, run.run_id) if r["kin_job_id"] == job["id"])
+        row = next(r for r in store.run_nodes(conn, run.run_id) if r["kin_job_id"] == job.id)
     stored = {}
     for name in wire.schema(KinematicResult):
         value = row[KIN_COLUMN.get(name, name)]

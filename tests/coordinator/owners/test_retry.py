@@ -23,10 +23,10 @@ def _fails_first(prefix: str) -> bool:
 
 
 def _to(run: RunRecorder, job: dict, validated: bool) -> ToResult:
-    jerk = 10.0 + job["id"]  # distinct J_TO per solve
+    jerk = 10.0 + job.id  # distinct J_TO per solve
     r = TrajectoryResult(validated, validated, 0.0 if validated else 1.0, jerk, [0.5], None)
     r.with_j_to(w_jerk(run.scenario))
-    return ToResult(job_id=job["id"], attempt=1, worker="w", result=r)
+    return ToResult(job_id=job.id, attempt=1, worker="w", result=r)
 
 
 def _run(engine, seed: int = 3) -> RunRecorder:
@@ -48,14 +48,14 @@ def _drive(engine, run: RunRecorder, on_retry=None) -> None:
         while todo:
             job = todo.pop(0)
             with engine.begin() as conn:
-                assert store.finish_job(conn, job["id"], "done")
-                if job["kind"] == "kin":
-                    todo.extend(run.kin_done(conn, job, kin_result(job["prefix"])))
+                assert store.finish_job(conn, job.id, "done")
+                if job.kind == "kin":
+                    todo.extend(run.kin_done(conn, job, kin_result(job.prefix)))
                     continue
-                guessed = job["guess_id"] is not None
-                node = run.search.nodes[job["node_id"]]
+                guessed = job.guess_id is not None
+                node = run.search.nodes[job.node_id]
                 j_old, before = node.j_to, state(node)
-                msg = _to(run, job, validated=guessed or not _fails_first(job["prefix"]))
+                msg = _to(run, job, validated=guessed or not _fails_first(job.prefix))
                 todo.extend(run.to_done(conn, job, msg.result))
                 if guessed and on_retry is not None:
                     on_retry(node, j_old, before, state(node))
@@ -129,16 +129,16 @@ def test_a_failed_retry_keeps_the_first_cost_and_seeds_nothing(engine):
         while todo:
             job = todo.pop(0)
             with engine.begin() as conn:
-                store.finish_job(conn, job["id"], "done")
-                if job["kind"] == "kin":
-                    todo.extend(run.kin_done(conn, job, kin_result(job["prefix"])))
-                elif job["guess_id"] is not None:
-                    node = run.search.nodes[job["node_id"]]
+                store.finish_job(conn, job.id, "done")
+                if job.kind == "kin":
+                    todo.extend(run.kin_done(conn, job, kin_result(job.prefix)))
+                elif job.guess_id is not None:
+                    node = run.search.nodes[job.node_id]
                     costs = [n.cost_sum for n in node.path()]
                     run.to_failed(conn, job, "worker lost")
                     assert node.j_to == 1.0 and [n.cost_sum for n in node.path()] == costs
                 else:
-                    ok = not _fails_first(job["prefix"])
+                    ok = not _fails_first(job.prefix)
                     todo.extend(run.to_done(conn, job, _to(run, job, ok).result))
     assert run.finished and run.search.to_pending == 0
 
@@ -148,18 +148,19 @@ def test_a_retry_has_its_own_cache_key(engine):
     solve's key, so a cached failure cannot answer a retry."""
     run = _run(engine)
     _drive(engine, run)
-    (job, *_) = [j for j in _rows(engine, store.jobs) if j["guess_id"] is not None]
+    (row, *_) = [j for j in _rows(engine, store.jobs) if j["guess_id"] is not None]
+    job = store.JobRow.from_row(row)
     with engine.begin() as conn:
         key = run.cache.key(conn, job)
-        first = run.cache.key(conn, {**job, "guess_id": None})
-        seed = store.get_solution(conn, job["guess_id"])
+        first = run.cache.key(conn, job.replace(guess_id=None))
+        seed = store.get_solution(conn, job.guess_id)
         seed_prefix = (
             conn.execute(store.nodes.select().where(store.nodes.c.id == seed["node_id"]))
             .mappings()
             .one()["prefix"]
         )
-    assert key.prefix == f"{job['prefix']}{retry.GUESS_MARK}{seed_prefix}"
-    assert first.prefix == job["prefix"] and key != first
+    assert key.prefix == f"{job.prefix}{retry.GUESS_MARK}{seed_prefix}"
+    assert first.prefix == job.prefix and key != first
 
 
 def test_a_second_run_replays_the_retries_from_the_cache(engine):
@@ -167,11 +168,9 @@ def test_a_second_run_replays_the_retries_from_the_cache(engine):
     solves and retries alike: every TO job of it is a cache hit."""
 
     def answer(run, job):
-        if job["kind"] == "kin":
-            return KinResult(
-                job_id=job["id"], attempt=1, worker="w", result=kin_result(job["prefix"])
-            )
-        return _to(run, job, job["guess_id"] is not None or not _fails_first(job["prefix"]))
+        if job.kind == "kin":
+            return KinResult(job_id=job.id, attempt=1, worker="w", result=kin_result(job.prefix))
+        return _to(run, job, job.guess_id is not None or not _fails_first(job.prefix))
 
     def through_cache(run):
         drive_through_cache(engine, run, answer)
@@ -193,11 +192,12 @@ def test_an_unreadable_guess_is_one_warning_and_no_guess(engine, caplog):
 
     run = _run(engine)
     _drive(engine, run)
-    (job, *_) = [j for j in _rows(engine, store.jobs) if j["guess_id"] is not None]
+    (row, *_) = [j for j in _rows(engine, store.jobs) if j["guess_id"] is not None]
+    job = store.JobRow.from_row(row)
     with engine.begin() as conn:
         conn.execute(
             store.solutions.update()
-            .where(store.solutions.c.id == job["guess_id"])
+            .where(store.solutions.c.id == job.guess_id)
             .values(trajectory=b"\xc1 not msgpack")
         )
         with caplog.at_level(logging.WARNING, logger="locoman.retry"):

@@ -19,7 +19,7 @@ def _pool(c, solver, count=1):
 
 def _leased(c, run_id):
     for job in c.scheduler.jobs.values():
-        if job["run_id"] == run_id and job["status"] == "leased":
+        if job.run_id == run_id and job.status == "leased":
             return job
     return None
 
@@ -42,14 +42,14 @@ def test_forged_result_with_the_wrong_token_changes_nothing(coordinator):
             wait_for(lambda: _leased(c, run_id) is not None, 20, step=lambda: c.step(0.05))
             job = _leased(c, run_id)
             before = _tree(c, run_id)
-            forged = forged_kin(job["id"], job["worker"], "f" * 32, attempt=job["attempts"])
+            forged = forged_kin(job.id, job.worker, "f" * 32, attempt=job.attempts)
             client.put(c.keys.results, forged.encode())
             wait_for(
                 lambda: c.scheduler.stats["rejected_wrong_token"] == 1,
                 10,
                 step=lambda: c.step(0.01),
             )
-            assert _tree(c, run_id) == before and c.scheduler.jobs[job["id"]]["status"] == "leased"
+            assert _tree(c, run_id) == before and c.scheduler.jobs[job.id].status == "leased"
             wait_for(lambda: run_id in c.scheduler.finished, 30, step=lambda: c.step(0.05))
     finally:
         client.close()
@@ -70,16 +70,16 @@ def test_stale_job_failed_changes_nothing(coordinator):
             wait_for(lambda: _leased(c, run_id) is not None, 20, step=lambda: c.step(0.05))
             job = _leased(c, run_id)
             for attempt, worker in (
-                (job["attempts"] - 1, job["worker"]),
-                (job["attempts"], "other-w"),
+                (job.attempts - 1, job.worker),
+                (job.attempts, "other-w"),
             ):
                 stale = JobFailed(
-                    job_id=job["id"],
+                    job_id=job.id,
                     attempt=attempt,
                     worker=worker,
                     error="stale",
                     elapsed_s=0.0,
-                    token=job["token"],
+                    token=job.token,
                 )
                 client.put(c.keys.results, stale.encode())
             wait_for(
@@ -87,7 +87,7 @@ def test_stale_job_failed_changes_nothing(coordinator):
             )
             assert c.scheduler.stats["rejected_wrong_attempt"] == 1
             assert c.scheduler.stats["rejected_wrong_worker"] == 1
-            assert c.scheduler.jobs[job["id"]]["status"] == "leased"
+            assert c.scheduler.jobs[job.id].status == "leased"
             wait_for(lambda: run_id in c.scheduler.finished, 30, step=lambda: c.step(0.05))
     finally:
         client.close()

@@ -74,7 +74,7 @@ def test_a_worker_missing_the_scenario_gets_the_text_with_the_retry(coordinator)
     c = coordinator()
     run_id = submit_run(c.engine, paper_file("scenario1"), iterations=5, seed=1)
     c.pickup()
-    digest = c.scheduler.searches[run_id].scenario_digest
+    digest = c.scheduler.runs[run_id].scenario_digest
     join = c.scheduler.registry.join
 
     def believed_holding(conn, kind, worker_id):
@@ -111,7 +111,7 @@ def test_lease_expiry_requeues_and_late_result_is_ignored(coordinator):
             os.kill(pid, signal.SIGCONT)
         wait_for(lambda: c.scheduler.stats["rejected_results"] >= 1, 10, step=lambda: c.step(0.05))
     (job,) = _jobs(c, run_id)
-    assert job["status"] == "done" and job["attempts"] == 2 and job["worker"] != frozen
+    assert job.status == "done" and job.attempts == 2 and job.worker != frozen
     assert c.scheduler.stats["leases_expired"] == 1
     assert len(_check_tree(c, run_id)) == 2
 
@@ -130,7 +130,7 @@ def test_sigkilled_worker_costs_one_retry_and_no_node(coordinator):
         os.kill(int(victim.split("-")[-2]), signal.SIGKILL)
         _run_to_end(c, run_id)
     (job,) = _jobs(c, run_id)
-    assert job["status"] == "done" and job["attempts"] == 2 and job["worker"] != victim
+    assert job.status == "done" and job.attempts == 2 and job.worker != victim
     assert c.scheduler.stats["workers_lost"] >= 1 and c.scheduler.stats["leases_expired"] == 0
     assert len(_check_tree(c, run_id)) == 2
 
@@ -165,9 +165,7 @@ def test_coordinator_restart_resumes_the_run(coordinator, tmp_path):
     run_id = submit_run(c1.engine, paper_file("scenario1"), iterations=30, seed=2)
     c1.pickup()
     with _pool(c1, "sleep:0.05", 2):
-        wait_for(
-            lambda: c1.scheduler.searches[run_id].iterations >= 8, 30, step=lambda: c1.step(0.05)
-        )
+        wait_for(lambda: c1.scheduler.runs[run_id].iterations >= 8, 30, step=lambda: c1.step(0.05))
         c1.close()  # abrupt: leased jobs stay leased in the DB
     engine = store.open_store(db)
     with engine.begin() as conn:
@@ -175,7 +173,7 @@ def test_coordinator_restart_resumes_the_run(coordinator, tmp_path):
         assert store.get_run(conn, run_id)["status"] == "running"
     engine.dispose()
     c2 = coordinator(db=db)
-    assert run_id in c2.scheduler.searches
+    assert run_id in c2.scheduler.runs
     with _pool(c2, "instant", 2):
         _run_to_end(c2, run_id)
     rows = _check_tree(c2, run_id)

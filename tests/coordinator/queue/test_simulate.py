@@ -67,7 +67,7 @@ def _tree_done_sims_queued(c, run_id, monkeypatch):
     sim jobs are all still queued. Returns them."""
     with monkeypatch.context() as m:
         m.setitem(dispatch.CAN_DO, "any", ("to", "kin"))
-        recorder = c.scheduler.searches[run_id]
+        recorder = c.scheduler.runs[run_id]
         wait_for(lambda: recorder.search.finished, 60, step=lambda: c.step(0.05))
         for _ in range(20):  # the tree is finished; the run is not
             c.step(0.02)
@@ -234,7 +234,7 @@ def test_a_restarted_coordinator_resumes_the_queued_sim_jobs(coordinator, monkey
         sims = _tree_done_sims_queued(c1, run_id, monkeypatch)
     c1.close()
     c2 = coordinator(db=db)
-    recorder = c2.scheduler.searches[run_id]
+    recorder = c2.scheduler.runs[run_id]
     assert recorder.search.finished and recorder.sim_pending == len(sims)
     c2.step(0.05)
     assert run_id not in c2.scheduler.finished

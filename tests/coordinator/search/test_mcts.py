@@ -42,7 +42,7 @@ def _complete(search: Search, expand, result: KinematicResult | None = None):
 def _drive(search: Search, parallel: int = 1, rng=None) -> None:
     pending = []
     while True:
-        while len(pending) < parallel and (e := search.select()) is not None:
+        while len(pending) < parallel and (e := search.choose()) is not None:
             pending.append(e)
         if not pending:
             return
@@ -59,7 +59,7 @@ def _tree(search: Search) -> list[tuple]:
 def test_select_extends_the_parent_prefix_by_a_successor():
     """An expansion's prefix is the parent's prefix plus one mode of Γ(c_d)."""
     search = _search()
-    expand = search.select()
+    expand = search.choose()
     assert expand.parent is search.root
     assert expand.prefix.modes[:-1] == search.root.prefix.modes
     assert expand.prefix.last in successors(initial_mode(S1), S1)
@@ -70,7 +70,7 @@ def test_selection_follows_eq17():
     """Once the root is fully expanded the next expansion descends into argmin of eq. (17)."""
     search = _search(iterations=500, depth=2)
     for _ in range(len(successors(search.root.mode, S1))):
-        _complete(search, search.select())
+        _complete(search, search.choose())
     root = search.root
     feasible = [c for c in root.children if c.status == NodeStatus.FEASIBLE]
 
@@ -80,17 +80,17 @@ def test_selection_follows_eq17():
         )
 
     best = min(feasible, key=lambda c: (eq17(c), c.id))
-    assert search.select().parent is best
+    assert search.choose().parent is best
 
 
 def test_virtual_loss_spreads_parallel_selections():
     """With tied children, W selections in flight go to W different subtrees."""
     search = _search(iterations=500, depth=2)
     for _ in range(len(successors(search.root.mode, S1))):
-        _complete(search, search.select())
+        _complete(search, search.choose())
     for c in search.root.children:  # tie every child's mean cost
         c.cost_sum = 0.5 * c.visits
-    parents = [search.select().parent.id for _ in range(4)]
+    parents = [search.choose().parent.id for _ in range(4)]
     assert len(set(parents)) == 4
     assert search.root.in_flight == 4
 
@@ -101,7 +101,7 @@ def test_exhaustion_ends_the_run_early():
     _drive(search)
     assert search.exhausted and search.finished
     assert search.iterations == len(successors(search.root.mode, S1))
-    assert search.select() is None
+    assert search.choose() is None
     status, reason = search.end_reason()
     assert status == "exhausted" and "exhausted" in reason
 
@@ -130,7 +130,7 @@ def test_visit_invariants_with_parallel_out_of_order_results():
 def test_infeasible_child_backpropagates_the_penalty():
     """An infeasible child adds one visit of cost 1.0 along the path (no progress)."""
     search = _search(iterations=10)
-    expand = search.select()
+    expand = search.choose()
     rec = search.record_kin(expand.parent, expand.prefix, KinematicResult(False, float("nan"), ()))
     assert rec.node.status == NodeStatus.INFEASIBLE and rec.node.exhausted
     assert rec.path == [search.root] and rec.cost == INFEASIBLE_COST and rec.visits == 1
@@ -140,7 +140,7 @@ def test_infeasible_child_backpropagates_the_penalty():
 def test_to_correction_adds_cost_not_visits():
     """A goal-reaching child asks for a TO job; its J_TO is added to cost_sum only."""
     search = _search(iterations=10)
-    expand = search.select()
+    expand = search.choose()
     goal = next(m for m in all_modes(S1) if is_goal_mode(m, S1))
     rec = search.record_kin(
         expand.parent, search.root.prefix.extend(goal), KinematicResult(True, 0.0, ())
@@ -157,7 +157,7 @@ def test_to_correction_adds_cost_not_visits():
 def test_failed_expansion_spends_budget_without_a_visit():
     """A kin job failed for good: a failed child, no visit, one unit of budget spent."""
     search = _search(iterations=3)
-    expand = search.select()
+    expand = search.choose()
     rec = search.record_kin_failed(expand.parent, expand.prefix, "boom")
     assert rec.node.status == NodeStatus.FAILED and rec.node.reason == "boom"
     assert search.root.visits == 0 and search.failed == 1 and search.budget_left == 2

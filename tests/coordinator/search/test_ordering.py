@@ -203,7 +203,7 @@ def test_order_is_read_from_the_file_and_checked():
 def _first_child_order(scenario, depth_limit: int) -> tuple[list[int], tuple[Mode, ...]]:
     search = Search(scenario, 50, depth_limit, 1.0, seed=2)
     search.index(search.start(), 1)
-    expand = search.select()
+    expand = search.choose()
     rec = search.record_kin(expand.parent, expand.prefix, kin_result(expand.prefix.format()))
     return rec.node.order, successors(rec.node.mode, scenario)
 

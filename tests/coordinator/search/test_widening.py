@@ -58,7 +58,7 @@ def _drive_checked(search: Search, parallel: int, rng=None) -> dict:
     forced: dict[int, int] = {}
     pending = []
     while True:
-        while len(pending) < parallel and (e := search.select()) is not None:
+        while len(pending) < parallel and (e := search.choose()) is not None:
             parent = e.parent
             if RULE.held(parent) > RULE.limit(parent.visits):  # widened beyond the bound
                 assert _stuck(search, parent), parent.prefix.format()
@@ -72,7 +72,7 @@ def _drive_checked(search: Search, parallel: int, rng=None) -> dict:
 
 def _first_depth(search: Search, depth: int) -> int | None:
     """The iteration whose result created the first node of ``depth`` (None: never)."""
-    while (e := search.select()) is not None:
+    while (e := search.choose()) is not None:
         if _complete(search, e).node.depth >= depth:
             return search.iterations
     return None
@@ -84,7 +84,7 @@ def test_no_node_holds_more_than_the_bound(seed):
     feasible, non-exhausted child to descend into when it was widened."""
     search = _search(iterations=300, seed=seed)
     forced = {}
-    while (e := search.select()) is not None:
+    while (e := search.choose()) is not None:
         parent = e.parent
         if RULE.held(parent) > RULE.limit(parent.visits):
             assert not any(
@@ -174,7 +174,7 @@ def test_refused_successors_take_no_slot():
     search = _search(iterations=50)
     verdicts = [False, False, False, True]
     for feasible in verdicts:
-        e = search.select()
+        e = search.choose()
         assert e.parent is search.root
         result = kin_result(e.prefix.format())
         result = KinematicResult(feasible, result.j_kin, result.configurations, status="fake")
@@ -183,4 +183,4 @@ def test_refused_successors_take_no_slot():
     root = search.root
     assert root.visits == 4 and RULE.limit(4) == 2 and root.next_successor == 4
     assert RULE.held(root) == 1 and RULE.may_widen(root)
-    assert search.select().parent is root  # the next expansion widens the root
+    assert search.choose().parent is root  # the next expansion widens the root

@@ -42,10 +42,10 @@ def new_run(engine, seed: int, use_cache: bool = True, iterations: int = 50) -> 
 
 def solve(run: RunRecorder, job: dict) -> KinResult | ToResult:
     """A fake worker's accepted answer to ``job`` (the instant fakes of fakes.py)."""
-    if job["kind"] == "kin":
-        return KinResult(job_id=job["id"], attempt=1, worker="w", result=kin_result(job["prefix"]))
+    if job.kind == "kin":
+        return KinResult(job_id=job.id, attempt=1, worker="w", result=kin_result(job.prefix))
     result = to_result(w_jerk(run.scenario))
-    return ToResult(job_id=job["id"], attempt=1, worker="w", result=result)
+    return ToResult(job_id=job.id, attempt=1, worker="w", result=result)
 
 
 def drive(engine, run: RunRecorder, answer=None) -> None:
@@ -58,9 +58,9 @@ def drive(engine, run: RunRecorder, answer=None) -> None:
         while todo:
             job = todo.pop(0)
             with engine.begin() as conn:
-                new = cache.replay(conn, run, job)
+                new = gate.replay(conn, run, job)
                 if new is None:
-                    new = gate.record(conn, run, job, answer(run, job))
+                    new = gate.apply(conn, run, job, answer(run, job).result)
             todo.extend(new)
     with engine.begin() as conn:
         store.update_run(conn, run.run_id, status=RunStatus.DONE)
@@ -118,8 +118,8 @@ def test_a_fresh_database_misses_and_fills_the_cache(engine):
     job = select_job(engine, run)
     with engine.begin() as conn:
         assert run.cache.lookup(conn, job) is None
-        assert cache.replay(conn, run, job) is None
-        gate.record(conn, run, job, solve(run, job))
+        assert gate.replay(conn, run, job) is None
+        gate.apply(conn, run, job, solve(run, job).result)
     drive(engine, run)
     assert hits(engine, run.run_id) == {}
     with engine.begin() as conn:
@@ -171,8 +171,8 @@ def test_a_bad_entry_is_a_miss_with_one_warning(engine, caplog):
         conn.execute(update(table).where(*where).values(result=b"\xc1 not msgpack"))
     with caplog.at_level(logging.WARNING, logger="locoman.cache"):
         with engine.begin() as conn:
-            assert cache.replay(conn, run, job) is None
-            gate.record(conn, run, job, solve(run, job))
+            assert gate.replay(conn, run, job) is None
+            gate.apply(conn, run, job, solve(run, job).result)
     (record,) = caplog.records
     assert "unusable" in record.getMessage() and "\n" not in record.getMessage()
     drive(engine, run)

@@ -37,7 +37,9 @@ def test_stale_lease_is_taken_over_and_logged_and_fences_the_old_holder(engine, 
     holder's next heartbeat and its next write transaction raise LeaseError."""
     old = lease.acquire(engine, "old", stale_after_s=5.0)
     with engine.begin() as conn:
-        conn.execute(update(store.schema.lease).values(heartbeat_at=lease.read(conn)["heartbeat_at"] - 6))
+        conn.execute(
+            update(store.schema.lease).values(heartbeat_at=lease.read(conn)["heartbeat_at"] - 6)
+        )
     with caplog.at_level(logging.WARNING, logger="locoman.lease"):
         new = lease.acquire(engine, "new")
     assert f"took over the stale lease of coordinator {old.holder}" in caplog.text

@@ -19,7 +19,7 @@ def test_sqlite_pragmas(engine):
 def test_duplicate_result_changes_nothing(engine):
     """A job leaves queued/leased once; a repeated finish or solution insert is a no-op."""
     run = new_run(engine, iterations=5)
-    job_id = select(engine, run)["id"]
+    job_id = select(engine, run).id
     with engine.begin() as conn:
         assert store.lease_job(conn, job_id, "w", 1e12)
         assert not store.lease_job(conn, job_id, "w2", 1e12)

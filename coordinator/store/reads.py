@@ -1,0 +1,337 @@
+"""The read side's queries: run progress, solution lists, the tree per depth, solve
+times, the coordinator holding the database, its workers, and read-only SQL.
+
+``coordinator.reports`` is what the CLI and the viewer call; these are its queries.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from sqlalchemy import Connection, case, func, inspect, select
+from sqlalchemy.exc import DBAPIError, OperationalError
+
+from common.errors import StoreError
+from common.search_rules import recorded_rules
+from common.statuses import JobKind, JobStatus, NodeStatus, WorkerStatus
+from coordinator.store import lease as leases
+from coordinator.store.db import make_engine
+from coordinator.store.run_rows import get_run
+from coordinator.store.schema import jobs, nodes, simulations, solutions, workers
+
+
+def progress(conn: Connection, run_id: int) -> dict:
+    """One run at a glance: what ``locoman status`` prints. ``cache_hits`` (per kind:
+    ``cache_hits_kin``, ``cache_hits_to``) counts its jobs done from the result cache;
+    ``kin_time_s``/``to_time_s`` are the solver time this run paid (0 for a hit);
+    ``retries`` the TO retries from a sibling's solution that returned
+    (``coordinator.search.retry``) and ``retries_validated`` those that validated (both
+    are among ``solutions``). With
+    ``simulate`` (``--simulate``): ``simulated`` solutions rolled out in MuJoCo, of which
+    ``executed`` executed; ``sim_failed`` sim jobs that failed for good, ``sim_pending``
+    those still queued or leased, ``sim_time_s`` the rollouts' wall time."""
+    run = get_run(conn, run_id)
+    counts = dict(
+        conn.execute(
+            select(nodes.c.status, func.count())
+            .where(nodes.c.run_id == run_id)
+            .group_by(nodes.c.status)
+        ).all()
+    )
+    jobs_by = {
+        (k, s): (n, t or 0.0)
+        for k, s, n, t in conn.execute(
+            select(jobs.c.kind, jobs.c.status, func.count(), func.sum(jobs.c.solve_time_s))
+            .where(jobs.c.run_id == run_id, jobs.c.audit_id.is_(None))
+            .group_by(jobs.c.kind, jobs.c.status)
+        ).all()
+    }
+    n_sol, n_ok = conn.execute(
+        select(func.count(), func.sum(case((solutions.c.validated, 1), else_=0))).where(
+            solutions.c.run_id == run_id
+        )
+    ).one()
+    hits = dict(
+        conn.execute(
+            select(jobs.c.kind, func.count())
+            .where(jobs.c.run_id == run_id, jobs.c.audit_id.is_(None), jobs.c.cached)
+            .group_by(jobs.c.kind)
+        ).all()
+    )
+    n_retry, n_retry_ok = conn.execute(
+        select(func.count(), func.sum(case((solutions.c.validated, 1), else_=0)))
+        .select_from(solutions.join(jobs, jobs.c.id == solutions.c.job_id))
+        .where(solutions.c.run_id == run_id, jobs.c.guess_id.is_not(None))
+    ).one()
+    n_sim, n_executed = conn.execute(
+        select(func.count(), func.sum(case((simulations.c.executed, 1), else_=0))).where(
+            simulations.c.run_id == run_id
+        )
+    ).one()
+    sim_jobs = {s: n for (k, s), (n, _) in jobs_by.items() if k == JobKind.SIM}
+    start = run["started_at"]
+    end = run["finished_at"] or (time.time() if start else None)
+    return {
+        "run_id": run_id,
+        "scenario": run["scenario"],
+        "status": run["status"],
+        "reason": run["reason"],
+        "iterations": run["iterations_done"],
+        "budget": run["iterations"],
+        "depth": run["depth"],
+        "seed": run["seed"],
+        "search_rules": recorded_rules(run["scenario_text"]),
+        "expansions_failed": run["expansions_failed"],
+        "feasible": counts.get(NodeStatus.FEASIBLE, 0),
+        "pruned": counts.get(NodeStatus.INFEASIBLE, 0),
+        "jobs_in_flight": sum(n for (_, s), (n, _) in jobs_by.items() if s == JobStatus.LEASED),
+        "jobs_queued": sum(n for (_, s), (n, _) in jobs_by.items() if s == JobStatus.QUEUED),
+        "jobs_failed": sum(n for (_, s), (n, _) in jobs_by.items() if s == JobStatus.FAILED),
+        "solutions": n_sol,
+        "validated": int(n_ok or 0),
+        "elapsed_s": (end - start) if start else 0.0,
+        "kin_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.KIN),
+        "to_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.TO),
+        "use_cache": bool(run["use_cache"]),
+        "cache_hits": sum(hits.values()),
+        "cache_hits_kin": hits.get(JobKind.KIN, 0),
+        "cache_hits_to": hits.get(JobKind.TO, 0),
+        "retries": n_retry,
+        "retries_validated": int(n_retry_ok or 0),
+        "simulate": bool(run["simulate"]),
+        "simulated": n_sim,
+        "executed": int(n_executed or 0),
+        "sim_failed": sim_jobs.get(JobStatus.FAILED, 0),
+        "sim_pending": sim_jobs.get(JobStatus.QUEUED, 0) + sim_jobs.get(JobStatus.LEASED, 0),
+        "sim_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.SIM),
+    }
+
+
+NOT_SIMULATED = "-"
+SIM_PENDING = "pending"
+SIM_ERROR = "error"
+EXECUTED = "executed"
+
+
+def sim_verdicts(conn: Connection, run_id: int) -> dict[int, str]:
+    """Solution id -> its ``sim`` column: ``executed``, the first failing criterion, or
+    for a solution not (yet) simulated ``pending`` (its sim job is open) or ``error`` (it
+    failed for good); solutions without a sim job are absent (``NOT_SIMULATED``)."""
+    out: dict[int, str] = {}
+    stmt = (
+        select(jobs.c.solution_id, jobs.c.status)
+        .where(jobs.c.run_id == run_id, jobs.c.kind == JobKind.SIM)
+        .order_by(jobs.c.id)
+    )
+    for solution_id, status in conn.execute(stmt).all():
+        if status in (JobStatus.QUEUED, JobStatus.LEASED):
+            out[solution_id] = SIM_PENDING
+        elif status == JobStatus.FAILED:
+            out.setdefault(solution_id, SIM_ERROR)
+    stmt = (
+        select(simulations.c.solution_id, simulations.c.executed, simulations.c.first_failure)
+        .where(simulations.c.run_id == run_id)
+        .order_by(simulations.c.id)
+    )
+    for solution_id, executed, first_failure in conn.execute(stmt).all():
+        out[solution_id] = EXECUTED if executed else (first_failure or "failed")
+    return out
+
+
+def list_solutions(conn: Connection, run_id: int) -> list[dict]:
+    """Solutions of a run, validated first, then by J = J_kin + J_TO (eq. 13). ``executed``:
+    the MuJoCo rollout's verdict (None: not simulated); ``sim``: see ``sim_verdicts``."""
+    get_run(conn, run_id)
+    sims = sim_verdicts(conn, run_id)
+    stmt = (
+        select(
+            solutions.c.id,
+            solutions.c.node_id,
+            solutions.c.validated,
+            solutions.c.valid,
+            solutions.c.j_res,
+            solutions.c.j_jerk,
+            solutions.c.j_to,
+            solutions.c.durations,
+            solutions.c.solve_time_s,
+            solutions.c.status,
+            solutions.c.solver,
+            solutions.c.family,
+            nodes.c.j_kin,
+            nodes.c.prefix,
+            solutions.c.trajectory.is_not(None),
+            solutions.c.executed,
+        )
+        .join(nodes, nodes.c.id == solutions.c.node_id)
+        .where(solutions.c.run_id == run_id)
+    )
+    out = []
+    for row in conn.execute(stmt).all():
+        (
+            sid,
+            node_id,
+            validated,
+            valid,
+            j_res,
+            j_jerk,
+            j_to,
+            durations,
+            solve_time,
+            status,
+            solver,
+            family,
+            j_kin,
+            prefix,
+            has_traj,
+            executed,
+        ) = row
+        out.append(
+            {
+                "id": sid,
+                "node_id": node_id,
+                "validated": bool(validated),
+                "valid": bool(valid),
+                "j_kin": j_kin,
+                "j_res": j_res,
+                "j_jerk": j_jerk,
+                "j_to": j_to,
+                "cost": (j_kin or 0.0) + (j_to or 0.0),
+                "durations": json.loads(durations),
+                "solve_time_s": solve_time,
+                "status": status,
+                "solver": solver,
+                "family": family,
+                "modes": prefix.split(";"),
+                "has_trajectory": bool(has_traj),
+                "executed": None if executed is None else bool(executed),
+                "sim": sims.get(sid, NOT_SIMULATED),
+            }
+        )
+    out.sort(key=lambda s: (not s["validated"], s["cost"], s["id"]))
+    return out
+
+
+UNLABELLED = "unlabelled"
+"""The family counted for a solutions row written without one (``family`` NULL)."""
+
+
+def family_counts(conn: Connection, run_id: int) -> dict[str, int]:
+    """Validated solutions of a run per behaviour family (``common.families``), most first."""
+    get_run(conn, run_id)
+    stmt = (
+        select(solutions.c.family, func.count())
+        .where(solutions.c.run_id == run_id, solutions.c.validated)
+        .group_by(solutions.c.family)
+    )
+    counts = [(family or UNLABELLED, int(n)) for family, n in conn.execute(stmt).all()]
+    return dict(sorted(counts, key=lambda fc: (-fc[1], fc[0])))
+
+
+def tree_by_depth(conn: Connection, run_id: int) -> list[dict]:
+    """Per depth: nodes, feasible, pruned (infeasible by (8)), failed, goal-reaching."""
+    stmt = (
+        select(
+            nodes.c.depth,
+            func.count(),
+            func.sum(case((nodes.c.status == NodeStatus.FEASIBLE, 1), else_=0)),
+            func.sum(case((nodes.c.status == NodeStatus.INFEASIBLE, 1), else_=0)),
+            func.sum(case((nodes.c.status == NodeStatus.FAILED, 1), else_=0)),
+            func.sum(case((nodes.c.goal, 1), else_=0)),
+        )
+        .where(nodes.c.run_id == run_id, nodes.c.parent_id.is_not(None))
+        .group_by(nodes.c.depth)
+        .order_by(nodes.c.depth)
+    )
+    keys = ("depth", "nodes", "feasible", "pruned", "failed", "goal")
+    return [dict(zip(keys, map(int, row), strict=True)) for row in conn.execute(stmt).all()]
+
+
+def solve_times(conn: Connection, run_id: int) -> dict[str, list[float]]:
+    """Solver time [s] of every finished job, per kind (``kin``, ``to``; ``sim``: a
+    rollout's wall time)."""
+    stmt = select(jobs.c.kind, jobs.c.solve_time_s).where(
+        jobs.c.run_id == run_id,
+        jobs.c.audit_id.is_(None),
+        jobs.c.status == JobStatus.DONE,
+        jobs.c.solve_time_s.is_not(None),
+    )
+    out: dict[str, list[float]] = {"kin": [], "to": []}
+    for kind, t in conn.execute(stmt).all():
+        out.setdefault(kind, []).append(float(t))
+    return out
+
+
+def _has_table(conn: Connection, name: str) -> bool:
+    return inspect(conn).has_table(name)
+
+
+def coordinator_status(conn: Connection) -> dict | None:
+    """The lease row as ``status`` shows it: who, where, live or not, and its counters."""
+    row = leases.read(conn) if _has_table(conn, "lease") else None
+    if row is None:
+        return None
+    now = time.time()
+    return {
+        "holder": row["holder"],
+        "host": row["host"],
+        "pid": row["pid"],
+        "purpose": row["purpose"],
+        "listen": row["listen"],
+        "cluster": row["cluster"],
+        "live": leases.is_live(row, now),
+        "started_at": row["started_at"],
+        "heartbeat_age_s": now - row["heartbeat_at"],
+        "released_at": row["released_at"],
+        "stale_after_s": row["stale_after_s"],
+        "counters": json.loads(row["counters"] or "{}"),
+    }
+
+
+def worker_list(conn: Connection, include_gone: bool = False) -> list[dict]:
+    """Workers known to the coordinator holding the database; live ones only, unless
+    ``include_gone``. With no live coordinator no worker is reported live."""
+    if not _has_table(conn, "workers"):  # a database from before the workers table
+        return []
+    live = leases.is_live(leases.read(conn) if _has_table(conn, "lease") else None)
+    stmt = select(workers).order_by(workers.c.joined_at, workers.c.id)
+    out = []
+    for row in conn.execute(stmt).mappings():
+        w = dict(row)
+        if not live and w["status"] == WorkerStatus.LIVE:
+            w["status"] = WorkerStatus.UNKNOWN  # its coordinator is gone: nobody watches its token
+        if include_gone or w["status"] == WorkerStatus.LIVE:
+            out.append(w)
+    return out
+
+
+_READ_ONLY = ("select", "with", "explain", "values")
+
+
+def readonly_query(db: str | Path | None, sql: str) -> tuple[list[str], list[tuple]]:
+    """Run one read-only statement; anything that would write raises ``StoreError``."""
+    words = sql.strip().lstrip("(").split(None, 1)
+    first = words[0].lower() if words else ""
+    if first not in _READ_ONLY:
+        raise StoreError(
+            f"refused: locoman query is read-only and {first.upper() or 'an empty'} "
+            f"statement could write; use SELECT/WITH/EXPLAIN"
+        )
+    engine = make_engine(db, readonly=True)
+    try:
+        with engine.connect() as conn:
+            result = conn.exec_driver_sql(sql)
+            columns = list(result.keys())
+            rows = [tuple(r) for r in result.all()]
+            conn.rollback()
+    except OperationalError as exc:
+        msg = str(exc.orig) if exc.orig is not None else str(exc)
+        if "readonly" in msg or "read-only" in msg or "query_only" in msg:
+            raise StoreError(f"refused: the database is opened read-only ({msg})") from None
+        raise StoreError(f"query failed: {msg}") from None
+    except DBAPIError as exc:
+        raise StoreError(f"query failed: {exc.orig}") from None
+    finally:
+        engine.dispose()
+    return columns, rows

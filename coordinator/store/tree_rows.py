@@ -1,0 +1,72 @@
+"""The tree's rows: ``nodes``, and the ``solutions`` and ``simulations`` of its goal nodes.
+
+Backpropagation is written as the tree computed it (``coordinator.search``): the store
+never adds costs up. A solution row is idempotent by ``job_id`` and so is a rollout's.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from sqlalchemy import Connection, bindparam, insert, select, update
+
+from common.errors import StoreError
+from coordinator.store.conflict import insert_ignore
+from coordinator.store.schema import nodes, simulations, solutions
+
+
+def insert_node(conn: Connection, **values: Any) -> int:
+    values.setdefault("created_at", time.time())
+    return int(conn.execute(insert(nodes).values(**values).returning(nodes.c.id)).scalar_one())
+
+
+def update_node(conn: Connection, node_id: int, **values: Any) -> None:
+    conn.execute(update(nodes).where(nodes.c.id == node_id).values(**values))
+
+
+def backpropagate(conn: Connection, stats: list[tuple[int, int, float]]) -> None:
+    """Backpropagation (eq. 13) written: (node id, visits, cost_sum) of each node on the
+    path, as the tree computed them (the tree is the one place that adds them up)."""
+    if stats:
+        conn.execute(
+            update(nodes)
+            .where(nodes.c.id == bindparam("node"))
+            .values(visits=bindparam("visits"), cost_sum=bindparam("cost_sum")),
+            [{"node": i, "visits": v, "cost_sum": c} for i, v, c in stats],
+        )
+
+
+def mark_exhausted(conn: Connection, node_ids: list[int]) -> None:
+    """Nodes whose every successor is tried and finished (``exhausted``)."""
+    for node_id in node_ids:
+        update_node(conn, node_id, exhausted=True)
+
+
+def run_nodes(conn: Connection, run_id: int) -> list[dict]:
+    stmt = select(nodes).where(nodes.c.run_id == run_id).order_by(nodes.c.id)
+    return [dict(r) for r in conn.execute(stmt).mappings()]
+
+
+def insert_solution(conn: Connection, **values: Any) -> bool:
+    """Idempotent by ``job_id`` (ON CONFLICT DO NOTHING); JSON columns as text already."""
+    values.setdefault("created_at", time.time())
+    return insert_ignore(conn, solutions, values, ["job_id"])
+
+
+def get_solution(conn: Connection, solution_id: int) -> dict:
+    row = conn.execute(select(solutions).where(solutions.c.id == solution_id)).mappings().first()
+    if row is None:
+        raise StoreError(f"unknown solution {solution_id}")
+    return dict(row)
+
+
+def insert_simulation(conn: Connection, solution_id: int, executed: bool, **values: Any) -> bool:
+    """A sim job's rollout, idempotent by ``job_id``, and its verdict on the solution
+    (``solutions.executed``); False if the job's row was already written."""
+    values.setdefault("created_at", time.time())
+    row = dict(values, solution_id=solution_id, executed=executed)
+    if not insert_ignore(conn, simulations, row, ["job_id"]):
+        return False
+    conn.execute(update(solutions).where(solutions.c.id == solution_id).values(executed=executed))
+    return True
