@@ -13,6 +13,8 @@ Two walks are counted from the same profile events (frames of modules under
 ``coordinator`` and ``common``; the standard library and SQLAlchemy are transparent):
 
 - by module: every project module, ``common`` included;
+- by coordinator module: the coordinator's modules, ``common`` frames belonging to
+  their caller's module;
 - by part: the coordinator's parts (a subpackage such as ``coordinator.store``, or a
   top-level module); ``common`` frames belong to their caller's part, being the shared
   domain library every part calls.
@@ -67,6 +69,11 @@ class Walk:
 def _module(frame) -> str | None:
     name = frame.f_globals.get("__name__", "")
     return name if name.split(".")[0] in PROJECT else None
+
+
+def coordinator_module(module: str) -> str | None:
+    """``module`` if it is the coordinator's; None for ``common`` (see ``part``)."""
+    return module if module.split(".")[0] == "coordinator" else None
 
 
 def part(module: str) -> str | None:
@@ -190,13 +197,19 @@ def main() -> None:
     }
     for name, events in traced.items():
         by_module, by_part = walk(events), walk(events, part)
+        own = walk(events, coordinator_module)
         print(f"{name}: {len(by_module.modules)} modules, {by_module.returns_to_left} returns "
-              f"to a module already left; {len(by_part.modules)} parts, "
+              f"to a module already left; {len(own.modules)} coordinator modules, "
+              f"{own.returns_to_left} returns; {len(by_part.modules)} parts, "
               f"{by_part.returns_to_left} returns to a part already left")  # fmt: skip
         print("  parts: " + " -> ".join(by_part.chain))
+        print("  coordinator modules: " + " -> ".join(own.chain))
         record_[name] = {
             "modules": by_module.modules,
             "returns_to_module_left": by_module.returns_to_left,
+            "coordinator_modules": own.modules,
+            "returns_to_coordinator_module_left": own.returns_to_left,
+            "coordinator_module_chain": own.chain,
             "parts": by_part.modules,
             "returns_to_part_left": by_part.returns_to_left,
             "part_chain": by_part.chain,

@@ -42,7 +42,7 @@ from coordinator.params import check_count, check_seed
 from coordinator.store import audit_rows, codec
 from coordinator.store.cache import RunCache
 from coordinator.store.columns import solution_columns
-from coordinator.store.job_rows import AUDIT, JobRow, OwnerKey
+from coordinator.store.job_rows import JobRow
 
 AUDITABLE = (RunStatus.DONE, RunStatus.EXHAUSTED)
 RUNNING, DONE, STOPPED = "running", "done", "stopped"
@@ -115,7 +115,6 @@ class AuditRecorder:
 
     def __init__(self, audit: dict, run: dict, warm: dict[int, Configurations]) -> None:
         self.audit_id: int = audit["id"]
-        self.key = OwnerKey(AUDIT, self.audit_id)
         self.run_id: int = run["id"]
         self.scenario = parse_scenario(run["scenario_text"], source=run["scenario"])
         self.scenario_name: str = run["scenario"]

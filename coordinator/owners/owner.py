@@ -1,7 +1,7 @@
 """``JobOwner``: what the job queue asks of whoever queued a job.
 
 A job belongs to a run's search (``coordinator.owners.run.RunRecorder``) or to a pruning
-audit (``coordinator.owners.audit.AuditRecorder``); ``JobRow.owner`` says which. The
+audit (``coordinator.owners.audit.AuditRecorder``, ``jobs.audit_id``). The
 queue (``coordinator.queue``: scheduler, dispatch, gate) knows only this face: the
 scenario a ``Job`` names, the warm start, guess and plan it carries, the owner's side of
 the result cache, what a result or a failure for good writes, and when the owner is
@@ -19,14 +19,13 @@ from common.messages import Configurations
 from common.results import KinematicResult, SimulationResult, TrajectoryResult
 from common.trajectory import Trajectory
 from coordinator.store.cache import RunCache
-from coordinator.store.job_rows import JobRow, OwnerKey
+from coordinator.store.job_rows import JobRow
 
 
 @runtime_checkable
 class JobOwner(Protocol):
     """A run's search or a pruning audit, as the job queue sees it."""
 
-    key: OwnerKey
     scenario_name: str
     scenario_text: str
     scenario_digest: str

@@ -29,7 +29,6 @@ from __future__ import annotations
 import json
 import logging
 import time
-from typing import Any
 
 import numpy as np
 from sqlalchemy import Connection
@@ -46,11 +45,11 @@ from common.statuses import JobKind, NodeStatus, RunStatus
 from common.trajectory import Trajectory
 from coordinator import store
 from coordinator.search.mcts import Search
-from coordinator.search.tree import Expand, Recorded, TreeNode
+from coordinator.search.tree import Expand, Recorded, TreeNode, node_columns
 from coordinator.store import codec, retries
 from coordinator.store.cache import RunCache
-from coordinator.store.columns import kin_columns, simulation_columns, solution_columns
-from coordinator.store.job_rows import RUN, JobRow, OwnerKey
+from coordinator.store.columns import simulation_columns, solution_columns
+from coordinator.store.job_rows import JobRow
 
 log = logging.getLogger("locoman.recorder")
 
@@ -60,7 +59,6 @@ class RunRecorder:
 
     def __init__(self, run: dict, scenario: Scenario) -> None:
         self.run_id: int = run["id"]
-        self.key = OwnerKey(RUN, self.run_id)
         self.scenario = scenario
         self.scenario_name: str = run["scenario"]
         self.scenario_text: str = run["scenario_text"]
@@ -89,7 +87,7 @@ class RunRecorder:
         rows = store.run_nodes(conn, run_id)
         if not rows:
             root = rec.search.start()
-            rec._insert_node(conn, root, kin_job_id=None)
+            rec._insert_root(conn, root)
             rec._save_rng(conn)
         for row in rows:
             rec.search.attach(rec._from_row(row))
@@ -191,30 +189,22 @@ class RunRecorder:
         return store.insert_job(conn, self.run_id, parent.id, JobKind.KIN, expand.prefix.format())
 
     def kin_done(self, conn: Connection, job: JobRow, result: KinematicResult) -> list[JobRow]:
-        """A kin result: the child row and everything it changed; new (TO) job rows."""
+        """A kin result: the child row and everything it changed (one ``write_child``);
+        new (TO) job rows."""
         parent = self.search.nodes[job.node_id]
-        rec = self.search.record_kin(parent, self._child_prefix(parent, job), result)
-        self._insert_node(conn, rec.node, kin_job_id=job.id, result=result)
-        self._write(conn, rec)
-        store.update_run(conn, self.run_id, iterations_done=self.search.iterations)
-        if rec.drew:
-            self._save_rng(conn)
-        store.set_job_child(conn, job.id, rec.node.id)
-        new = []
-        if rec.queue_to:
-            node = rec.node
-            new.append(store.insert_job(conn, self.run_id, node.id, JobKind.TO, job.prefix))
-        self._write_exhausted(conn, rec)
+        rec = self.search.record_kin(parent, self._child_prefix(job), result)
+        run = {"iterations_done": self.search.iterations}
+        node_id, new = store.write_child(conn, self.run_id, job, rec, run, result)
+        self.search.index(rec.node, node_id)
         return new
 
     def kin_failed(self, conn: Connection, job: JobRow, reason: str) -> None:
         """A kin job failed for good: a ``failed`` child, the budget spent."""
         parent = self.search.nodes[job.node_id]
-        rec = self.search.record_kin_failed(parent, self._child_prefix(parent, job), reason)
-        self._insert_node(conn, rec.node, kin_job_id=job.id)
-        store.update_run(conn, self.run_id, expansions_failed=self.search.failed)
-        store.set_job_child(conn, job.id, rec.node.id)
-        self._write_exhausted(conn, rec)
+        rec = self.search.record_kin_failed(parent, self._child_prefix(job), reason)
+        run = {"expansions_failed": self.search.failed}
+        node_id, _ = store.write_child(conn, self.run_id, job, rec, run)
+        self.search.index(rec.node, node_id)
 
     def to_done(self, conn: Connection, job: JobRow, result: TrajectoryResult) -> list[JobRow]:
         """A TO result: J_TO backpropagated (a retry's replaces the node's), the
@@ -298,47 +288,16 @@ class RunRecorder:
         return store.insert_job(conn, self.run_id, node_id, JobKind.TO, prefix, guess_id=seed)
 
     # ------------------------------------------------------------ helpers
-    def _child_prefix(self, parent: TreeNode, job: JobRow) -> Prefix:
+    def _child_prefix(self, job: JobRow) -> Prefix:
         """The prefix a kin job solved, read from its row."""
         return Prefix.parse(job.prefix, self.scenario, check_chain=False)
 
     def _write(self, conn: Connection, rec: Recorded) -> None:
         store.backpropagate(conn, [(n.id, n.visits, n.cost_sum) for n in rec.path])
 
-    def _write_exhausted(self, conn: Connection, rec: Recorded) -> None:
-        store.mark_exhausted(conn, [node.id for node in rec.exhausted])
-
     def _save_rng(self, conn: Connection) -> None:
         store.update_run(conn, self.run_id, rng_state=self.search.rng_state())
 
-    def _insert_node(
-        self,
-        conn: Connection,
-        node: TreeNode,
-        kin_job_id: int | None,
-        result: KinematicResult | None = None,
-    ) -> None:
-        values: dict[str, Any] = dict(
-            run_id=self.run_id,
-            parent_id=node.parent.id if node.parent is not None else None,
-            depth=node.depth,
-            mode=node.mode.format(),
-            prefix=node.prefix.format(),
-            status=node.status,
-            terminal=node.terminal,
-            goal=node.goal,
-            exhausted=node.exhausted,
-            visits=node.visits,
-            cost_sum=node.cost_sum,
-            successor_order=json.dumps(node.order),
-            next_successor=node.next_successor,
-            kin_job_id=kin_job_id,
-            reason=node.reason,
-        )
-        if result is not None:
-            values |= kin_columns(result)
-            values["j_kin"] = node.j_kin
-            values["configurations"] = (
-                codec.encode_configurations(node.configurations) if node.configurations else None
-            )
-        self.search.index(node, store.insert_node(conn, **values))
+    def _insert_root(self, conn: Connection, root: TreeNode) -> None:
+        node_id = store.insert_node(conn, run_id=self.run_id, kin_job_id=None, **node_columns(root))
+        self.search.index(root, node_id)

@@ -63,7 +63,7 @@ def unusable_message(job: JobRow, msg: KinResult | ToResult | SimResult) -> str 
     expected = EXPECTED[JobKind(job.kind)]
     if not isinstance(msg, expected):
         return f"worker sent {msg.TYPE} for a {job.kind} job"
-    if isinstance(msg, SimResult):
+    if not isinstance(msg, ToResult):  # only a TO result carries a value the tree backs up
         return None
     problem = unusable(job.kind, msg.result)
     return None if problem is None else f"worker sent {problem}"

@@ -60,7 +60,7 @@ from coordinator.owners.run import RunRecorder
 from coordinator.queue import gate
 from coordinator.queue.dispatch import Dispatch
 from coordinator.queue.registry import Registry, WorkerState
-from coordinator.store.job_rows import RUN, JobRow
+from coordinator.store.job_rows import JobRow
 
 log = logging.getLogger("locoman.scheduler")
 
@@ -175,9 +175,8 @@ class Scheduler:
         self.audits[audit.audit_id] = audit
 
     def owner_of(self, job: JobRow) -> JobOwner:
-        """Whose job it is: the run's search, or the audit's (``JobRow.owner``)."""
-        kind, owner_id = job.owner
-        return self.runs[owner_id] if kind == RUN else self.audits[owner_id]
+        """Whose job it is: the run's search, or the audit's (``jobs.audit_id``)."""
+        return self.runs[job.run_id] if job.audit_id is None else self.audits[job.audit_id]
 
     def dispatch(self) -> None:
         """Every idle worker gets a job (``coordinator.queue.dispatch``)."""

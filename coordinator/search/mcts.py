@@ -44,7 +44,7 @@ from common.results import INFEASIBLE_COST, KinematicResult
 from common.scenario import Scenario
 from common.statuses import NodeStatus, RunStatus
 from coordinator.search.ordering import draw_order
-from coordinator.search.tree import Expand, Recorded, TreeNode
+from coordinator.search.tree import Expand, Recorded, TreeNode, node_columns
 from coordinator.search.widening import Widening
 
 VIRTUAL_LOSS = 1.0
@@ -233,7 +233,18 @@ class Search:
         if goal:
             self.to_pending += 1
         exhausted = self._update_exhausted(parent)
-        return Recorded(child, path, cost, 1, exhausted, queue_to=goal, drew=bool(child.order))
+        drew = bool(child.order)
+        return Recorded(
+            child,
+            path,
+            cost,
+            1,
+            exhausted,
+            queue_to=goal,
+            drew=drew,
+            row=node_columns(child),
+            rng_state=self.rng_state() if drew else None,
+        )
 
     def record_kin_failed(self, parent: TreeNode, prefix: Prefix, error: str) -> Recorded:
         """A kin job failed for good: a ``failed`` child (no visit), budget spent."""
@@ -242,7 +253,8 @@ class Search:
         child.exhausted, child.reason = True, error
         self.attach(child)
         self.failed += 1
-        return Recorded(child, [], 0.0, 0, self._update_exhausted(parent))
+        exhausted = self._update_exhausted(parent)
+        return Recorded(child, [], 0.0, 0, exhausted, row=node_columns(child))
 
     def record_to(self, node: TreeNode, j_to: float) -> Recorded:
         """Add J_TO (eq. 15, from the worker) to ``cost_sum`` along the path (no visit)."""

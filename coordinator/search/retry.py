@@ -21,17 +21,12 @@ Rules (beyond the paper, which solves every goal prefix once):
 
 A retry's result replaces the node's J_TO in the tree (``Search.record_retry``) and is
 one more ``solutions`` row of the node. The shared result cache keys it by the
-node's prefix *and* the guess's prefix (``cache_prefix``). The queries behind these
+node's prefix *and* the guess's prefix (``GUESS_MARK``). The queries behind these
 rules are ``coordinator.store.retries``; ``coordinator.owners.run`` applies them.
 """
 
 from __future__ import annotations
 
-#: joins a node's prefix and its guess's prefix in the cache key
+#: joins a node's prefix and its guess's prefix in a retry's cache key: the guess is
+#: another input of the solve (``coordinator.store.cache``)
 GUESS_MARK = " <= "
-
-
-def cache_prefix(prefix: str, guess_prefix: str | None) -> str:
-    """The prefix text of a TO job's cache key: its own, and for a retry also its guess's
-    (``GUESS_MARK``): the guess is another input of the solve."""
-    return prefix if guess_prefix is None else f"{prefix}{GUESS_MARK}{guess_prefix}"

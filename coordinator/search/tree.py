@@ -8,7 +8,9 @@ a TO job is due) — and ``coordinator.owners.run`` turns them into rows.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from typing import Any
 
 from common.modes import Mode, Prefix
 from common.results import Configurations
@@ -83,3 +85,26 @@ class Recorded:
     exhausted: list[TreeNode] = field(default_factory=list)
     queue_to: bool = False
     drew: bool = False
+    row: dict[str, Any] | None = None  # a new node's columns (``node_columns``)
+    rng_state: str | None = None  # the generator's state after a draw (``drew``)
+
+
+def node_columns(node: TreeNode) -> dict[str, Any]:
+    """The ``nodes`` columns the tree decides for ``node``: where it hangs, its mode and
+    prefix, status, statistics and successor order (not its run, kin job or kinematic
+    result, which the recorder adds)."""
+    return dict(
+        parent_id=node.parent.id if node.parent is not None else None,
+        depth=node.depth,
+        mode=node.mode.format(),
+        prefix=node.prefix.format(),
+        status=node.status,
+        terminal=node.terminal,
+        goal=node.goal,
+        exhausted=node.exhausted,
+        visits=node.visits,
+        cost_sum=node.cost_sum,
+        successor_order=json.dumps(node.order),
+        next_successor=node.next_successor,
+        reason=node.reason,
+    )

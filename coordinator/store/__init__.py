@@ -28,10 +28,7 @@ from coordinator.store.db import (
 )
 from coordinator.store.job_rows import (
     ACTIVE,
-    AUDIT,
-    RUN,
     JobRow,
-    OwnerKey,
     active_jobs,
     fail_jobs,
     finish_job,
@@ -64,17 +61,15 @@ from coordinator.store.tree_rows import (
     mark_exhausted,
     run_nodes,
     update_node,
+    write_child,
 )
 
 __all__ = [
     "ACTIVE",
-    "AUDIT",
     "DEFAULT_DB",
-    "RUN",
     "RUN_STATUSES",
     "SCHEMA_VERSION",
     "JobRow",
-    "OwnerKey",
     "active_jobs",
     "backpropagate",
     "create_schema",
@@ -111,4 +106,5 @@ __all__ = [
     "update_node",
     "update_run",
     "workers",
+    "write_child",
 ]

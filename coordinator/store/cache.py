@@ -54,6 +54,7 @@ import dataclasses
 import hashlib
 import json
 import logging
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -67,8 +68,8 @@ from common.modes import initial_mode
 from common.results import KinematicResult, TrajectoryResult
 from common.scenario import Scenario
 from common.statuses import JobKind
-from coordinator.search import retry
-from coordinator.search.results import unusable_stored
+from coordinator.search.results import unusable
+from coordinator.search.retry import GUESS_MARK
 from coordinator.store import codec
 from coordinator.store.conflict import insert_ignore
 from coordinator.store.job_rows import JobRow
@@ -156,6 +157,16 @@ def cache_key(scenario: Scenario, kind: str, prefix: str) -> CacheKey:
 Result = KinematicResult | TrajectoryResult
 
 
+def _unusable_stored(kind: str, result: Result) -> str | None:
+    """What the gate asks of a worker's TO result (``search.results.unusable``), asked
+    again of a stored one; a stored feasible kinematic result needs a finite J_kin."""
+    if kind == JobKind.KIN:
+        if result.feasible and not math.isfinite(result.j_kin):
+            return "a feasible kinematic result without a finite J_kin"
+        return None
+    return unusable(kind, result)
+
+
 @dataclass(frozen=True)
 class CacheHit:
     """A stored result that answers a job: its ``result_cache`` row id and the result."""
@@ -175,9 +186,10 @@ class RunCache:
         self.settings = {kind: settings_digest(scenario, kind) for kind in RESULT_TYPES}
 
     def key(self, conn: Connection, job: JobRow) -> CacheKey:
-        """The key of ``job``; a TO retry's prefix names its guess too (``retry.cache_prefix``)."""
-        guess = None if job.guess_id is None else solution_prefix(conn, job.guess_id)
-        prefix = retry.cache_prefix(job.prefix, guess)
+        """The key of ``job``; a TO retry's prefix names its guess's too (``GUESS_MARK``)."""
+        prefix = job.prefix
+        if job.guess_id is not None:
+            prefix = f"{prefix}{GUESS_MARK}{solution_prefix(conn, job.guess_id)}"
         return CacheKey(job.kind, self.scenario_digest, self.settings[job.kind], prefix)
 
     def lookup(self, conn: Connection, job: JobRow) -> CacheHit | None:
@@ -193,7 +205,7 @@ class RunCache:
             return None
         try:
             result = codec.decode_result(RESULT_TYPES[key.kind], row.result)
-            problem = unusable_stored(key.kind, result)
+            problem = _unusable_stored(key.kind, result)
             if problem is not None:
                 raise DecodeError(problem)
         except DecodeError as exc:

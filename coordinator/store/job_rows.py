@@ -12,7 +12,7 @@ import dataclasses
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 from sqlalchemy import ColumnElement, Connection, insert, select, update
 
@@ -21,20 +21,13 @@ from common.statuses import ACTIVE_JOB, JobStatus
 from coordinator.store.schema import jobs
 
 ACTIVE = ACTIVE_JOB
-RUN, AUDIT = "run", "audit"
-
-
-class OwnerKey(NamedTuple):
-    """Whose job it is: a run's search (``run``, run id) or a pruning audit's (``audit``)."""
-
-    kind: str
-    id: int
 
 
 @dataclass(frozen=True)
 class JobRow:
     """One ``jobs`` row; ``token`` and ``sent_text`` are the open lease's, kept in memory
-    only (the lease's secret, and whether its ``Job`` carried the scenario text)."""
+    only (the lease's secret, and whether its ``Job`` carried the scenario text). Its
+    owner is the run's search, or the audit of ``audit_id``."""
 
     id: int
     run_id: int
@@ -61,13 +54,6 @@ class JobRow:
     @classmethod
     def from_row(cls, row: Mapping[str, Any]) -> JobRow:
         return cls(**{name: row[name] for name in _COLUMNS})
-
-    @property
-    def owner(self) -> OwnerKey:
-        """The run's search, or the audit that queued it (``jobs.audit_id``)."""
-        if self.audit_id is None:
-            return OwnerKey(RUN, self.run_id)
-        return OwnerKey(AUDIT, self.audit_id)
 
     def replace(self, **changes: Any) -> JobRow:
         return dataclasses.replace(self, **changes)

@@ -2,6 +2,7 @@
 
 Backpropagation is written as the tree computed it (``coordinator.search``): the store
 never adds costs up. A solution row is idempotent by ``job_id`` and so is a rollout's.
+``write_child`` writes everything the end of one kin job changed, in one call.
 """
 
 from __future__ import annotations
@@ -12,8 +13,49 @@ from typing import Any
 from sqlalchemy import Connection, bindparam, insert, select, update
 
 from common.errors import StoreError
+from common.results import KinematicResult
+from common.statuses import JobKind
+from coordinator.search.tree import Recorded
+from coordinator.store import codec
+from coordinator.store.columns import kin_columns
 from coordinator.store.conflict import insert_ignore
+from coordinator.store.job_rows import JobRow, insert_job, set_job_child
+from coordinator.store.run_rows import update_run
 from coordinator.store.schema import nodes, simulations, solutions
+
+
+def write_child(
+    conn: Connection,
+    run_id: int,
+    job: JobRow,
+    rec: Recorded,
+    run: dict[str, Any],
+    result: KinematicResult | None = None,
+) -> tuple[int, list[JobRow]]:
+    """Write what the tree decided at the end of kin job ``job`` (``rec``): the child node
+    (with ``result``'s columns; None for a job failed for good), the path's visits and
+    costs, the run's counters ``run`` (and the generator's state after a draw), the job's
+    child, the child's TO job when it reached the goal, the nodes now exhausted. The
+    child's node id and the job rows it queued."""
+    values: dict[str, Any] = dict(rec.row or {}, run_id=run_id, kin_job_id=job.id)
+    if result is not None:
+        configurations = rec.node.configurations
+        values |= kin_columns(result)
+        values["j_kin"] = rec.node.j_kin
+        values["configurations"] = (
+            codec.encode_configurations(configurations) if configurations else None
+        )
+    node_id = insert_node(conn, **values)
+    backpropagate(conn, [(n.id, n.visits, n.cost_sum) for n in rec.path])
+    update_run(conn, run_id, **run)
+    if rec.rng_state is not None:
+        update_run(conn, run_id, rng_state=rec.rng_state)
+    set_job_child(conn, job.id, node_id)
+    new = []
+    if rec.queue_to:
+        new.append(insert_job(conn, run_id, node_id, JobKind.TO, job.prefix))
+    mark_exhausted(conn, [n.id for n in rec.exhausted])
+    return node_id, new
 
 
 def insert_node(conn: Connection, **values: Any) -> int:
