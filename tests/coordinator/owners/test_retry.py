@@ -1,4 +1,5 @@
-"""TO retries from a sibling's solution (coordinator/retry.py) on a real SQLite file."""
+"""TO retries from a sibling's solution (coordinator/search/retry.py, the rules;
+coordinator/owners/run.py, their use) on a real SQLite file."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The shared result cache (coordinator/cache.py): hits, misses, the key, --no-cache."""
+"""The shared result cache (coordinator/store/cache.py): hits, misses, the key, --no-cache."""
 
 from __future__ import annotations
 
