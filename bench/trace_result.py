@@ -23,7 +23,8 @@ The *chain* is the sequence of units control is in, each change one step. *Retur
 unit already left* counts the return events that bring control back into another unit
 than the one returning: each is a unit that execution had left for another and comes
 back to. The target is the count by part. ``--json`` writes
-``bench/results/result_walk.json``; the counts are of calls, not time, so a run is
+``bench/results/result_walk.json`` (keeping its ``baseline``, the flat coordinator's
+walk before it had parts, when one is there); the counts are of calls, not time, so a run is
 deterministic.
 
     python bench/trace_result.py [--json]
@@ -216,6 +217,8 @@ def main() -> None:
         }
     if args.json:
         OUT.parent.mkdir(exist_ok=True)
+        if OUT.exists() and "baseline" in (old := json.loads(OUT.read_text())):
+            record_["baseline"] = old["baseline"]  # the measurement before the refactor
         OUT.write_text(json.dumps(record_, indent=1) + "\n")
 
 
