@@ -10,6 +10,7 @@ from pathlib import Path
 from coordinator.owners.audit import AuditRecorder
 from coordinator.owners.owner import JobOwner
 from coordinator.owners.run import RunRecorder
+from tests.common.test_import_graph import _cycle
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "coordinator"
@@ -46,42 +47,23 @@ def _graph() -> dict[str, set[str]]:
     return {name: _imports(name, path, known) for name, path in modules.items()}
 
 
-def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
-    """One import cycle of ``graph`` (a package's ``__init__`` importing its own
-    submodules is not one: Python runs the package first either way), or None."""
-    edges = {
-        name: {m for m in deps if not m.startswith(f"{name}.")} for name, deps in graph.items()
-    }
-    state: dict[str, int] = {}
-    stack: list[str] = []
-
-    def visit(name: str) -> list[str] | None:
-        state[name] = 1
-        stack.append(name)
-        for dep in sorted(edges[name]):
-            if state.get(dep) == 1:
-                return stack[stack.index(dep) :] + [dep]
-            if dep not in state and (found := visit(dep)) is not None:
-                return found
-        stack.pop()
-        state[name] = 2
-        return None
-
-    for name in sorted(edges):
-        if name not in state and (found := visit(name)) is not None:
-            return found
-    return None
+def _without_own_submodules(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """``graph`` less the edges from a package's ``__init__`` to its own submodules: Python
+    runs the package first either way, so such an edge closes no cycle."""
+    return {name: {m for m in deps if not m.startswith(f"{name}.")} for name, deps in graph.items()}
 
 
 def test_no_import_cycle_among_coordinator_modules():
     """No coordinator module imports, directly or not, a module that imports it back."""
-    assert _cycle(_graph()) is None
+    cycle = _cycle(_without_own_submodules(_graph()))
+    assert cycle is None, " -> ".join(cycle)
 
 
-def test_the_cycle_check_finds_a_cycle():
-    """The check itself sees a cycle of three modules (and not a package's own submodule)."""
-    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
-    assert _cycle({"p": {"p.x"}, "p.x": {"p"}}) is None
+def test_a_package_importing_its_own_submodule_is_no_cycle():
+    """``p`` importing ``p.x`` and ``p.x`` importing ``p`` is no cycle; ``p.x`` and ``q``
+    importing each other is one (``_cycle`` itself: tests/common/test_import_graph.py)."""
+    assert _cycle(_without_own_submodules({"p": {"p.x"}, "p.x": {"p"}})) is None
+    assert _cycle(_without_own_submodules({"p.x": {"q"}, "q": {"p.x"}})) == ["p.x", "q", "p.x"]
 
 
 def test_sql_only_in_the_store():
