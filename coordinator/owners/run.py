@@ -1,19 +1,20 @@
-"""The tree's decisions <-> rows, in the caller's transaction.
+"""A run's search as the owner of its jobs: the tree's decisions <-> rows, in the
+caller's transaction.
 
-``RunRecorder`` pairs one run's ``Search`` (``coordinator.search.mcts``, pure) with the store:
-``load`` rebuilds the tree from the rows (or starts it), ``choose`` writes the chosen
-expansion's kin job, and ``kin_done``/``kin_failed``/``to_done``/``to_failed`` apply a
-result to the tree and write what it decided: the node row (a ``KinematicResult``
-field by field, ``schema.KIN_COLUMN`` naming the one column that differs), the
-backpropagation along the path, the run's counters and generator state, exhausted
-nodes, the TO job of a goal-reaching child (and the retries of ``coordinator.search.retry``)
-and the ``solutions`` row (a
-``TrajectoryResult`` field by field, and the ``family`` of the node's mode sequence:
-every solution is labelled, validated or not, from its modes and, when it has one, its
-trajectory). Jobs are ``JobRow``s as the store returns them. ``cache`` is the run's side
-of the shared result cache (``coordinator.store.cache``): a cached result is recorded by
-the same ``kin_done``/``to_done``. A ``RunRecorder`` is a ``JobOwner``
-(``coordinator.owners.owner``), the face the job queue sees.
+``RunRecorder`` pairs one run's ``Search`` (``coordinator.search.mcts``, pure) with the
+store: ``load`` rebuilds the tree from the rows (or starts it), ``choose`` writes the
+chosen expansion's kin job, and ``kin_done``/``kin_failed``/``to_done``/``to_failed``
+apply a result to the tree and have the store write what it decided. The end of a kin
+job is one ``store.write_child`` (the node row, a ``KinematicResult`` field by field in
+``store.columns``; the backpropagation along the path; the run's counters and
+generator state; the exhausted nodes; the TO job of a goal-reaching child). A TO result
+writes the ``solutions`` row (a ``TrajectoryResult`` field by field, and the ``family``
+of the node's mode sequence: every solution is labelled, validated or not, from its
+modes and, when it has one, its trajectory) and may queue the retries of
+``coordinator.search.retry``. Jobs are ``JobRow``s as the store returns them. ``cache``
+is the run's side of the shared result cache (``coordinator.store.cache``): a cached
+result is applied by the same ``kin_done``/``to_done``. A ``RunRecorder`` is a
+``JobOwner`` (``coordinator.owners.owner``), the face the job queue sees.
 
 A run with ``runs.simulate`` (``--simulate``) also queues a ``sim`` job for every
 validated solution that has a trajectory, from a worker's result or a cache replay alike
