@@ -30,7 +30,7 @@ def test_plain_lines_when_not_a_terminal():
     stream = io.StringIO()
     with RunProgress(stream, period_s=0.0) as bar:
         for it in range(0, 11, 5):
-            bar.update(_state(it))
+            bar.show(_state(it))
             time.sleep(0.01)
     lines = stream.getvalue().splitlines()
     assert len(lines) == 3 and not CONTROL.search(stream.getvalue())
@@ -97,7 +97,7 @@ def test_one_updating_bar_line_in_80_columns(tmp_path):
 
 def test_status_watch_off_a_terminal(tmp_path):
     """``status RUN --watch`` with stderr in a pipe prints the final state as a plain line."""
-    from coordinator.runner import run_embedded
+    from coordinator.queue.runner import run_embedded
 
     db = tmp_path / "w.db"
     run = run_embedded("scenario1", iterations=6, workers=1, db=db, solver="instant", timeout_s=60)
