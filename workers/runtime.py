@@ -1,7 +1,7 @@
 """Settings of a solver process: one BLAS/OpenMP thread, and a heap it keeps.
 
 Both are measured on the first 20 IPOPT iterations of the scenario-1 lift-and-place
-(problem (10), 2 cores, 2026-12-16, IPOPT's timing statistics: ``LOCOMAN_IPOPT_TIMING=1
+(problem (10), 2 cores, IPOPT's timing statistics: ``LOCOMAN_IPOPT_TIMING=1
 LOCOMAN_IPOPT_PRINT=3 locoman trajopt scenario1 --sequence ...``):
 
 * **Threads** (``THREAD_ENV``): the numeric libraries CasADi's IPOPT plugin loads

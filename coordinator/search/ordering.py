@@ -17,7 +17,7 @@ Both rules start from one seeded permutation of Γ(c_d) (the run's
   order. Every successor is still tried; only *when* changes, which is what matters
   under progressive widening (a node holds ⌈k·N^α⌉ children) or a finite budget.
 
-  Measured (2026-12-17, widening, seed 0, 2 workers), the prior does not pay, so
+  Measured (widening, seed 0, 2 workers), the prior does not pay, so
   ``random`` stays the default. Scenario 1: 0 validated of 10 TO solves in 250
   expansions (random: 5; the full rule: 10): it fronts the root's switches that free
   the box, most of them one-palm holds or nothing at all holding it, whose subtrees
@@ -42,7 +42,7 @@ Both rules start from one seeded permutation of Γ(c_d) (the run's
      (``common.contact_rules.impossible_switches``: the box bottom from the floor straight
      onto the tabletop), a necessary condition of (8) that the kinematic worker decides
      without a solve. Tried last, not dropped: Γ is the paper's. Fronting them (as goal
-     modes, before 2026-12-22) opened each box-on-the-floor node with a run of certain
+     modes) opens each box-on-the-floor node with a run of certain
      refusals, each backing up the infeasible cost: in a 250-expansion scenario-1 run
      (stance, goal-only at the limit, seed 0) 135 of the 250 expansions were such refusals.
 
@@ -57,14 +57,14 @@ only its goal-mode successors: a child at the limit ends the prefix, and a prefi
 last mode is not a goal mode can never be completed (in a 2000-expansion scenario-2 run
 with widening, 1137 of the 1163 feasible depth-3 nodes were such dead ends). No
 goal-reaching prefix is lost, but it is not the default (``false``, the paper's rule:
-all of Γ): measured on scenario 2 (widening, seed 0, 2026-12-17) every depth-3
+all of Γ): measured on scenario 2 (widening, seed 0) every depth-3
 expansion then became a goal attempt, 67 of the first 69 kinematically infeasible at
 ~12 s each (two full joint solves to the iteration cap), against cheap dead ends that
 the incremental solve certifies in ~0.1 s and whose J_kin guides the search; the run
 made 139 expansions in 635 s and was stopped. On scenario 1 it pays: there the goal
 attempts under a carried box are mostly feasible, and the refused ones (direct switches
 from the floor) cost no solve. With widening and ``stance`` on scenario 1
-(250 expansions, seeds 0 and 1, 2026-12-22) it is the best rule measured, 62 and 58
+(250 expansions, seeds 0 and 1) it is the best rule measured, 62 and 58
 validated solutions (README); ``locoman run --goal-only-at-limit`` turns it on per run.
 """
 

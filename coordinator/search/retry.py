@@ -5,7 +5,7 @@ and differ in the goal mode c_K (which foot the robot ends on, whether a lifted 
 comes down as the box lands). Problem (10) starts from the node's own kinematic
 configurations (eq. 8), and that interpolated warm start stalls on some goal modes
 whose sibling converged. The same solve seeded with the sibling's trajectory
-(``workers.trajopt.guess``) converges. 2026-12-22, scenario 2: four such stalled
+(``workers.trajopt.guess``) converges: on scenario 2 four such stalled
 throws were solved in 8–14 s each.
 
 Rules (beyond the paper, which solves every goal prefix once):

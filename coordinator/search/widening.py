@@ -10,7 +10,7 @@ Monte-Carlo tree search") lets a node v hold at most ⌈k·N(v)^α⌉ children:
   (``TreeNode.next_successor``: results in and those still in flight, so W parallel
   selections cannot widen a node ahead of its results) less those found infeasible. A
   refused successor is not an action of the tree (it can never be descended into), so
-  it takes no slot: counting it (as before 2026-12-21) starved a node whose first
+  it takes no slot: counting it would starve a node whose first
   successors were cheap refusals (the root of scenario 1 tries 10 goal modes the
   direct-switch rule refuses and 10 one-palm holds the statics rule refuses).
 - Below the bound a node with untried successors is expanded, as under "full"; at the

@@ -80,9 +80,9 @@ log = logging.getLogger("locoman.cache")
 
 CACHE_VERSION = 3
 """Part of every settings digest: bump it when a change of the solvers' code or of this
-key makes the stored results wrong for the new code. 2 (2026-12-17): the kinematic
+key makes the stored results wrong for the new code. 2: the kinematic
 re-check's unlaunched-flight rule also holds for a box a palm touches while it sticks
-to its support, and a refused prefix's reason lists every attempt. 3 (2026-12-22): a
+to its support, and a refused prefix's reason lists every attempt. 3: a
 foot that the goal mode puts down is exempt from collision at knot N − 1
 (``common.end_state.settling``): such sequences, cached as failures before, now solve."""
 

@@ -11,7 +11,7 @@ directory + ``os.replace``).
 
 ``LOCOMAN_KIN_COMPILE`` selects what is compiled: ``0`` nothing (the SX solvers,
 interpreted; no C compiler needed), ``1`` (the default) the depth-1 NLP (every depth-1
-prefix and every incremental solve: 3× faster solves on 2026-12-16, after ~3 min of
+prefix and every incremental solve: 3× faster solves, after ~3 min of
 gcc once per scenario structure), ``N`` every depth up to N, ``all`` every depth (gcc
 needs minutes per depth and GBs of memory: the depth-3 NLP's C file is 68 MB).
 ``background.py`` compiles in the background, so no job waits for gcc.
