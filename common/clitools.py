@@ -2,10 +2,11 @@
 
 ``guarded`` is the single guard of every command: a ``LocomanError``, a database error,
 a file-system error (``OSError``) or a value error becomes one line on stderr and exit
-code 2 (no traceback). ``emit_json`` renders the whole document before writing a byte,
-so a value that cannot be encoded never leaves half a document on stdout; binary values
-(blobs) become ``{"bytes": n, "sha256": hex}``, or ``{"bytes": n, "base64": ...}`` with
-``blobs=True``.
+code 2 (no traceback); a closed stdout (``locoman solutions 1 | head``) is not an error:
+it goes up to Typer, which ends the process quietly with exit code 1. ``emit_json``
+renders the whole document before writing a byte, so a value that cannot be encoded
+never leaves half a document on stdout; binary values (blobs) become
+``{"bytes": n, "sha256": hex}``, or ``{"bytes": n, "base64": ...}`` with ``blobs=True``.
 """
 
 from __future__ import annotations
@@ -55,6 +56,8 @@ def guarded(fn: Callable[..., Any]) -> Callable[..., Any]:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return fn(*args, **kwargs)
+        except BrokenPipeError:  # the reader left (``| head``): Typer ends quietly, exit 1
+            raise
         except Exception as exc:
             if not expected(exc):
                 raise

@@ -52,8 +52,9 @@ def with_search(text: str, source: str, **rules: str | bool | None) -> str:
             continue
         value = rule_text(value)
         if value not in valid[key]:
+            # the value comes from the caller (--order, ...), not from the file
             raise ScenarioError(
-                f"{source}: search.{key}: {value!r}; valid: {', '.join(valid[key])}"
+                f"--{key.replace('_', '-')}: {value!r}; valid: {', '.join(valid[key])}"
             )
         toml = value if value in ("true", "false") else f'"{value}"'
         line = re.compile(rf'^(\s*{key}\s*=\s*)(?:"[^"\n]*"|true|false)', re.MULTILINE)

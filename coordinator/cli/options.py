@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import os
+import shlex
 import sys
 import time
 from contextlib import nullcontext
 
 import typer
 
+from common.errors import LocomanError
 from common.scenario import EXPANSIONS, ORDERS, RULES
 from common.statuses import RunStatus
 from coordinator import reports, store
@@ -79,6 +82,11 @@ def interrupt(_signum: int, _frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def db_arg(db: str) -> str:
+    """`` --db DB`` for a command line a hint prints, empty for the default database."""
+    return "" if str(db) == str(store.DEFAULT_DB) else f" --db {shlex.quote(str(db))}"
+
+
 def reader(db: str):
     """A read-only engine: readers never need write access to the database."""
     return store.open_reader(db)
@@ -117,22 +125,71 @@ def run_line(p: dict) -> str:
     )
 
 
+#: how long a follower waits for a live coordinator on the database before it gives up
+#: (``LOCOMAN_NO_COORDINATOR_S``) [s]
+NO_COORDINATOR_S = 10.0
+OPEN = (RunStatus.QUEUED, RunStatus.RUNNING)
+
+
+def _coordinator_live(conn) -> bool:
+    c = reports.coordinator_status(conn)
+    return c is not None and bool(c["live"])
+
+
+def _no_coordinator(db: str, what: str) -> LocomanError:
+    return LocomanError(
+        f"no live coordinator holds {db} ({what}): start one with `locoman coordinator{db_arg(db)}`"
+    )
+
+
 def follow(db: str, run_id: int, live: bool) -> dict:
-    """Poll a run until it ends (``submit --wait``, ``status RUN --watch``)."""
+    """Poll a run until it ends (``submit --wait``, ``status RUN --watch``); an open run
+    that no live coordinator serves for ``NO_COORDINATOR_S`` is an error, not a wait."""
     engine = reader(db)
+    patience = float(os.environ.get("LOCOMAN_NO_COORDINATOR_S", NO_COORDINATOR_S))
+    alone_since = None
     try:
         with RunProgress() if live else nullcontext() as bar:
             while True:
                 with engine.connect() as conn:
                     p = reports.progress(conn, run_id)
+                    served = p["status"] not in OPEN or _coordinator_live(conn)
                 if bar is not None:
                     bar.show(p)
-                if p["status"] not in (RunStatus.QUEUED, RunStatus.RUNNING):
+                if p["status"] not in OPEN:
                     break
+                alone_since = None if served else (alone_since or time.monotonic())
+                if alone_since is not None and time.monotonic() - alone_since > patience:
+                    raise _no_coordinator(db, f"run {run_id} stays {p['status']}")
                 time.sleep(0.5)
         if live:
             sys.stderr.write(f"{p['reason']}\n")
         return p
+    finally:
+        engine.dispose()
+
+
+def watch_all(db: str, lines) -> None:
+    """``status --watch`` without RUN: every run's line (``lines(conn)``), again every
+    ``LOCOMAN_WATCH_EVERY`` s (default 2) while a run is queued or running, and as long
+    as a live coordinator serves them (``NO_COORDINATOR_S``)."""
+    every = float(os.environ.get("LOCOMAN_WATCH_EVERY", 2.0))
+    patience = float(os.environ.get("LOCOMAN_NO_COORDINATOR_S", NO_COORDINATOR_S))
+    engine = reader(db)
+    alone_since = None
+    try:
+        while True:
+            with engine.connect() as conn:
+                runs = [reports.progress(conn, i) for i in store.run_ids(conn, OPEN)]
+                served = not runs or _coordinator_live(conn)
+                text = lines(conn)
+            typer.echo(text + "\n")
+            if not runs:
+                return
+            alone_since = None if served else (alone_since or time.monotonic())
+            if alone_since is not None and time.monotonic() - alone_since > patience:
+                raise _no_coordinator(db, f"open runs: {len(runs)}")
+            time.sleep(every)
     finally:
         engine.dispose()
 

@@ -14,16 +14,18 @@ from pathlib import Path
 import typer
 
 from common.clitools import blob_json, emit_json, guarded
-from common.errors import StoreError
+from common.errors import LocomanError, StoreError
 from common.statuses import RunStatus
 from coordinator import reports, store
 from coordinator.cli.options import (
+    db_arg,
     db_option,
     follow,
     json_option,
     print_solutions,
     reader,
     run_line,
+    watch_all,
 )
 from coordinator.store.schema import RUN_STATUSES
 
@@ -59,22 +61,32 @@ def status(
     run_id: int = typer.Argument(None, metavar="[RUN]", help="Run id (default: every run)."),
     db: str = db_option,
     json_: bool = json_option,
-    watch: bool = typer.Option(False, "--watch", help="Refresh the line until the run ends."),
+    watch: bool = typer.Option(
+        False, "--watch", help="Refresh until the run (or, without RUN, every run) ends."
+    ),
 ) -> None:
     """Runs (iterations, nodes, jobs, solutions) and the coordinator with its counters.
 
     \b
     Example: locoman status 1 --watch
     """
-    if run_id is not None and watch and not json_:
+    if watch and json_:
+        raise LocomanError("--watch refreshes lines on a terminal; --json prints one document")
+    if run_id is not None and watch:
         follow(db, run_id, live=True)
+        return
+    if watch:
+        watch_all(db, lambda conn: "\n".join(_status_lines(conn, None)))
         return
     engine = reader(db)
     with engine.connect() as conn:
-        ids = [run_id] if run_id is not None else store.run_ids(conn, RUN_STATUSES)
-        runs = [reports.progress(conn, i) for i in ids]
-        coord = reports.coordinator_status(conn)
-        live_workers = reports.worker_list(conn)
+        if json_:
+            ids = [run_id] if run_id is not None else store.run_ids(conn, RUN_STATUSES)
+            runs = [reports.progress(conn, i) for i in ids]
+            coord = reports.coordinator_status(conn)
+            live_workers = reports.worker_list(conn)
+        else:
+            lines = _status_lines(conn, run_id)
     engine.dispose()
     if json_:
         if run_id is not None:
@@ -82,9 +94,19 @@ def status(
         else:
             emit_json({"runs": runs, "coordinator": coord, "workers": live_workers})
         return
-    for p in runs:
-        typer.echo(run_line(p) + (f"  ({p['reason']})" if p["status"] == RunStatus.FAILED else ""))
-    typer.echo(_coordinator_line(coord, len(live_workers)))
+    typer.echo("\n".join(lines))
+
+
+def _status_lines(conn, run_id: int | None) -> list[str]:
+    """``status``'s lines: one per run (``run_id``, or every run) and the coordinator's."""
+    ids = [run_id] if run_id is not None else store.run_ids(conn, RUN_STATUSES)
+    out = []
+    for i in ids:
+        p = reports.progress(conn, i)
+        out.append(run_line(p) + (f"  ({p['reason']})" if p["status"] == RunStatus.FAILED else ""))
+    live_workers = reports.worker_list(conn)
+    out.append(_coordinator_line(reports.coordinator_status(conn), len(live_workers)))
+    return out
 
 
 @guarded
@@ -146,7 +168,7 @@ def solutions(
             share = f"  executed {f['executed']}/{f['simulated']}" if simulated else ""
             typer.echo(
                 f"  {f['count']:>5}  {f['family']:<{width}}{share}  best #{f['best']}: "
-                f"locoman show {f['best']}"
+                f"locoman show {f['best']}{db_arg(db)}"
             )
         return
     if json_:

@@ -12,7 +12,7 @@ import typer
 
 from common.clitools import emit_json, guarded
 from common.errors import LocomanError
-from coordinator.cli.options import db_option
+from coordinator.cli.options import db_arg, db_option
 from coordinator.cli.viz import TARGET_HELP, load_target
 
 FAILED_EXIT = 1
@@ -86,6 +86,6 @@ def simulate(
         verdict = "executed" if v.executed else f"failed: {v.first_failure}"
         typer.echo(f"{key}: {verdict}")
         if out is not None:
-            typer.echo(f"wrote {out} (locoman show {target} --overlay {out})")
+            typer.echo(f"wrote {out} (locoman show {target} --overlay {out}{db_arg(db)})")
     if not v.executed:
         raise typer.Exit(FAILED_EXIT)

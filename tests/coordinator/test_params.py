@@ -102,7 +102,10 @@ def test_search_rules_are_chosen_per_run_and_recorded():
     assert sorted(line.split()[0] for line in added) == ["expansion", "order"]
     assert len(p.scenario.text.splitlines()) == len(base) + 2
     assert params.run_params("scenario1").scenario.search.order == "stance"
-    with pytest.raises(ScenarioError, match="valid: random, object, statics, stance"):
+    # a bad command-line value names the option, not the scenario file
+    with pytest.raises(
+        ScenarioError, match=r"^--order: 'best'; valid: random, object, statics, stance$"
+    ):
         params.run_params("scenario1", order="best")
     text = with_search("\n".join(base), "x.toml", order="object")
     assert 'order = "statics"' in with_search(text, "x.toml", order="statics")
@@ -126,7 +129,7 @@ def test_the_goal_only_rule_is_a_toml_boolean_set_per_run():
     text = with_search(p.scenario.text, "x.toml", goal_only_at_limit=True)
     assert "goal_only_at_limit = true" in text and "goal_only_at_limit = false" not in text
     bare = resolve("scenario1").read_text()
-    with pytest.raises(ScenarioError, match="goal_only_at_limit: 'yes'; valid: true, false"):
+    with pytest.raises(ScenarioError, match="--goal-only-at-limit: 'yes'; valid: true, false"):
         with_search(bare, "x.toml", goal_only_at_limit="yes")
 
 
@@ -152,5 +155,5 @@ def test_a_rules_preset_sets_three_keys_and_the_keys_override_it():
     assert parse_scenario(own).search.order == "object"  # the file's key beats its preset
     back = parse_scenario(with_search(own, "x.toml", rules="paper")).search
     assert rules_of(back) == RULES["paper"]  # --rules drops the file's own keys
-    with pytest.raises(ScenarioError, match="search.rules: 'best'; valid: discovery, paper"):
+    with pytest.raises(ScenarioError, match=r"^--rules: 'best'; valid: discovery, paper$"):
         params.run_params("scenario1", rules="best")
