@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from common.robot.cache import CFLAGS, compiled, default_cache_dir
-from workers.trajopt.components import Piece
+from workers.trajopt.pieces.base import Piece
 
 log = logging.getLogger(__name__)
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from workers.trajopt.pieces.collision import chunk_groups
+
 
 def violations(problem, x: np.ndarray | None = None, top: int | None = None) -> dict:
     """Worst violation of each (piece, row block) at ``x`` (default: the initial guess)."""
@@ -34,7 +36,7 @@ def violations(problem, x: np.ndarray | None = None, top: int | None = None) -> 
                 key = f"{f.piece.name}:{block}"
                 if f.piece.name.startswith("collision"):  # name the pair group
                     chunks = sum(g.piece.name.startswith("collision") for g in tr.fns)
-                    group = tr.pieces.chunk_groups(int(f.piece.name[9:]), chunks)[row][0]
+                    group = chunk_groups(tr.pieces, int(f.piece.name[9:]), chunks)[row][0]
                     key += f"[{group[0]}:{group[1]}-{group[2]}]"
                 out[key] = (worst, where)
     ranked = sorted(out.items(), key=lambda kv: -kv[1][0])

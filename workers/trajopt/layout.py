@@ -4,7 +4,7 @@ Every vector the transcription passes around is addressed by name → slice here
 by position kept in order in several modules:
 
 - knot state ``x`` [nx]: ``dq`` [nv], ``v`` [nv], ``h`` [6], ``dobj`` [6],
-  ``twist`` [6], ``plane`` [4] (see ``components`` for their meaning);
+  ``twist`` [6], ``plane`` [4] (see ``pieces.base`` for their meaning);
 - interval control ``u`` [nu]: ``a`` [nv], one scaled wrench ``w`` [6] per active
   interface, ``acc`` [6];
 - scenario numbers ``gp`` [ngp]: ``GP_SIZES`` (sizes [m], masses [kg], μ, patches,

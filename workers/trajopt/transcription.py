@@ -3,16 +3,13 @@
 Decision vector ``x = [vec(X) (nx × N+1); vec(U) (nu × N); T (K); u_hold (nu)]`` with
 N = K·knots; interval i belongs to stage k(i) = i // knots and lasts dt_i = T_k / knots
 [s]. ``u_hold`` is the *hold* of c_K at the last knot: the wrenches with which the
-goal mode's contacts keep robot and box at rest there (``HOLD_PIECES`` evaluated once
-more on the virtual interval (x_N, x_N, u_hold), whose rows ``problem.py`` switches on:
-RNEA at rest, the box's Newton–Euler at rest, c_K's contact wrench cones). Only rows
-that do not read ``xb`` are ever switched on there: with xa = xb = x_N the lower-
-triangle Hessian of a piece would count a mixed (xa, xb) term once on the diagonal.
+goal mode's contacts keep robot and box at rest there (``pieces.hold``: its pieces
+evaluated once more on the virtual interval (x_N, x_N, u_hold)).
 Parameters ``p`` (``layout.Layout.p_slices``: ``ref`` = vec(Ref) (nref × N+1), ``gp``,
 ``w_T``): the per-knot references
 (warm start) that the tangent offsets are taken from, the scenario numbers and w_T.
 
-The NLP is assembled from the pieces (``components.py``) mapped over intervals and
+The NLP is assembled from the pieces (``workers.trajopt.pieces``) mapped over intervals and
 knots; its sparse Jacobian, gradient and upper-triangular Hessian of the Lagrangian
 are sums of the pieces' own compiled derivatives, scattered by constant sparse
 matrices, and handed to IPOPT through its ``jac_g`` / ``grad_f`` / ``hess_lag``
@@ -30,7 +27,6 @@ exempt collision groups), so each sequence is solved by the NLP restricted to it
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -38,13 +34,11 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from workers.trajopt.components import Pieces
 from workers.trajopt.derivatives import PieceFns, piece_functions
+from workers.trajopt.pieces import Pieces, build_pieces
+from workers.trajopt.pieces.hold import hold_fns
 from workers.trajopt.stall import StallStop
 
-N_COLLISION_CHUNKS = 2
-#: pieces evaluated once more at the last knot for the hold of c_K (``u_hold``)
-HOLD_PIECES = ("dynamics", "rnea", "contacts")
 #: row sets (IPOPT instance pairs, ~35 MB each once solved) kept per transcription,
 #: least recently used dropped; a pair is rebuilt in ~0.02 s
 MAX_ROW_SETS = 2
@@ -243,26 +237,10 @@ def build_transcription(
     ``warm_options`` override ``WARM_START`` in the warm-started solver (phase 2)."""
     t0 = time.perf_counter()
     pcs = Pieces(scenario)
-    plist = [
-        pcs.dynamics(),
-        pcs.rnea(),
-        pcs.momentum(),
-        pcs.contacts(),
-        *[pcs.collision(c, N_COLLISION_CHUNKS) for c in range(N_COLLISION_CHUNKS)],
-        pcs.separation(),
-        pcs.terminal(),
-        pcs.cost(),
-    ]
+    plist = build_pieces(pcs)
     t_pieces = time.perf_counter() - t0
     fns, timing = piece_functions(plist, compile_)
-    # the hold of c_K: the same compiled functions on one more (virtual) interval
-    fns += [
-        dataclasses.replace(
-            f, piece=dataclasses.replace(f.piece, name=f"{f.piece.name}_hold", over="hold")
-        )
-        for f in fns
-        if f.piece.name in HOLD_PIECES
-    ]
+    fns += hold_fns(fns)  # the hold of c_K: the same compiled functions once more
     t1 = time.perf_counter()
     N = K * knots
     nx, nu, nref = pcs.nx, pcs.nu, pcs.nref

@@ -10,7 +10,11 @@ plane separates their corners): each knot carries a plane (n [3], b [m]) as
 decision variables, with n·c_j − b ≥ margin for the box's eight corners, b − n·t_j ≥ 0
 for the table's eight corners and |n|² ≤ 1, so the box keeps at least ``margin`` from
 the table wherever the rows hold — exactly what the validator's box–box distance asks.
-Units: [m].
+
+Pieces: ``collision0`` … (the groups split into ``N_COLLISION_CHUNKS`` knot pieces,
+so each compiles quickly) and ``separation`` (the plane rows), at knots 1..N; a
+sequence exempts the groups that touch by design and switches the plane rows off
+while the box rests on the table. Units: [m].
 """
 
 from __future__ import annotations
@@ -20,14 +24,26 @@ import itertools
 import casadi as ca
 import numpy as np
 
-from common.contact_rules import exempt_pairs
+from common.contact_rules import exempt_pairs, touching
+from common.end_state import Arrival, settling
+from common.geometry import table_box
 from common.robot import lie
 from workers.trajopt.constants import SOFTMIN_BETA
+from workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
 
+#: Clearance [m] of every collision pair not in contact (the validator requires ≥ 0).
+COLLISION_MARGIN = 0.002
+#: knot pieces the collision groups are split into (each compiled on its own)
+N_COLLISION_CHUNKS = 2
 CORNERS = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))  # (8, 3) signs
 
 
-def collision_groups(pcs) -> list[tuple[tuple, np.ndarray, np.ndarray]]:
+def build(pcs: Pieces) -> list[Piece]:
+    chunks = [collision_piece(pcs, c, N_COLLISION_CHUNKS) for c in range(N_COLLISION_CHUNKS)]
+    return [*chunks, separation_piece(pcs)]
+
+
+def collision_groups(pcs: Pieces) -> list[tuple[tuple, np.ndarray, np.ndarray]]:
     """Pairs (without the box–table samples) grouped by (kind, body groups, exemption
     signature): (key, pair indices, sig) with ``sig[c]`` = the group touches by design
     when combo c is in contact, so a whole group is switched at once."""
@@ -49,13 +65,14 @@ def collision_groups(pcs) -> list[tuple[tuple, np.ndarray, np.ndarray]]:
     return [(k, np.array(v), np.array(k[3], dtype=bool)) for k, v in keys.items()]
 
 
-def chunk_groups(pcs, chunk: int, n_chunks: int) -> list:
+def chunk_groups(pcs: Pieces, chunk: int, n_chunks: int) -> list:
+    """The groups of chunk ``chunk`` of ``n_chunks`` (``collision_groups``' order)."""
     groups = collision_groups(pcs)
     n = len(groups)
     return groups[chunk * n // n_chunks : (chunk + 1) * n // n_chunks]
 
 
-def collision_piece(pcs, chunk: int, n_chunks: int):
+def collision_piece(pcs: Pieces, chunk: int, n_chunks: int) -> Piece:
     """Soft-min signed distance [m] of each pair group (one chunk of the groups) at a knot."""
     S = pcs.symbols()
     P = pcs.split_gp(S["gp"])
@@ -85,7 +102,7 @@ def box_corners(pose, half):
     return [pose[:3] + R @ (ca.DM(s) * half) for s in CORNERS]
 
 
-def separation_piece(pcs):
+def separation_piece(pcs: Pieces) -> Piece:
     """Knot rows: box corners n·c − b (≥ margin), table corners b − n·t (≥ 0), |n|² (≤ 1)."""
     S = pcs.symbols()
     x, P = S["x"], pcs.split_gp(S["gp"])
@@ -118,3 +135,50 @@ def separating_plane(pose: np.ndarray, half, table_c, table_h) -> np.ndarray:
             best = gap
             out = np.array([*a, 0.5 * ((bc @ a).min() + (tc @ a).max())])
     return out
+
+
+def bounds(sb: SequenceBounds) -> None:
+    """Knots j ≥ 1: every group ≥ ``COLLISION_MARGIN`` except those touching by design
+    (``common.contact_rules.touching`` of the stages meeting at j; at knot N − 1 also
+    those of a foot c_K puts down, ``common.end_state.settling``); the separating plane
+    (box corners ≥ the margin, table corners ≥ 0, |n|² ≤ 1) unless the box rests on the
+    table there. The plane at knot 0 is fixed with x_0."""
+    sc, pcs, tr, N, n, K = sb.scenario, sb.pcs, sb.tr, sb.N, sb.n, sb.K
+    cidx = {cb: c for c, cb in enumerate(pcs.combos)}
+    chunks = [f.piece.name for f in tr.fns if f.piece.name.startswith("collision")]
+    sigs = [
+        np.array([g[2] for g in chunk_groups(pcs, ch, len(chunks))]) for ch in range(len(chunks))
+    ]
+    still = {"robot", "object"} <= sb.resting  # knot N repeats knot N − 1 (fewer exemptions)
+    settle = settling(sb.prefix.modes, sc)  # at rest, q_{N-1} = q_N touches them
+    for j in range(1, N if still else N + 1):
+        cur = sb.prefix.modes[j // n if j < N else K]
+        prev = sb.prefix.modes[(j - 1) // n]
+        touch = touching(prev, cur) | (settle if j == N - 1 else set())
+        on = [cidx[t] for t in touch if t in cidx]
+        for ch, name in enumerate(chunks):
+            exempt = sigs[ch][:, on].any(axis=1) if on else np.zeros(len(sigs[ch]), bool)
+            rows = sb.rows(name, j, "collision")
+            sb.lbg[rows] = np.where(exempt, -INF, COLLISION_MARGIN)
+        on_table = any(
+            sc.interface(a).body == "object" and sc.interface(b).body == "table"
+            for a, b in touching(prev, cur)
+        )
+        # a placed box stops in the last interval: at knot N − 1 it already rests where
+        # c_K's contact puts it at knot N (twist_N = 0), so the plane rows would be
+        # degenerate there (eight corners on one plane); the terminal geometry holds it
+        set_down = sb.how is Arrival.PLACED and j == N - 1
+        if not (on_table or set_down):
+            sb.rng("separation", j, "box", COLLISION_MARGIN, INF)
+            sb.rng("separation", j, "table", 0.0, INF)
+        sb.rng("separation", j, "normal", -INF, 1.0)
+    # the plane at knot 0 is fixed (x_0 is); a plane no row uses elsewhere stays free
+    # (holding those fixed too took the lift 267 instead of 181 iterations)
+    sb.fix(tr.xcol(0, "plane"), initial_plane(sc, sb.ws.oref[0]))
+
+
+def initial_plane(sc, pose) -> np.ndarray:
+    """The guess of the separating plane for a box at ``pose`` (``separating_plane``)."""
+    table_c, table_h = table_box(sc)
+    half = np.asarray(sc.box.size) / 2
+    return separating_plane(pose, half, table_c, table_h)
