@@ -74,7 +74,7 @@ def test_capped_adaptive_solve_is_solved_again_by_ipopt():
     assert back.solver == "ipopt" and back.phases()["fallback"] == fb
     assert r.status == "Maximum_Iterations_Exceeded"
     tr = problem.transcription
-    sizes = {len(np.frombuffer(key[0], dtype=np.int64)) for key in tr._row_sets}
+    sizes = {len(np.frombuffer(key[0], dtype=np.int64)) for key in tr._solvers.keys()}
     bounded = np.isfinite(problem.bounds.lbg) | np.isfinite(problem.bounds.ubg)
     assert sizes == {int(bounded.sum())} and int(bounded.sum()) < tr.ng
     direct = solve(problem, nlp_solver="ipopt")

@@ -49,15 +49,15 @@ def test_restricted_nlp_has_the_full_rows_jacobian_and_hessian(lift_problem):
 def test_row_sets_are_cached_and_bounded(lift_problem):
     """The same row set returns the same solver pair; at most ``MAX_ROW_SETS`` are kept,
     the least recently used dropped first."""
-    from workers.trajopt import transcription as trm
+    from workers.trajopt import solver_cache
 
     tr = lift_problem.transcription
     rows = np.arange(tr.ng)
     first = tr.solvers(rows)
     assert tr.solvers(rows) is first
-    for k in range(trm.MAX_ROW_SETS):
+    for k in range(solver_cache.MAX_ROW_SETS):
         tr.solvers(np.arange(tr.ng - 1 - k))
-    assert len(tr._row_sets) == trm.MAX_ROW_SETS
+    assert len(tr._solvers) == solver_cache.MAX_ROW_SETS
     assert tr.solvers(rows) is not first
 
 

@@ -11,7 +11,7 @@ the rows the sequence bounds (``Transcription.solvers``), in the same two-phase 
   α ≈ 10⁻⁴ with a restoration step, and the adaptive rule with its safeguard fell back
   to that mode (measured 2026-12-17, docs/trajopt.md "NLP solvers"). Phase 1 stops at
   its first nearly optimal feasible iterate (``PHASE1_EARLY``; the lift's 57 → 22).
-* ``"ipopt"``: the monotone μ rule from μ₀ = 10⁻³ (``solve.ipopt_options``), the
+* ``"ipopt"``: the monotone μ rule from μ₀ = 10⁻³ (``ipopt_options.ipopt_options``), the
   reference and the fallback.
 
 The adaptive rule is fast when it works and can wander off when it does not (one
@@ -44,8 +44,8 @@ class NlpSolver:
     """One way to solve the transcription: IPOPT options, opening budget and fallback."""
 
     name: str
-    options: dict = field(default_factory=dict)  # over solve.ipopt_options, both phases
-    warm_options: dict = field(default_factory=dict)  # over transcription.WARM_START
+    options: dict = field(default_factory=dict)  # over ipopt_options.ipopt_options, both phases
+    warm_options: dict = field(default_factory=dict)  # over ipopt_options.WARM_START
     #: over ``options`` in phase 1 when a phase 2 follows (phase 2 keeps ``options``)
     phase1_options: dict = field(default_factory=dict)
     fallback: str | None = None  # solver of a solve that ended without a verdict

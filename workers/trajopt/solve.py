@@ -11,7 +11,6 @@ accelerations a_i = (v_{i+1} − v_i)/dt_i (eq. 15) [rad²/s⁶].
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 
@@ -25,16 +24,13 @@ from workers.runtime import configure_solver_process
 from workers.trajopt import nlp_solvers
 from workers.trajopt.export import export, jerk
 from workers.trajopt.guess import check_guess, from_trajectory
+from workers.trajopt.ipopt_options import ipopt_options
 from workers.trajopt.problem import Bounds, sequence_bounds
 from workers.trajopt.stall import row_violation
 from workers.trajopt.transcription import Transcription, build_transcription
 from workers.trajopt.warmstart import WarmStart, warm_start
 
 _CACHE: dict[tuple, Transcription] = {}
-#: IPOPT's acceptable (scaled) optimality error: a feasible point this close is returned.
-ACCEPTABLE_TOL = 1e-2
-#: IPOPT's (unscaled) constraint-violation tolerance; J_res must end below 1e-6.
-CONSTR_VIOL_TOL = 1e-6
 
 
 def structure_key(scenario: Scenario, K: int, knots: int, compile_: bool) -> tuple:
@@ -42,42 +38,6 @@ def structure_key(scenario: Scenario, K: int, knots: int, compile_: bool) -> tup
     ifaces = tuple((i.name, i.active, i.body, i.frame, i.face) for i in scenario.interfaces)
     allowed = tuple(sorted(scenario.allowed.items()))
     return (ifaces, allowed, scenario.robot.urdf, scenario.robot.locked_joints, K, knots, compile_)
-
-
-def ipopt_options(scenario: Scenario) -> dict:
-    ts = scenario.trajopt
-    return {
-        "ipopt.tol": ts.tolerance,
-        # unscaled; the validator's tolerances are ~1e-6 (integration) to 1e-4 m
-        "ipopt.constr_viol_tol": CONSTR_VIOL_TOL,
-        # a feasible point (to CONSTR_VIOL_TOL) whose scaled optimality error stays within
-        # ACCEPTABLE_TOL at one iteration is returned as Solved_To_Acceptable_Level
-        "ipopt.acceptable_tol": ACCEPTABLE_TOL,
-        "ipopt.acceptable_iter": 1,
-        "ipopt.acceptable_constr_viol_tol": CONSTR_VIOL_TOL,
-        "ipopt.acceptable_compl_inf_tol": 1e-3,
-        "ipopt.max_iter": ts.max_iterations,
-        "ipopt.mu_strategy": "monotone",
-        # the warm start is near the manifold in most rows: starting the barrier at 1e-3
-        # instead of 0.1 took the throw from 319 + 123 to 220 + 68 iterations and the
-        # lift from 291 + 63 to 223 + 41 (2026-12-16; 1e-4 and adaptive μ were slower)
-        "ipopt.mu_init": 1e-3,
-        # start the constraint multipliers at 0 instead of IPOPT's least-squares estimate:
-        # from a warm start far from the manifold the estimate is large and makes the
-        # Lagrangian's Hessian indefinite (inertia correction up to 10^1.7 and steps of
-        # 1 %); measured 2026-12-16: throw phase 1 312 → 218 iterations, lift 117 → 112
-        "ipopt.constr_mult_init_max": 0.0,
-        # IPOPT relaxes every bound by 1e-8 (bound_relax_factor) while it iterates; project
-        # the returned point back, so that T_k ≥ T_min etc. hold exactly in the file (the
-        # lift's carry ended at 0.1 − 9e-9 s; the iterates are not affected)
-        "ipopt.honor_original_bounds": "yes",
-        "ipopt.print_level": int(os.environ.get("LOCOMAN_IPOPT_PRINT", "0")),
-        **(
-            {"ipopt.print_timing_statistics": "yes", "ipopt.max_iter": 20}
-            if os.environ.get("LOCOMAN_IPOPT_TIMING")
-            else {}
-        ),
-    }
 
 
 def transcription(
@@ -92,7 +52,7 @@ def transcription(
     ``options`` override single IPOPT options of both phases (over the scenario's
     ``ipopt_options`` and the NLP solver's, which ``_run`` applies per solve: the cached
     transcription holds no scenario settings), ``warm_options`` those of the
-    warm-started phase 2 (``transcription.WARM_START``).
+    warm-started phase 2 (``ipopt_options.WARM_START``).
     """
     configure_solver_process()
     knots = scenario.trajopt.knots_per_stage
@@ -241,7 +201,7 @@ def _run(
     lbx, ubx = b.lbx.copy(), b.ubx.copy()
     if not free:
         lbx[tr.tcol()] = ubx[tr.tcol()] = np.clip(x0[tr.tcol()], b.lbx[tr.tcol()], b.ubx[tr.tcol()])
-    # rows with both bounds infinite stay out of the NLP IPOPT sees (transcription.py)
+    # rows with both bounds infinite stay out of the NLP IPOPT sees (solver_cache.py)
     rows = np.flatnonzero(np.isfinite(b.lbg) | np.isfinite(b.ubg))
     lbg, ubg = b.lbg[rows], b.ubg[rows]
     # the scenario's settings per solve: one transcription serves every scenario of its
