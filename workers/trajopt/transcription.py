@@ -103,6 +103,96 @@ def _entries(pf: PieceFns, kind: str, row_of, dims) -> list:
     return out
 
 
+class _Graph:
+    """The MX symbols x and p of a K-stage NLP, sliced per instance for the pieces."""
+
+    def __init__(self, pcs: Pieces, K: int, knots: int):
+        N = K * knots
+        nx, nu, nref = pcs.nx, pcs.nu, pcs.nref
+        self.N, self.K, self.knots = N, K, knots
+        self.nvar = nvar = nx * (N + 1) + nu * N + K + nu
+        ps = pcs.layout.p_slices(N)
+        self.npar = ps["w_T"].stop
+        self.dims = (nx, nu, N, K, knots)
+        self.x, self.p = x, p = ca.MX.sym("x", nvar), ca.MX.sym("p", self.npar)
+        self.X = ca.reshape(x[: nx * (N + 1)], nx, N + 1)
+        self.U = ca.reshape(x[nx * (N + 1) : nx * (N + 1) + nu * N], nu, N)
+        self.T = T = x[nvar - nu - K : nvar - nu]
+        self.U_hold = x[nvar - nu :]
+        self.DT = ca.horzcat(*[ca.repmat(T[k] / knots, 1, knots) for k in range(K)])
+        self.Ref = ca.reshape(p[ps["ref"]], nref, N + 1)
+        self.gp, self.w_T = p[ps["gp"]], p[ps["w_T"]]
+
+    def args(self, pc, over: str) -> list:
+        """The arguments of piece ``pc`` for its instances (mapped over their columns)."""
+        N, X, Ref, gp = self.N, self.X, self.Ref, self.gp
+        if over == "terminal":
+            table = {"x": X[:, N], "r": Ref[:, N], "gp": gp}
+        elif over == "hold":
+            xn, rn = X[:, N], Ref[:, N]
+            table = {"xa": xn, "xb": xn, "u": self.U_hold, "dt": self.T[self.K - 1] / self.knots}
+            table.update(ra=rn, rb=rn, gp=gp)
+        else:
+            table = {
+                "xa": X[:, :N],
+                "xb": X[:, 1:],
+                "u": self.U,
+                "dt": self.DT,
+                "x": X,
+                "ra": Ref[:, :N],
+                "rb": Ref[:, 1:],
+                "r": Ref,
+                "gp": gp,
+            }
+        return [table[v] for v in (*pc.vars, *pc.params)]
+
+    def mapped(self, fn, pf, extra=()):
+        """``fn`` (a piece's value, Jacobian or Hessian) of every instance, stacked."""
+        m = instances(pf.piece.over, self.N)
+        a = self.args(pf.piece, pf.piece.over) + list(extra)
+        return ca.vec(fn(*a) if m == 1 else fn.map(m)(*a))
+
+
+def _jacobian(G: _Graph, cons: list, offsets: dict, ng: int):
+    """The sparse Jacobian of g: the constraint pieces' local nonzeros, scattered."""
+    N, jac_e, jac_local, base = G.N, [], [], 0
+    for f in cons:
+        ent = _entries(f, "jac", lambda j, f=f: offsets[f.piece.name] + j * f.rows, G.dims)
+        jac_e += [(r, c, fa, li + base) for r, c, fa, li in ent]
+        jac_local.append(G.mapped(f.jac, f))
+        base += f.jac_rc.shape[1] * instances(f.piece.over, N)
+    sp_j, S_j = _scatter(jac_e, base, ng, G.nvar)
+    return ca.MX(sp_j, ca.mtimes(S_j, ca.vertcat(*jac_local)))
+
+
+def _gradient(G: _Graph, cost: PieceFns):
+    """The dense gradient of f: the cost piece (one row per interval) and w_T Σ T_k."""
+    N, nvar, nu, K = G.N, G.nvar, G.dims[1], G.K
+    ge = [
+        (c, np.zeros_like(c), fa, li) for _, c, fa, li in _entries(cost, "jac", lambda j: 0, G.dims)
+    ]
+    sp_g, S_g = _scatter(ge, cost.jac_rc.shape[1] * N, nvar, 1)
+    grad = ca.densify(ca.MX(sp_g, ca.mtimes(S_g, G.mapped(cost.jac, cost))))
+    return grad + ca.vertcat(ca.MX.zeros(nvar - nu - K), G.w_T * ca.MX.ones(K), ca.MX.zeros(nu))
+
+
+def _hessian(G: _Graph, cons: list, cost: PieceFns, offsets: dict, lam_f, lam_g):
+    """The upper triangle of the Hessian of the Lagrangian λ_f f + λ_gᵀ g."""
+    N, hes_e, hes_local, base = G.N, [], [], 0
+    for f in [*cons, cost]:
+        m = instances(f.piece.over, N)
+        if f is cost:
+            lam = ca.repmat(lam_f, 1, N)
+        else:
+            seg = lam_g[offsets[f.piece.name] : offsets[f.piece.name] + f.rows * m]
+            lam = ca.reshape(seg, f.rows, m)
+        hes_e += [(r, c, fa, li + base) for r, c, fa, li in _entries(f, "hess", None, G.dims)]
+        hes_local.append(G.mapped(f.hess, f, [lam]))
+        base += f.hess_rc.shape[1] * m
+    sp_h, S_h = _scatter(hes_e, base, G.nvar, G.nvar, triu=True)
+    return ca.MX(sp_h, ca.mtimes(S_h, ca.vertcat(*hes_local)))
+
+
 def build_transcription(
     scenario,
     K: int,
@@ -120,84 +210,18 @@ def build_transcription(
     fns, timing = piece_functions(plist, compile_)
     fns += hold_fns(fns)  # the hold of c_K: the same compiled functions once more
     t1 = time.perf_counter()
-    N = K * knots
-    nx, nu, nref = pcs.nx, pcs.nu, pcs.nref
-    nvar = nx * (N + 1) + nu * N + K + nu
-    ps = pcs.layout.p_slices(N)
-    npar = ps["w_T"].stop
-    dims = (nx, nu, N, K, knots)
-    x, p = ca.MX.sym("x", nvar), ca.MX.sym("p", npar)
-    X = ca.reshape(x[: nx * (N + 1)], nx, N + 1)
-    U = ca.reshape(x[nx * (N + 1) : nx * (N + 1) + nu * N], nu, N)
-    T = x[nvar - nu - K : nvar - nu]
-    U_hold = x[nvar - nu :]
-    DT = ca.horzcat(*[ca.repmat(T[k] / knots, 1, knots) for k in range(K)])
-    Ref = ca.reshape(p[ps["ref"]], nref, N + 1)
-    gp, w_T = p[ps["gp"]], p[ps["w_T"]]
+    G = _Graph(pcs, K, knots)
+    x, p, N = G.x, G.p, G.N
     lam_f = ca.MX.sym("lam_f")
-
-    def args(pc, over):
-        if over == "terminal":
-            table = {"x": X[:, N], "r": Ref[:, N], "gp": gp}
-        elif over == "hold":
-            xn, rn = X[:, N], Ref[:, N]
-            table = {"xa": xn, "xb": xn, "u": U_hold, "dt": T[K - 1] / knots}
-            table.update(ra=rn, rb=rn, gp=gp)
-        else:
-            table = {
-                "xa": X[:, :N],
-                "xb": X[:, 1:],
-                "u": U,
-                "dt": DT,
-                "x": X,
-                "ra": Ref[:, :N],
-                "rb": Ref[:, 1:],
-                "r": Ref,
-                "gp": gp,
-            }
-        return [table[v] for v in (*pc.vars, *pc.params)]
-
-    def mapped(fn, pf, extra=()):
-        m = instances(pf.piece.over, N)
-        a = args(pf.piece, pf.piece.over) + list(extra)
-        return ca.vec(fn(*a) if m == 1 else fn.map(m)(*a))
-
     cons = [f for f in fns if f.piece.name != "cost"]
     cost = next(f for f in fns if f.piece.name == "cost")
     offsets, ng = row_offsets(cons, N)
     lam_g = ca.MX.sym("lam_g", ng)
-    g = ca.vertcat(*[mapped(f.g, f) for f in cons])
-    f_obj = ca.sum2(cost.g.map(N)(*args(cost.piece, "interval"))) + w_T * ca.sum1(T)
-    # Jacobian of g
-    jac_e, jac_local, base = [], [], 0
-    for f in cons:
-        ent = _entries(f, "jac", lambda j, f=f: offsets[f.piece.name] + j * f.rows, dims)
-        jac_e += [(r, c, fa, li + base) for r, c, fa, li in ent]
-        jac_local.append(mapped(f.jac, f))
-        base += f.jac_rc.shape[1] * instances(f.piece.over, N)
-    sp_j, S_j = _scatter(jac_e, base, ng, nvar)
-    J = ca.MX(sp_j, ca.mtimes(S_j, ca.vertcat(*jac_local)))
-    # gradient of f (the cost piece has one row per interval)
-    ge = [
-        (c, np.zeros_like(c), fa, li) for _, c, fa, li in _entries(cost, "jac", lambda j: 0, dims)
-    ]
-    sp_g, S_g = _scatter(ge, cost.jac_rc.shape[1] * N, nvar, 1)
-    grad = ca.densify(ca.MX(sp_g, ca.mtimes(S_g, mapped(cost.jac, cost))))
-    grad = grad + ca.vertcat(ca.MX.zeros(nvar - nu - K), w_T * ca.MX.ones(K), ca.MX.zeros(nu))
-    # Hessian of the Lagrangian (upper triangle)
-    hes_e, hes_local, base = [], [], 0
-    for f in [*cons, cost]:
-        m = instances(f.piece.over, N)
-        if f is cost:
-            lam = ca.repmat(lam_f, 1, N)
-        else:
-            seg = lam_g[offsets[f.piece.name] : offsets[f.piece.name] + f.rows * m]
-            lam = ca.reshape(seg, f.rows, m)
-        hes_e += [(r, c, fa, li + base) for r, c, fa, li in _entries(f, "hess", None, dims)]
-        hes_local.append(mapped(f.hess, f, [lam]))
-        base += f.hess_rc.shape[1] * m
-    sp_h, S_h = _scatter(hes_e, base, nvar, nvar, triu=True)
-    H = ca.MX(sp_h, ca.mtimes(S_h, ca.vertcat(*hes_local)))
+    g = ca.vertcat(*[G.mapped(f.g, f) for f in cons])
+    f_obj = ca.sum2(cost.g.map(N)(*G.args(cost.piece, "interval"))) + G.w_T * ca.sum1(G.T)
+    J = _jacobian(G, cons, offsets, ng)
+    grad = _gradient(G, cost)
+    H = _hessian(G, cons, cost, offsets, lam_f, lam_g)
     grad_f = ca.Function("nlp_grad_f", [x, p], [f_obj, grad], ["x", "p"], ["f", "grad_f_x"])
     opts = {"grad_f": grad_f, **NLP_OPTIONS, **(ipopt_options or {})}
     nlp = {
@@ -213,4 +237,4 @@ def build_transcription(
         pieces_s=t_pieces, assemble_s=time.perf_counter() - t1, build_s=time.perf_counter() - t0
     )
     residual = ca.Function("nlp_fg", [x, p], [f_obj, g], ["x", "p"], ["f", "g"])
-    return Transcription(K, knots, pcs, fns, nlp, nvar, ng, npar, offsets, timing, residual)
+    return Transcription(K, knots, pcs, fns, nlp, G.nvar, ng, G.npar, offsets, timing, residual)
