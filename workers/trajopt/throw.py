@@ -2,7 +2,7 @@
 
 Problem (8) only says that a release and a landing configuration exist; it knows
 no velocities, so its release pose may hold the box tilted (a tilted box cannot
-land flat with |ω| ≤ ``problem.SPIN_MAX``) and its landing point may sit at the
+land flat with |ω| ≤ ``common.end_state.LANDING_SPIN``) and its landing point may sit at the
 near edge of X_goal (a steep arc). For a flight stage k (nothing touches the box)
 preceded by a holding stage k−1, this module picks
 
