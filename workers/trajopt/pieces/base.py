@@ -176,7 +176,7 @@ class SequenceBounds:
         #: bodies that do not move over the last interval (v_N = 0 or ν_N = 0, or fixed)
         self.resting = (
             {"floor", "table"}
-            | ({"robot"} if scenario.goal.robot_at_rest else set())
+            | ({"robot"} if self.at_rest else set())
             | ({"object"} if self.how is Arrival.PLACED else set())
         )
 

@@ -58,7 +58,7 @@ def bounds(sb: SequenceBounds) -> None:
     tr, N, K, prefix = sb.tr, sb.N, sb.K, sb.prefix
     if sb.how is Arrival.PLACED:  # the box is set down at rest
         sb.fix(tr.xcol(N, "twist"))
-    if sb.scenario.goal.robot_at_rest:
+    if sb.at_rest:
         sb.fix(tr.xcol(N, "v"))
     for c, (name, partner) in enumerate(sb.pcs.combos):
         if prefix.modes[K][name].partner == partner and new_contact(prefix, K, name):
