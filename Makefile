@@ -17,12 +17,12 @@ test: $(VENV)/.installed
 	$(BIN)/pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check common workers coordinator viewer tests bench
-	$(BIN)/ruff format --check common workers coordinator viewer tests bench
+	$(BIN)/ruff check locoman common workers coordinator viewer tests bench
+	$(BIN)/ruff format --check locoman common workers coordinator viewer tests bench
 
 format: $(VENV)/.installed
-	$(BIN)/ruff format common workers coordinator viewer tests bench
-	$(BIN)/ruff check --fix common workers coordinator viewer tests bench
+	$(BIN)/ruff format locoman common workers coordinator viewer tests bench
+	$(BIN)/ruff check --fix locoman common workers coordinator viewer tests bench
 
 # Every benchmark but Table II (hours of searches: `make table2`).
 bench: $(VENV)/.installed

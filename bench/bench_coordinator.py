@@ -19,16 +19,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from common.messages import Job
-from common.results import TrajectoryResult
-from common.transport import free_local_endpoint
-from coordinator import store
-from coordinator.owners.run import RunRecorder
-from coordinator.queue.service import Coordinator, submit_run
-from workers import handlers
-from workers.pool import Pool
-from workers.scenarios import w_jerk
-from workers.service import WorkerConfig
+from locoman.common.messages import Job
+from locoman.common.results import TrajectoryResult
+from locoman.common.transport import free_local_endpoint
+from locoman.coordinator import store
+from locoman.coordinator.owners.run import RunRecorder
+from locoman.coordinator.queue.service import Coordinator, submit_run
+from locoman.workers import handlers
+from locoman.workers.pool import Pool
+from locoman.workers.scenarios import w_jerk
+from locoman.workers.service import WorkerConfig
 
 OUT = Path(__file__).parent / "results" / "coordinator.json"
 

@@ -33,11 +33,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-from common.modes import Prefix, initial_mode, successors
-from common.scenario_files import load_scenario
-from workers.kinematic import initial_configuration, solve_prefix
-from workers.kinematic.problem import get_nlp
+from locoman.common.modes import Prefix, initial_mode, successors
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.kinematic import initial_configuration, solve_prefix
+from locoman.workers.kinematic.problem import get_nlp
 
 SOLVERS = ("old_cold", "old", "new")
 

@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from workers.runtime import configure_solver_process  # noqa: E402
+from locoman.workers.runtime import configure_solver_process  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "kkt.json"
 SIZES = {"N": 24, "nx": 90, "nu": 75, "n_eq": 40, "n_ineq": 190}

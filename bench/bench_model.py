@@ -21,8 +21,14 @@ import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from common.robot import CollisionModel, SymbolicModel, collision_pairs, compiled, load_robot  # noqa: E402
-from common.robot.cache import cached_path  # noqa: E402
+from locoman.common.robot import (  # noqa: E402
+    CollisionModel,
+    SymbolicModel,
+    collision_pairs,
+    compiled,
+    load_robot,
+)
+from locoman.common.robot.cache import cached_path  # noqa: E402
 
 
 def median_us(fn, repeat: int) -> float:

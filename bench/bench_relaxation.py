@@ -25,10 +25,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from common.modes import Prefix  # noqa: E402
-from common.scenario_files import parse_scenario  # noqa: E402
-from coordinator.store.codec import decode_configurations  # noqa: E402
-from workers.kinematic.solve import check_last  # noqa: E402
+from locoman.common.modes import Prefix  # noqa: E402
+from locoman.common.scenario_files import parse_scenario  # noqa: E402
+from locoman.coordinator.store.codec import decode_configurations  # noqa: E402
+from locoman.workers.kinematic.solve import check_last  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "relaxation.json"
 

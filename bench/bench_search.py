@@ -22,8 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from coordinator.queue.runner import run_audit, run_embedded
-from coordinator.store import make_engine
+from locoman.coordinator.queue.runner import run_audit, run_embedded
+from locoman.coordinator.store import make_engine
 
 _RUN_JOBS = (
     "FROM jobs WHERE run_id = :r AND audit_id IS NULL"  # a pruning audit's are not the run's

@@ -26,7 +26,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from common.trajectory import Trajectory  # noqa: E402
+from locoman.common.trajectory import Trajectory  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "simulate.json"
 
@@ -49,8 +49,8 @@ def _plans(args) -> list[tuple[str, str, Trajectory]]:
     """(key, family, trajectory) of every plan to roll out."""
     plans = [(Path(f).stem, "file", Trajectory.load(f)) for f in args.file]
     if args.db is not None:
-        from coordinator import reports
-        from coordinator.store.db import open_reader
+        from locoman.coordinator import reports
+        from locoman.coordinator.store.db import open_reader
 
         engine = open_reader(args.db)
         try:
@@ -65,8 +65,8 @@ def _plans(args) -> list[tuple[str, str, Trajectory]]:
 
 
 def measure(args) -> dict:
-    from workers.simulate import simulate
-    from workers.simulate.rollout import scene_model
+    from locoman.workers.simulate import simulate
+    from locoman.workers.simulate.rollout import scene_model
 
     plans = _plans(args)
     builds = {}

@@ -24,9 +24,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from common.modes import Prefix  # noqa: E402
-from common.scenario_files import parse_scenario  # noqa: E402
-from common.statics import unheld_modes  # noqa: E402
+from locoman.common.modes import Prefix  # noqa: E402
+from locoman.common.scenario_files import parse_scenario  # noqa: E402
+from locoman.common.statics import unheld_modes  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "statics.json"
 

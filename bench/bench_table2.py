@@ -57,18 +57,17 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from bench_search import metrics
+from locoman.common.errors import LocomanError
+from locoman.common.scenario import ORDERS, RULES
+from locoman.common.scenario_files import load_scenario, resolve
+from locoman.common.search_rules import SEARCH_RULES, rule_text, with_search
+from locoman.common.statuses import RunStatus
+from locoman.coordinator.owners.audit import latest_audit
+from locoman.coordinator.queue.runner import run_audit, run_embedded
+from locoman.coordinator.reports import family_counts, progress
+from locoman.coordinator.store.db import open_reader, open_store
 from sqlalchemy import text
 from table2_rows import EXTRA, PAPER, ROWS, aggregate, table  # noqa: F401 - the rows it measures
-
-from common.errors import LocomanError
-from common.scenario import ORDERS, RULES
-from common.scenario_files import load_scenario, resolve
-from common.search_rules import SEARCH_RULES, rule_text, with_search
-from common.statuses import RunStatus
-from coordinator.owners.audit import latest_audit
-from coordinator.queue.runner import run_audit, run_embedded
-from coordinator.reports import family_counts, progress
-from coordinator.store.db import open_reader, open_store
 
 RESULTS = Path(__file__).parent / "results"
 FINISHED = (RunStatus.DONE, RunStatus.EXHAUSTED)
@@ -275,7 +274,7 @@ def audit(db: Path, run_id: int, seed: int, args) -> dict | None:
 
 def solver_converged(db: Path, run_id: int) -> int:
     """TO solves whose NLP solver reported convergence (validated or not)."""
-    from workers.trajopt.nlp_solvers import SUCCESS
+    from locoman.workers.trajopt.nlp_solvers import SUCCESS
 
     engine = open_reader(db)
     try:

@@ -33,14 +33,14 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the sequences live in tests/
 
 from figures import physical_figures  # noqa: E402
+from locoman.common.modes import Prefix  # noqa: E402
+from locoman.common.robot import load_robot  # noqa: E402
+from locoman.common.scenario_files import load_scenario  # noqa: E402
+from locoman.workers.kinematic import solve_prefix  # noqa: E402
+from locoman.workers.trajopt import build, solve  # noqa: E402
 
-from common.modes import Prefix  # noqa: E402
-from common.robot import load_robot  # noqa: E402
-from common.scenario_files import load_scenario  # noqa: E402
 from tests.common.test_modes import LIFT  # noqa: E402
 from tests.workers.test_trajopt import THROW  # noqa: E402
-from workers.kinematic import solve_prefix  # noqa: E402
-from workers.trajopt import build, solve  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "trajopt.json"
 BEFORE = OUT.with_name("trajopt_before.json")
@@ -170,7 +170,7 @@ def main() -> None:
     args = ap.parse_args()
     before = json.loads(BEFORE.read_text()) if BEFORE.exists() else {}
     if args.record_before:
-        from common.trajectory import Trajectory
+        from locoman.common.trajectory import Trajectory
 
         path, name = args.record_before
         before[name] = physical_figures(Trajectory.load(path))

@@ -30,13 +30,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from bench_search import metrics
-
-from common import door
-from common.scenario import ORDERS
-from common.scenario_files import load_scenario, scenario_names
-from coordinator.queue.runner import run_embedded
-from coordinator.reports import family_counts
-from coordinator.store.db import open_reader
+from locoman.common import door
+from locoman.common.scenario import ORDERS
+from locoman.common.scenario_files import load_scenario, scenario_names
+from locoman.coordinator.queue.runner import run_embedded
+from locoman.coordinator.reports import family_counts
+from locoman.coordinator.store.db import open_reader
 
 RESULTS = Path(__file__).parent / "results"
 PAPER_SCENES = ("scenario1", "scenario2")

@@ -10,17 +10,16 @@ Units: [N], [N·m], [m/s], [rad/s].
 from __future__ import annotations
 
 import numpy as np
-
-from common.contact_rules import torsion_limit
-from common.robot import load_robot
-from common.trajectory import Trajectory
-from workers.validate import validate
-from workers.validate.kinematics import Scene
+from locoman.common.contact_rules import torsion_limit
+from locoman.common.robot import load_robot
+from locoman.common.trajectory import Trajectory
+from locoman.workers.validate import validate
+from locoman.workers.validate.kinematics import Scene
 
 
 def physical_figures(traj: Trajectory) -> dict:
     """Worst palm moment vs its cone, integrated drifts, final box and robot speeds."""
-    from common.modes import Mode
+    from locoman.common.modes import Mode
 
     sc = traj.scenario_obj()
     robot = load_robot(sc.robot.locked_joints)

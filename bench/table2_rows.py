@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import statistics
 
-from coordinator.owners.audit import describe, wilson
+from locoman.coordinator.owners.audit import describe, wilson
 
 ROWS = (
     ("validated", "Converged TO solutions"),

@@ -46,9 +46,9 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from common.messages import Job, KinResult, Ready, decode  # noqa: E402
-from common.transport import Keys  # noqa: E402
-from workers.fakes import instant_kin  # noqa: E402
+from locoman.common.messages import Job, KinResult, Ready, decode  # noqa: E402
+from locoman.common.transport import Keys  # noqa: E402
+from locoman.workers.fakes import instant_kin  # noqa: E402
 
 PROJECT = ("coordinator", "common")
 OUT = ROOT / "bench" / "results" / "result_walk.json"
@@ -68,7 +68,7 @@ class Walk:
 
 
 def _module(frame) -> str | None:
-    name = frame.f_globals.get("__name__", "")
+    name = frame.f_globals.get("__name__", "").removeprefix("locoman.")
     return name if name.split(".")[0] in PROJECT else None
 
 
@@ -149,9 +149,9 @@ def _answer(job: Job) -> KinResult:
 
 
 def measure(db: Path) -> dict[str, Events]:
-    from coordinator import store
-    from coordinator.queue import scheduler as scheduler_mod
-    from coordinator.queue.service import submit_run
+    from locoman.coordinator import store
+    from locoman.coordinator.queue import scheduler as scheduler_mod
+    from locoman.coordinator.queue.service import submit_run
 
     engine = store.open_store(db)
     keys = Keys("trace")

@@ -22,11 +22,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from common.geometry import fixed_surface, object_surface, passive_patch
-from common.modes import Mode, Prefix
-from common.robot import Pair, RobotModel
-from common.scenario import Scenario
+from locoman.common.geometry import fixed_surface, object_surface, passive_patch
+from locoman.common.modes import Mode, Prefix
+from locoman.common.robot import Pair, RobotModel
+from locoman.common.scenario import Scenario
 
 #: Torsional friction of a patch: |τ_n| ≤ TORSION · μ · min(h_x, h_y) · f_n (a uniformly
 #: pressed rectangle resists at least μ f_n · 0.5 min(h) about its centre).

@@ -32,16 +32,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-
-from common.contact_rules import exempt_pairs, touching
-from common.errors import ScenarioError
-from common.geometry import fixed_surface, object_surface, passive_patch, table_box
-from common.initial_state import initial_configuration
-from common.modes import initial_mode
-from common.reach import fit_region, goal_face, lift_reach
-from common.robot import coal_distances, collision_pairs, load_robot
-from common.robot.primitives import coal_box_distance, group_softmin, pair_groups
-from common.scenario import Scenario
+from locoman.common.contact_rules import exempt_pairs, touching
+from locoman.common.errors import ScenarioError
+from locoman.common.geometry import fixed_surface, object_surface, passive_patch, table_box
+from locoman.common.initial_state import initial_configuration
+from locoman.common.modes import initial_mode
+from locoman.common.reach import fit_region, goal_face, lift_reach
+from locoman.common.robot import coal_distances, collision_pairs, load_robot
+from locoman.common.robot.primitives import coal_box_distance, group_softmin, pair_groups
+from locoman.common.scenario import Scenario
 
 CHECKS = ("clearance", "contacts", "joint_limits", "goal_region", "palm_patch", "footprint")
 WARNINGS = ("reach",)
@@ -329,7 +328,7 @@ def check_scenario(scenario: Scenario) -> DoorReport:
 
 def load_checked(name_or_path) -> Scenario:
     """``load_scenario`` and the door: what ``kin`` and ``trajopt`` solve on."""
-    from common.scenario_files import load_scenario
+    from locoman.common.scenario_files import load_scenario
 
     scenario = load_scenario(name_or_path)
     check_scenario(scenario)

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from common.modes import Mode
-from common.scenario import Scenario
+from locoman.common.modes import Mode
+from locoman.common.scenario import Scenario
 
 #: Largest integrated momentum-balance error per interval, as a fraction of the weight.
 DRIFT = 0.05

@@ -34,11 +34,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from common.errors import ModeError, TrajectoryError
-from common.modes import Mode, Prefix
-from common.roles import object_contacts, roles
-from common.scenario import Scenario
-from common.trajectory import Trajectory
+from locoman.common.errors import ModeError, TrajectoryError
+from locoman.common.modes import Mode, Prefix
+from locoman.common.roles import object_contacts, roles
+from locoman.common.scenario import Scenario
+from locoman.common.trajectory import Trajectory
 
 MANOEUVRES = ("throw", "lift", "push", "rest")
 FOOT_LIFTED = ", foot lifted"

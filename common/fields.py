@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from common.errors import ScenarioError
+from locoman.common.errors import ScenarioError
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,7 @@ Shared by the NLPs (which rebuild the same frames in CasADi) and the checkers.
 from __future__ import annotations
 
 import numpy as np
-
-from common.scenario import Interface, Scenario
+from locoman.common.scenario import Interface, Scenario
 
 # Face frames in the box (or table) frame: rows of R; columns x, y, z with z the outward normal.
 FACE_AXES: dict[str, np.ndarray] = {

@@ -10,10 +10,9 @@ same numbers.
 from __future__ import annotations
 
 import numpy as np
-
-from common.geometry import yaw_quat
-from common.robot import load_robot
-from common.scenario import Scenario
+from locoman.common.geometry import yaw_quat
+from locoman.common.robot import load_robot
+from locoman.common.scenario import Scenario
 
 Config = tuple[np.ndarray, np.ndarray]  # (q [nq], object pose [7]: p [m], quat x y z w)
 

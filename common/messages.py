@@ -27,17 +27,16 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import msgpack
-
-from common import wire
-from common.errors import DecodeError
-from common.results import (
+from locoman.common import wire
+from locoman.common.errors import DecodeError
+from locoman.common.results import (
     Configurations,
     KinematicResult,
     SimulationResult,
     TrajectoryResult,
     check_trajectory,
 )
-from common.trajectory import Trajectory
+from locoman.common.trajectory import Trajectory
 
 VERSION = 5
 """3: results carry the solver's result dataclass, jobs a scenario digest;

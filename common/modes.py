@@ -13,8 +13,8 @@ import itertools
 from dataclasses import dataclass
 from functools import lru_cache
 
-from common.errors import ModeError
-from common.scenario import CONTACT_TYPES, Scenario
+from locoman.common.errors import ModeError
+from locoman.common.scenario import CONTACT_TYPES, Scenario
 
 FREE = "free"
 

@@ -13,10 +13,9 @@ within a squat's reach, so x_init gets no reach check.
 from __future__ import annotations
 
 import numpy as np
-
-from common.contact_rules import patch_limits
-from common.geometry import face_frame, table_box
-from common.scenario import Scenario
+from locoman.common.contact_rules import patch_limits
+from locoman.common.geometry import face_frame, table_box
+from locoman.common.scenario import Scenario
 
 #: How far [m] outside the table's footprint the pelvis stands when the robot steps to
 #: the table: the toes (0.14 m ahead of the pelvis) keep the collision margin.

@@ -18,10 +18,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from common import wire
-from common.errors import DecodeError, TrajectoryError
-from common.trajectory import Trajectory
+from locoman.common import wire
+from locoman.common.errors import DecodeError, TrajectoryError
+from locoman.common.trajectory import Trajectory
 
 INFEASIBLE_COST = 1.0
 """J of a prefix that makes no progress: J_kin is scaled to O(1), so 1.0 reads as 'none'."""

@@ -13,8 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from common.modes import Mode
-from common.scenario import Scenario
+from locoman.common.modes import Mode
+from locoman.common.scenario import Scenario
 
 #: Bodies of the environment: a contact of the object with one of them supports it.
 SURFACES = ("floor", "table")

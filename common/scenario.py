@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from common.errors import ScenarioError
+from locoman.common.errors import ScenarioError
 
 CONTACT_TYPES = ("stick", "slide")
 BODIES = ("robot", "object", "floor", "table")

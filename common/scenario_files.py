@@ -16,10 +16,10 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-from common.errors import ModeError, ScenarioError
-from common.fields import Fields
-from common.modes import initial_mode
-from common.scenario import (
+from locoman.common.errors import ModeError, ScenarioError
+from locoman.common.fields import Fields
+from locoman.common.modes import initial_mode
+from locoman.common.scenario import (
     BODIES,
     CONTACT_TYPES,
     DEFAULT_RULES,
@@ -57,7 +57,7 @@ TOP_KEYS = (
 
 def shipped_dir() -> Path:
     """The folder of the scenario files installed with the package."""
-    return Path(str(resources.files("common") / "scenarios"))
+    return Path(str(resources.files("locoman.common") / "scenarios"))
 
 
 def scenario_digest(text: str) -> str:

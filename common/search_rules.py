@@ -11,9 +11,9 @@ from __future__ import annotations
 import functools
 import re
 
-from common.errors import ModeError, ScenarioError
-from common.scenario import EXPANSIONS, ORDERS, RULES
-from common.scenario_files import parse_scenario
+from locoman.common.errors import ModeError, ScenarioError
+from locoman.common.scenario import EXPANSIONS, ORDERS, RULES
+from locoman.common.scenario_files import parse_scenario
 
 #: the ``[search]`` rules a run may choose without editing its file, with their options
 SEARCH_RULES = {

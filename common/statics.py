@@ -28,11 +28,10 @@ from functools import lru_cache
 from itertools import combinations
 
 import numpy as np
-
-from common.geometry import FACE_AXES
-from common.modes import Mode, Prefix
-from common.roles import object_contacts, roles
-from common.scenario import Scenario
+from locoman.common.geometry import FACE_AXES
+from locoman.common.modes import Mode, Prefix
+from locoman.common.roles import object_contacts, roles
+from locoman.common.scenario import Scenario
 
 #: a triple of generators whose determinant is below this is treated as degenerate
 _DET_EPS = 1e-9

@@ -19,8 +19,7 @@ from dataclasses import dataclass, field, fields
 from functools import cached_property
 
 import numpy as np
-
-from common.errors import TrajectoryError
+from locoman.common.errors import TrajectoryError
 
 #: The float arrays of the contract (every value must be finite).
 FLOAT_FIELDS = (
@@ -208,7 +207,7 @@ class Trajectory:
 
     @cached_property
     def _scenario_obj(self):
-        from common.scenario_files import parse_scenario
+        from locoman.common.scenario_files import parse_scenario
 
         return parse_scenario(self.scenario, source="<trajectory scenario>")
 

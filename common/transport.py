@@ -21,9 +21,9 @@ from __future__ import annotations
 import re
 import socket
 
-from common.errors import TransportError
-from common.wire import NAME
-from common.zenoh_config import (  # noqa: F401 - check_endpoint, config_json re-exported
+from locoman.common.errors import TransportError
+from locoman.common.wire import NAME
+from locoman.common.zenoh_config import (  # noqa: F401 - check_endpoint, config_json re-exported
     DEFAULT_ENDPOINT,
     check_endpoint,
     config_json,

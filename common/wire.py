@@ -24,8 +24,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-
-from common.errors import DecodeError
+from locoman.common.errors import DecodeError
 
 ARRAY_KINDS = "?biufcUS"
 MAX_DIMS = 8

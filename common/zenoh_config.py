@@ -21,7 +21,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from common.errors import TransportError
+from locoman.common.errors import TransportError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 

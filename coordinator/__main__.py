@@ -1,5 +1,5 @@
 """``python -m coordinator`` runs the ``locoman`` app (same as the console script)."""
 
-from coordinator.cli import main
+from locoman.coordinator.cli import main
 
 main()

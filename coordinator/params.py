@@ -20,15 +20,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from common.errors import ParameterError, ScenarioError
-from common.robot.urdf import check_locked_joints
-from common.scenario import Scenario
-from common.scenario_files import load_scenario, parse_scenario, resolve
-from common.search_rules import with_search
-from coordinator.store.lease import STALE_AFTER_RANGE
+from locoman.common.errors import ParameterError, ScenarioError
+from locoman.common.robot.urdf import check_locked_joints
+from locoman.common.scenario import Scenario
+from locoman.common.scenario_files import load_scenario, parse_scenario, resolve
+from locoman.common.search_rules import with_search
+from locoman.coordinator.store.lease import STALE_AFTER_RANGE
 
 if TYPE_CHECKING:
-    from common.door import DoorReport
+    from locoman.common.door import DoorReport
 
 SEED_RANGE = (0, 2**63 - 1)
 ITERATIONS_RANGE = (1, 10**7)
@@ -74,7 +74,7 @@ def check_scenario(scenario: Scenario) -> DoorReport:
     if scenario.search is None:
         raise ScenarioError(f"{scenario.source}: a run needs a [search] table")
     check_locked_joints(scenario)
-    from common import door  # pinocchio and coal: not for every command's start-up
+    from locoman.common import door  # pinocchio and coal: not for every command's start-up
 
     return door.check_scenario(scenario)
 

@@ -10,13 +10,11 @@ module puts them together for the CLI and the viewer.
 from __future__ import annotations
 
 import numpy as np
-from sqlalchemy import Connection
-
-from common.errors import StoreError
-from common.trajectory import Trajectory
-from coordinator.store import get_run, get_solution
-from coordinator.store.codec import decode_arrays
-from coordinator.store.reads import (
+from locoman.common.errors import StoreError
+from locoman.common.trajectory import Trajectory
+from locoman.coordinator.store import get_run, get_solution
+from locoman.coordinator.store.codec import decode_arrays
+from locoman.coordinator.store.reads import (
     EXECUTED,
     NOT_SIMULATED,
     SIM_ERROR,
@@ -32,6 +30,7 @@ from coordinator.store.reads import (
     tree_by_depth,
     worker_list,
 )
+from sqlalchemy import Connection
 
 __all__ = [
     "EXECUTED",

@@ -28,10 +28,11 @@ def pytest_configure(config):
 @pytest.fixture(scope="session")
 def lift_solution():
     """(scenario, TrajectoryResult) of scenario 1's two-handed lift-and-place, solved once."""
-    from common.modes import Prefix
-    from common.scenario_files import load_scenario
+    from locoman.common.modes import Prefix
+    from locoman.common.scenario_files import load_scenario
+    from locoman.workers.trajopt import solve_sequence
+
     from tests.common.test_modes import LIFT
-    from workers.trajopt import solve_sequence
 
     sc = load_scenario("scenario1")
     return sc, solve_sequence(sc, Prefix.parse(";".join(LIFT), sc))
@@ -40,10 +41,11 @@ def lift_solution():
 @pytest.fixture(scope="session")
 def throw_solution():
     """(scenario, TrajectoryResult) of scenario 2's two-handed throw, solved once."""
-    from common.modes import Prefix
-    from common.scenario_files import load_scenario
+    from locoman.common.modes import Prefix
+    from locoman.common.scenario_files import load_scenario
+    from locoman.workers.trajopt import solve_sequence
+
     from tests.workers.test_trajopt import THROW
-    from workers.trajopt import solve_sequence
 
     sc = load_scenario("scenario2")
     return sc, solve_sequence(sc, Prefix.parse(";".join(THROW), sc))
@@ -53,10 +55,11 @@ def throw_solution():
 def step_down_solution():
     """(scenario, TrajectoryResult) of scenario 2's throw with the left foot lifted in
     flight and put down as the box lands (c_K), solved once."""
-    from common.modes import Prefix
-    from common.scenario_files import load_scenario
+    from locoman.common.modes import Prefix
+    from locoman.common.scenario_files import load_scenario
+    from locoman.workers.trajopt import solve_sequence
+
     from tests.workers.test_trajopt import STEP_DOWN
-    from workers.trajopt import solve_sequence
 
     sc = load_scenario("scenario2")
     return sc, solve_sequence(sc, Prefix.parse(";".join(STEP_DOWN), sc))

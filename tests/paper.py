@@ -12,9 +12,9 @@ import tempfile
 from functools import cache
 from pathlib import Path
 
-from common.scenario import Scenario
-from common.scenario_files import parse_scenario, resolve
-from common.search_rules import with_search
+from locoman.common.scenario import Scenario
+from locoman.common.scenario_files import parse_scenario, resolve
+from locoman.common.search_rules import with_search
 
 PAPER_RULES = {
     "rules": "paper",

@@ -1,4 +1,5 @@
-"""``pip install .`` into a fresh venv outside the checkout: the scenarios come along."""
+"""``pip install .`` into a fresh venv outside the checkout: one ``locoman`` package, the
+scenarios come along."""
 
 from __future__ import annotations
 
@@ -6,15 +7,15 @@ import os
 import shutil
 import subprocess
 import sysconfig
+import tomllib
 import venv
 from pathlib import Path
 
 import pytest
-
-from common.scenario_files import scenario_names
+from locoman.common.scenario_files import scenario_names
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("common", "workers", "coordinator", "viewer")
+PACKAGES = ("locoman", "common", "workers", "coordinator", "viewer")
 
 
 def _copy_sources(dest: Path) -> Path:
@@ -29,8 +30,9 @@ def _copy_sources(dest: Path) -> Path:
 
 @pytest.mark.slow
 def test_pip_install_outside_the_checkout_lists_the_shipped_scenes(tmp_path):
-    """A fresh venv (deps reused from this one, no index) runs `locoman scenario list`: the
-    paper's two scenes and the zoo, as in the checkout."""
+    """A fresh venv (deps reused from this one, no index): ``import locoman`` gives its
+    version, no top-level ``common`` (or workers, coordinator, viewer) is installed, and
+    `locoman scenario list` shows the paper's two scenes and the zoo, as in the checkout."""
     src = _copy_sources(tmp_path / "src")
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
@@ -48,15 +50,17 @@ def test_pip_install_outside_the_checkout_lists_the_shipped_scenes(tmp_path):
     pip = [python, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation"]
     subprocess.run([*pip, "--no-index", str(src)], check=True, env=env, cwd=tmp_path, timeout=300)
     shutil.rmtree(src)  # the installed copy must stand on its own
-    where = subprocess.run(
-        [python, "-c", "import common; print(common.__file__)"],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=tmp_path,
-        check=True,
-    ).stdout.strip()
+    probe = (
+        "import importlib.util as u, locoman, locoman.common.scenario as s; "
+        "print(locoman.__version__, s.__file__, "
+        "[n for n in ('common', 'workers', 'coordinator', 'viewer') if u.find_spec(n)])"
+    )
+    version, where, top_level = subprocess.run(
+        [python, "-c", probe], capture_output=True, text=True, env=env, cwd=tmp_path, check=True
+    ).stdout.split(" ", 2)
+    assert version == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert where.startswith(str(env_dir)), where
+    assert top_level.strip() == "[]", f"top-level modules installed: {top_level}"
     out = subprocess.run(
         [env_dir / "bin" / "locoman", "scenario", "list"],
         capture_output=True,
@@ -69,3 +73,17 @@ def test_pip_install_outside_the_checkout_lists_the_shipped_scenes(tmp_path):
     listed = [line.split()[0] for line in out.stdout.splitlines()]
     assert listed == scenario_names() and {"scenario1", "scenario2"} <= set(listed)
     assert str(ROOT) not in out.stdout + out.stderr
+
+
+def test_every_package_folder_is_installed():
+    """pyproject's package list names every folder with an ``__init__.py`` (as
+    ``locoman.<path>``), so nothing is left out of the wheel."""
+    listed = set(
+        tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    found = {"locoman"} | {
+        "locoman." + ".".join(p.parent.relative_to(ROOT).parts)
+        for name in PACKAGES[1:]
+        for p in (ROOT / name).rglob("__init__.py")
+    }
+    assert listed == found, f"missing {sorted(found - listed)}, stale {sorted(listed - found)}"

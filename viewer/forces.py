@@ -11,10 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from common.geometry import fixed_surface, object_surface
-from common.modes import Mode
-from common.trajectory import Trajectory
+from locoman.common.geometry import fixed_surface, object_surface
+from locoman.common.modes import Mode
+from locoman.common.trajectory import Trajectory
 
 
 @dataclass(frozen=True, eq=False)

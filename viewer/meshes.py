@@ -14,10 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-
-from common.errors import TrajectoryError
-from common.robot.loading import package_dir, urdf_path
-from common.trajectory import BASE_NQ, Trajectory
+from locoman.common.errors import TrajectoryError
+from locoman.common.robot.loading import package_dir, urdf_path
+from locoman.common.trajectory import BASE_NQ, Trajectory
 
 #: Triangle budget per link mesh: ~50 kB of vertices and faces in the page per link.
 MAX_FACES = 1200
@@ -110,7 +109,7 @@ def trajectory_joint_names(traj: Trajectory) -> tuple[str, ...]:
     """``traj.joint_names``, or (a file without the field) the scenario model's order."""
     if traj.joint_names:
         return traj.joint_names
-    from common.robot import load_robot
+    from locoman.common.robot import load_robot
 
     names = load_robot(traj.scenario_obj().robot.locked_joints).joint_names
     if len(names) != traj.q.shape[1] - BASE_NQ:

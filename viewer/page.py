@@ -22,11 +22,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import meshcat
-
-from common.errors import LocomanError
-from common.trajectory import Trajectory
-from viewer import scene, timeline
-from viewer.meshes import visual_robot
+from locoman.common.errors import LocomanError
+from locoman.common.trajectory import Trajectory
+from locoman.viewer import scene, timeline
+from locoman.viewer.meshes import visual_robot
 
 _STATIC = Path(__file__).with_name("static")
 SPEEDS = (0.1, 0.25, 0.5, 1.0, 2.0)

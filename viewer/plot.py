@@ -15,13 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-
-from common.errors import LocomanError
-from common.trajectory import Trajectory
-from viewer import timeline
-from viewer.forces import contact_forces
-from viewer.meshes import full_configuration, trajectory_joint_names
-from viewer.scene import interface_color
+from locoman.common.errors import LocomanError
+from locoman.common.trajectory import Trajectory
+from locoman.viewer import timeline
+from locoman.viewer.forces import contact_forces
+from locoman.viewer.meshes import full_configuration, trajectory_joint_names
+from locoman.viewer.scene import interface_color
 
 SUFFIXES = (".png", ".svg")
 BAND_COLORS = ("#cfe0f5", "#e3d5f0")
@@ -29,7 +28,7 @@ BAND_COLORS = ("#cfe0f5", "#e3d5f0")
 
 def com_height(traj: Trajectory) -> np.ndarray:
     """CoM height [m] at every knot (full G1 model, locked joints at 0)."""
-    from common.robot import load_robot
+    from locoman.common.robot import load_robot
 
     model = load_robot(()).model
     data = model.createData()

@@ -17,14 +17,13 @@ import os
 from pathlib import Path
 
 import numpy as np
-
-from common.errors import LocomanError
-from common.modes import Mode
-from common.scenario_files import parse_scenario
-from common.trajectory import Trajectory
-from viewer.page import Playback, write_show
-from viewer.plot import write_plot
-from viewer.timeline import changes
+from locoman.common.errors import LocomanError
+from locoman.common.modes import Mode
+from locoman.common.scenario_files import parse_scenario
+from locoman.common.trajectory import Trajectory
+from locoman.viewer.page import Playback, write_show
+from locoman.viewer.plot import write_plot
+from locoman.viewer.timeline import changes
 
 PLAYBACK = "playback.html"
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from common.modes import Mode
-from common.trajectory import Trajectory
-from viewer.forces import modes_of
+from locoman.common.modes import Mode
+from locoman.common.trajectory import Trajectory
+from locoman.viewer.forces import modes_of
 
 
 @dataclass(frozen=True)

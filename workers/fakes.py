@@ -14,14 +14,13 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-
-from common.errors import SolverError
-from common.messages import Job, KinResult, Result, SimResult, ToResult
-from common.modes import Prefix, is_goal_mode
-from common.results import KinematicResult, SimulationResult, TrajectoryResult
-from common.trajectory import Trajectory
-from workers.scenarios import scenario_for, w_jerk
-from workers.simulate.verdict import CRITERIA
+from locoman.common.errors import SolverError
+from locoman.common.messages import Job, KinResult, Result, SimResult, ToResult
+from locoman.common.modes import Prefix, is_goal_mode
+from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
+from locoman.common.trajectory import Trajectory
+from locoman.workers.scenarios import scenario_for, w_jerk
+from locoman.workers.simulate.verdict import CRITERIA
 
 Handler = Callable[[Job, str], Result]
 
@@ -75,7 +74,7 @@ def instant_to(job: Job, worker: str) -> ToResult:
 
 def still_trajectory(job: Job, stages: int) -> Trajectory:
     """The robot standing and the box at rest for ``stages`` stages of 0.5 s."""
-    from common.robot import load_robot
+    from locoman.common.robot import load_robot
 
     scenario = scenario_for(job)
     robot = load_robot(scenario.robot.locked_joints)
@@ -119,7 +118,7 @@ def instant_sim(job: Job, worker: str) -> SimResult:
     """Pseudo rollout (no physics, nothing simulated): three in four plans 'execute', the
     others fail one criterion chosen from the prefix; the 'simulated' motion is the plan
     itself and every figure 0. A job without a plan fails, as the real rollout does."""
-    from workers.handlers import sim_plan
+    from locoman.workers.handlers import sim_plan
 
     plan = sim_plan(job)
     h = _hash("sim:" + job.prefix)

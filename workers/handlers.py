@@ -19,12 +19,11 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-
-from common.errors import SolverError
-from common.messages import Job, JobFailed, KinResult, Result, SimResult, ToResult
-from common.modes import Prefix
-from common.results import SimulationResult
-from workers.scenarios import scenario_for, w_jerk
+from locoman.common.errors import SolverError
+from locoman.common.messages import Job, JobFailed, KinResult, Result, SimResult, ToResult
+from locoman.common.modes import Prefix
+from locoman.common.results import SimulationResult
+from locoman.workers.scenarios import scenario_for, w_jerk
 
 Handler = Callable[[Job, str], Result]
 
@@ -42,7 +41,7 @@ def _arrays(configurations) -> tuple:
 
 # ---------------------------------------------------------------- the real solvers
 def _real_kin(job: Job, worker: str) -> KinResult:
-    from workers.kinematic import solve_prefix
+    from locoman.workers.kinematic import solve_prefix
 
     scenario = scenario_for(job)
     prefix = Prefix.parse(job.prefix, scenario)
@@ -56,7 +55,7 @@ def _real_kin(job: Job, worker: str) -> KinResult:
 
 
 def _real_to(job: Job, worker: str) -> ToResult:
-    from workers.trajopt import solve_sequence
+    from locoman.workers.trajopt import solve_sequence
 
     scenario = scenario_for(job)
     prefix = Prefix.parse(job.prefix, scenario)
@@ -73,8 +72,7 @@ def _real_to(job: Job, worker: str) -> ToResult:
 
 def _real_sim(job: Job, worker: str) -> SimResult:
     import mujoco
-
-    from workers.simulate import SETTLE_S, simulate
+    from locoman.workers.simulate import SETTLE_S, simulate
 
     plan = sim_plan(job)
     sim = simulate(plan, settle=SETTLE_S)
@@ -109,7 +107,7 @@ def resolve(solver: str) -> Handler:
     """``real`` | ``instant`` | ``sleep:SECONDS`` -> the handler; SolverError otherwise."""
     if solver == "real":
         return _real
-    from workers import fakes
+    from locoman.workers import fakes
 
     fake = fakes.resolve(solver)
     if fake is None:

@@ -20,10 +20,10 @@ import sys
 import threading
 import time
 
-from common.errors import ConnectError, TransportError
-from workers import handlers
-from workers.runtime import THREAD_ENV
-from workers.service import WorkerConfig, serve
+from locoman.common.errors import ConnectError, TransportError
+from locoman.workers import handlers
+from locoman.workers.runtime import THREAD_ENV
+from locoman.workers.service import WorkerConfig, serve
 
 log = logging.getLogger("locoman.worker")
 

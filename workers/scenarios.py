@@ -8,10 +8,10 @@ raises ``MissingScenario`` (the coordinator then resends the text with the retry
 
 from __future__ import annotations
 
-from common.errors import MissingScenario, ScenarioError
-from common.messages import Job
-from common.scenario import Scenario
-from common.scenario_files import parse_scenario, scenario_digest
+from locoman.common.errors import MissingScenario, ScenarioError
+from locoman.common.messages import Job
+from locoman.common.scenario import Scenario
+from locoman.common.scenario_files import parse_scenario, scenario_digest
 
 _BY_DIGEST: dict[str, Scenario] = {}
 parses = 0  # how many texts this process has parsed (a test reads it)

@@ -29,12 +29,12 @@ import time
 import uuid
 from dataclasses import dataclass
 
-from common.errors import ConnectError, DecodeError, TransportError
-from common.messages import Job, Ready, decode
-from common.ratelog import RateLimitedLog
-from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys, open_client
-from common.zenoh_config import load_config
-from workers import handlers
+from locoman.common.errors import ConnectError, DecodeError, TransportError
+from locoman.common.messages import Job, Ready, decode
+from locoman.common.ratelog import RateLimitedLog
+from locoman.common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys, open_client
+from locoman.common.zenoh_config import load_config
+from locoman.workers import handlers
 
 log = logging.getLogger("locoman.worker")
 READY_PERIOD_S = 1.0

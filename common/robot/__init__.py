@@ -29,7 +29,7 @@ __all__ = sorted(_WHERE)
 
 def __getattr__(name: str):
     if name in _WHERE:
-        value = getattr(importlib.import_module(f"common.robot.{_WHERE[name]}"), name)
+        value = getattr(importlib.import_module(f"locoman.common.robot.{_WHERE[name]}"), name)
         globals()[name] = value
         return value
-    raise AttributeError(f"module 'common.robot' has no attribute {name!r}")
+    raise AttributeError(f"module 'locoman.common.robot' has no attribute {name!r}")

@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-
-from common.errors import ModelError
-from common.robot import lie
+from locoman.common.errors import ModelError
+from locoman.common.robot import lie
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s²], as pinocchio's default
 

@@ -17,10 +17,9 @@ from collections.abc import Sequence
 
 import casadi as ca
 import numpy as np
-
-from common.errors import ModelError
-from common.robot import lie
-from common.robot.primitives import (  # noqa: F401  (re-exported)
+from locoman.common.errors import ModelError
+from locoman.common.robot import lie
+from locoman.common.robot.primitives import (  # noqa: F401  (re-exported)
     N_OBJECT_SAMPLES,
     PAIR_KINDS,
     SPHERES,

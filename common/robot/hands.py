@@ -32,7 +32,7 @@ class FlatFace:
 
 def mesh_path(hand: str) -> Path:
     """The STL of ``left_rubber_hand`` / ``right_rubber_hand`` in example-robot-data."""
-    from common.robot.loading import urdf_path
+    from locoman.common.robot.loading import urdf_path
 
     return urdf_path().parents[1] / "meshes" / f"{hand}.STL"
 

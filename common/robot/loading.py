@@ -10,9 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-
-from common.errors import ModelError
-from common.robot.urdf import URDF_RELPATH, urdf_path  # noqa: F401 - re-exported
+from locoman.common.errors import ModelError
+from locoman.common.robot.urdf import URDF_RELPATH, urdf_path  # noqa: F401 - re-exported
 
 #: Sole plane below ``*_ankle_roll_link``'s origin [m] (mesh: z_min = −0.0354; the
 #: URDF's four 5 mm contact spheres sit at z = −0.03, bottoms at −0.035).
@@ -111,7 +110,7 @@ def _full_model() -> pin.Model:
 
 @functools.lru_cache(maxsize=16)
 def _load(locked: tuple[str, ...]) -> RobotModel:
-    from common.robot.primitives import robot_spheres
+    from locoman.common.robot.primitives import robot_spheres
 
     model = _full_model()
     valid = list(model.names[2:])

@@ -16,8 +16,7 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 import pinocchio as pin
-
-from common.errors import ModelError
+from locoman.common.errors import ModelError
 
 
 @dataclass(frozen=True)

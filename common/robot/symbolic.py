@@ -28,9 +28,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import pinocchio as pin
-
-from common.errors import ModelError
-from common.robot import lie
+from locoman.common.errors import ModelError
+from locoman.common.robot import lie
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 

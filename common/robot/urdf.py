@@ -13,7 +13,7 @@ import importlib.metadata
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from common.errors import ModelError, ScenarioError
+from locoman.common.errors import ModelError, ScenarioError
 
 URDF_RELPATH = (
     "cmeel.prefix/share/example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"

@@ -9,9 +9,8 @@ from __future__ import annotations
 import sys
 
 import typer
-
-from coordinator.cli import reading, scenario, search, simulate, viz
-from workers.cli import register as register_worker_commands
+from locoman.coordinator.cli import reading, scenario, search, simulate, viz
+from locoman.workers.cli import register as register_worker_commands
 
 app = typer.Typer(
     name="locoman",

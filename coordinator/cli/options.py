@@ -9,12 +9,11 @@ import time
 from contextlib import nullcontext
 
 import typer
-
-from common.errors import LocomanError
-from common.scenario import EXPANSIONS, ORDERS, RULES
-from common.statuses import RunStatus
-from coordinator import reports, store
-from coordinator.cli.progress import RunProgress
+from locoman.common.errors import LocomanError
+from locoman.common.scenario import EXPANSIONS, ORDERS, RULES
+from locoman.common.statuses import RunStatus
+from locoman.coordinator import reports, store
+from locoman.coordinator.cli.progress import RunProgress
 
 DB_HELP = "Database: a path (default ./locoman.db) or an SQLAlchemy URL."
 ZENOH_CONFIG_HELP = (

@@ -12,12 +12,11 @@ import time
 from pathlib import Path
 
 import typer
-
-from common.clitools import blob_json, emit_json, guarded
-from common.errors import LocomanError, StoreError
-from common.statuses import RunStatus
-from coordinator import reports, store
-from coordinator.cli.options import (
+from locoman.common.clitools import blob_json, emit_json, guarded
+from locoman.common.errors import LocomanError, StoreError
+from locoman.common.statuses import RunStatus
+from locoman.coordinator import reports, store
+from locoman.coordinator.cli.options import (
     db_arg,
     db_option,
     follow,
@@ -27,7 +26,7 @@ from coordinator.cli.options import (
     run_line,
     watch_all,
 )
-from coordinator.store.schema import RUN_STATUSES
+from locoman.coordinator.store.schema import RUN_STATUSES
 
 
 def register(app: typer.Typer) -> None:

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import typer
-
-from common.clitools import emit_json, guarded
-from common.modes import describe
-from common.scenario_files import load_scenario, scenario_descriptions
+from locoman.common.clitools import emit_json, guarded
+from locoman.common.modes import describe
+from locoman.common.scenario_files import load_scenario, scenario_descriptions
 
 app = typer.Typer(
     help="Inspect scenario files, check them at the door, show their contact-mode graphs.",
@@ -47,7 +46,7 @@ def check(
     \b
     Example: locoman scenario check my_scene.toml
     """
-    from common import door  # pinocchio and coal: only for the commands that need them
+    from locoman.common import door  # pinocchio and coal: only for the commands that need them
 
     report = door.inspect(load_scenario(scenario))
     if json_:
@@ -80,7 +79,7 @@ def show(
     \b
     Example: locoman scenario show scenario2
     """
-    from common import door
+    from locoman.common import door
 
     sc = load_scenario(scenario)
     report = door.check_scenario(sc)

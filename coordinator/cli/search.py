@@ -18,12 +18,11 @@ import sys
 from contextlib import nullcontext
 
 import typer
-
-from common.clitools import emit_json, guarded
-from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys
-from common.zenoh_config import check_endpoint_config
-from coordinator import params, store
-from coordinator.cli.options import (
+from locoman.common.clitools import emit_json, guarded
+from locoman.common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys
+from locoman.common.zenoh_config import check_endpoint_config
+from locoman.coordinator import params, store
+from locoman.coordinator.cli.options import (
     ZENOH_CONFIG_HELP,
     db_option,
     expansion_option,
@@ -41,8 +40,8 @@ from coordinator.cli.options import (
     simulate_option,
     warn,
 )
-from coordinator.cli.progress import RunProgress
-from coordinator.store.lease import DEFAULT_STALE_AFTER_S
+from locoman.coordinator.cli.progress import RunProgress
+from locoman.coordinator.store.lease import DEFAULT_STALE_AFTER_S
 
 
 def register(app: typer.Typer) -> None:
@@ -72,7 +71,7 @@ def coordinator(
     \b
     Example: locoman coordinator --db locoman.db --listen tcp/127.0.0.1:7447
     """
-    from coordinator.queue.service import Coordinator
+    from locoman.coordinator.queue.service import Coordinator
 
     lease_s = params.coordinator_params(lease_kin, lease_to, max_attempts, db_lease, lease_sim)
     check_endpoint_config(listen, "listen", zenoh_config)
@@ -125,7 +124,7 @@ def submit(
     \b
     Example: locoman submit scenario1 --rules paper --wait
     """
-    from coordinator.queue.service import submit_run
+    from locoman.coordinator.queue.service import submit_run
 
     search = search_rules(order, expansion, goal_only_at_limit, rules)
     run_params = params.run_params(scenario, iterations, depth, seed, **search)
@@ -182,8 +181,8 @@ def run(
     Example: locoman run scenario1 --time-limit 600
              locoman run my_scene.toml --rules paper
     """
-    from coordinator.queue.runner import run_embedded
-    from workers.handlers import resolve
+    from locoman.coordinator.queue.runner import run_embedded
+    from locoman.workers.handlers import resolve
 
     resolve(solver)
     # refuse before touching --db
@@ -249,9 +248,9 @@ def audit(
     \b
     Example: locoman audit 1 --false-negatives 25
     """
-    from coordinator.owners.audit import describe
-    from coordinator.queue.runner import run_audit
-    from workers.handlers import resolve
+    from locoman.coordinator.owners.audit import describe
+    from locoman.coordinator.queue.runner import run_audit
+    from locoman.workers.handlers import resolve
 
     resolve(solver)
     params.check_seed(seed)

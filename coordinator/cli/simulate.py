@@ -9,11 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-
-from common.clitools import emit_json, guarded
-from common.errors import LocomanError
-from coordinator.cli.options import db_arg, db_option
-from coordinator.cli.viz import TARGET_HELP, load_target
+from locoman.common.clitools import emit_json, guarded
+from locoman.common.errors import LocomanError
+from locoman.coordinator.cli.options import db_arg, db_option
+from locoman.coordinator.cli.viz import TARGET_HELP, load_target
 
 FAILED_EXIT = 1
 
@@ -25,7 +24,7 @@ def register(app: typer.Typer) -> None:
 
 def _engine():
     try:
-        from workers.simulate import simulate as run
+        from locoman.workers.simulate import simulate as run
     except ImportError as exc:
         raise LocomanError(
             f"locoman simulate needs MuJoCo ({exc.name} is missing): pip install mujoco"
@@ -69,7 +68,7 @@ def simulate(
     if out is not None:
         sim.trajectory.save(out)
     if mjcf is not None:
-        from workers.simulate.rollout import scene_model
+        from locoman.workers.simulate.rollout import scene_model
 
         mjcf.write_text(scene_model(traj.scenario).xml)
     v = sim.verdict

@@ -11,12 +11,11 @@ import importlib
 from pathlib import Path
 
 import typer
-
-from common.clitools import guarded
-from common.errors import LocomanError, StoreError
-from common.trajectory import Trajectory
-from coordinator import reports, store
-from coordinator.cli.options import db_option, reader
+from locoman.common.clitools import guarded
+from locoman.common.errors import LocomanError, StoreError
+from locoman.common.trajectory import Trajectory
+from locoman.coordinator import reports, store
+from locoman.coordinator.cli.options import db_option, reader
 
 TARGET_HELP = "A solution id (see locoman solutions) or a trajectory file (.npz)."
 
@@ -29,7 +28,7 @@ def register(app: typer.Typer) -> None:
 
 def _viewer(module: str):
     try:
-        return importlib.import_module(f"viewer.{module}")
+        return importlib.import_module(f"locoman.viewer.{module}")
     except ImportError as exc:
         raise LocomanError(
             f"this command needs the viewer's dependencies ({exc.name} is missing): "

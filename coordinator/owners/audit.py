@@ -29,20 +29,19 @@ import time
 from typing import Any, NoReturn
 
 import numpy as np
+from locoman.common.errors import ParameterError, StoreError
+from locoman.common.messages import Configurations
+from locoman.common.modes import Mode, is_goal_mode
+from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
+from locoman.common.scenario_files import parse_scenario, scenario_digest
+from locoman.common.statuses import JobKind, RunStatus
+from locoman.coordinator import store
+from locoman.coordinator.params import check_count, check_seed
+from locoman.coordinator.store import audit_rows, codec
+from locoman.coordinator.store.cache import RunCache
+from locoman.coordinator.store.columns import solution_columns
+from locoman.coordinator.store.job_rows import JobRow
 from sqlalchemy import Connection
-
-from common.errors import ParameterError, StoreError
-from common.messages import Configurations
-from common.modes import Mode, is_goal_mode
-from common.results import KinematicResult, SimulationResult, TrajectoryResult
-from common.scenario_files import parse_scenario, scenario_digest
-from common.statuses import JobKind, RunStatus
-from coordinator import store
-from coordinator.params import check_count, check_seed
-from coordinator.store import audit_rows, codec
-from coordinator.store.cache import RunCache
-from coordinator.store.columns import solution_columns
-from coordinator.store.job_rows import JobRow
 
 AUDITABLE = (RunStatus.DONE, RunStatus.EXHAUSTED)
 RUNNING, DONE, STOPPED = "running", "done", "stopped"

@@ -32,25 +32,24 @@ import logging
 import time
 
 import numpy as np
+from locoman.common.clitools import one_line
+from locoman.common.errors import DecodeError, TrajectoryError
+from locoman.common.families import family
+from locoman.common.messages import Configurations
+from locoman.common.modes import Mode, Prefix
+from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
+from locoman.common.scenario import Scenario
+from locoman.common.scenario_files import parse_scenario, scenario_digest
+from locoman.common.statuses import JobKind, NodeStatus, RunStatus
+from locoman.common.trajectory import Trajectory
+from locoman.coordinator import store
+from locoman.coordinator.search.mcts import Search
+from locoman.coordinator.search.tree import Expand, Recorded, TreeNode, node_columns
+from locoman.coordinator.store import codec, retries
+from locoman.coordinator.store.cache import RunCache
+from locoman.coordinator.store.columns import simulation_columns, solution_columns
+from locoman.coordinator.store.job_rows import JobRow
 from sqlalchemy import Connection
-
-from common.clitools import one_line
-from common.errors import DecodeError, TrajectoryError
-from common.families import family
-from common.messages import Configurations
-from common.modes import Mode, Prefix
-from common.results import KinematicResult, SimulationResult, TrajectoryResult
-from common.scenario import Scenario
-from common.scenario_files import parse_scenario, scenario_digest
-from common.statuses import JobKind, NodeStatus, RunStatus
-from common.trajectory import Trajectory
-from coordinator import store
-from coordinator.search.mcts import Search
-from coordinator.search.tree import Expand, Recorded, TreeNode, node_columns
-from coordinator.store import codec, retries
-from coordinator.store.cache import RunCache
-from coordinator.store.columns import simulation_columns, solution_columns
-from coordinator.store.job_rows import JobRow
 
 log = logging.getLogger("locoman.recorder")
 

@@ -26,16 +26,15 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Protocol
 
+from locoman.common.messages import Job
+from locoman.common.statuses import JobKind, JobStatus
+from locoman.common.transport import Keys
+from locoman.coordinator.owners.owner import JobOwner
+from locoman.coordinator.owners.run import RunRecorder
+from locoman.coordinator.queue import gate
+from locoman.coordinator.queue.registry import Registry, WorkerState
+from locoman.coordinator.store.job_rows import JobRow, finish_job, lease_job
 from sqlalchemy import Connection
-
-from common.messages import Job
-from common.statuses import JobKind, JobStatus
-from common.transport import Keys
-from coordinator.owners.owner import JobOwner
-from coordinator.owners.run import RunRecorder
-from coordinator.queue import gate
-from coordinator.queue.registry import Registry, WorkerState
-from coordinator.store.job_rows import JobRow, finish_job, lease_job
 
 MAX_HITS_PER_POLL = 256
 CAN_DO = {"kin": ("kin",), "to": ("to", "sim"), "any": ("to", "sim", "kin")}

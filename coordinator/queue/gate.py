@@ -22,14 +22,13 @@ from __future__ import annotations
 import hmac
 import secrets
 
+from locoman.common.messages import KinResult, Result, SimResult, ToResult
+from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
+from locoman.common.statuses import JobKind, JobStatus
+from locoman.coordinator.owners.owner import JobOwner
+from locoman.coordinator.search.results import unusable
+from locoman.coordinator.store.job_rows import JobRow, finish_job
 from sqlalchemy import Connection
-
-from common.messages import KinResult, Result, SimResult, ToResult
-from common.results import KinematicResult, SimulationResult, TrajectoryResult
-from common.statuses import JobKind, JobStatus
-from coordinator.owners.owner import JobOwner
-from coordinator.search.results import unusable
-from coordinator.store.job_rows import JobRow, finish_job
 
 TOKEN_BYTES = 16  # 128 bits from the OS's CSPRNG, 32 hex characters on the wire
 

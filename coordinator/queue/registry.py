@@ -20,10 +20,9 @@ import logging
 import time
 from dataclasses import dataclass, field
 
+from locoman.common.messages import Ready
+from locoman.coordinator.store import worker_rows
 from sqlalchemy import Connection
-
-from common.messages import Ready
-from coordinator.store import worker_rows
 
 log = logging.getLogger("locoman.coordinator")
 LAST_SEEN_PERIOD_S = 10.0

@@ -19,13 +19,13 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from common.errors import LocomanError
-from common.transport import free_local_endpoint
-from coordinator import params, reports
-from coordinator.owners import audit
-from coordinator.queue.service import Coordinator, submit_run
-from workers.pool import Pool
-from workers.service import WorkerConfig
+from locoman.common.errors import LocomanError
+from locoman.common.transport import free_local_endpoint
+from locoman.coordinator import params, reports
+from locoman.coordinator.owners import audit
+from locoman.coordinator.queue.service import Coordinator, submit_run
+from locoman.workers.pool import Pool
+from locoman.workers.service import WorkerConfig
 
 PROGRESS_PERIOD_S = 0.5
 

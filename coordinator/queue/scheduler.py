@@ -37,10 +37,8 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
 
-from sqlalchemy import Connection, Engine
-
-from common.errors import DecodeError, LeaseError, StoreError
-from common.messages import (
+from locoman.common.errors import DecodeError, LeaseError, StoreError
+from locoman.common.messages import (
     MISSING_SCENARIO,
     JobFailed,
     KinResult,
@@ -50,17 +48,18 @@ from common.messages import (
     ToResult,
     decode,
 )
-from common.ratelog import RateLimitedLog
-from common.statuses import JobKind, JobStatus
-from common.transport import Keys
-from coordinator import store
-from coordinator.owners.audit import AuditRecorder
-from coordinator.owners.owner import JobOwner
-from coordinator.owners.run import RunRecorder
-from coordinator.queue import gate
-from coordinator.queue.dispatch import Dispatch
-from coordinator.queue.registry import Registry, WorkerState
-from coordinator.store.job_rows import JobRow
+from locoman.common.ratelog import RateLimitedLog
+from locoman.common.statuses import JobKind, JobStatus
+from locoman.common.transport import Keys
+from locoman.coordinator import store
+from locoman.coordinator.owners.audit import AuditRecorder
+from locoman.coordinator.owners.owner import JobOwner
+from locoman.coordinator.owners.run import RunRecorder
+from locoman.coordinator.queue import gate
+from locoman.coordinator.queue.dispatch import Dispatch
+from locoman.coordinator.queue.registry import Registry, WorkerState
+from locoman.coordinator.store.job_rows import JobRow
+from sqlalchemy import Connection, Engine
 
 log = logging.getLogger("locoman.scheduler")
 

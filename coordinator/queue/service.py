@@ -21,15 +21,14 @@ import threading
 import time
 from pathlib import Path
 
+from locoman.common.clitools import one_line
+from locoman.common.errors import LeaseError
+from locoman.common.statuses import RunStatus
+from locoman.common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys, open_router
+from locoman.coordinator import params, store
+from locoman.coordinator.queue.scheduler import DEFAULT_MAX_ATTEMPTS, Scheduler
+from locoman.coordinator.store import lease
 from sqlalchemy import Engine
-
-from common.clitools import one_line
-from common.errors import LeaseError
-from common.statuses import RunStatus
-from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys, open_router
-from coordinator import params, store
-from coordinator.queue.scheduler import DEFAULT_MAX_ATTEMPTS, Scheduler
-from coordinator.store import lease
 
 log = logging.getLogger("locoman.coordinator")
 

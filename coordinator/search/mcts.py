@@ -38,14 +38,13 @@ import json
 import math
 
 import numpy as np
-
-from common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
-from common.results import INFEASIBLE_COST, KinematicResult
-from common.scenario import Scenario
-from common.statuses import NodeStatus, RunStatus
-from coordinator.search.ordering import draw_order
-from coordinator.search.tree import Expand, Recorded, TreeNode, node_columns
-from coordinator.search.widening import Widening
+from locoman.common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
+from locoman.common.results import INFEASIBLE_COST, KinematicResult
+from locoman.common.scenario import Scenario
+from locoman.common.statuses import NodeStatus, RunStatus
+from locoman.coordinator.search.ordering import draw_order
+from locoman.coordinator.search.tree import Expand, Recorded, TreeNode, node_columns
+from locoman.coordinator.search.widening import Widening
 
 VIRTUAL_LOSS = 1.0
 

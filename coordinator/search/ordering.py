@@ -73,12 +73,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-
-from common.contact_rules import impossible_switches
-from common.modes import Mode, Prefix, is_goal_mode
-from common.roles import object_contacts, roles
-from common.scenario import Scenario
-from common.statics import holds_weight
+from locoman.common.contact_rules import impossible_switches
+from locoman.common.modes import Mode, Prefix, is_goal_mode
+from locoman.common.roles import object_contacts, roles
+from locoman.common.scenario import Scenario
+from locoman.common.statics import holds_weight
 
 SUPPORT, TOUCH, OTHER = 0, 1, 2
 GOAL, LAUNCH, HELD, UNHELD, REFUSED = 0, 1, 2, 3, 4

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 
-from common.results import KinematicResult, TrajectoryResult
-from common.statuses import JobKind
+from locoman.common.results import KinematicResult, TrajectoryResult
+from locoman.common.statuses import JobKind
 
 
 def unusable(kind: str, result: KinematicResult | TrajectoryResult) -> str | None:

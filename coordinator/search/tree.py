@@ -12,9 +12,9 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-from common.modes import Mode, Prefix
-from common.results import Configurations
-from common.statuses import NodeStatus
+from locoman.common.modes import Mode, Prefix
+from locoman.common.results import Configurations
+from locoman.common.statuses import NodeStatus
 
 
 @dataclass(eq=False)

@@ -25,9 +25,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from common.scenario import SearchSettings
-from common.statuses import NodeStatus
-from coordinator.search.tree import TreeNode
+from locoman.common.scenario import SearchSettings
+from locoman.common.statuses import NodeStatus
+from locoman.coordinator.search.tree import TreeNode
 
 
 @dataclass(frozen=True)

@@ -17,8 +17,8 @@ but for ``lease``, the module).
 
 from __future__ import annotations
 
-from coordinator.store.conflict import insert_ignore
-from coordinator.store.db import (
+from locoman.coordinator.store.conflict import insert_ignore
+from locoman.coordinator.store.db import (
     DEFAULT_DB,
     create_schema,
     db_url,
@@ -26,7 +26,7 @@ from coordinator.store.db import (
     open_reader,
     open_store,
 )
-from coordinator.store.job_rows import (
+from locoman.coordinator.store.job_rows import (
     ACTIVE,
     JobRow,
     active_jobs,
@@ -39,8 +39,8 @@ from coordinator.store.job_rows import (
     requeue_job,
     set_job_child,
 )
-from coordinator.store.run_rows import fail_run, get_run, insert_run, run_ids, update_run
-from coordinator.store.schema import (
+from locoman.coordinator.store.run_rows import fail_run, get_run, insert_run, run_ids, update_run
+from locoman.coordinator.store.schema import (
     RUN_STATUSES,
     SCHEMA_VERSION,
     jobs,
@@ -52,7 +52,7 @@ from coordinator.store.schema import (
     solutions,
     workers,
 )
-from coordinator.store.tree_rows import (
+from locoman.coordinator.store.tree_rows import (
     backpropagate,
     get_solution,
     insert_node,

@@ -59,22 +59,21 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from locoman.common.clitools import one_line
+from locoman.common.errors import DecodeError
+from locoman.common.messages import VERSION as WIRE_VERSION
+from locoman.common.modes import initial_mode
+from locoman.common.results import KinematicResult, TrajectoryResult
+from locoman.common.scenario import Scenario
+from locoman.common.statuses import JobKind
+from locoman.coordinator.search.results import unusable
+from locoman.coordinator.search.retry import GUESS_MARK
+from locoman.coordinator.store import codec
+from locoman.coordinator.store.conflict import insert_ignore
+from locoman.coordinator.store.job_rows import JobRow
+from locoman.coordinator.store.retries import solution_prefix
+from locoman.coordinator.store.schema import result_cache
 from sqlalchemy import Connection, delete, select, update
-
-from common.clitools import one_line
-from common.errors import DecodeError
-from common.messages import VERSION as WIRE_VERSION
-from common.modes import initial_mode
-from common.results import KinematicResult, TrajectoryResult
-from common.scenario import Scenario
-from common.statuses import JobKind
-from coordinator.search.results import unusable
-from coordinator.search.retry import GUESS_MARK
-from coordinator.store import codec
-from coordinator.store.conflict import insert_ignore
-from coordinator.store.job_rows import JobRow
-from coordinator.store.retries import solution_prefix
-from coordinator.store.schema import result_cache
 
 log = logging.getLogger("locoman.cache")
 

@@ -16,11 +16,10 @@ from typing import Any
 
 import msgpack
 import numpy as np
-
-from common import wire
-from common.errors import DecodeError
-from common.results import Configurations
-from common.trajectory import Trajectory
+from locoman.common import wire
+from locoman.common.errors import DecodeError
+from locoman.common.results import Configurations
+from locoman.common.trajectory import Trajectory
 
 
 def encode_configurations(configurations: Configurations) -> bytes:

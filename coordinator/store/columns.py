@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from common import wire
-from common.results import KinematicResult, SimulationResult, TrajectoryResult
-from coordinator.store import codec
-from coordinator.store.schema import KIN_COLUMN
+from locoman.common import wire
+from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
+from locoman.coordinator.store import codec
+from locoman.coordinator.store.schema import KIN_COLUMN
 
 
 def _column_value(value: Any) -> Any:

@@ -14,11 +14,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from locoman.common.errors import StoreError
+from locoman.common.statuses import ACTIVE_JOB, JobStatus
+from locoman.coordinator.store.schema import jobs
 from sqlalchemy import ColumnElement, Connection, insert, select, update
-
-from common.errors import StoreError
-from common.statuses import ACTIVE_JOB, JobStatus
-from coordinator.store.schema import jobs
 
 ACTIVE = ACTIVE_JOB
 

@@ -26,10 +26,9 @@ import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
+from locoman.common.errors import LeaseError
+from locoman.coordinator.store.schema import lease
 from sqlalchemy import Connection, Engine, insert, select, update
-
-from common.errors import LeaseError
-from coordinator.store.schema import lease
 
 log = logging.getLogger("locoman.lease")
 

@@ -10,16 +10,15 @@ import json
 import time
 from pathlib import Path
 
+from locoman.common.errors import StoreError
+from locoman.common.search_rules import recorded_rules
+from locoman.common.statuses import JobKind, JobStatus, NodeStatus, WorkerStatus
+from locoman.coordinator.store import lease as leases
+from locoman.coordinator.store.db import make_engine
+from locoman.coordinator.store.run_rows import get_run
+from locoman.coordinator.store.schema import jobs, nodes, simulations, solutions, workers
 from sqlalchemy import Connection, case, func, inspect, select
 from sqlalchemy.exc import DBAPIError, OperationalError
-
-from common.errors import StoreError
-from common.search_rules import recorded_rules
-from common.statuses import JobKind, JobStatus, NodeStatus, WorkerStatus
-from coordinator.store import lease as leases
-from coordinator.store.db import make_engine
-from coordinator.store.run_rows import get_run
-from coordinator.store.schema import jobs, nodes, simulations, solutions, workers
 
 
 def progress(conn: Connection, run_id: int) -> dict:

@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import logging
 
+from locoman.common.clitools import one_line
+from locoman.common.errors import DecodeError, TrajectoryError
+from locoman.common.trajectory import Trajectory
+from locoman.coordinator.store import codec
+from locoman.coordinator.store.schema import jobs, nodes, solutions
 from sqlalchemy import Connection, and_, exists, select
-
-from common.clitools import one_line
-from common.errors import DecodeError, TrajectoryError
-from common.trajectory import Trajectory
-from coordinator.store import codec
-from coordinator.store.schema import jobs, nodes, solutions
 
 log = logging.getLogger("locoman.retry")
 

@@ -5,12 +5,11 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from locoman.common.errors import StoreError
+from locoman.common.statuses import RunStatus
+from locoman.coordinator.store.job_rows import fail_jobs
+from locoman.coordinator.store.schema import jobs, runs
 from sqlalchemy import Connection, insert, select, update
-
-from common.errors import StoreError
-from common.statuses import RunStatus
-from coordinator.store.job_rows import fail_jobs
-from coordinator.store.schema import jobs, runs
 
 
 def insert_run(

@@ -19,6 +19,7 @@ refuses a file of another version.
 
 from __future__ import annotations
 
+from locoman.common.statuses import JobStatus, RunStatus
 from sqlalchemy import (
     Boolean,
     Column,
@@ -32,8 +33,6 @@ from sqlalchemy import (
     Table,
     Text,
 )
-
-from common.statuses import JobStatus, RunStatus
 
 SCHEMA_VERSION = 6
 """1 (unstamped, ``user_version`` 0): the first layout; 2: result-named columns, ``validated``;

@@ -10,18 +10,17 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from locoman.common.errors import StoreError
+from locoman.common.results import KinematicResult
+from locoman.common.statuses import JobKind
+from locoman.coordinator.search.tree import Recorded
+from locoman.coordinator.store import codec
+from locoman.coordinator.store.columns import kin_columns
+from locoman.coordinator.store.conflict import insert_ignore
+from locoman.coordinator.store.job_rows import JobRow, insert_job, set_job_child
+from locoman.coordinator.store.run_rows import update_run
+from locoman.coordinator.store.schema import nodes, simulations, solutions
 from sqlalchemy import Connection, bindparam, insert, select, update
-
-from common.errors import StoreError
-from common.results import KinematicResult
-from common.statuses import JobKind
-from coordinator.search.tree import Recorded
-from coordinator.store import codec
-from coordinator.store.columns import kin_columns
-from coordinator.store.conflict import insert_ignore
-from coordinator.store.job_rows import JobRow, insert_job, set_job_child
-from coordinator.store.run_rows import update_run
-from coordinator.store.schema import nodes, simulations, solutions
 
 
 def write_child(

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import time
 
+from locoman.common.statuses import WorkerStatus
+from locoman.coordinator.store.schema import workers as table
 from sqlalchemy import Connection, delete, insert, update
-
-from common.statuses import WorkerStatus
-from coordinator.store.schema import workers as table
 
 
 def mark_all_gone(conn: Connection) -> None:

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from common import door
-from common.errors import ScenarioError
-from common.scenario_files import parse_scenario, resolve, scenario_names
+from locoman.common import door
+from locoman.common.errors import ScenarioError
+from locoman.common.scenario_files import parse_scenario, resolve, scenario_names
 
 BASE = resolve("scenario1").read_text(encoding="utf-8")
 
@@ -98,7 +97,7 @@ def test_a_robot_that_touches_nothing_at_x_init_is_refused():
 def test_the_standing_posture_outside_a_joint_limit_is_refused():
     """The joint-limit check names the joint and its range (a posture the file cannot set,
     so the check is fed a tampered configuration)."""
-    from common.robot import load_robot
+    from locoman.common.robot import load_robot
 
     robot = load_robot()
     q = np.array(robot.q_standing)
@@ -158,9 +157,8 @@ def test_a_goal_above_reach_is_a_warning_not_an_error():
 def test_run_and_submit_refuse_a_bad_scene_before_the_database(tmp_path):
     """``submit`` and ``run`` of a scene the door refuses exit 2 in one line and create no
     database file; ``scenario check`` prints the error and exits 2."""
+    from locoman.coordinator.cli import app
     from typer.testing import CliRunner
-
-    from coordinator.cli import app
 
     bad = tmp_path / "bad.toml"
     bad.write_text(BASE.replace("initial_position = [0.27,", "initial_position = [0.20,"))

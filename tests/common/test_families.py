@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from locoman.common.errors import LocomanError, ModeError, TrajectoryError
+from locoman.common.families import family, roles
+from locoman.common.modes import ContactState, Mode, Prefix
+from locoman.common.scenario_files import load_scenario
+from locoman.common.trajectory import Trajectory
 
-from common.errors import LocomanError, ModeError, TrajectoryError
-from common.families import family, roles
-from common.modes import ContactState, Mode, Prefix
-from common.scenario_files import load_scenario
-from common.trajectory import Trajectory
 from tests.common.test_modes import LIFT
 
 S1 = load_scenario("scenario1")
@@ -103,7 +103,7 @@ def test_the_trajectory_decides_whether_a_free_foot_leaves_the_floor():
     mode leaves it free: 2 cm up counts, 5 mm does not, 2 cm up while in contact does not."""
     import dataclasses
 
-    from common.families import FOOT_CLEARANCE
+    from locoman.common.families import FOOT_CLEARANCE
 
     base = _trajectory(STEP, S1)
     foot = S1.active.index("left_foot")

@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _module(path: Path) -> str:
-    parts = path.relative_to(ROOT).with_suffix("").parts
+    parts = ("locoman", *path.relative_to(ROOT).with_suffix("").parts)
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
@@ -68,6 +68,9 @@ def test_common_imports_nothing_above_it():
     """common/ never imports coordinator, workers or viewer (imports point down)."""
     for path in (ROOT / "common").rglob("*.py"):
         above = {
-            n for n in _imports(path) if n.split(".")[0] in ("coordinator", "workers", "viewer")
+            n
+            for n in _imports(path)
+            if n.split(".")[:2]
+            in (["locoman", "coordinator"], ["locoman", "workers"], ["locoman", "viewer"])
         }
         assert not above, f"{path.relative_to(ROOT)} imports {sorted(above)}"

@@ -10,10 +10,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-
-from common import wire
-from common.errors import DecodeError
-from common.messages import (
+from locoman.common import wire
+from locoman.common.errors import DecodeError
+from locoman.common.messages import (
     MESSAGE_TYPES,
     VERSION,
     Job,
@@ -24,8 +23,8 @@ from common.messages import (
     ToResult,
     decode,
 )
-from common.results import KinematicResult, SimulationResult, TrajectoryResult
-from common.trajectory import Trajectory
+from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
+from locoman.common.trajectory import Trajectory
 
 text = st.text(max_size=30)
 names = st.from_regex(r"\A[A-Za-z0-9_.-]{1,40}\Z")

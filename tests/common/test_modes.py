@@ -5,9 +5,8 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from common.errors import ModeError
-from common.modes import (
+from locoman.common.errors import ModeError
+from locoman.common.modes import (
     ContactState,
     Mode,
     Prefix,
@@ -18,7 +17,7 @@ from common.modes import (
     is_goal_mode,
     successors,
 )
-from common.scenario_files import load_scenario
+from locoman.common.scenario_files import load_scenario
 
 S1 = load_scenario("scenario1")
 MODES = all_modes(S1)

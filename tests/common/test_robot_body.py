@@ -3,9 +3,8 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from common.errors import ModelError
-from common.robot import RigidBox
+from locoman.common.errors import ModelError
+from locoman.common.robot import RigidBox
 
 
 def test_default_inertia_is_homogeneous_box():

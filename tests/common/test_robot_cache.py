@@ -3,9 +3,8 @@
 import casadi as ca
 import numpy as np
 import pytest
-
-from common.robot import compiled
-from common.robot.cache import cached_path
+from locoman.common.robot import compiled
+from locoman.common.robot.cache import cached_path
 
 
 def small_function():

@@ -3,9 +3,8 @@
 import casadi as ca
 import numpy as np
 import pytest
-
-from common.errors import ModelError
-from common.robot import (
+from locoman.common.errors import ModelError
+from locoman.common.robot import (
     PAIR_KINDS,
     SPHERES,
     CollisionModel,
@@ -14,7 +13,7 @@ from common.robot import (
     collision_pairs,
     load_robot,
 )
-from common.robot.collision import SMOOTH_EPS, coal_box_distance
+from locoman.common.robot.collision import SMOOTH_EPS, coal_box_distance
 
 from .test_robot_symbolic import random_q
 

@@ -8,12 +8,12 @@ import subprocess
 import sys
 import time
 
-from common.robot.compiler import run_compiler
+from locoman.common.robot.compiler import run_compiler
 
 #: A parent that runs a long "compile" (a shell that records its pid, then sleeps).
 PARENT = """
 import sys
-from common.robot.compiler import run_compiler
+from locoman.common.robot.compiler import run_compiler
 run_compiler(["sh", "-c", "echo $$ > " + sys.argv[1] + "; exec sleep 120"])
 """
 

@@ -3,9 +3,8 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from common.errors import ModelError
-from common.robot import load_robot
+from locoman.common.errors import ModelError
+from locoman.common.robot import load_robot
 
 
 def placements(robot, q):
@@ -63,9 +62,9 @@ def test_unknown_locked_joint_raises():
 def test_palm_patch_lies_on_the_rubber_hands_flat_face():
     """The palm frames and the scenarios' palm patches sit inside both rubber hands' flat
     face as measured from the meshes (10–90 % area extents, to 1 mm)."""
-    from common.robot.hands import flat_face
-    from common.robot.loading import CONTACT_PATCHES, PALM_HALF_Z, PALM_X
-    from common.scenario_files import load_scenario
+    from locoman.common.robot.hands import flat_face
+    from locoman.common.robot.loading import CONTACT_PATCHES, PALM_HALF_Z, PALM_X
+    from locoman.common.scenario_files import load_scenario
 
     for hand in ("left_rubber_hand", "right_rubber_hand"):
         face = flat_face(hand)

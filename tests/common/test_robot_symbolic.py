@@ -5,9 +5,8 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from common.errors import ModelError
-from common.robot import SymbolicModel, load_robot
+from locoman.common.errors import ModelError
+from locoman.common.robot import SymbolicModel, load_robot
 
 N_CONFIGS = 50
 TOL = 1e-9

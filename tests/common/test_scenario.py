@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import pytest
-
-from common.errors import ScenarioError
-from common.modes import all_modes, is_goal_mode
-from common.scenario import KINEMATIC_NLP_SOLVERS, TRAJOPT_NLP_SOLVERS
-from common.scenario_files import load_scenario, parse_scenario, resolve, scenario_names
+from locoman.common.errors import ScenarioError
+from locoman.common.modes import all_modes, is_goal_mode
+from locoman.common.scenario import KINEMATIC_NLP_SOLVERS, TRAJOPT_NLP_SOLVERS
+from locoman.common.scenario_files import load_scenario, parse_scenario, resolve, scenario_names
 
 BASE = resolve("scenario1").read_text()
 

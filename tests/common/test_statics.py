@@ -5,11 +5,10 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-
-from common.modes import Mode, Prefix, initial_mode
-from common.roles import ObjectContacts, object_contacts
-from common.scenario_files import load_scenario
-from common.statics import holds_weight, unheld_modes
+from locoman.common.modes import Mode, Prefix, initial_mode
+from locoman.common.roles import ObjectContacts, object_contacts
+from locoman.common.scenario_files import load_scenario
+from locoman.common.statics import holds_weight, unheld_modes
 
 S1 = load_scenario("scenario1")
 C0 = initial_mode(S1)

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from common.errors import TrajectoryError
-from common.modes import initial_mode
-from common.scenario_files import load_scenario
-from common.trajectory import FIELDS, Trajectory, load
-from coordinator.store.codec import decode_arrays, encode_arrays
+from locoman.common.errors import TrajectoryError
+from locoman.common.modes import initial_mode
+from locoman.common.scenario_files import load_scenario
+from locoman.common.trajectory import FIELDS, Trajectory, load
+from locoman.coordinator.store.codec import decode_arrays, encode_arrays
 
 
 @pytest.fixture(scope="module")

@@ -7,9 +7,8 @@ import queue
 import time
 
 import pytest
-
-from common.errors import TransportError
-from common.transport import (
+from locoman.common.errors import TransportError
+from locoman.common.transport import (
     Keys,
     check_endpoint,
     config_json,

@@ -5,8 +5,7 @@ from __future__ import annotations
 import hashlib
 
 import numpy as np
-
-from common.results import KinematicResult, TrajectoryResult
+from locoman.common.results import KinematicResult, TrajectoryResult
 
 
 def pseudo(prefix: str) -> tuple[bool, float]:

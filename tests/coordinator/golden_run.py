@@ -14,12 +14,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common.transport import free_local_endpoint
-from coordinator import store
-from coordinator.params import run_params
-from coordinator.queue.service import Coordinator, submit_run
-from workers.pool import Pool
-from workers.service import WorkerConfig
+from locoman.common.transport import free_local_endpoint
+from locoman.coordinator import store
+from locoman.coordinator.params import run_params
+from locoman.coordinator.queue.service import Coordinator, submit_run
+from locoman.workers.pool import Pool
+from locoman.workers.service import WorkerConfig
 
 GOLDEN = Path(__file__).parent / "golden" / "instant-seed5.json"
 SEED, ITERATIONS, DEPTH = 5, 60, 3

@@ -6,14 +6,14 @@ import dataclasses
 import json
 from collections import Counter
 
+from locoman.common.families import family
+from locoman.coordinator import reports, store
+from locoman.coordinator.cli import app
+from locoman.workers.scenarios import w_jerk
 from typer.testing import CliRunner
 
-from common.families import family
-from coordinator import reports, store
-from coordinator.cli import app
 from tests.coordinator.conftest import drive, new_run, record_root_to
 from tests.coordinator.fakes import to_result
-from workers.scenarios import w_jerk
 
 
 def _solutions(engine) -> list[dict]:

@@ -7,9 +7,10 @@ import ast
 import re
 from pathlib import Path
 
-from coordinator.owners.audit import AuditRecorder
-from coordinator.owners.owner import JobOwner
-from coordinator.owners.run import RunRecorder
+from locoman.coordinator.owners.audit import AuditRecorder
+from locoman.coordinator.owners.owner import JobOwner
+from locoman.coordinator.owners.run import RunRecorder
+
 from tests.common.test_import_graph import _cycle
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -18,7 +19,7 @@ SQL_CALL = re.compile(r"execute\(|select\(|insert\(|update\(")
 
 
 def _name(path: Path) -> str:
-    parts = path.relative_to(ROOT).with_suffix("").parts
+    parts = ("locoman", *path.relative_to(ROOT).with_suffix("").parts)
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
@@ -84,7 +85,7 @@ def test_search_is_pure():
     the owners nor SQLAlchemy."""
     graph = _graph()
     for name, path in _modules().items():
-        if not name.startswith("coordinator.search"):
+        if not name.startswith("locoman.coordinator.search"):
             continue
         tree = ast.parse(path.read_text())
         roots = {
@@ -98,7 +99,7 @@ def test_search_is_pure():
             if isinstance(n, ast.ImportFrom) and n.module
         }
         assert "sqlalchemy" not in roots, name
-        assert not {m for m in graph[name] if not m.startswith("coordinator.search")}, name
+        assert not {m for m in graph[name] if not m.startswith("locoman.coordinator.search")}, name
 
 
 def test_both_owners_are_job_owners():
@@ -112,13 +113,14 @@ def test_both_owners_are_job_owners():
 
 def test_loaded_owners_satisfy_the_protocol(engine):
     """A loaded run and a loaded audit are ``JobOwner`` instances (``runtime_checkable``)."""
-    from coordinator.owners import audit
+    from locoman.coordinator.owners import audit
+
     from tests.coordinator.conftest import drive, new_run
 
     run = new_run(engine, iterations=30)
     assert isinstance(run, JobOwner)
     drive(engine, run)
-    from coordinator import store
+    from locoman.coordinator import store
 
     with engine.begin() as conn:
         store.update_run(conn, run.run_id, status="done")

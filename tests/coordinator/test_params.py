@@ -5,11 +5,10 @@ from __future__ import annotations
 import re
 
 import pytest
-
-from common.errors import LocomanError, ParameterError, ScenarioError
-from common.robot.urdf import joint_names
-from coordinator import params, store
-from coordinator.params import SEED_RANGE
+from locoman.common.errors import LocomanError, ParameterError, ScenarioError
+from locoman.common.robot.urdf import joint_names
+from locoman.coordinator import params, store
+from locoman.coordinator.params import SEED_RANGE
 
 
 @pytest.mark.parametrize("seed", [SEED_RANGE[0], SEED_RANGE[1]])
@@ -66,7 +65,7 @@ def test_locked_joints_are_checked_against_the_robot_model(tmp_path):
 
 def test_urdf_joints_are_the_pinocchio_joints():
     """The URDF's movable joints (read without pinocchio) are the model's joints."""
-    from common.robot import load_robot
+    from locoman.common.robot import load_robot
 
     assert joint_names() == load_robot().joint_names
 
@@ -91,8 +90,8 @@ def test_search_rules_are_chosen_per_run_and_recorded():
     """--order / --expansion add their lines to the run's scenario text (so the run row
     records them) and leave every other line; unknown values are one line listing the
     valid ones."""
-    from common.scenario_files import resolve
-    from common.search_rules import with_search
+    from locoman.common.scenario_files import resolve
+    from locoman.common.search_rules import with_search
 
     p = params.run_params("scenario1", order="statics", expansion="full")
     assert (p.scenario.search.order, p.scenario.search.expansion) == ("statics", "full")
@@ -119,8 +118,8 @@ def test_the_goal_only_rule_is_a_toml_boolean_set_per_run():
     """--all-at-limit writes the boolean line (unquoted, so it parses as a bool),
     --goal-only-at-limit sets it back, and a non-boolean value is refused naming true,
     false."""
-    from common.scenario_files import resolve
-    from common.search_rules import with_search
+    from locoman.common.scenario_files import resolve
+    from locoman.common.search_rules import with_search
 
     p = params.run_params("scenario1", goal_only_at_limit=False)
     assert p.scenario.search.goal_only_at_limit is False
@@ -137,9 +136,9 @@ def test_a_rules_preset_sets_three_keys_and_the_keys_override_it():
     """The shipped scenes use the discovery preset; --rules paper is the paper's setting
     exactly (even over a file's own keys); a key in the file, or a flag, overrides its
     preset; an unknown preset is one line naming the valid ones."""
-    from common.scenario import RULES
-    from common.scenario_files import parse_scenario, resolve
-    from common.search_rules import with_search
+    from locoman.common.scenario import RULES
+    from locoman.common.scenario_files import parse_scenario, resolve
+    from locoman.common.search_rules import with_search
 
     def rules_of(search):
         return {k: getattr(search, k) for k in ("expansion", "order", "goal_only_at_limit")}

@@ -11,7 +11,7 @@ import threading
 import time
 from pathlib import Path
 
-from coordinator import reports, store
+from locoman.coordinator import reports, store
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))
 
@@ -103,7 +103,7 @@ def wait_until(predicate, timeout: float = 60.0, what: str = "condition") -> Non
 
 
 def lease_row(db) -> dict | None:
-    from coordinator.store import lease
+    from locoman.coordinator.store import lease
 
     def get(conn):
         try:

@@ -15,10 +15,18 @@ import random
 
 import msgpack
 import numpy as np
-
-from common.errors import DecodeError
-from common.messages import VERSION, Job, JobFailed, KinResult, Ready, SimResult, ToResult, decode
-from common.results import KinematicResult, SimulationResult, TrajectoryResult
+from locoman.common.errors import DecodeError
+from locoman.common.messages import (
+    VERSION,
+    Job,
+    JobFailed,
+    KinResult,
+    Ready,
+    SimResult,
+    ToResult,
+    decode,
+)
+from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
 
 EXPECTED = {
     "ready": (Ready,),

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import signal
 
-from common.transport import free_local_endpoint
+from locoman.common.transport import free_local_endpoint
+
 from tests.e2e.cluster import Proc, invariants, lease_row, locoman, progress, wait_until
 
 
@@ -84,13 +85,14 @@ def test_killed_coordinator_is_taken_over_and_the_run_completes(tmp_path):
 def test_run_advances_only_its_own_run(tmp_path):
     """`run` on a database with an interrupted run (running, leased jobs) finishes its own
     run and leaves the other one exactly as it was."""
-    from common.transport import free_local_endpoint as ep
-    from coordinator.queue.runner import run_embedded
-    from coordinator.queue.service import Coordinator, submit_run
+    from locoman.common.transport import free_local_endpoint as ep
+    from locoman.coordinator.queue.runner import run_embedded
+    from locoman.coordinator.queue.service import Coordinator, submit_run
+    from locoman.workers.pool import Pool
+    from locoman.workers.service import WorkerConfig
+
     from tests.coordinator.conftest import wait_for
     from tests.e2e.cluster import read
-    from workers.pool import Pool
-    from workers.service import WorkerConfig
 
     db = tmp_path / "two.db"
     c = Coordinator(db, ep(), "old").open()

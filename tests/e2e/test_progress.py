@@ -12,8 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-
-from coordinator.cli.progress import RunProgress
+from locoman.coordinator.cli.progress import RunProgress
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))
 BAR = re.compile(r"run \d+ .*\d+/200")
@@ -97,7 +96,7 @@ def test_one_updating_bar_line_in_80_columns(tmp_path):
 
 def test_status_watch_off_a_terminal(tmp_path):
     """``status RUN --watch`` with stderr in a pipe prints the final state as a plain line."""
-    from coordinator.queue.runner import run_embedded
+    from locoman.coordinator.queue.runner import run_embedded
 
     db = tmp_path / "w.db"
     run = run_embedded("scenario1", iterations=6, workers=1, db=db, solver="instant", timeout_s=60)

@@ -13,10 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from common.transport import free_local_endpoint
-from coordinator import reports, store
-from coordinator.queue.runner import run_embedded
+from locoman.common.transport import free_local_endpoint
+from locoman.coordinator import reports, store
+from locoman.coordinator.queue.runner import run_embedded
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))
 
@@ -137,8 +136,8 @@ def test_run_command_json(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.skipif(
-    importlib.util.find_spec("workers.kinematic") is None
-    or importlib.util.find_spec("workers.trajopt") is None,
+    importlib.util.find_spec("locoman.workers.kinematic") is None
+    or importlib.util.find_spec("locoman.workers.trajopt") is None,
     reason="the real solvers (workers.kinematic, workers.trajopt) do not exist "
     "yet; un-skip when they land",
 )

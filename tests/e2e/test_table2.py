@@ -11,10 +11,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from locoman.common.scenario_files import load_scenario
+from locoman.coordinator.store.db import open_reader
 from sqlalchemy import text
-
-from common.scenario_files import load_scenario
-from coordinator.store.db import open_reader
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
 

@@ -6,7 +6,8 @@ import json
 import os
 import signal
 
-from common.transport import free_local_endpoint
+from locoman.common.transport import free_local_endpoint
+
 from tests.e2e.cluster import Proc, invariants, locoman, progress, read, wait_until
 
 

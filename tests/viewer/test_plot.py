@@ -5,12 +5,12 @@ from __future__ import annotations
 import re
 
 import pytest
+from locoman.common.modes import Mode
+from locoman.common.scenario_files import load_scenario
+from locoman.common.trajectory import Trajectory
+from locoman.coordinator.cli import app
 from typer.testing import CliRunner
 
-from common.modes import Mode
-from common.scenario_files import load_scenario
-from common.trajectory import Trajectory
-from coordinator.cli import app
 from tests.workers.test_validate import resting
 
 
@@ -52,7 +52,7 @@ def test_png_output(lift_file, tmp_path):
 
 def test_free_interfaces_get_no_trace():
     """Hands free in every stage get no force trace; feet and box bottom get one each."""
-    from viewer.plot import figure
+    from locoman.viewer.plot import figure
 
     sc = load_scenario("scenario1")
     traj = resting(sc, (0.75, 0.0, sc.table.top + 0.125))

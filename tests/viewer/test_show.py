@@ -7,11 +7,11 @@ import re
 
 import numpy as np
 import pytest
+from locoman.common.scenario_files import resolve
+from locoman.common.trajectory import Trajectory
+from locoman.coordinator.cli import app
 from typer.testing import CliRunner
 
-from common.scenario_files import resolve
-from common.trajectory import Trajectory
-from coordinator.cli import app
 from tests.viewer.browser import open_page
 
 #: What the lift's timeline must say: each stage named by the interfaces that changed.
@@ -102,7 +102,7 @@ OVERLAY = ["locoman", "overlay"]
 def sim_file(lift_file, tmp_path_factory):
     """The lift's MuJoCo rollout as a trajectory file (the plan's stages, 1 s longer)."""
     pytest.importorskip("mujoco")
-    from workers.simulate import simulate
+    from locoman.workers.simulate import simulate
 
     path = tmp_path_factory.mktemp("sim") / "lift-sim.npz"
     simulate(Trajectory.load(lift_file)).trajectory.save(path)

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from locoman.common.errors import TrajectoryError
+from locoman.common.robot import load_robot
+from locoman.common.scenario_files import load_scenario
+from locoman.common.trajectory import Trajectory
+from locoman.workers.validate import validate
 
-from common.errors import TrajectoryError
-from common.robot import load_robot
-from common.scenario_files import load_scenario
-from common.trajectory import Trajectory
 from tests.workers.test_validate import resting
-from workers.validate import validate
 
 
 @pytest.fixture(scope="module")

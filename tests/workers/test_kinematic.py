@@ -10,12 +10,11 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from common.geometry import quat_to_matrix, table_box
-from common.modes import Prefix
-from common.robot import coal_distances, collision_pairs, load_robot
-from common.scenario_files import load_scenario
-from workers.kinematic import build, solve, solve_prefix
+from locoman.common.geometry import quat_to_matrix, table_box
+from locoman.common.modes import Prefix
+from locoman.common.robot import coal_distances, collision_pairs, load_robot
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.kinematic import build, solve, solve_prefix
 
 FEET = "left_foot=floor:stick,right_foot=floor:stick"
 

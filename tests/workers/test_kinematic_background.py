@@ -10,9 +10,9 @@ import subprocess
 import sys
 import time
 
-from common.scenario_files import load_scenario
-from workers.kinematic import background
-from workers.kinematic.background import BackgroundSolver, _take_lock
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.kinematic import background
+from locoman.workers.kinematic.background import BackgroundSolver, _take_lock
 
 S1 = load_scenario("scenario1")
 
@@ -70,7 +70,7 @@ def test_fresh_lock_of_another_process_is_respected(tmp_path, monkeypatch):
     monkeypatch.setenv("LOCOMAN_KIN_COMPILE", "1")
     marker = tmp_path / "called"
     monkeypatch.setenv("CC", _compiler(tmp_path, f"touch {marker}; exit 1"))
-    from workers.kinematic.compiled import entry_folder
+    from locoman.workers.kinematic.compiled import entry_folder
 
     folder = entry_folder(S1, 1)
     lock = folder.with_name(folder.name + ".lock")
@@ -93,10 +93,11 @@ def test_background_compile_switches_to_the_compiled_solver(tmp_path, monkeypatc
     """A real background compile (gcc at -O0 to keep it short): ``get`` serves the
     interpreted solver first and the compiled one after, with the same verdict and
     configuration on a depth-1 prefix; a second process loads the entry at once."""
+    from locoman.workers.kinematic import problem as problem_module
+    from locoman.workers.kinematic.problem import build
+    from locoman.workers.kinematic.solve import solve
+
     from tests.workers.test_kinematic import LIFT, prefix
-    from workers.kinematic import problem as problem_module
-    from workers.kinematic.problem import build
-    from workers.kinematic.solve import solve
 
     monkeypatch.setattr(problem_module, "_NLPS", {})  # keep the suite's solvers out of it
     monkeypatch.setenv("LOCOMAN_CACHE_DIR", str(tmp_path / "cache"))

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from common import door
-from common.modes import Prefix, initial_mode, successors
-from common.scenario_files import parse_scenario, resolve
-from workers.kinematic import solve_prefix
+from locoman.common import door
+from locoman.common.modes import Prefix, initial_mode, successors
+from locoman.common.scenario_files import parse_scenario, resolve
+from locoman.workers.kinematic import solve_prefix
 
 BASE = resolve("scenario1").read_text(encoding="utf-8")
 

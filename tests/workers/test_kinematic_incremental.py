@@ -10,16 +10,16 @@ import os
 
 import numpy as np
 import pytest
+from locoman.common.geometry import table_box
+from locoman.common.robot import coal_distances, collision_pairs, load_robot
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.kinematic import solve_prefix
+from locoman.workers.kinematic.recheck import _closest, _lower_bounds, recheck
 
-from common.geometry import table_box
-from common.robot import coal_distances, collision_pairs, load_robot
-from common.scenario_files import load_scenario
 from tests.workers.test_kinematic import FLOAT, LIFT, ONE_HAND, THROW, prefix
-from workers.kinematic import solve_prefix
-from workers.kinematic.recheck import _closest, _lower_bounds, recheck
 
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")
-solve_module = importlib.import_module("workers.kinematic.solve")
+solve_module = importlib.import_module("locoman.workers.kinematic.solve")
 
 
 def with_solver(scenario, name):
@@ -114,7 +114,7 @@ def test_recheck_prefilter_is_exact(parents):
 
 def test_worker_processes_get_one_blas_thread(monkeypatch):
     """Spawned worker processes start with OMP/OpenBLAS/MKL thread counts of 1."""
-    from workers import pool
+    from locoman.workers import pool
 
     seen = {}
 
@@ -156,7 +156,7 @@ def test_recheck_from_the_last_configuration(parents):
 
 def test_compile_setting_is_parsed(monkeypatch):
     """``LOCOMAN_KIN_COMPILE`` is 0 (none), N (depths up to N) or all; else refused."""
-    from workers.kinematic.compiled import compiled_depths
+    from locoman.workers.kinematic.compiled import compiled_depths
 
     cases = (("", 0), ("0", 0), ("1", 1), ("2", 2), ("all", 1 << 30), ("ALL", 1 << 30))
     for value, depth in cases:

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import pytest
-
-from common.modes import Mode, Prefix
-from common.scenario_files import load_scenario
-from workers.kinematic import solve_prefix
-from workers.kinematic.relaxed import anchored_mode, relaxation, touching_mode
-from workers.kinematic.solve import SUCCESS, _run, check_last
+from locoman.common.modes import Mode, Prefix
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.kinematic import solve_prefix
+from locoman.workers.kinematic.relaxed import anchored_mode, relaxation, touching_mode
+from locoman.workers.kinematic.solve import SUCCESS, _run, check_last
 
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")
 

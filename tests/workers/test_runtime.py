@@ -7,14 +7,13 @@ import subprocess
 import sys
 
 import pytest
-
-from workers import runtime
+from locoman.workers import runtime
 
 #: Allocates and touches a 64 MB block 5 times (as MUMPS does per factorisation) and
 #: prints the minor page faults of the last 4 rounds.
 CHURN = """
 import resource, sys
-from workers import runtime
+from locoman.workers import runtime
 if sys.argv[1] == "keep":
     assert runtime.keep_heap()
 def churn():

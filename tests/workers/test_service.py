@@ -7,14 +7,21 @@ import queue
 import threading
 
 import pytest
-
-from common.errors import SolverError
-from common.messages import MISSING_SCENARIO, Job, JobFailed, KinResult, Ready, SimResult, decode
-from common.modes import initial_mode
-from common.scenario_files import load_scenario, scenario_digest
-from common.transport import Keys, free_local_endpoint, open_router
-from workers import fakes, handlers, scenarios
-from workers.service import WorkerConfig, serve
+from locoman.common.errors import SolverError
+from locoman.common.messages import (
+    MISSING_SCENARIO,
+    Job,
+    JobFailed,
+    KinResult,
+    Ready,
+    SimResult,
+    decode,
+)
+from locoman.common.modes import initial_mode
+from locoman.common.scenario_files import load_scenario, scenario_digest
+from locoman.common.transport import Keys, free_local_endpoint, open_router
+from locoman.workers import fakes, handlers, scenarios
+from locoman.workers.service import WorkerConfig, serve
 
 
 def _job(kind="kin", job_id=1, with_text=True, text=None):
@@ -150,7 +157,7 @@ def _sim_job(solver_job=None, plan=True):
 def test_instant_answers_a_sim_job_with_a_fake_verdict():
     """The instant solver answers a sim job with a deterministic SimResult that names its
     fake engine, covers every rollout criterion and returns the plan as the motion."""
-    from workers.simulate.verdict import CRITERIA
+    from locoman.workers.simulate.verdict import CRITERIA
 
     job = _sim_job()
     a = handlers.run_job(handlers.resolve("instant"), job, "w")

@@ -7,13 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from locoman.common.modes import Mode
+from locoman.common.robot import load_robot
+from locoman.common.trajectory import Trajectory
+from locoman.workers.simulate import simulate
+from locoman.workers.simulate.verdict import CRITERIA
 from typer.testing import CliRunner
-
-from common.modes import Mode
-from common.robot import load_robot
-from common.trajectory import Trajectory
-from workers.simulate import simulate
-from workers.simulate.verdict import CRITERIA
 
 pytestmark = pytest.mark.slow
 
@@ -122,7 +121,7 @@ def test_cli_simulates_a_file_and_writes_the_motion(lift_file, tmp_path):
     writes a trajectory that ``locoman validate`` reads (exit 0 or 1, never 2)."""
     import json
 
-    from coordinator.cli import app
+    from locoman.coordinator.cli import app
 
     out = tmp_path / "sim.npz"
     r = CliRunner().invoke(app, ["simulate", str(lift_file), "--out", str(out), "--json"])
@@ -144,8 +143,8 @@ def test_cli_simulates_a_file_and_writes_the_motion(lift_file, tmp_path):
 )
 def test_cli_bad_target_exits_2_with_one_line(args, needle, tmp_path):
     """A missing file, an unknown solution id or a malformed id exits 2 with one line."""
-    from coordinator.cli import app
-    from coordinator.store.db import open_store
+    from locoman.coordinator.cli import app
+    from locoman.coordinator.store.db import open_store
 
     open_store(tmp_path / "none.db").dispose()  # an empty database of this schema
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
@@ -157,7 +156,7 @@ def test_cli_bad_target_exits_2_with_one_line(args, needle, tmp_path):
 
 def test_cli_refuses_a_corrupt_file(tmp_path):
     """A file that is not a trajectory exits 2 with one line naming it."""
-    from coordinator.cli import app
+    from locoman.coordinator.cli import app
 
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip archive")
@@ -167,8 +166,8 @@ def test_cli_refuses_a_corrupt_file(tmp_path):
 
 def test_whole_body_qp_stays_inside_the_torque_margin(lift):
     """The experimental whole-body QP never commands more than 95 % of an effort limit."""
-    from workers.simulate.rollout import run_steps, scene_model
-    from workers.simulate.wbc import TORQUE_MARGIN
+    from locoman.workers.simulate.rollout import run_steps, scene_model
+    from locoman.workers.simulate.wbc import TORQUE_MARGIN
 
     steps = run_steps(scene_model(lift.scenario), lift, 0.2, 10, controller="wbc")
     assert steps.torque_ratio.max() <= TORQUE_MARGIN + 1e-6
@@ -177,7 +176,7 @@ def test_whole_body_qp_stays_inside_the_torque_margin(lift):
 
 def test_cli_unknown_controller_exits_2(lift_file):
     """``--controller`` other than pd or wbc exits 2 with one line naming the valid ones."""
-    from coordinator.cli import app
+    from locoman.coordinator.cli import app
 
     r = CliRunner().invoke(app, ["simulate", str(lift_file), "--controller", "mpc"])
     assert r.exit_code == 2 and "pd, wbc" in r.stderr and len(r.stderr.strip().splitlines()) == 1

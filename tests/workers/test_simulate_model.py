@@ -7,13 +7,12 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from common.robot import load_robot
-from common.scenario_files import load_scenario
-from workers.kinematic.problem import initial_configuration
-from workers.simulate.model import build_model
-from workers.simulate.record import contact_wrenches
-from workers.simulate.state import StateMap, free_from_mujoco, free_to_mujoco
+from locoman.common.robot import load_robot
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.kinematic.problem import initial_configuration
+from locoman.workers.simulate.model import build_model
+from locoman.workers.simulate.record import contact_wrenches
+from locoman.workers.simulate.state import StateMap, free_from_mujoco, free_to_mujoco
 
 
 @pytest.fixture(scope="module")

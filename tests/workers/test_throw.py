@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from locoman.common.geometry import table_box
+from locoman.common.modes import Prefix
+from locoman.common.robot.body import GRAVITY
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.kinematic import initial_configuration
+from locoman.workers.trajopt.throw import plan_flight, shape_throws
 
-from common.geometry import table_box
-from common.modes import Prefix
-from common.robot.body import GRAVITY
-from common.scenario_files import load_scenario
 from tests.workers.test_trajopt import THROW
-from workers.kinematic import initial_configuration
-from workers.trajopt.throw import plan_flight, shape_throws
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +47,8 @@ def test_no_flight_plan_when_the_duration_cannot_reach(sc):
 @pytest.mark.slow
 def test_throw_warm_start_releases_upright_on_a_ballistic_arc(sc):
     """The throw's shaped configurations hold the box upright at release, flying to X_goal."""
-    from common.robot import load_robot
-    from workers.kinematic import solve_prefix
+    from locoman.common.robot import load_robot
+    from locoman.workers.kinematic import solve_prefix
 
     prefix = Prefix.parse(";".join(THROW), sc)
     configs = solve_prefix(sc, prefix).configurations

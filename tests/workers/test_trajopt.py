@@ -6,14 +6,14 @@ import json
 
 import numpy as np
 import pytest
+from locoman.common.modes import Prefix
+from locoman.common.scenario_files import load_scenario
+from locoman.common.trajectory import Trajectory
+from locoman.workers.trajopt import solve_sequence
+from locoman.workers.validate import validate
 from typer.testing import CliRunner
 
-from common.modes import Prefix
-from common.scenario_files import load_scenario
-from common.trajectory import Trajectory
 from tests.common.test_modes import LIFT
-from workers.trajopt import solve_sequence
-from workers.validate import validate
 
 FLIGHT = (
     "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free"
@@ -51,7 +51,7 @@ def test_stage_durations_are_optimised(lift):
 @pytest.mark.slow
 def test_exported_file_round_trips_through_validate(lift, tmp_path):
     """An exported trajectory file round-trips through ``locoman validate``."""
-    from coordinator.cli import app
+    from locoman.coordinator.cli import app
 
     _, r = lift
     assert r.trajectory is not None
@@ -75,8 +75,8 @@ def test_throw_converges_validates_and_flies(throw_solution):
     assert np.all(traj.wrenches[flight][:, on_box] == 0.0)  # the feet still stand
     knots = np.flatnonzero(flight)
     assert traj.object_pose[knots, 2].max() - sc.box.size[2] / 2 > sc.table.top  # it flies
-    from common.geometry import table_box
-    from common.robot import coal_distances, collision_pairs, load_robot
+    from locoman.common.geometry import table_box
+    from locoman.common.robot import coal_distances, collision_pairs, load_robot
 
     robot = load_robot()
     pairs = [p for p in collision_pairs(["robot_object"], robot.collision)]
@@ -130,9 +130,9 @@ def test_a_sibling_solution_warm_starts_another_goal_mode(step_down_solution):
 def test_a_to_job_with_a_guess_is_solved_from_it(step_down_solution):
     """The real handler solves a TO job that carries a guess (a retry) from that
     trajectory, not from the job's kinematic configurations (it carries none)."""
-    from common.messages import Job, ToResult
-    from common.scenario_files import scenario_digest
-    from workers.handlers import resolve, run_job
+    from locoman.common.messages import Job, ToResult
+    from locoman.common.scenario_files import scenario_digest
+    from locoman.workers.handlers import resolve, run_job
 
     sc, sibling = step_down_solution
     kept = THROW[3].replace("left_foot=floor:stick", "left_foot=free")  # LF stays lifted
@@ -154,7 +154,7 @@ def test_a_to_job_with_a_guess_is_solved_from_it(step_down_solution):
 
 def test_a_guess_with_other_stages_is_one_line_exit_2(lift_file):
     """``--guess`` with a trajectory of another number of stages: one line, exit 2."""
-    from coordinator.cli import app
+    from locoman.coordinator.cli import app
 
     seq = ";".join(LIFT[:3])
     out = CliRunner().invoke(app, ["trajopt", "scenario1", "-s", seq, "--guess", str(lift_file)])
@@ -164,7 +164,7 @@ def test_a_guess_with_other_stages_is_one_line_exit_2(lift_file):
 
 def test_bad_sequence_is_one_line_exit_2():
     """A bad sequence is rejected with one line on stderr and exit code 2."""
-    from coordinator.cli import app
+    from locoman.coordinator.cli import app
 
     out = CliRunner().invoke(app, ["trajopt", "scenario1", "--sequence", "nonsense=free"])
     assert out.exit_code == 2
@@ -175,9 +175,9 @@ def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
     """The warm start meets the integration rows to 1e-9 on every interval but the last
     (where the end-at-rest bounds clip v_N and the box twist to 0); ``violations`` ranks
     row blocks."""
-    from workers.kinematic import solve_prefix
-    from workers.trajopt import build
-    from workers.trajopt.diagnose import violations
+    from locoman.workers.kinematic import solve_prefix
+    from locoman.workers.trajopt import build
+    from locoman.workers.trajopt.diagnose import violations
 
     sc = load_scenario("scenario1")
     prefix = Prefix.parse(";".join(LIFT), sc)
@@ -199,10 +199,10 @@ def test_trajopt_cli_json_and_out_file(tmp_path):
     """``locoman trajopt --json --out`` on the lift: converged and valid, and in the file the
     box is set down at rest, the robot ends at rest and every interval's integrated linear
     momentum balance is within 0.05·M·g."""
-    from common.robot import load_robot
-    from coordinator.cli import app
-    from workers.cli.trajopt import JSON_KEYS
-    from workers.validate.kinematics import Scene
+    from locoman.common.robot import load_robot
+    from locoman.coordinator.cli import app
+    from locoman.workers.cli.trajopt import JSON_KEYS
+    from locoman.workers.validate.kinematics import Scene
 
     path = tmp_path / "lift.npz"
     out = CliRunner().invoke(
@@ -232,9 +232,9 @@ def test_trajopt_cli_json_and_out_file(tmp_path):
 
 def _palm_cone_excess(traj) -> float:
     """Largest excess [N·m] of a palm moment over its patch's contact wrench cone."""
-    from common.contact_rules import torsion_limit
-    from common.robot import load_robot
-    from workers.validate.kinematics import Scene
+    from locoman.common.contact_rules import torsion_limit
+    from locoman.common.robot import load_robot
+    from locoman.workers.validate.kinematics import Scene
 
     sc = traj.scenario_obj()
     modes = Prefix.parse(";".join(traj.modes), sc).modes
@@ -271,7 +271,7 @@ def test_end_state_momentum_and_palm_cones_are_physical(which, request):
         "object_integrated_angular_momentum",
     ):
         assert r.residuals[name] <= tol[name], name
-    from common.robot import load_robot
+    from locoman.common.robot import load_robot
 
     assert tol["integrated_momentum"] == pytest.approx(0.05 * load_robot().mass * 9.81, rel=1e-6)
     assert _palm_cone_excess(traj) <= 1e-6

@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from workers.trajopt.derivatives import compile_lock
+from locoman.workers.trajopt.derivatives import compile_lock
 
 
 def _try_lock_elsewhere(folder) -> bool:

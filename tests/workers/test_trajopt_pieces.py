@@ -13,16 +13,23 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from locoman.common.end_state import Arrival
+from locoman.common.initial_state import initial_configuration
+from locoman.common.modes import Prefix
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.trajopt.nlp_layout import NlpIndex, row_offsets
+from locoman.workers.trajopt.pieces import (
+    MODULES,
+    Piece,
+    Pieces,
+    SequenceBounds,
+    build_pieces,
+    hold,
+)
+from locoman.workers.trajopt.pieces.base import INF
 
-from common.end_state import Arrival
-from common.initial_state import initial_configuration
-from common.modes import Prefix
-from common.scenario_files import load_scenario
 from tests.common.test_modes import LIFT
 from tests.workers.test_trajopt import THROW
-from workers.trajopt.nlp_layout import NlpIndex, row_offsets
-from workers.trajopt.pieces import MODULES, Piece, Pieces, SequenceBounds, build_pieces, hold
-from workers.trajopt.pieces.base import INF
 
 KNOTS = 4
 

@@ -6,16 +6,15 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from common.geometry import table_box
-from common.robot.primitives import coal_box_distance
-from common.scenario_files import load_scenario
+from locoman.common.geometry import table_box
+from locoman.common.robot.primitives import coal_box_distance
+from locoman.common.scenario_files import load_scenario
 
 
 @pytest.fixture(scope="module")
 def rows():
-    from workers.trajopt.pieces import Pieces
-    from workers.trajopt.pieces.collision import separation_piece
+    from locoman.workers.trajopt.pieces import Pieces
+    from locoman.workers.trajopt.pieces.collision import separation_piece
 
     sc = load_scenario("scenario1")
     pcs = Pieces(sc)
@@ -67,7 +66,7 @@ def test_box_edge_1cm_into_table_edge_is_refused_by_rows_and_validator(rows):
     inside, above = _edge_pose(sc, 0.01), _edge_pose(sc, -0.01)
     assert coal_box_distance(inside, half, table_pose, h) == pytest.approx(-0.01, abs=1e-4)
     assert coal_box_distance(above, half, table_pose, h) == pytest.approx(0.01, abs=1e-4)
-    from workers.trajopt.pieces.collision import COLLISION_MARGIN
+    from locoman.workers.trajopt.pieces.collision import COLLISION_MARGIN
 
     assert _best_plane_margin(sc, pcs, piece, inside) < 1e-6 < COLLISION_MARGIN
     assert _best_plane_margin(sc, pcs, piece, above) == pytest.approx(0.01, abs=1e-4)

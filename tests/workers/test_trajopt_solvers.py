@@ -7,16 +7,16 @@ import dataclasses
 
 import numpy as np
 import pytest
+from locoman.common.errors import ScenarioError
+from locoman.common.messages import ToResult, decode
+from locoman.common.modes import Prefix
+from locoman.common.scenario import TRAJOPT_NLP_SOLVERS
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.trajopt import nlp_solvers
+from locoman.workers.trajopt.stall import SLOW_OPENING
+from locoman.workers.trajopt.stall import STATUS as STALLED
 
-from common.errors import ScenarioError
-from common.messages import ToResult, decode
-from common.modes import Prefix
-from common.scenario import TRAJOPT_NLP_SOLVERS
-from common.scenario_files import load_scenario
 from tests.common.test_modes import LIFT
-from workers.trajopt import nlp_solvers
-from workers.trajopt.stall import SLOW_OPENING
-from workers.trajopt.stall import STATUS as STALLED
 
 
 def test_nlp_solver_names_match_the_scenario_choices():
@@ -29,9 +29,8 @@ def test_nlp_solver_names_match_the_scenario_choices():
 
 def test_cli_refuses_an_unknown_nlp_solver_in_one_line():
     """``locoman trajopt --nlp-solver fatrop`` exits 2 with one line naming the choices."""
+    from locoman.coordinator.cli import app
     from typer.testing import CliRunner
-
-    from coordinator.cli import app
 
     out = CliRunner().invoke(
         app, ["trajopt", "scenario1", "--sequence", ";".join(LIFT), "--nlp-solver", "fatrop"]
@@ -57,8 +56,8 @@ def test_capped_adaptive_solve_is_solved_again_by_ipopt():
     process's transcription may have been built for a 400 cap) is re-solved by ``ipopt``:
     the result names ``ipopt``, keeps the first attempt in ``timings["fallback_*"]``,
     counts both attempts' iterations; both saw only the bounded rows."""
-    from workers.kinematic import solve_prefix
-    from workers.trajopt import build, solve
+    from locoman.workers.kinematic import solve_prefix
+    from locoman.workers.trajopt import build, solve
 
     sc = load_scenario("scenario1")
     sc = dataclasses.replace(sc, trajopt=dataclasses.replace(sc.trajopt, max_iterations=3))
@@ -86,10 +85,10 @@ def test_phase_1_stops_early_only_when_phase_2_follows(monkeypatch):
     """``adaptive``'s phase 1 takes ``PHASE1_EARLY`` only when phase 2 follows, phase 2 gets
     the scenario's acceptable settings back (one solver pair serves both phases), and a
     phase-1-only solve keeps the scenario's; both solves validate."""
-    from workers.kinematic import solve_prefix
-    from workers.trajopt import build, solve
-    from workers.trajopt.solve import ipopt_options
-    from workers.trajopt.transcription import Transcription
+    from locoman.workers.kinematic import solve_prefix
+    from locoman.workers.trajopt import build, solve
+    from locoman.workers.trajopt.solve import ipopt_options
+    from locoman.workers.trajopt.transcription import Transcription
 
     # the grasp-lift-place: the adaptive rule converges on it with margin (its iterates'
     # pace within 1.7x of the first ones'); on the direct lift its multipliers diverge

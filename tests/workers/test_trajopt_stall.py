@@ -5,10 +5,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-
-from common.modes import Prefix
-from common.scenario_files import load_scenario
-from workers.trajopt.stall import (
+from locoman.common.modes import Prefix
+from locoman.common.scenario_files import load_scenario
+from locoman.workers.trajopt.stall import (
     OPENING_VIOLATION,
     OPENING_WINDOW,
     SLOW_FLOOR,
@@ -127,7 +126,7 @@ def test_slowdown_counts_the_solving_threads_cpu_time_not_wall_time():
 def test_one_palm_lift_stops_as_stalled_before_the_cap():
     """A palm that would have to pull the box up: the solve stops as stalled infeasible
     well before the 400-iteration cap and is not validated."""
-    from workers.trajopt import solve_sequence
+    from locoman.workers.trajopt import solve_sequence
 
     sc = load_scenario("scenario1")
     r = solve_sequence(sc, Prefix.parse(";".join(ONE_PALM), sc))

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from locoman.common.modes import Prefix
+from locoman.common.scenario_files import load_scenario
 
-from common.modes import Prefix
-from common.scenario_files import load_scenario
 from tests.common.test_modes import LIFT
 
 
 @pytest.fixture(scope="module")
 def lift_problem():
-    from workers.kinematic import solve_prefix
-    from workers.trajopt import build
+    from locoman.workers.kinematic import solve_prefix
+    from locoman.workers.trajopt import build
 
     sc = load_scenario("scenario1")
     prefix = Prefix.parse(";".join(LIFT), sc)
@@ -49,7 +49,7 @@ def test_restricted_nlp_has_the_full_rows_jacobian_and_hessian(lift_problem):
 def test_row_sets_are_cached_and_bounded(lift_problem):
     """The same row set returns the same solver pair; at most ``MAX_ROW_SETS`` are kept,
     the least recently used dropped first."""
-    from workers.trajopt import solver_cache
+    from locoman.workers.trajopt import solver_cache
 
     tr = lift_problem.transcription
     rows = np.arange(tr.ng)

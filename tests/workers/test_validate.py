@@ -13,12 +13,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from common.geometry import object_surface
-from common.robot import load_robot
-from common.scenario_files import load_scenario
-from common.trajectory import Trajectory
-from workers.validate import TOLERANCES, validate
+from locoman.common.geometry import object_surface
+from locoman.common.robot import load_robot
+from locoman.common.scenario_files import load_scenario
+from locoman.common.trajectory import Trajectory
+from locoman.workers.validate import TOLERANCES, validate
 
 ROOT = Path(__file__).resolve().parents[2]
 FEET = "left_foot=floor:stick,right_foot=floor:stick"

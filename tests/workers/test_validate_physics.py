@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from locoman.common.modes import Mode
+from locoman.workers.validate import validate
+from locoman.workers.validate.kinematics import Scene
 from typer.testing import CliRunner
-
-from common.modes import Mode
-from workers.validate import validate
-from workers.validate.kinematics import Scene
 
 pytestmark = pytest.mark.slow
 
@@ -25,7 +24,7 @@ def valid(lift_solution):
 
 
 def _palm_frame(traj, sc, i, name):
-    from common.robot import load_robot
+    from locoman.common.robot import load_robot
 
     modes = tuple(Mode.parse(m, sc) for m in traj.modes)
     s = Scene(traj, sc, load_robot(), modes)
@@ -56,7 +55,7 @@ def robot_moving(sc, traj):
 
 def palm_moment(sc, traj, axis=0):
     """The most loaded palm carries 1 N·m more moment (about its own x) than its cone."""
-    from common.contact_rules import torsion_limit
+    from locoman.common.contact_rules import torsion_limit
 
     i, k = _loaded_palm_interval(traj, "left_hand")
     Ra, zp = _palm_frame(traj, sc, i, "left_hand")
@@ -73,7 +72,7 @@ def palm_moment(sc, traj, axis=0):
 
 def drift(sc, traj):
     """h gains 10 % of M·g·dt at one interval beyond what the wrenches deliver."""
-    from common.robot import load_robot
+    from locoman.common.robot import load_robot
 
     h = np.array(traj.h)
     i = traj.n_intervals // 2
@@ -122,7 +121,7 @@ TAMPERS = [
 @pytest.mark.parametrize("tamper,check", TAMPERS, ids=[c for _, c in TAMPERS])
 def test_tampered_file_is_refused_naming_the_check(valid, tamper, check, tmp_path):
     """Each tampered copy of a valid file exits 1 from ``locoman validate``, naming the check."""
-    from coordinator.cli import app
+    from locoman.coordinator.cli import app
 
     sc, traj = valid
     assert validate(traj, sc).valid

@@ -17,9 +17,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from locoman.common.modes import Prefix
+from locoman.common.scenario_files import load_scenario
 
-from common.modes import Prefix
-from common.scenario_files import load_scenario
 from tests.common.test_families import ONE_LEFT, PUSH
 from tests.common.test_modes import LIFT
 from tests.workers.test_trajopt import STEP_DOWN, THROW
@@ -42,9 +42,9 @@ def _dense_nz(m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def snapshot(scenario_name: str, modes: list[str]) -> dict[str, np.ndarray]:
-    from common.initial_state import initial_configuration
-    from workers.trajopt import build
-    from workers.trajopt.derivatives import piece_key
+    from locoman.common.initial_state import initial_configuration
+    from locoman.workers.trajopt import build
+    from locoman.workers.trajopt.derivatives import piece_key
 
     sc = load_scenario(scenario_name)
     prefix = Prefix.parse(";".join(modes), sc)

@@ -11,7 +11,7 @@ import typer
 
 def register(app: typer.Typer) -> None:
     """Add the solver commands to ``app``."""
-    from workers.cli import kin, trajopt, validate, worker
+    from locoman.workers.cli import kin, trajopt, validate, worker
 
     kin.register(app)
     validate.register(app)

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import typer
-
-from common.clitools import emit_json, guarded
+from locoman.common.clitools import emit_json, guarded
 
 
 def register(app: typer.Typer) -> None:
@@ -27,9 +26,9 @@ def kin(
     (SEQ: modes c_0;c_1;... in text form, e.g. a node's prefix from
     locoman query "SELECT prefix FROM nodes WHERE id = 5")
     """
-    from common.door import load_checked
-    from common.modes import Prefix
-    from workers.kinematic import solve_prefix
+    from locoman.common.door import load_checked
+    from locoman.common.modes import Prefix
+    from locoman.workers.kinematic import solve_prefix
 
     sc = load_checked(scenario)
     result = solve_prefix(sc, Prefix.parse(sequence, sc))

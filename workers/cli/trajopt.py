@@ -5,8 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-
-from common.clitools import emit_json, guarded
+from locoman.common.clitools import emit_json, guarded
 
 JSON_KEYS = (
     "validated",
@@ -65,20 +64,20 @@ def trajopt(
     Example: locoman trajopt scenario1 -s "$SEQ" --out plan.npz
     (SEQ: modes c_0;...;c_K, e.g. a goal node's prefix from locoman query)
     """
-    from common.door import load_checked
-    from common.modes import Prefix
-    from workers.scenarios import w_jerk
-    from workers.trajopt import solve_sequence
+    from locoman.common.door import load_checked
+    from locoman.common.modes import Prefix
+    from locoman.workers.scenarios import w_jerk
+    from locoman.workers.trajopt import solve_sequence
 
     sc = load_checked(scenario)
     prefix = Prefix.parse(sequence, sc)
     if nlp_solver is not None:
-        from workers.trajopt.nlp_solvers import with_nlp_solver
+        from locoman.workers.trajopt.nlp_solvers import with_nlp_solver
 
         sc = with_nlp_solver(sc, nlp_solver)
     seed = None
     if guess is not None:
-        from common.trajectory import Trajectory
+        from locoman.common.trajectory import Trajectory
 
         seed = Trajectory.load(guess)
     result = solve_sequence(sc, prefix, free_durations=not fixed_durations, guess=seed)

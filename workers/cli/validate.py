@@ -10,8 +10,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-
-from common.clitools import emit_json, guarded
+from locoman.common.clitools import emit_json, guarded
 
 INVALID_EXIT = 1
 
@@ -31,8 +30,8 @@ def validate(
     \b
     Example: locoman validate plan.npz
     """
-    from common.trajectory import Trajectory
-    from workers.validate import validate as run
+    from locoman.common.trajectory import Trajectory
+    from locoman.workers.validate import validate as run
 
     report = run(Trajectory.load(file))
     if json_out:

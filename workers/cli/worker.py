@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import typer
-
-from common.clitools import guarded
-from common.errors import ConnectError, ParameterError, TransportError
-from common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, WORKER_KINDS, Keys
-from common.zenoh_config import check_endpoint_config
+from locoman.common.clitools import guarded
+from locoman.common.errors import ConnectError, ParameterError, TransportError
+from locoman.common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, WORKER_KINDS, Keys
+from locoman.common.zenoh_config import check_endpoint_config
 
 MAX_CONNECT_TIMEOUT_S = 7 * 24 * 3600.0
 
@@ -50,9 +49,9 @@ def worker(
     import signal
     import threading
 
-    from workers import handlers
-    from workers.pool import Pool
-    from workers.service import WorkerConfig, serve
+    from locoman.workers import handlers
+    from locoman.workers.pool import Pool
+    from locoman.workers.service import WorkerConfig, serve
 
     if kind not in WORKER_KINDS:
         raise TransportError(f"--kind {kind!r}: valid kinds are {', '.join(WORKER_KINDS)}")

@@ -5,8 +5,14 @@
 (per-prefix numbers), ``recheck`` (pinocchio + coal verdict) and ``solve``.
 """
 
-from workers.kinematic.problem import KinematicProblem, build, initial_configuration
-from workers.kinematic.solve import KinematicResult, goal_distance, j_kin, solve, solve_prefix
+from locoman.workers.kinematic.problem import KinematicProblem, build, initial_configuration
+from locoman.workers.kinematic.solve import (
+    KinematicResult,
+    goal_distance,
+    j_kin,
+    solve,
+    solve_prefix,
+)
 
 __all__ = [
     "KinematicProblem",

@@ -21,9 +21,9 @@ import threading
 import time
 from pathlib import Path
 
-from common.scenario import Scenario
-from workers.kinematic.compiled import compiled_depths, entry_folder, finish, load, stage
-from workers.kinematic.nlp import KinematicNLP, build_nlp
+from locoman.common.scenario import Scenario
+from locoman.workers.kinematic.compiled import compiled_depths, entry_folder, finish, load, stage
+from locoman.workers.kinematic.nlp import KinematicNLP, build_nlp
 
 log = logging.getLogger(__name__)
 

@@ -29,21 +29,20 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-
-import common.robot
-from common.robot import Pair
-from common.robot.cache import CFLAGS, default_cache_dir
-from common.robot.compiler import run_compiler
-from common.scenario import Scenario
-from workers.kinematic import nlp as nlp_module
-from workers.kinematic import surfaces
-from workers.kinematic.nlp import Block, KinematicNLP, ipopt_options, structure_key
+from locoman.common import robot as robot_package
+from locoman.common.robot import Pair
+from locoman.common.robot.cache import CFLAGS, default_cache_dir
+from locoman.common.robot.compiler import run_compiler
+from locoman.common.scenario import Scenario
+from locoman.workers.kinematic import nlp as nlp_module
+from locoman.workers.kinematic import surfaces
+from locoman.workers.kinematic.nlp import Block, KinematicNLP, ipopt_options, structure_key
 
 log = logging.getLogger(__name__)
 _SOURCES = (
     nlp_module.__file__,
     surfaces.__file__,
-    *Path(common.robot.__file__).parent.glob("*.py"),
+    *Path(robot_package.__file__).parent.glob("*.py"),
 )
 
 

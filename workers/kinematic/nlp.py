@@ -34,13 +34,12 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-
-from common.contact_rules import combos
-from common.geometry import AXIS, FACE_AXES
-from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
-from common.robot.primitives import SOFTMIN_EPS, SOFTMIN_K, pair_groups
-from common.scenario import Scenario
-from workers.kinematic.surfaces import contact_residuals, pose_mismatch, relative_pose
+from locoman.common.contact_rules import combos
+from locoman.common.geometry import AXIS, FACE_AXES
+from locoman.common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
+from locoman.common.robot.primitives import SOFTMIN_EPS, SOFTMIN_K, pair_groups
+from locoman.common.scenario import Scenario
+from locoman.workers.kinematic.surfaces import contact_residuals, pose_mismatch, relative_pose
 
 NOBJ = 7  # object pose: position [m] (3) + quaternion x y z w (4)
 

@@ -12,17 +12,22 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from common.contact_rules import consist_on, contact_on, exempt_pairs, patch_limits, touching
-from common.errors import SolverError
-from common.geometry import table_box
-from common.initial_state import Config, initial_configuration
-from common.modes import Prefix, check_sequence
-from common.robot import RobotModel, load_robot
-from common.scenario import Scenario
-from workers.kinematic.background import BackgroundSolver
-from workers.kinematic.nlp import KinematicNLP, structure_key
-from workers.runtime import configure_solver_process
+from locoman.common.contact_rules import (
+    consist_on,
+    contact_on,
+    exempt_pairs,
+    patch_limits,
+    touching,
+)
+from locoman.common.errors import SolverError
+from locoman.common.geometry import table_box
+from locoman.common.initial_state import Config, initial_configuration
+from locoman.common.modes import Prefix, check_sequence
+from locoman.common.robot import RobotModel, load_robot
+from locoman.common.scenario import Scenario
+from locoman.workers.kinematic.background import BackgroundSolver
+from locoman.workers.kinematic.nlp import KinematicNLP, structure_key
+from locoman.workers.runtime import configure_solver_process
 
 _NLPS: dict[tuple, BackgroundSolver] = {}
 #: Normal alignment bound: n_A · n_P ≤ −0.5 picks the opposed branch of the contact.

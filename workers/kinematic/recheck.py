@@ -13,14 +13,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-
-from common.contact_rules import consist_on, exempt_pairs, patch_limits, touching
-from common.geometry import fixed_surface, object_surface, quat_to_matrix, table_box
-from common.modes import Prefix
-from common.robot import RobotModel, coal_distances, collision_pairs
-from common.robot.primitives import box_samples
-from common.roles import object_contacts
-from common.scenario import Scenario
+from locoman.common.contact_rules import consist_on, exempt_pairs, patch_limits, touching
+from locoman.common.geometry import fixed_surface, object_surface, quat_to_matrix, table_box
+from locoman.common.modes import Prefix
+from locoman.common.robot import RobotModel, coal_distances, collision_pairs
+from locoman.common.robot.primitives import box_samples
+from locoman.common.roles import object_contacts
+from locoman.common.scenario import Scenario
 
 #: Re-check tolerances: positions [m], rotations [rad], unit norms [-].
 TOL_POS = 1e-4

@@ -26,11 +26,11 @@ checked against the joint solves' verdicts on whole search trees before it was u
 
 from __future__ import annotations
 
-from common.contact_rules import touching
-from common.modes import ContactState, Mode, Prefix
-from common.scenario import Scenario
-from workers.kinematic.problem import Config, KinematicProblem, assemble, get_nlp
-from workers.kinematic.problem import initial_configuration as x_init
+from locoman.common.contact_rules import touching
+from locoman.common.modes import ContactState, Mode, Prefix
+from locoman.common.scenario import Scenario
+from locoman.workers.kinematic.problem import Config, KinematicProblem, assemble, get_nlp
+from locoman.workers.kinematic.problem import initial_configuration as x_init
 
 
 def anchored_mode(prefix: Prefix) -> Mode:

@@ -11,22 +11,21 @@ from __future__ import annotations
 import time
 
 import numpy as np
-
-from common.contact_rules import impossible_switches
-from common.modes import Prefix
-from common.results import KinematicResult
-from common.robot import load_robot
-from common.scenario import Scenario
-from common.statics import unheld_modes
-from workers.kinematic.problem import (
+from locoman.common.contact_rules import impossible_switches
+from locoman.common.modes import Prefix
+from locoman.common.results import KinematicResult
+from locoman.common.robot import load_robot
+from locoman.common.scenario import Scenario
+from locoman.common.statics import unheld_modes
+from locoman.workers.kinematic.problem import (
     Config,
     KinematicProblem,
     build,
     build_last,
     initial_configuration,
 )
-from workers.kinematic.recheck import recheck
-from workers.kinematic.relaxed import relaxation
+from locoman.workers.kinematic.recheck import recheck
+from locoman.workers.kinematic.relaxed import relaxation
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 

@@ -6,6 +6,6 @@ wall time). MuJoCo is imported lazily, so importing this package costs nothing.
 
 from __future__ import annotations
 
-from workers.simulate.rollout import SETTLE_S, Simulation, simulate
+from locoman.workers.simulate.rollout import SETTLE_S, Simulation, simulate
 
 __all__ = ["SETTLE_S", "Simulation", "simulate"]

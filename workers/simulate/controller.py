@@ -33,9 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-
-from common.robot import RobotModel
-from common.trajectory import Trajectory
+from locoman.common.robot import RobotModel
+from locoman.common.trajectory import Trajectory
 
 #: Error [rad] at which the stiffness alone reaches the effort limit.
 SATURATING_ERROR = 0.25

@@ -38,11 +38,10 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import pinocchio as pin
-
-from common.contact_rules import TORSION
-from common.geometry import table_box
-from common.robot import RobotModel, load_robot
-from common.scenario import Scenario
+from locoman.common.contact_rules import TORSION
+from locoman.common.geometry import table_box
+from locoman.common.robot import RobotModel, load_robot
+from locoman.common.scenario import Scenario
 
 #: Integration step [s] (1 kHz: the controller runs every step).
 TIMESTEP = 1e-3
@@ -126,8 +125,8 @@ class SceneModel:
 
 
 def _geometry(robot: RobotModel):
-    from common.robot.loading import package_dir
-    from common.robot.urdf import urdf_path
+    from locoman.common.robot.loading import package_dir
+    from locoman.common.robot.urdf import urdf_path
 
     return pin.buildGeomFromUrdf(
         robot.model, str(urdf_path()), pin.COLLISION, package_dirs=[str(package_dir())]
@@ -253,7 +252,7 @@ def build_model(
 
     Gains default to ``workers.simulate.controller.default_gains`` of the robot.
     """
-    from workers.simulate.controller import default_gains
+    from locoman.workers.simulate.controller import default_gains
 
     robot = load_robot(scenario.robot.locked_joints)
     gains = gains or default_gains(robot)

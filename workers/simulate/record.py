@@ -15,11 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-
-from common.geometry import object_surface
-from common.trajectory import Trajectory
-from workers.simulate.model import SceneModel
-from workers.simulate.state import StateMap
+from locoman.common.geometry import object_surface
+from locoman.common.trajectory import Trajectory
+from locoman.workers.simulate.model import SceneModel
+from locoman.workers.simulate.state import StateMap
 
 
 def _interface_geoms(sm: SceneModel, name: str) -> tuple[set[int], set[int] | None]:

@@ -28,10 +28,9 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-
-from common.modes import Mode
-from common.robot import RobotModel
-from common.trajectory import Trajectory
+from locoman.common.modes import Mode
+from locoman.common.robot import RobotModel
+from locoman.common.trajectory import Trajectory
 
 #: Extra normal force of each palm of a two-handed grasp [N].
 SQUEEZE_N = 20.0

@@ -14,14 +14,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from common.scenario import Scenario
-from common.scenario_files import parse_scenario, scenario_digest
-from common.trajectory import Trajectory
-from workers.simulate.controller import default_gains, reference
-from workers.simulate.model import SceneModel, build_model
-from workers.simulate.retarget import PERIOD, PalmRetarget
-from workers.simulate.state import StateMap
+from locoman.common.scenario import Scenario
+from locoman.common.scenario_files import parse_scenario, scenario_digest
+from locoman.common.trajectory import Trajectory
+from locoman.workers.simulate.controller import default_gains, reference
+from locoman.workers.simulate.model import SceneModel, build_model
+from locoman.workers.simulate.retarget import PERIOD, PalmRetarget
+from locoman.workers.simulate.state import StateMap
 
 #: The controllers a rollout may use (``run_steps``).
 CONTROLLERS = ("pd", "wbc")
@@ -87,8 +86,7 @@ def run_steps(
     or ``wbc`` (the experimental whole-body QP, ``workers.simulate.wbc``);
     ``retarget=False`` drops the palm retargeting."""
     import mujoco
-
-    from workers.simulate.record import contact_wrenches
+    from locoman.workers.simulate.record import contact_wrenches
 
     m = sm.model
     d = mujoco.MjData(m)
@@ -132,7 +130,7 @@ def run_steps(
     palms = PalmRetarget(robot, traj) if retarget else None
     qp = None
     if controller == "wbc":
-        from workers.simulate.wbc import WholeBodyQP  # needs proxsuite
+        from locoman.workers.simulate.wbc import WholeBodyQP  # needs proxsuite
 
         qp = WholeBodyQP(robot, traj, effort)
     offset = np.zeros(len(qadr))
@@ -201,8 +199,8 @@ def simulate(
     controller: str = "pd",
 ):
     """Roll the plan ``traj`` out in MuJoCo and judge it (module docstring)."""
-    from workers.simulate.record import simulated_trajectory
-    from workers.simulate.verdict import judge
+    from locoman.workers.simulate.record import simulated_trajectory
+    from locoman.workers.simulate.verdict import judge
 
     if not (np.isfinite(settle) and settle >= 0):
         raise ValueError(f"settle must be a non-negative time [s], got {settle!r}")

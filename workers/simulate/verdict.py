@@ -33,13 +33,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pinocchio as pin
-
-from common.geometry import table_box
-from common.modes import Mode
-from common.trajectory import Trajectory
-from workers.simulate.model import SceneModel
-from workers.simulate.rollout import SITES, Steps
-from workers.simulate.state import StateMap
+from locoman.common.geometry import table_box
+from locoman.common.modes import Mode
+from locoman.common.trajectory import Trajectory
+from locoman.workers.simulate.model import SceneModel
+from locoman.workers.simulate.rollout import SITES, Steps
+from locoman.workers.simulate.state import StateMap
 
 SURFACE_TOL = 0.01  # [m]
 UPRIGHT_TOL = np.deg2rad(5.0)  # [rad]
@@ -179,7 +178,7 @@ def judge(sm: SceneModel, plan: Trajectory, steps: Steps) -> Verdict:
     # tracking over the plan
     in_plan = steps.t <= plan.t[-1] + 1e-12
     pos_err, rot_err, joint_err = 0.0, 0.0, 0.0
-    from workers.simulate.controller import reference
+    from locoman.workers.simulate.controller import reference
 
     ref = reference(plan, sm.robot, dt, 0.0)
     for s in np.flatnonzero(in_plan)[:: max(1, int(round(0.01 / dt)))]:

@@ -32,11 +32,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import proxsuite
-
-from common.contact_rules import torsion_limit
-from common.modes import Mode
-from common.robot import RobotModel
-from common.trajectory import Trajectory
+from locoman.common.contact_rules import torsion_limit
+from locoman.common.modes import Mode
+from locoman.common.robot import RobotModel
+from locoman.common.trajectory import Trajectory
 
 PERIOD = 2
 BASE_KP, BASE_KD, BASE_W = 400.0, 40.0, 100.0

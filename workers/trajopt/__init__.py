@@ -6,7 +6,7 @@ TrajectoryResult`` and ``solve_sequence(scenario, prefix, configurations)``; see
 ``docs/trajopt.md``.
 """
 
-from workers.trajopt.solve import (
+from locoman.workers.trajopt.solve import (
     TrajectoryResult,
     TrajoptProblem,
     build,

@@ -26,9 +26,8 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-
-from common.robot.cache import CFLAGS, compiled, default_cache_dir
-from workers.trajopt.pieces.base import Piece
+from locoman.common.robot.cache import CFLAGS, compiled, default_cache_dir
+from locoman.workers.trajopt.pieces.base import Piece
 
 log = logging.getLogger(__name__)
 
@@ -149,7 +148,7 @@ def _compile_as(fn: ca.Function, key: str, so: Path, d: Path) -> None:
         return
     ext = compiled(fn, d)  # cached under a hash of the serialisation
     del ext
-    from common.robot.cache import cached_path
+    from locoman.common.robot.cache import cached_path
 
     src = cached_path(fn, d)
     if src.exists():

@@ -9,8 +9,7 @@ Units are the rows' own: [m], [rad], [N], [N·m], [m/s].
 from __future__ import annotations
 
 import numpy as np
-
-from workers.trajopt.pieces.collision import chunk_groups
+from locoman.workers.trajopt.pieces.collision import chunk_groups
 
 
 def violations(problem, x: np.ndarray | None = None, top: int | None = None) -> dict:

@@ -13,13 +13,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-
-from common.trajectory import Trajectory
-from workers.trajopt.constants import WRENCH_SCALE
-from workers.trajopt.warmstart import contact_point
+from locoman.common.trajectory import Trajectory
+from locoman.workers.trajopt.constants import WRENCH_SCALE
+from locoman.workers.trajopt.warmstart import contact_point
 
 if TYPE_CHECKING:
-    from workers.trajopt.solve import TrajoptProblem
+    from locoman.workers.trajopt.solve import TrajoptProblem
 
 
 def jerk(traj: Trajectory) -> float:

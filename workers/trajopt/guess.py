@@ -23,12 +23,11 @@ interpolation.
 from __future__ import annotations
 
 import numpy as np
-
-from common.errors import TrajectoryError
-from common.modes import Prefix
-from common.scenario import Scenario
-from common.trajectory import Trajectory
-from workers.trajopt.warmstart import WarmStart, balance
+from locoman.common.errors import TrajectoryError
+from locoman.common.modes import Prefix
+from locoman.common.scenario import Scenario
+from locoman.common.trajectory import Trajectory
+from locoman.workers.trajopt.warmstart import WarmStart, balance
 
 
 def check_guess(traj: Trajectory, scenario: Scenario, prefix: Prefix, knots: int) -> None:

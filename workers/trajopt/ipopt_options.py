@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 
-from common.scenario import Scenario
+from locoman.common.scenario import Scenario
 
 #: IPOPT's acceptable (scaled) optimality error: a feasible point this close is returned.
 ACCEPTABLE_TOL = 1e-2

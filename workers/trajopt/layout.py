@@ -16,11 +16,10 @@ by position kept in order in several modules:
 from __future__ import annotations
 
 import numpy as np
-
-from common.contact_rules import combos
-from common.geometry import face_frame, passive_patch
-from common.scenario import Scenario
-from workers.trajopt.constants import W_MOMENTUM, W_POSTURE
+from locoman.common.contact_rules import combos
+from locoman.common.geometry import face_frame, passive_patch
+from locoman.common.scenario import Scenario
+from locoman.workers.trajopt.constants import W_MOMENTUM, W_POSTURE
 
 _STATE = ("dq", "v", "h", "dobj", "twist", "plane")
 

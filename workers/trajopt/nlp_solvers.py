@@ -30,9 +30,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from common.errors import ScenarioError
-from common.scenario import TRAJOPT_NLP_SOLVERS
-from workers.trajopt.stall import STATUS as STALLED
+from locoman.common.errors import ScenarioError
+from locoman.common.scenario import TRAJOPT_NLP_SOLVERS
+from locoman.workers.trajopt.stall import STATUS as STALLED
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: statuses that are a verdict on the sequence (no fallback after them)

@@ -15,9 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-
-from common.scenario import Scenario
-from workers.trajopt.throw import holders, release_configuration
+from locoman.common.scenario import Scenario
+from locoman.workers.trajopt.throw import holders, release_configuration
 
 #: Height [m] above the box's final centre height at which it crosses to the table.
 CLEARANCE = 0.05

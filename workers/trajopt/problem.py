@@ -14,15 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from common.modes import Prefix
-from common.scenario import Scenario
-from workers.trajopt.constants import WRENCH_BOUND, WRENCH_SCALE
-from workers.trajopt.pieces import SequenceBounds, set_bounds
-from workers.trajopt.pieces.collision import initial_plane
-from workers.trajopt.pieces.hold import initial_hold
-from workers.trajopt.transcription import Transcription
-from workers.trajopt.warmstart import WarmStart
+from locoman.common.modes import Prefix
+from locoman.common.scenario import Scenario
+from locoman.workers.trajopt.constants import WRENCH_BOUND, WRENCH_SCALE
+from locoman.workers.trajopt.pieces import SequenceBounds, set_bounds
+from locoman.workers.trajopt.pieces.collision import initial_plane
+from locoman.workers.trajopt.pieces.hold import initial_hold
+from locoman.workers.trajopt.transcription import Transcription
+from locoman.workers.trajopt.warmstart import WarmStart
 
 
 @dataclass

@@ -15,20 +15,19 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-
-from common.modes import Prefix
-from common.results import TrajectoryResult
-from common.scenario import Scenario
-from common.trajectory import Trajectory
-from workers.runtime import configure_solver_process
-from workers.trajopt import nlp_solvers
-from workers.trajopt.export import export, jerk
-from workers.trajopt.guess import check_guess, from_trajectory
-from workers.trajopt.ipopt_options import ipopt_options
-from workers.trajopt.problem import Bounds, sequence_bounds
-from workers.trajopt.stall import row_violation
-from workers.trajopt.transcription import Transcription, build_transcription
-from workers.trajopt.warmstart import WarmStart, warm_start
+from locoman.common.modes import Prefix
+from locoman.common.results import TrajectoryResult
+from locoman.common.scenario import Scenario
+from locoman.common.trajectory import Trajectory
+from locoman.workers.runtime import configure_solver_process
+from locoman.workers.trajopt import nlp_solvers
+from locoman.workers.trajopt.export import export, jerk
+from locoman.workers.trajopt.guess import check_guess, from_trajectory
+from locoman.workers.trajopt.ipopt_options import ipopt_options
+from locoman.workers.trajopt.problem import Bounds, sequence_bounds
+from locoman.workers.trajopt.stall import row_violation
+from locoman.workers.trajopt.transcription import Transcription, build_transcription
+from locoman.workers.trajopt.warmstart import WarmStart, warm_start
 
 _CACHE: dict[tuple, Transcription] = {}
 
@@ -113,7 +112,7 @@ def build(
     if guess is not None:
         ws = from_trajectory(scenario, sequence, guess, tr.pieces.robot, tr.knots)
     else:
-        from workers.kinematic import initial_configuration
+        from locoman.workers.kinematic import initial_configuration
 
         configs = [initial_configuration(scenario), *list(kinematic_configurations)[1:]]
         ws = warm_start(scenario, sequence, configs, tr.pieces.robot, tr.knots, durations)
@@ -195,7 +194,7 @@ def _run(
     ``lam`` = (λ_g, λ_x) of a previous solve, IPOPT starts warm from them too. With
     ``early`` the cold solver (phase 1) takes ``spec.phase1_options`` and the warm one
     (phase 2) the settings they replace: both phases of a sequence use one pair."""
-    from workers.validate import validate
+    from locoman.workers.validate import validate
 
     tr, b = problem.transcription, problem.bounds
     lbx, ubx = b.lbx.copy(), b.ubx.copy()
@@ -268,7 +267,7 @@ def solve_sequence(
     """``build`` + ``solve``; without configurations (and without a ``guess``), solve
     problem (8) for them first."""
     if configurations is None and kw.get("guess") is None:
-        from workers.kinematic import solve_prefix
+        from locoman.workers.kinematic import solve_prefix
 
         configurations = solve_prefix(scenario, prefix).configurations
     return solve(build(scenario, prefix, configurations, **kw), free_durations=free_durations)

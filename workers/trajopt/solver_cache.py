@@ -18,11 +18,10 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
-
-from workers.trajopt.stall import StallStop
+from locoman.workers.trajopt.stall import StallStop
 
 if TYPE_CHECKING:
-    from workers.trajopt.transcription import Transcription
+    from locoman.workers.trajopt.transcription import Transcription
 
 #: row sets (IPOPT instance pairs) kept per transcription, least recently used dropped
 MAX_ROW_SETS = 2

@@ -25,10 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-
-from common.geometry import table_box
-from common.robot.body import GRAVITY
-from common.scenario import Scenario
+from locoman.common.geometry import table_box
+from locoman.common.robot.body import GRAVITY
+from locoman.common.scenario import Scenario
 
 #: Clearance [m] the arc keeps above the table's front edge.
 EDGE_CLEARANCE = 0.05

@@ -21,14 +21,13 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-
-from workers.trajopt.derivatives import PieceFns, piece_functions
-from workers.trajopt.ipopt_options import NLP_OPTIONS, WARM_START
-from workers.trajopt.nlp_layout import NlpIndex, instances, row_offsets, var_cols
-from workers.trajopt.pieces import Pieces, build_pieces
-from workers.trajopt.pieces.hold import hold_fns
-from workers.trajopt.solver_cache import SolverCache, derivative_options
-from workers.trajopt.stall import StallStop
+from locoman.workers.trajopt.derivatives import PieceFns, piece_functions
+from locoman.workers.trajopt.ipopt_options import NLP_OPTIONS, WARM_START
+from locoman.workers.trajopt.nlp_layout import NlpIndex, instances, row_offsets, var_cols
+from locoman.workers.trajopt.pieces import Pieces, build_pieces
+from locoman.workers.trajopt.pieces.hold import hold_fns
+from locoman.workers.trajopt.solver_cache import SolverCache, derivative_options
+from locoman.workers.trajopt.stall import StallStop
 
 
 @dataclass

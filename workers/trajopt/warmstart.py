@@ -14,13 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-
-from common.geometry import object_surface
-from common.modes import Prefix
-from common.robot.body import GRAVITY
-from common.scenario import Scenario
-from workers.trajopt.placement import shape_placements
-from workers.trajopt.throw import holders, shape_throws
+from locoman.common.geometry import object_surface
+from locoman.common.modes import Prefix
+from locoman.common.robot.body import GRAVITY
+from locoman.common.scenario import Scenario
+from locoman.workers.trajopt.placement import shape_placements
+from locoman.workers.trajopt.throw import holders, shape_throws
 
 #: Default stage duration guess [s], clipped into the scenario's bounds.
 T_GUESS = 1.5

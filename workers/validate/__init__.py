@@ -4,7 +4,7 @@
 they assume and their tolerances are documented in ``docs/trajectory.md``.
 """
 
-from workers.validate.checks import validate
-from workers.validate.report import TOLERANCES, ValidationReport
+from locoman.workers.validate.checks import validate
+from locoman.workers.validate.report import TOLERANCES, ValidationReport
 
 __all__ = ["TOLERANCES", "ValidationReport", "validate"]

@@ -13,15 +13,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-
-from common.errors import LocomanError, TrajectoryError
-from common.modes import Mode
-from common.robot import RobotModel, load_robot
-from common.scenario import Scenario
-from common.trajectory import FLOAT_FIELDS, Trajectory
-from workers.validate import contacts, dynamics, hold, scene
-from workers.validate.kinematics import Scene
-from workers.validate.report import Recorder, ValidationReport, tolerances
+from locoman.common.errors import LocomanError, TrajectoryError
+from locoman.common.modes import Mode
+from locoman.common.robot import RobotModel, load_robot
+from locoman.common.scenario import Scenario
+from locoman.common.trajectory import FLOAT_FIELDS, Trajectory
+from locoman.workers.validate import contacts, dynamics, hold, scene
+from locoman.workers.validate.kinematics import Scene
+from locoman.workers.validate.report import Recorder, ValidationReport, tolerances
 
 G = 9.81  # [m/s²], the scale of the force tolerances
 

@@ -13,11 +13,10 @@ with μ = the partner interface's ``friction``.
 from __future__ import annotations
 
 import numpy as np
-
-from common.contact_rules import torsion_limit
-from common.geometry import face_frame, passive_patch
-from workers.validate.kinematics import Scene
-from workers.validate.report import Recorder
+from locoman.common.contact_rules import torsion_limit
+from locoman.common.geometry import face_frame, passive_patch
+from locoman.workers.validate.kinematics import Scene
+from locoman.workers.validate.report import Recorder
 
 
 def _angle(R: np.ndarray) -> float:

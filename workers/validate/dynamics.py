@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-
-from workers.validate.kinematics import Scene, pose_matrix
-from workers.validate.report import Recorder
+from locoman.workers.validate.kinematics import Scene, pose_matrix
+from locoman.workers.validate.report import Recorder
 
 
 def _quat_gap(a, b) -> float:

@@ -24,12 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-
-from common.end_state import Arrival, arrival
-from workers.validate.contacts import check_contact_wrench
-from workers.validate.dynamics import box_wrenches, record_torques
-from workers.validate.kinematics import Scene
-from workers.validate.report import Recorder
+from locoman.common.end_state import Arrival, arrival
+from locoman.workers.validate.contacts import check_contact_wrench
+from locoman.workers.validate.dynamics import box_wrenches, record_torques
+from locoman.workers.validate.kinematics import Scene
+from locoman.workers.validate.report import Recorder
 
 CHECKS = ("hold", "hold_rnea_base", "hold_torque_limit", "hold_object")
 

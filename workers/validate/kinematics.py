@@ -12,12 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-
-from common.geometry import fixed_surface, object_surface
-from common.modes import Mode
-from common.robot import RobotModel
-from common.scenario import Scenario
-from common.trajectory import Trajectory
+from locoman.common.geometry import fixed_surface, object_surface
+from locoman.common.modes import Mode
+from locoman.common.robot import RobotModel
+from locoman.common.scenario import Scenario
+from locoman.common.trajectory import Trajectory
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 Frame = tuple[np.ndarray, np.ndarray]  # (origin [m], rotation) in the world

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from common.end_state import DRIFT, DRIFT_LEVER, REST_SPEED
+from locoman.common.end_state import DRIFT, DRIFT_LEVER, REST_SPEED
 
 #: Check name → (tolerance, unit). Scales ``Mg`` / ``mg`` are filled in per trajectory.
 TOLERANCES: dict[str, tuple[float, str]] = {

@@ -16,15 +16,14 @@ robot is at rest unless ``robot_at_rest = false``.
 from __future__ import annotations
 
 import numpy as np
-
-from common.contact_rules import exempt_pairs, touching
-from common.end_state import LANDING_SPIN, Arrival, arrival, settling
-from common.geometry import passive_patch, table_box
-from common.robot import coal_distances, collision_pairs
-from common.robot.primitives import coal_box_distance
-from workers.validate.contacts import _opposed_angle
-from workers.validate.kinematics import Scene, pose_matrix
-from workers.validate.report import Recorder
+from locoman.common.contact_rules import exempt_pairs, touching
+from locoman.common.end_state import LANDING_SPIN, Arrival, arrival, settling
+from locoman.common.geometry import passive_patch, table_box
+from locoman.common.robot import coal_distances, collision_pairs
+from locoman.common.robot.primitives import coal_box_distance
+from locoman.workers.validate.contacts import _opposed_angle
+from locoman.workers.validate.kinematics import Scene, pose_matrix
+from locoman.workers.validate.report import Recorder
 
 
 def check_collision(s: Scene, rec: Recorder) -> None:

@@ -12,8 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from coordinator import store
+from locoman.coordinator import store
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))
 TABLES = ("runs", "nodes", "jobs", "solutions", "lease", "workers")

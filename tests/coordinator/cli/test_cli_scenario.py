@@ -34,8 +34,8 @@ def test_show_json_reports_48_modes():
 
 def test_scenario2_goal_modes_all_stand():
     """`scenario show scenario2 --json` counts only goal modes with a foot on the floor."""
-    from common.modes import all_modes, is_goal_mode
-    from common.scenario_files import load_scenario
+    from locoman.common.modes import all_modes, is_goal_mode
+    from locoman.common.scenario_files import load_scenario
 
     out = run("scenario", "show", "scenario2", "--json")
     assert out.returncode == 0, out.stderr
@@ -52,7 +52,7 @@ def test_scenario2_goal_modes_all_stand():
 
 def test_unknown_support_interface_is_one_line_exit_2(tmp_path):
     """`[goal] support = ["nose"]` exits 2 with one line listing the valid interfaces."""
-    from common.scenario_files import resolve
+    from locoman.common.scenario_files import resolve
 
     text = (
         resolve("scenario1")
@@ -71,7 +71,7 @@ def test_unknown_support_interface_is_one_line_exit_2(tmp_path):
 def test_list_names_the_paper_scenes_and_a_zoo_each_with_its_description():
     """`scenario list` prints the paper's two scenes and at least eight more, one line
     each with its one-line description; `--json` maps name to description."""
-    from common.scenario_files import load_scenario
+    from locoman.common.scenario_files import load_scenario
 
     out = run("scenario", "list")
     assert out.returncode == 0, out.stderr
@@ -87,7 +87,7 @@ def test_list_names_the_paper_scenes_and_a_zoo_each_with_its_description():
 def test_the_zoo_spans_the_scene_axes():
     """The shipped scenes span tables 0.5-1.6 m, boxes 0.5-3 kg of at least three shapes,
     a box off-centre and turned, a table to the side and a narrow goal region."""
-    from common.scenario_files import load_scenario, scenario_names
+    from locoman.common.scenario_files import load_scenario, scenario_names
 
     scenes = [load_scenario(n) for n in scenario_names()]
     tops = [s.table.top for s in scenes]

@@ -6,16 +6,16 @@ import json
 import sqlite3
 
 import pytest
+from locoman.common.errors import LocomanError
+from locoman.common.modes import Mode, is_goal_mode
+from locoman.common.results import TrajectoryResult
+from locoman.common.statuses import NodeStatus, RunStatus
+from locoman.coordinator import reports, store
+from locoman.coordinator.owners import audit
+from locoman.coordinator.queue.runner import run_embedded
+from locoman.coordinator.store.schema import SCHEMA_VERSION, audit_verdicts, metadata
 from sqlalchemy import select
 
-from common.errors import LocomanError
-from common.modes import Mode, is_goal_mode
-from common.results import TrajectoryResult
-from common.statuses import NodeStatus, RunStatus
-from coordinator import reports, store
-from coordinator.owners import audit
-from coordinator.queue.runner import run_embedded
-from coordinator.store.schema import SCHEMA_VERSION, audit_verdicts, metadata
 from tests.coordinator.cli.test_cli_errors import _run
 from tests.coordinator.conftest import drive, new_run
 from tests.coordinator.oldschema import old_file

@@ -5,17 +5,18 @@ from __future__ import annotations
 
 import hashlib
 
-from common.messages import KinResult, ToResult
-from common.results import TrajectoryResult
-from coordinator import reports, store
-from coordinator.cli.options import run_line
-from coordinator.owners.run import RunRecorder
-from coordinator.queue.service import submit_run
-from coordinator.search import retry
+from locoman.common.messages import KinResult, ToResult
+from locoman.common.results import TrajectoryResult
+from locoman.coordinator import reports, store
+from locoman.coordinator.cli.options import run_line
+from locoman.coordinator.owners.run import RunRecorder
+from locoman.coordinator.queue.service import submit_run
+from locoman.coordinator.search import retry
+from locoman.workers.scenarios import w_jerk
+
 from tests.coordinator.conftest import select
 from tests.coordinator.fakes import kin_result
 from tests.coordinator.store.test_cache import drive as drive_through_cache
-from workers.scenarios import w_jerk
 
 
 def _fails_first(prefix: str) -> bool:

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from common.messages import JobFailed, Ready
-from common.transport import open_client
-from coordinator import store
-from coordinator.queue.service import submit_run
+from locoman.common.messages import JobFailed, Ready
+from locoman.common.transport import open_client
+from locoman.coordinator import store
+from locoman.coordinator.queue.service import submit_run
+from locoman.workers.pool import Pool
+from locoman.workers.service import WorkerConfig
+
 from tests.coordinator.conftest import wait_for
 from tests.e2e.fuzzwire import forged_kin
 from tests.paper import paper_file
-from workers.pool import Pool
-from workers.service import WorkerConfig
 
 
 def _pool(c, solver, count=1):

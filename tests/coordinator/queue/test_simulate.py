@@ -7,22 +7,22 @@ import json
 import threading
 from contextlib import contextmanager
 
+from locoman.common.errors import SolverError
+from locoman.common.statuses import JobKind, JobStatus
+from locoman.coordinator import reports, store
+from locoman.coordinator.cli import app
+from locoman.coordinator.cli.options import run_line
+from locoman.coordinator.queue import dispatch
+from locoman.coordinator.queue.service import submit_run
+from locoman.coordinator.store import cache
+from locoman.coordinator.store.schema import simulations
+from locoman.viewer.report import render_index
+from locoman.workers import fakes
+from locoman.workers.service import WorkerConfig, serve
 from sqlalchemy import select, update
 from typer.testing import CliRunner
 
-from common.errors import SolverError
-from common.statuses import JobKind, JobStatus
-from coordinator import reports, store
-from coordinator.cli import app
-from coordinator.cli.options import run_line
-from coordinator.queue import dispatch
-from coordinator.queue.service import submit_run
-from coordinator.store import cache
-from coordinator.store.schema import simulations
 from tests.coordinator.conftest import wait_for
-from viewer.report import render_index
-from workers import fakes
-from workers.service import WorkerConfig, serve
 
 TREE = ("prefix", "status", "visits", "cost_sum", "j_kin", "j_to", "exhausted")
 

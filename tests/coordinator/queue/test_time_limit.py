@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from coordinator import store
-from coordinator.queue.runner import run_embedded
+from locoman.coordinator import store
+from locoman.coordinator.queue.runner import run_embedded
 
 
 def test_a_time_limit_stops_the_search_and_leaves_the_run_resumable(tmp_path):

@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from locoman.common.modes import Prefix, all_modes, initial_mode, is_goal_mode, successors
+from locoman.common.results import INFEASIBLE_COST, KinematicResult
+from locoman.common.statuses import NodeStatus
+from locoman.coordinator.search.mcts import Search
 
-from common.modes import Prefix, all_modes, initial_mode, is_goal_mode, successors
-from common.results import INFEASIBLE_COST, KinematicResult
-from common.statuses import NodeStatus
-from coordinator.search.mcts import Search
 from tests.coordinator.fakes import kin_result
 from tests.paper import paper_scenario
 
@@ -168,7 +168,8 @@ def test_the_tree_runs_without_sqlalchemy():
     code = (
         "import sys, tests.coordinator.search.test_mcts as t; t.test_same_seed_same_tree(); "
         "bad = [m for m in sys.modules if m.startswith('sqlalchemy') or m in "
-        "('coordinator.store', 'coordinator.store.db', 'coordinator.store.schema', 'coordinator.owners.run')]; "
+        "('locoman.coordinator.store', 'locoman.coordinator.store.db', "
+        "'locoman.coordinator.store.schema', 'locoman.coordinator.owners.run')]; "
         "assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

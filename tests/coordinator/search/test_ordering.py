@@ -6,14 +6,13 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from common.contact_rules import impossible_switches
-from common.errors import ScenarioError
-from common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
-from common.scenario import SearchSettings
-from common.scenario_files import parse_scenario
-from coordinator.search.mcts import Search
-from coordinator.search.ordering import (
+from locoman.common.contact_rules import impossible_switches
+from locoman.common.errors import ScenarioError
+from locoman.common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
+from locoman.common.scenario import SearchSettings
+from locoman.common.scenario_files import parse_scenario
+from locoman.coordinator.search.mcts import Search
+from locoman.coordinator.search.ordering import (
     GOAL,
     HELD,
     LAUNCH,
@@ -28,6 +27,7 @@ from coordinator.search.ordering import (
     stance_rank,
     statics_rank,
 )
+
 from tests.coordinator.fakes import kin_result
 from tests.paper import paper_scenario, paper_text
 

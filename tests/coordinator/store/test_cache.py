@@ -6,22 +6,22 @@ import json
 import logging
 
 import pytest
+from locoman.common.messages import KinResult, ToResult
+from locoman.common.scenario_files import parse_scenario, resolve
+from locoman.common.statuses import RunStatus
+from locoman.coordinator import store
+from locoman.coordinator.cli import app
+from locoman.coordinator.owners.run import RunRecorder
+from locoman.coordinator.queue import gate
+from locoman.coordinator.queue.service import submit_run
+from locoman.coordinator.store import cache
+from locoman.workers.scenarios import w_jerk
 from sqlalchemy import func, select, update
 from typer.testing import CliRunner
 
-from common.messages import KinResult, ToResult
-from common.scenario_files import parse_scenario, resolve
-from common.statuses import RunStatus
-from coordinator import store
-from coordinator.cli import app
-from coordinator.owners.run import RunRecorder
-from coordinator.queue import gate
-from coordinator.queue.service import submit_run
-from coordinator.store import cache
 from tests.coordinator.conftest import select as select_job
 from tests.coordinator.conftest import wait_for
 from tests.coordinator.fakes import kin_result, to_result
-from workers.scenarios import w_jerk
 
 BASE = resolve("scenario1").read_text(encoding="utf-8")
 PREFIX = (
@@ -234,8 +234,8 @@ def test_hits_appear_in_locoman_status(tmp_path):
 def test_the_scheduler_answers_cached_jobs_without_publishing(coordinator, tmp_path):
     """With every solve cached (same scenario and seed), a run ends without one job leased
     and with the tree of the run that paid for the solves."""
-    from workers.pool import Pool
-    from workers.service import WorkerConfig
+    from locoman.workers.pool import Pool
+    from locoman.workers.service import WorkerConfig
 
     db = tmp_path / "c.db"
     engine = store.open_store(db)

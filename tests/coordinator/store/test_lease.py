@@ -6,11 +6,10 @@ import logging
 import os
 
 import pytest
+from locoman.common.errors import LeaseError
+from locoman.coordinator import store
+from locoman.coordinator.store import lease
 from sqlalchemy import update
-
-from common.errors import LeaseError
-from coordinator import store
-from coordinator.store import lease
 
 
 def test_second_acquire_is_refused_naming_the_holder(engine):

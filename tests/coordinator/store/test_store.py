@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from locoman.common.errors import StoreError
+from locoman.coordinator import reports, store
 
-from common.errors import StoreError
-from coordinator import reports, store
 from tests.coordinator.conftest import new_run, select
 
 
@@ -70,7 +70,7 @@ def test_query_is_read_only(engine, tmp_path):
 
 def test_readers_accept_a_database_from_before_the_lease(tmp_path):
     """`status`/`workers` read a database that has no lease and workers tables yet."""
-    from coordinator.queue.service import submit_run
+    from locoman.coordinator.queue.service import submit_run
 
     db = tmp_path / "old.db"
     engine = store.open_store(db)

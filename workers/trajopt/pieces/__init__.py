@@ -24,8 +24,8 @@ returns.
 
 from __future__ import annotations
 
-from workers.trajopt.pieces import collision, contacts, cost, dynamics, hold, terminal
-from workers.trajopt.pieces.base import Piece, Pieces, SequenceBounds
+from locoman.workers.trajopt.pieces import collision, contacts, cost, dynamics, hold, terminal
+from locoman.workers.trajopt.pieces.base import Piece, Pieces, SequenceBounds
 
 #: piece modules in the order of their rows in g
 MODULES = (dynamics, contacts, collision, terminal, cost, hold)

@@ -24,18 +24,17 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
-
-from common.end_state import Arrival, arrival
-from common.geometry import AXIS, FACE_AXES
-from common.modes import Prefix
-from common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
-from common.scenario import Scenario
-from workers.trajopt.constants import WRENCH_SCALE
-from workers.trajopt.layout import Layout, global_params
+from locoman.common.end_state import Arrival, arrival
+from locoman.common.geometry import AXIS, FACE_AXES
+from locoman.common.modes import Prefix
+from locoman.common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot
+from locoman.common.scenario import Scenario
+from locoman.workers.trajopt.constants import WRENCH_SCALE
+from locoman.workers.trajopt.layout import Layout, global_params
 
 if TYPE_CHECKING:
-    from workers.trajopt.transcription import Transcription
-    from workers.trajopt.warmstart import WarmStart
+    from locoman.workers.trajopt.transcription import Transcription
+    from locoman.workers.trajopt.warmstart import WarmStart
 
 INF = np.inf
 

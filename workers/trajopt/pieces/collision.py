@@ -23,13 +23,12 @@ import itertools
 
 import casadi as ca
 import numpy as np
-
-from common.contact_rules import exempt_pairs, touching
-from common.end_state import Arrival, settling
-from common.geometry import table_box
-from common.robot import lie
-from workers.trajopt.constants import SOFTMIN_BETA
-from workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
+from locoman.common.contact_rules import exempt_pairs, touching
+from locoman.common.end_state import Arrival, settling
+from locoman.common.geometry import table_box
+from locoman.common.robot import lie
+from locoman.workers.trajopt.constants import SOFTMIN_BETA
+from locoman.workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
 
 #: Clearance [m] of every collision pair not in contact (the validator requires ≥ 0).
 COLLISION_MARGIN = 0.002

@@ -16,12 +16,11 @@ Units: [m], [N], [N·m].
 from __future__ import annotations
 
 import casadi as ca
-
-from common.contact_rules import TORSION, patch_limits
-from common.modes import Prefix
-from workers.kinematic.surfaces import pose_mismatch, relative_pose, rotation_cosine
-from workers.trajopt.constants import FRICTION_EPS
-from workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
+from locoman.common.contact_rules import TORSION, patch_limits
+from locoman.common.modes import Prefix
+from locoman.workers.kinematic.surfaces import pose_mismatch, relative_pose, rotation_cosine
+from locoman.workers.trajopt.constants import FRICTION_EPS
+from locoman.workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
 
 
 def geometry_rows(pcs: Pieces, k, partner, q, pose, P):

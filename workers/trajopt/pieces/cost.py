@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-
-from common.robot.body import GRAVITY
-from workers.trajopt.pieces.base import Piece, Pieces
-from workers.trajopt.pieces.dynamics import external_wrench
+from locoman.common.robot.body import GRAVITY
+from locoman.workers.trajopt.pieces.base import Piece, Pieces
+from locoman.workers.trajopt.pieces.dynamics import external_wrench
 
 
 def build(pcs: Pieces) -> list[Piece]:

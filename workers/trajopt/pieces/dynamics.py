@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-
-from common.end_state import drift_bounds
-from common.robot import lie
-from common.robot.body import GRAVITY
-from workers.trajopt.constants import BOUND_MARGIN
-from workers.trajopt.pieces.base import Piece, Pieces, SequenceBounds
+from locoman.common.end_state import drift_bounds
+from locoman.common.robot import lie
+from locoman.common.robot.body import GRAVITY
+from locoman.workers.trajopt.constants import BOUND_MARGIN
+from locoman.workers.trajopt.pieces.base import Piece, Pieces, SequenceBounds
 
 
 def rot_residual(quat_pred, quat):

@@ -19,11 +19,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-
-from common.end_state import Arrival
-from workers.trajopt.constants import WRENCH_BOUND
-from workers.trajopt.pieces.base import INF, Pieces, SequenceBounds
-from workers.trajopt.pieces.dynamics import effort
+from locoman.common.end_state import Arrival
+from locoman.workers.trajopt.constants import WRENCH_BOUND
+from locoman.workers.trajopt.pieces.base import INF, Pieces, SequenceBounds
+from locoman.workers.trajopt.pieces.dynamics import effort
 
 #: pieces evaluated once more at the last knot for the hold of c_K (``u_hold``)
 HOLD_PIECES = ("dynamics", "rnea", "contacts")

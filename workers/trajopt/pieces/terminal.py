@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-
-from common.end_state import LANDING_SPIN, Arrival
-from common.robot import lie
-from workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
-from workers.trajopt.pieces.contacts import geometry_bounds, geometry_rows, new_contact
+from locoman.common.end_state import LANDING_SPIN, Arrival
+from locoman.common.robot import lie
+from locoman.workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
+from locoman.workers.trajopt.pieces.contacts import geometry_bounds, geometry_rows, new_contact
 
 
 def build(pcs: Pieces) -> list[Piece]:
