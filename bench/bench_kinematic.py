@@ -33,6 +33,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from locoman.common.modes import Prefix, initial_mode, successors
 from locoman.common.scenario_files import load_scenario
 from locoman.workers.kinematic import initial_configuration, solve_prefix

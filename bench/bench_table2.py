@@ -57,6 +57,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from bench_search import metrics
+from sqlalchemy import text
+from table2_rows import EXTRA, PAPER, ROWS, aggregate, table  # noqa: F401 - the rows it measures
+
 from locoman.common.errors import LocomanError
 from locoman.common.scenario import ORDERS, RULES
 from locoman.common.scenario_files import load_scenario, resolve
@@ -66,8 +69,6 @@ from locoman.coordinator.owners.audit import latest_audit
 from locoman.coordinator.queue.runner import run_audit, run_embedded
 from locoman.coordinator.reports import family_counts, progress
 from locoman.coordinator.store.db import open_reader, open_store
-from sqlalchemy import text
-from table2_rows import EXTRA, PAPER, ROWS, aggregate, table  # noqa: F401 - the rows it measures
 
 RESULTS = Path(__file__).parent / "results"
 FINISHED = (RunStatus.DONE, RunStatus.EXHAUSTED)

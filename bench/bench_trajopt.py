@@ -33,12 +33,12 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the sequences live in tests/
 
 from figures import physical_figures  # noqa: E402
+
 from locoman.common.modes import Prefix  # noqa: E402
 from locoman.common.robot import load_robot  # noqa: E402
 from locoman.common.scenario_files import load_scenario  # noqa: E402
 from locoman.workers.kinematic import solve_prefix  # noqa: E402
 from locoman.workers.trajopt import build, solve  # noqa: E402
-
 from tests.common.test_modes import LIFT  # noqa: E402
 from tests.workers.test_trajopt import THROW  # noqa: E402
 

@@ -30,6 +30,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from bench_search import metrics
+
 from locoman.common import door
 from locoman.common.scenario import ORDERS
 from locoman.common.scenario_files import load_scenario, scenario_names

@@ -10,6 +10,7 @@ Units: [N], [N·m], [m/s], [rad/s].
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.common.contact_rules import torsion_limit
 from locoman.common.robot import load_robot
 from locoman.common.trajectory import Trajectory

@@ -20,6 +20,7 @@ from collections.abc import Callable
 from typing import Any
 
 import typer
+
 from locoman.common.errors import LocomanError
 
 USAGE_EXIT = 2

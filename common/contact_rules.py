@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from locoman.common.geometry import fixed_surface, object_surface, passive_patch
 from locoman.common.modes import Mode, Prefix
 from locoman.common.robot import Pair, RobotModel

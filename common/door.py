@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.contact_rules import exempt_pairs, touching
 from locoman.common.errors import ScenarioError
 from locoman.common.geometry import fixed_surface, object_surface, passive_patch, table_box

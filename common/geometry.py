@@ -8,6 +8,7 @@ Shared by the NLPs (which rebuild the same frames in CasADi) and the checkers.
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.common.scenario import Interface, Scenario
 
 # Face frames in the box (or table) frame: rows of R; columns x, y, z with z the outward normal.

@@ -10,6 +10,7 @@ same numbers.
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.common.geometry import yaw_quat
 from locoman.common.robot import load_robot
 from locoman.common.scenario import Scenario

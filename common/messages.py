@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import msgpack
+
 from locoman.common import wire
 from locoman.common.errors import DecodeError
 from locoman.common.results import (

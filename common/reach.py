@@ -13,6 +13,7 @@ within a squat's reach, so x_init gets no reach check.
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.common.contact_rules import patch_limits
 from locoman.common.geometry import face_frame, table_box
 from locoman.common.scenario import Scenario

@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from locoman.common import wire
 from locoman.common.errors import DecodeError, TrajectoryError
 from locoman.common.trajectory import Trajectory

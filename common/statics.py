@@ -28,6 +28,7 @@ from functools import lru_cache
 from itertools import combinations
 
 import numpy as np
+
 from locoman.common.geometry import FACE_AXES
 from locoman.common.modes import Mode, Prefix
 from locoman.common.roles import object_contacts, roles

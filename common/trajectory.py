@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, fields
 from functools import cached_property
 
 import numpy as np
+
 from locoman.common.errors import TrajectoryError
 
 #: The float arrays of the contract (every value must be finite).

@@ -24,6 +24,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
 from locoman.common.errors import DecodeError
 
 ARRAY_KINDS = "?biufcUS"

@@ -10,6 +10,8 @@ module puts them together for the CLI and the viewer.
 from __future__ import annotations
 
 import numpy as np
+from sqlalchemy import Connection
+
 from locoman.common.errors import StoreError
 from locoman.common.trajectory import Trajectory
 from locoman.coordinator.store import get_run, get_solution
@@ -30,7 +32,6 @@ from locoman.coordinator.store.reads import (
     tree_by_depth,
     worker_list,
 )
-from sqlalchemy import Connection
 
 __all__ = [
     "EXECUTED",

@@ -31,7 +31,6 @@ def lift_solution():
     from locoman.common.modes import Prefix
     from locoman.common.scenario_files import load_scenario
     from locoman.workers.trajopt import solve_sequence
-
     from tests.common.test_modes import LIFT
 
     sc = load_scenario("scenario1")
@@ -44,7 +43,6 @@ def throw_solution():
     from locoman.common.modes import Prefix
     from locoman.common.scenario_files import load_scenario
     from locoman.workers.trajopt import solve_sequence
-
     from tests.workers.test_trajopt import THROW
 
     sc = load_scenario("scenario2")
@@ -58,7 +56,6 @@ def step_down_solution():
     from locoman.common.modes import Prefix
     from locoman.common.scenario_files import load_scenario
     from locoman.workers.trajopt import solve_sequence
-
     from tests.workers.test_trajopt import STEP_DOWN
 
     sc = load_scenario("scenario2")

@@ -12,6 +12,7 @@ import venv
 from pathlib import Path
 
 import pytest
+
 from locoman.common.scenario_files import scenario_names
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from locoman.common.geometry import fixed_surface, object_surface
 from locoman.common.modes import Mode
 from locoman.common.trajectory import Trajectory

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.errors import TrajectoryError
 from locoman.common.robot.loading import package_dir, urdf_path
 from locoman.common.trajectory import BASE_NQ, Trajectory

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import meshcat
+
 from locoman.common.errors import LocomanError
 from locoman.common.trajectory import Trajectory
 from locoman.viewer import scene, timeline

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.errors import LocomanError
 from locoman.common.trajectory import Trajectory
 from locoman.viewer import timeline

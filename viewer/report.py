@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+
 from locoman.common.errors import LocomanError
 from locoman.common.modes import Mode
 from locoman.common.scenario_files import parse_scenario

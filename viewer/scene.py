@@ -26,14 +26,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import umsgpack
-from locoman.common.geometry import table_box
-from locoman.common.trajectory import Trajectory
-from locoman.viewer.forces import force_magnitudes, modes_of
-from locoman.viewer.meshes import VisualRobot, trajectory_joint_names
 from meshcat import geometry as g
 from meshcat.animation import Animation, AnimationClip, AnimationTrack
 from meshcat.commands import SetAnimation, SetObject, SetProperty, SetTransform
 from meshcat.path import Path
+
+from locoman.common.geometry import table_box
+from locoman.common.trajectory import Trajectory
+from locoman.viewer.forces import force_magnitudes, modes_of
+from locoman.viewer.meshes import VisualRobot, trajectory_joint_names
 
 #: Length [m] of the longest force arrow of a trajectory.
 ARROW_LENGTH = 0.4

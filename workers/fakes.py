@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+
 from locoman.common.errors import SolverError
 from locoman.common.messages import Job, KinResult, Result, SimResult, ToResult
 from locoman.common.modes import Prefix, is_goal_mode

@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+
 from locoman.common.errors import SolverError
 from locoman.common.messages import Job, JobFailed, KinResult, Result, SimResult, ToResult
 from locoman.common.modes import Prefix
@@ -72,6 +73,7 @@ def _real_to(job: Job, worker: str) -> ToResult:
 
 def _real_sim(job: Job, worker: str) -> SimResult:
     import mujoco
+
     from locoman.workers.simulate import SETTLE_S, simulate
 
     plan = sim_plan(job)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.errors import ModelError
 from locoman.common.robot import lie
 

@@ -19,6 +19,7 @@ import warnings
 from pathlib import Path
 
 import casadi as ca
+
 from locoman.common.robot.compiler import run_compiler
 
 log = logging.getLogger(__name__)

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.errors import ModelError
 from locoman.common.robot import lie
 from locoman.common.robot.primitives import (  # noqa: F401  (re-exported)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.errors import ModelError
 from locoman.common.robot.urdf import URDF_RELPATH, urdf_path  # noqa: F401 - re-exported
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.errors import ModelError
 
 

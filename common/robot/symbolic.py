@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.errors import ModelError
 from locoman.common.robot import lie
 

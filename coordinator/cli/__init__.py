@@ -9,6 +9,7 @@ from __future__ import annotations
 import sys
 
 import typer
+
 from locoman.coordinator.cli import reading, scenario, search, simulate, viz
 from locoman.workers.cli import register as register_worker_commands
 

@@ -9,6 +9,7 @@ import time
 from contextlib import nullcontext
 
 import typer
+
 from locoman.common.errors import LocomanError
 from locoman.common.scenario import EXPANSIONS, ORDERS, RULES
 from locoman.common.statuses import RunStatus

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import typer
+
 from locoman.common.clitools import blob_json, emit_json, guarded
 from locoman.common.errors import LocomanError, StoreError
 from locoman.common.statuses import RunStatus

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import typer
+
 from locoman.common.clitools import emit_json, guarded
 from locoman.common.modes import describe
 from locoman.common.scenario_files import load_scenario, scenario_descriptions

@@ -18,6 +18,7 @@ import sys
 from contextlib import nullcontext
 
 import typer
+
 from locoman.common.clitools import emit_json, guarded
 from locoman.common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys
 from locoman.common.zenoh_config import check_endpoint_config

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
+
 from locoman.common.clitools import emit_json, guarded
 from locoman.common.errors import LocomanError
 from locoman.coordinator.cli.options import db_arg, db_option

@@ -11,6 +11,7 @@ import importlib
 from pathlib import Path
 
 import typer
+
 from locoman.common.clitools import guarded
 from locoman.common.errors import LocomanError, StoreError
 from locoman.common.trajectory import Trajectory

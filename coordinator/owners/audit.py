@@ -29,6 +29,8 @@ import time
 from typing import Any, NoReturn
 
 import numpy as np
+from sqlalchemy import Connection
+
 from locoman.common.errors import ParameterError, StoreError
 from locoman.common.messages import Configurations
 from locoman.common.modes import Mode, is_goal_mode
@@ -41,7 +43,6 @@ from locoman.coordinator.store import audit_rows, codec
 from locoman.coordinator.store.cache import RunCache
 from locoman.coordinator.store.columns import solution_columns
 from locoman.coordinator.store.job_rows import JobRow
-from sqlalchemy import Connection
 
 AUDITABLE = (RunStatus.DONE, RunStatus.EXHAUSTED)
 RUNNING, DONE, STOPPED = "running", "done", "stopped"

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
+from sqlalchemy import Connection
+
 from locoman.common.messages import Configurations
 from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
 from locoman.common.trajectory import Trajectory
 from locoman.coordinator.store.cache import RunCache
 from locoman.coordinator.store.job_rows import JobRow
-from sqlalchemy import Connection
 
 
 @runtime_checkable

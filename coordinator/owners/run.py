@@ -32,6 +32,8 @@ import logging
 import time
 
 import numpy as np
+from sqlalchemy import Connection
+
 from locoman.common.clitools import one_line
 from locoman.common.errors import DecodeError, TrajectoryError
 from locoman.common.families import family
@@ -49,7 +51,6 @@ from locoman.coordinator.store import codec, retries
 from locoman.coordinator.store.cache import RunCache
 from locoman.coordinator.store.columns import simulation_columns, solution_columns
 from locoman.coordinator.store.job_rows import JobRow
-from sqlalchemy import Connection
 
 log = logging.getLogger("locoman.recorder")
 

@@ -26,6 +26,8 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Protocol
 
+from sqlalchemy import Connection
+
 from locoman.common.messages import Job
 from locoman.common.statuses import JobKind, JobStatus
 from locoman.common.transport import Keys
@@ -34,7 +36,6 @@ from locoman.coordinator.owners.run import RunRecorder
 from locoman.coordinator.queue import gate
 from locoman.coordinator.queue.registry import Registry, WorkerState
 from locoman.coordinator.store.job_rows import JobRow, finish_job, lease_job
-from sqlalchemy import Connection
 
 MAX_HITS_PER_POLL = 256
 CAN_DO = {"kin": ("kin",), "to": ("to", "sim"), "any": ("to", "sim", "kin")}

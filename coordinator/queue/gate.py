@@ -22,13 +22,14 @@ from __future__ import annotations
 import hmac
 import secrets
 
+from sqlalchemy import Connection
+
 from locoman.common.messages import KinResult, Result, SimResult, ToResult
 from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
 from locoman.common.statuses import JobKind, JobStatus
 from locoman.coordinator.owners.owner import JobOwner
 from locoman.coordinator.search.results import unusable
 from locoman.coordinator.store.job_rows import JobRow, finish_job
-from sqlalchemy import Connection
 
 TOKEN_BYTES = 16  # 128 bits from the OS's CSPRNG, 32 hex characters on the wire
 

@@ -20,9 +20,10 @@ import logging
 import time
 from dataclasses import dataclass, field
 
+from sqlalchemy import Connection
+
 from locoman.common.messages import Ready
 from locoman.coordinator.store import worker_rows
-from sqlalchemy import Connection
 
 log = logging.getLogger("locoman.coordinator")
 LAST_SEEN_PERIOD_S = 10.0

@@ -37,6 +37,8 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
 
+from sqlalchemy import Connection, Engine
+
 from locoman.common.errors import DecodeError, LeaseError, StoreError
 from locoman.common.messages import (
     MISSING_SCENARIO,
@@ -59,7 +61,6 @@ from locoman.coordinator.queue import gate
 from locoman.coordinator.queue.dispatch import Dispatch
 from locoman.coordinator.queue.registry import Registry, WorkerState
 from locoman.coordinator.store.job_rows import JobRow
-from sqlalchemy import Connection, Engine
 
 log = logging.getLogger("locoman.scheduler")
 

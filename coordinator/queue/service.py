@@ -21,6 +21,8 @@ import threading
 import time
 from pathlib import Path
 
+from sqlalchemy import Engine
+
 from locoman.common.clitools import one_line
 from locoman.common.errors import LeaseError
 from locoman.common.statuses import RunStatus
@@ -28,7 +30,6 @@ from locoman.common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys, op
 from locoman.coordinator import params, store
 from locoman.coordinator.queue.scheduler import DEFAULT_MAX_ATTEMPTS, Scheduler
 from locoman.coordinator.store import lease
-from sqlalchemy import Engine
 
 log = logging.getLogger("locoman.coordinator")
 

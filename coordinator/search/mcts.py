@@ -38,6 +38,7 @@ import json
 import math
 
 import numpy as np
+
 from locoman.common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
 from locoman.common.results import INFEASIBLE_COST, KinematicResult
 from locoman.common.scenario import Scenario

@@ -73,6 +73,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+
 from locoman.common.contact_rules import impossible_switches
 from locoman.common.modes import Mode, Prefix, is_goal_mode
 from locoman.common.roles import object_contacts, roles

@@ -7,10 +7,11 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from sqlalchemy import Connection, func, select, update
+
 from locoman.common.statuses import NodeStatus
 from locoman.coordinator.store.job_rows import fail_jobs
 from locoman.coordinator.store.schema import audit_verdicts, audits, jobs, nodes
-from sqlalchemy import Connection, func, select, update
 
 #: the columns a verdict row shares with ``solutions`` (``columns.solution_columns``)
 VERDICT_COLUMNS = frozenset(c.name for c in audit_verdicts.c)

@@ -59,6 +59,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from sqlalchemy import Connection, delete, select, update
+
 from locoman.common.clitools import one_line
 from locoman.common.errors import DecodeError
 from locoman.common.messages import VERSION as WIRE_VERSION
@@ -73,7 +75,6 @@ from locoman.coordinator.store.conflict import insert_ignore
 from locoman.coordinator.store.job_rows import JobRow
 from locoman.coordinator.store.retries import solution_prefix
 from locoman.coordinator.store.schema import result_cache
-from sqlalchemy import Connection, delete, select, update
 
 log = logging.getLogger("locoman.cache")
 

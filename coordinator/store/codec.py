@@ -16,6 +16,7 @@ from typing import Any
 
 import msgpack
 import numpy as np
+
 from locoman.common import wire
 from locoman.common.errors import DecodeError
 from locoman.common.results import Configurations

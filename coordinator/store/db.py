@@ -23,11 +23,12 @@ import os
 from pathlib import Path
 from typing import Any
 
-from locoman.common.errors import StoreError
-from locoman.coordinator.store.schema import SCHEMA_VERSION, UPGRADES, metadata
 from sqlalchemy import Connection, Engine, create_engine, event
 from sqlalchemy.engine import URL, make_url
 from sqlalchemy.exc import ArgumentError, SQLAlchemyError
+
+from locoman.common.errors import StoreError
+from locoman.coordinator.store.schema import SCHEMA_VERSION, UPGRADES, metadata
 
 DEFAULT_DB = "locoman.db"
 SQLITE_MAGIC = b"SQLite format 3\x00"

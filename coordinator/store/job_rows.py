@@ -14,10 +14,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from sqlalchemy import ColumnElement, Connection, insert, select, update
+
 from locoman.common.errors import StoreError
 from locoman.common.statuses import ACTIVE_JOB, JobStatus
 from locoman.coordinator.store.schema import jobs
-from sqlalchemy import ColumnElement, Connection, insert, select, update
 
 ACTIVE = ACTIVE_JOB
 

@@ -26,9 +26,10 @@ import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
+from sqlalchemy import Connection, Engine, insert, select, update
+
 from locoman.common.errors import LeaseError
 from locoman.coordinator.store.schema import lease
-from sqlalchemy import Connection, Engine, insert, select, update
 
 log = logging.getLogger("locoman.lease")
 

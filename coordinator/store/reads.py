@@ -10,6 +10,9 @@ import json
 import time
 from pathlib import Path
 
+from sqlalchemy import Connection, case, func, inspect, select
+from sqlalchemy.exc import DBAPIError, OperationalError
+
 from locoman.common.errors import StoreError
 from locoman.common.search_rules import recorded_rules
 from locoman.common.statuses import JobKind, JobStatus, NodeStatus, WorkerStatus
@@ -17,8 +20,6 @@ from locoman.coordinator.store import lease as leases
 from locoman.coordinator.store.db import make_engine
 from locoman.coordinator.store.run_rows import get_run
 from locoman.coordinator.store.schema import jobs, nodes, simulations, solutions, workers
-from sqlalchemy import Connection, case, func, inspect, select
-from sqlalchemy.exc import DBAPIError, OperationalError
 
 
 def progress(conn: Connection, run_id: int) -> dict:

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import logging
 
+from sqlalchemy import Connection, and_, exists, select
+
 from locoman.common.clitools import one_line
 from locoman.common.errors import DecodeError, TrajectoryError
 from locoman.common.trajectory import Trajectory
 from locoman.coordinator.store import codec
 from locoman.coordinator.store.schema import jobs, nodes, solutions
-from sqlalchemy import Connection, and_, exists, select
 
 log = logging.getLogger("locoman.retry")
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from sqlalchemy import Connection, insert, select, update
+
 from locoman.common.errors import StoreError
 from locoman.common.statuses import RunStatus
 from locoman.coordinator.store.job_rows import fail_jobs
 from locoman.coordinator.store.schema import jobs, runs
-from sqlalchemy import Connection, insert, select, update
 
 
 def insert_run(

@@ -19,7 +19,6 @@ refuses a file of another version.
 
 from __future__ import annotations
 
-from locoman.common.statuses import JobStatus, RunStatus
 from sqlalchemy import (
     Boolean,
     Column,
@@ -33,6 +32,8 @@ from sqlalchemy import (
     Table,
     Text,
 )
+
+from locoman.common.statuses import JobStatus, RunStatus
 
 SCHEMA_VERSION = 6
 """1 (unstamped, ``user_version`` 0): the first layout; 2: result-named columns, ``validated``;

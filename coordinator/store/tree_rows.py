@@ -10,6 +10,8 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from sqlalchemy import Connection, bindparam, insert, select, update
+
 from locoman.common.errors import StoreError
 from locoman.common.results import KinematicResult
 from locoman.common.statuses import JobKind
@@ -20,7 +22,6 @@ from locoman.coordinator.store.conflict import insert_ignore
 from locoman.coordinator.store.job_rows import JobRow, insert_job, set_job_child
 from locoman.coordinator.store.run_rows import update_run
 from locoman.coordinator.store.schema import nodes, simulations, solutions
-from sqlalchemy import Connection, bindparam, insert, select, update
 
 
 def write_child(

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import time
 
+from sqlalchemy import Connection, delete, insert, update
+
 from locoman.common.statuses import WorkerStatus
 from locoman.coordinator.store.schema import workers as table
-from sqlalchemy import Connection, delete, insert, update
 
 
 def mark_all_gone(conn: Connection) -> None:

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import pytest
+
 from locoman.common.contact_rules import impossible_switches
 from locoman.common.modes import Prefix
 from locoman.common.scenario_files import load_scenario
-
 from tests.workers.test_kinematic import GRASP_THEN_PLACE, LIFT, SWITCH, THROW
 
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from locoman.common import door
 from locoman.common.errors import ScenarioError
 from locoman.common.scenario_files import parse_scenario, resolve, scenario_names
@@ -157,8 +158,9 @@ def test_a_goal_above_reach_is_a_warning_not_an_error():
 def test_run_and_submit_refuse_a_bad_scene_before_the_database(tmp_path):
     """``submit`` and ``run`` of a scene the door refuses exit 2 in one line and create no
     database file; ``scenario check`` prints the error and exits 2."""
-    from locoman.coordinator.cli import app
     from typer.testing import CliRunner
+
+    from locoman.coordinator.cli import app
 
     bad = tmp_path / "bad.toml"
     bad.write_text(BASE.replace("initial_position = [0.27,", "initial_position = [0.20,"))

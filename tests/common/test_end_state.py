@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import pytest
+
 from locoman.common.end_state import Arrival, arrival, drift_bounds, settling
 from locoman.common.modes import Prefix
 from locoman.common.scenario_files import load_scenario, parse_scenario
-
 from tests.common.test_modes import LIFT
 
 FLIGHT = (

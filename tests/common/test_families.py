@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from locoman.common.errors import LocomanError, ModeError, TrajectoryError
 from locoman.common.families import family, roles
 from locoman.common.modes import ContactState, Mode, Prefix
 from locoman.common.scenario_files import load_scenario
 from locoman.common.trajectory import Trajectory
-
 from tests.common.test_modes import LIFT
 
 S1 = load_scenario("scenario1")

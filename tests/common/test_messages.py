@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+
 from locoman.common import wire
 from locoman.common.errors import DecodeError
 from locoman.common.messages import (

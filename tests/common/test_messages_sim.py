@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import msgpack
 import pytest
+
 from locoman.common.errors import DecodeError
 from locoman.common.messages import Job, SimResult, decode
 from locoman.common.results import SimulationResult
-
 from tests.common.test_messages import SMALL_TRAJECTORY, _body
 
 _SIM = SimResult(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from locoman.common.errors import ModeError
 from locoman.common.modes import (
     ContactState,

@@ -3,6 +3,7 @@
 import casadi as ca
 import numpy as np
 import pytest
+
 from locoman.common.robot import compiled
 from locoman.common.robot.cache import cached_path
 

@@ -3,6 +3,7 @@
 import casadi as ca
 import numpy as np
 import pytest
+
 from locoman.common.errors import ModelError
 from locoman.common.robot import (
     PAIR_KINDS,

@@ -3,6 +3,7 @@
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from locoman.common.errors import ModelError
 from locoman.common.robot import load_robot
 

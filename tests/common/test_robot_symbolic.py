@@ -5,6 +5,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from locoman.common.errors import ModelError
 from locoman.common.robot import SymbolicModel, load_robot
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from locoman.common.errors import ScenarioError
 from locoman.common.modes import all_modes, is_goal_mode
 from locoman.common.scenario import KINEMATIC_NLP_SOLVERS, TRAJOPT_NLP_SOLVERS

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+
 from locoman.common.modes import Mode, Prefix, initial_mode
 from locoman.common.roles import ObjectContacts, object_contacts
 from locoman.common.scenario_files import load_scenario

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from locoman.common.errors import TrajectoryError
 from locoman.common.modes import initial_mode
 from locoman.common.scenario_files import load_scenario

@@ -7,6 +7,7 @@ import queue
 import time
 
 import pytest
+
 from locoman.common.errors import TransportError
 from locoman.common.transport import (
     Keys,

@@ -5,12 +5,12 @@ from __future__ import annotations
 import time
 
 import pytest
+
 from locoman.common.transport import free_local_endpoint
 from locoman.coordinator import store
 from locoman.coordinator.owners.run import RunRecorder
 from locoman.coordinator.queue.service import Coordinator, submit_run
 from locoman.workers.scenarios import w_jerk
-
 from tests.coordinator.fakes import kin_result, to_result
 from tests.paper import paper_file
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 import re
 import sqlite3
 
-from locoman.coordinator.store.schema import metadata
 from sqlalchemy.dialects import sqlite
 from sqlalchemy.schema import CreateTable
+
+from locoman.coordinator.store.schema import metadata
 
 ADDED = {
     4: ({"audits", "audit_verdicts"}, {"audit_id"}),

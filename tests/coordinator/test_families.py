@@ -6,12 +6,12 @@ import dataclasses
 import json
 from collections import Counter
 
+from typer.testing import CliRunner
+
 from locoman.common.families import family
 from locoman.coordinator import reports, store
 from locoman.coordinator.cli import app
 from locoman.workers.scenarios import w_jerk
-from typer.testing import CliRunner
-
 from tests.coordinator.conftest import drive, new_run, record_root_to
 from tests.coordinator.fakes import to_result
 

@@ -10,7 +10,6 @@ from pathlib import Path
 from locoman.coordinator.owners.audit import AuditRecorder
 from locoman.coordinator.owners.owner import JobOwner
 from locoman.coordinator.owners.run import RunRecorder
-
 from tests.common.test_import_graph import _cycle
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -114,7 +113,6 @@ def test_both_owners_are_job_owners():
 def test_loaded_owners_satisfy_the_protocol(engine):
     """A loaded run and a loaded audit are ``JobOwner`` instances (``runtime_checkable``)."""
     from locoman.coordinator.owners import audit
-
     from tests.coordinator.conftest import drive, new_run
 
     run = new_run(engine, iterations=30)

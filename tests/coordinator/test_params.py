@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 import pytest
+
 from locoman.common.errors import LocomanError, ParameterError, ScenarioError
 from locoman.common.robot.urdf import joint_names
 from locoman.coordinator import params, store

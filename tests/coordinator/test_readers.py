@@ -10,9 +10,9 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from locoman.common.transport import free_local_endpoint
 from locoman.coordinator.queue.runner import run_embedded
-
 from tests.e2e.cluster import Proc
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))

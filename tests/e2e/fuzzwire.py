@@ -15,6 +15,7 @@ import random
 
 import msgpack
 import numpy as np
+
 from locoman.common.errors import DecodeError
 from locoman.common.messages import (
     VERSION,

@@ -6,9 +6,9 @@ import json
 import random
 
 import zenoh
+
 from locoman.common.messages import Ready
 from locoman.common.transport import free_local_endpoint, open_client
-
 from tests.e2e.cluster import Proc, invariants, locoman, progress, wait_until
 from tests.e2e.fuzzwire import bad, forged_kin
 

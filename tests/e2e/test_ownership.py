@@ -5,7 +5,6 @@ from __future__ import annotations
 import signal
 
 from locoman.common.transport import free_local_endpoint
-
 from tests.e2e.cluster import Proc, invariants, lease_row, locoman, progress, wait_until
 
 
@@ -90,7 +89,6 @@ def test_run_advances_only_its_own_run(tmp_path):
     from locoman.coordinator.queue.service import Coordinator, submit_run
     from locoman.workers.pool import Pool
     from locoman.workers.service import WorkerConfig
-
     from tests.coordinator.conftest import wait_for
     from tests.e2e.cluster import read
 

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from locoman.coordinator.cli.progress import RunProgress
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))

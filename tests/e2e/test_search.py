@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from locoman.common.transport import free_local_endpoint
 from locoman.coordinator import reports, store
 from locoman.coordinator.queue.runner import run_embedded

@@ -11,9 +11,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from sqlalchemy import text
+
 from locoman.common.scenario_files import load_scenario
 from locoman.coordinator.store.db import open_reader
-from sqlalchemy import text
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
 

@@ -9,9 +9,9 @@ import subprocess
 from pathlib import Path
 
 import pytest
+
 from locoman.common.errors import TransportError
 from locoman.common.transport import open_session
-
 from tests.e2e.cluster import Proc, invariants, locoman
 from tests.e2e.fuzzwire import forged_kin
 

@@ -7,7 +7,6 @@ import os
 import signal
 
 from locoman.common.transport import free_local_endpoint
-
 from tests.e2e.cluster import Proc, invariants, locoman, progress, read, wait_until
 
 

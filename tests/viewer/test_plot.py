@@ -5,12 +5,12 @@ from __future__ import annotations
 import re
 
 import pytest
+from typer.testing import CliRunner
+
 from locoman.common.modes import Mode
 from locoman.common.scenario_files import load_scenario
 from locoman.common.trajectory import Trajectory
 from locoman.coordinator.cli import app
-from typer.testing import CliRunner
-
 from tests.workers.test_validate import resting
 
 

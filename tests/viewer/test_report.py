@@ -7,11 +7,11 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 import pytest
+from typer.testing import CliRunner
+
 from locoman.coordinator import reports, store
 from locoman.coordinator.cli import app
 from locoman.coordinator.queue.runner import run_embedded
-from typer.testing import CliRunner
-
 from tests.viewer.browser import open_page
 
 

@@ -7,11 +7,11 @@ import re
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
+
 from locoman.common.scenario_files import resolve
 from locoman.common.trajectory import Trajectory
 from locoman.coordinator.cli import app
-from typer.testing import CliRunner
-
 from tests.viewer.browser import open_page
 
 #: What the lift's timeline must say: each stage named by the interfaces that changed.

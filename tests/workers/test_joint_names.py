@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from locoman.common.errors import TrajectoryError
 from locoman.common.robot import load_robot
 from locoman.common.scenario_files import load_scenario
 from locoman.common.trajectory import Trajectory
 from locoman.workers.validate import validate
-
 from tests.workers.test_validate import resting
 
 

@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from locoman.common.geometry import quat_to_matrix, table_box
 from locoman.common.modes import Prefix
 from locoman.common.robot import coal_distances, collision_pairs, load_robot

@@ -96,7 +96,6 @@ def test_background_compile_switches_to_the_compiled_solver(tmp_path, monkeypatc
     from locoman.workers.kinematic import problem as problem_module
     from locoman.workers.kinematic.problem import build
     from locoman.workers.kinematic.solve import solve
-
     from tests.workers.test_kinematic import LIFT, prefix
 
     monkeypatch.setattr(problem_module, "_NLPS", {})  # keep the suite's solvers out of it

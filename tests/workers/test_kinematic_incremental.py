@@ -10,12 +10,12 @@ import os
 
 import numpy as np
 import pytest
+
 from locoman.common.geometry import table_box
 from locoman.common.robot import coal_distances, collision_pairs, load_robot
 from locoman.common.scenario_files import load_scenario
 from locoman.workers.kinematic import solve_prefix
 from locoman.workers.kinematic.recheck import _closest, _lower_bounds, recheck
-
 from tests.workers.test_kinematic import FLOAT, LIFT, ONE_HAND, THROW, prefix
 
 S1, S2 = load_scenario("scenario1"), load_scenario("scenario2")

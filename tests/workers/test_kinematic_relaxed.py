@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from locoman.common.modes import Mode, Prefix
 from locoman.common.scenario_files import load_scenario
 from locoman.workers.kinematic import solve_prefix

@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+
 from locoman.workers import runtime
 
 #: Allocates and touches a 64 MB block 5 times (as MUMPS does per factorisation) and

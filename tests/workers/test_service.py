@@ -7,6 +7,7 @@ import queue
 import threading
 
 import pytest
+
 from locoman.common.errors import SolverError
 from locoman.common.messages import (
     MISSING_SCENARIO,

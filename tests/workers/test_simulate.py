@@ -7,12 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from typer.testing import CliRunner
+
 from locoman.common.modes import Mode
 from locoman.common.robot import load_robot
 from locoman.common.trajectory import Trajectory
 from locoman.workers.simulate import simulate
 from locoman.workers.simulate.verdict import CRITERIA
-from typer.testing import CliRunner
 
 pytestmark = pytest.mark.slow
 

@@ -7,6 +7,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from locoman.common.robot import load_robot
 from locoman.common.scenario_files import load_scenario
 from locoman.workers.kinematic.problem import initial_configuration

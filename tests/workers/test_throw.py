@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from locoman.common.geometry import table_box
 from locoman.common.modes import Prefix
 from locoman.common.robot.body import GRAVITY
 from locoman.common.scenario_files import load_scenario
 from locoman.workers.kinematic import initial_configuration
 from locoman.workers.trajopt.throw import plan_flight, shape_throws
-
 from tests.workers.test_trajopt import THROW
 
 

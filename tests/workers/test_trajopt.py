@@ -6,13 +6,13 @@ import json
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
+
 from locoman.common.modes import Prefix
 from locoman.common.scenario_files import load_scenario
 from locoman.common.trajectory import Trajectory
 from locoman.workers.trajopt import solve_sequence
 from locoman.workers.validate import validate
-from typer.testing import CliRunner
-
 from tests.common.test_modes import LIFT
 
 FLIGHT = (

@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
 from locoman.common.end_state import Arrival
 from locoman.common.initial_state import initial_configuration
 from locoman.common.modes import Prefix
@@ -27,7 +28,6 @@ from locoman.workers.trajopt.pieces import (
     hold,
 )
 from locoman.workers.trajopt.pieces.base import INF
-
 from tests.common.test_modes import LIFT
 from tests.workers.test_trajopt import THROW
 

@@ -6,6 +6,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from locoman.common.geometry import table_box
 from locoman.common.robot.primitives import coal_box_distance
 from locoman.common.scenario_files import load_scenario

@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+
 from locoman.common.errors import ScenarioError
 from locoman.common.messages import ToResult, decode
 from locoman.common.modes import Prefix
@@ -15,7 +16,6 @@ from locoman.common.scenario_files import load_scenario
 from locoman.workers.trajopt import nlp_solvers
 from locoman.workers.trajopt.stall import SLOW_OPENING
 from locoman.workers.trajopt.stall import STATUS as STALLED
-
 from tests.common.test_modes import LIFT
 
 
@@ -29,8 +29,9 @@ def test_nlp_solver_names_match_the_scenario_choices():
 
 def test_cli_refuses_an_unknown_nlp_solver_in_one_line():
     """``locoman trajopt --nlp-solver fatrop`` exits 2 with one line naming the choices."""
-    from locoman.coordinator.cli import app
     from typer.testing import CliRunner
+
+    from locoman.coordinator.cli import app
 
     out = CliRunner().invoke(
         app, ["trajopt", "scenario1", "--sequence", ";".join(LIFT), "--nlp-solver", "fatrop"]

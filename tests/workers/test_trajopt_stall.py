@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+
 from locoman.common.modes import Prefix
 from locoman.common.scenario_files import load_scenario
 from locoman.workers.trajopt.stall import (

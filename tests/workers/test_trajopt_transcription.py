@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from locoman.common.modes import Prefix
 from locoman.common.scenario_files import load_scenario
-
 from tests.common.test_modes import LIFT
 
 

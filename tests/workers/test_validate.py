@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from locoman.common.geometry import object_surface
 from locoman.common.robot import load_robot
 from locoman.common.scenario_files import load_scenario

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
+
 from locoman.common.modes import Mode
 from locoman.workers.validate import validate
 from locoman.workers.validate.kinematics import Scene
-from typer.testing import CliRunner
 
 pytestmark = pytest.mark.slow
 

@@ -17,9 +17,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
 from locoman.common.modes import Prefix
 from locoman.common.scenario_files import load_scenario
-
 from tests.common.test_families import ONE_LEFT, PUSH
 from tests.common.test_modes import LIFT
 from tests.workers.test_trajopt import STEP_DOWN, THROW

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import typer
+
 from locoman.common.clitools import emit_json, guarded
 
 

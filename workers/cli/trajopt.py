@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
+
 from locoman.common.clitools import emit_json, guarded
 
 JSON_KEYS = (

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+
 from locoman.common.clitools import emit_json, guarded
 
 INVALID_EXIT = 1

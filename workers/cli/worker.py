@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import typer
+
 from locoman.common.clitools import guarded
 from locoman.common.errors import ConnectError, ParameterError, TransportError
 from locoman.common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, WORKER_KINDS, Keys

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
 from locoman.common import robot as robot_package
 from locoman.common.robot import Pair
 from locoman.common.robot.cache import CFLAGS, default_cache_dir

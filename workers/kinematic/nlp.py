@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.contact_rules import combos
 from locoman.common.geometry import AXIS, FACE_AXES
 from locoman.common.robot import CollisionModel, SymbolicModel, collision_pairs, lie, load_robot

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.contact_rules import consist_on, exempt_pairs, patch_limits, touching
 from locoman.common.geometry import fixed_surface, object_surface, quat_to_matrix, table_box
 from locoman.common.modes import Prefix

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from locoman.common.contact_rules import impossible_switches
 from locoman.common.modes import Prefix
 from locoman.common.results import KinematicResult

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.robot import RobotModel
 from locoman.common.trajectory import Trajectory
 

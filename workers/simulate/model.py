@@ -38,6 +38,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.contact_rules import TORSION
 from locoman.common.geometry import table_box
 from locoman.common.robot import RobotModel, load_robot

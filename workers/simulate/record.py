@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.geometry import object_surface
 from locoman.common.trajectory import Trajectory
 from locoman.workers.simulate.model import SceneModel

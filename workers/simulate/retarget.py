@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.modes import Mode
 from locoman.common.robot import RobotModel
 from locoman.common.trajectory import Trajectory

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from locoman.common.scenario import Scenario
 from locoman.common.scenario_files import parse_scenario, scenario_digest
 from locoman.common.trajectory import Trajectory
@@ -86,6 +87,7 @@ def run_steps(
     or ``wbc`` (the experimental whole-body QP, ``workers.simulate.wbc``);
     ``retarget=False`` drops the palm retargeting."""
     import mujoco
+
     from locoman.workers.simulate.record import contact_wrenches
 
     m = sm.model

@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.geometry import table_box
 from locoman.common.modes import Mode
 from locoman.common.trajectory import Trajectory

@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import proxsuite
+
 from locoman.common.contact_rules import torsion_limit
 from locoman.common.modes import Mode
 from locoman.common.robot import RobotModel

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.robot.cache import CFLAGS, compiled, default_cache_dir
 from locoman.workers.trajopt.pieces.base import Piece
 

@@ -9,6 +9,7 @@ Units are the rows' own: [m], [rad], [N], [N·m], [m/s].
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.workers.trajopt.pieces.collision import chunk_groups
 
 

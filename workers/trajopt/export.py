@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.trajectory import Trajectory
 from locoman.workers.trajopt.constants import WRENCH_SCALE
 from locoman.workers.trajopt.warmstart import contact_point

@@ -23,6 +23,7 @@ interpolation.
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.common.errors import TrajectoryError
 from locoman.common.modes import Prefix
 from locoman.common.scenario import Scenario

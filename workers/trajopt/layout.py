@@ -16,6 +16,7 @@ by position kept in order in several modules:
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.common.contact_rules import combos
 from locoman.common.geometry import face_frame, passive_patch
 from locoman.common.scenario import Scenario

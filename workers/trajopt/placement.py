@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.scenario import Scenario
 from locoman.workers.trajopt.throw import holders, release_configuration
 

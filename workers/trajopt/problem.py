@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from locoman.common.modes import Prefix
 from locoman.common.scenario import Scenario
 from locoman.workers.trajopt.constants import WRENCH_BOUND, WRENCH_SCALE

@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+
 from locoman.common.modes import Prefix
 from locoman.common.results import TrajectoryResult
 from locoman.common.scenario import Scenario

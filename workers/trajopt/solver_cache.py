@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
+
 from locoman.workers.trajopt.stall import StallStop
 
 if TYPE_CHECKING:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.geometry import table_box
 from locoman.common.robot.body import GRAVITY
 from locoman.common.scenario import Scenario

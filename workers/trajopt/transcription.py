@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+
 from locoman.workers.trajopt.derivatives import PieceFns, piece_functions
 from locoman.workers.trajopt.ipopt_options import NLP_OPTIONS, WARM_START
 from locoman.workers.trajopt.nlp_layout import NlpIndex, instances, row_offsets, var_cols

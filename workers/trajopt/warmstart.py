@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.geometry import object_surface
 from locoman.common.modes import Prefix
 from locoman.common.robot.body import GRAVITY

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+
 from locoman.common.errors import LocomanError, TrajectoryError
 from locoman.common.modes import Mode
 from locoman.common.robot import RobotModel, load_robot

@@ -13,6 +13,7 @@ with μ = the partner interface's ``friction``.
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.common.contact_rules import torsion_limit
 from locoman.common.geometry import face_frame, passive_patch
 from locoman.workers.validate.kinematics import Scene

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.workers.validate.kinematics import Scene, pose_matrix
 from locoman.workers.validate.report import Recorder
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.end_state import Arrival, arrival
 from locoman.workers.validate.contacts import check_contact_wrench
 from locoman.workers.validate.dynamics import box_wrenches, record_torques

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from locoman.common.geometry import fixed_surface, object_surface
 from locoman.common.modes import Mode
 from locoman.common.robot import RobotModel

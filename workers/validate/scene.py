@@ -16,6 +16,7 @@ robot is at rest unless ``robot_at_rest = false``.
 from __future__ import annotations
 
 import numpy as np
+
 from locoman.common.contact_rules import exempt_pairs, touching
 from locoman.common.end_state import LANDING_SPIN, Arrival, arrival, settling
 from locoman.common.geometry import passive_patch, table_box

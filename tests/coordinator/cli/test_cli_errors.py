@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from locoman.coordinator import store
 
 LOCOMAN = str(Path(sys.executable).with_name("locoman"))

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 import typer
-from locoman.coordinator.cli import app
 from typer.testing import CliRunner
+
+from locoman.coordinator.cli import app
 
 GROUP = typer.main.get_command(app)
 

@@ -6,6 +6,8 @@ import json
 import sqlite3
 
 import pytest
+from sqlalchemy import select
+
 from locoman.common.errors import LocomanError
 from locoman.common.modes import Mode, is_goal_mode
 from locoman.common.results import TrajectoryResult
@@ -14,8 +16,6 @@ from locoman.coordinator import reports, store
 from locoman.coordinator.owners import audit
 from locoman.coordinator.queue.runner import run_embedded
 from locoman.coordinator.store.schema import SCHEMA_VERSION, audit_verdicts, metadata
-from sqlalchemy import select
-
 from tests.coordinator.cli.test_cli_errors import _run
 from tests.coordinator.conftest import drive, new_run
 from tests.coordinator.oldschema import old_file

@@ -6,13 +6,13 @@ import dataclasses
 import json
 
 import numpy as np
+
 from locoman.common import wire
 from locoman.common.results import KinematicResult, TrajectoryResult
 from locoman.coordinator import store
 from locoman.coordinator.owners.run import RunRecorder
 from locoman.coordinator.store import codec
 from locoman.coordinator.store.schema import KIN_COLUMN
-
 from tests.coordinator.conftest import complete_kin, drive, new_run, record_root_to, select
 
 

@@ -13,7 +13,6 @@ from locoman.coordinator.owners.run import RunRecorder
 from locoman.coordinator.queue.service import submit_run
 from locoman.coordinator.search import retry
 from locoman.workers.scenarios import w_jerk
-
 from tests.coordinator.conftest import select
 from tests.coordinator.fakes import kin_result
 from tests.coordinator.store.test_cache import drive as drive_through_cache

@@ -10,7 +10,6 @@ from locoman.coordinator import store
 from locoman.coordinator.queue.service import submit_run
 from locoman.workers.pool import Pool
 from locoman.workers.service import WorkerConfig
-
 from tests.coordinator.conftest import wait_for
 from tests.e2e.fuzzwire import forged_kin
 from tests.paper import paper_file

@@ -7,6 +7,9 @@ import json
 import threading
 from contextlib import contextmanager
 
+from sqlalchemy import select, update
+from typer.testing import CliRunner
+
 from locoman.common.errors import SolverError
 from locoman.common.statuses import JobKind, JobStatus
 from locoman.coordinator import reports, store
@@ -19,9 +22,6 @@ from locoman.coordinator.store.schema import simulations
 from locoman.viewer.report import render_index
 from locoman.workers import fakes
 from locoman.workers.service import WorkerConfig, serve
-from sqlalchemy import select, update
-from typer.testing import CliRunner
-
 from tests.coordinator.conftest import wait_for
 
 TREE = ("prefix", "status", "visits", "cost_sum", "j_kin", "j_to", "exhausted")

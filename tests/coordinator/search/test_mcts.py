@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
 from locoman.common.modes import Prefix, all_modes, initial_mode, is_goal_mode, successors
 from locoman.common.results import INFEASIBLE_COST, KinematicResult
 from locoman.common.statuses import NodeStatus
 from locoman.coordinator.search.mcts import Search
-
 from tests.coordinator.fakes import kin_result
 from tests.paper import paper_scenario
 

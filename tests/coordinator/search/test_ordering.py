@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+
 from locoman.common.contact_rules import impossible_switches
 from locoman.common.errors import ScenarioError
 from locoman.common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
@@ -27,7 +28,6 @@ from locoman.coordinator.search.ordering import (
     stance_rank,
     statics_rank,
 )
-
 from tests.coordinator.fakes import kin_result
 from tests.paper import paper_scenario, paper_text
 

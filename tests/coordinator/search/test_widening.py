@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+
 from locoman.common.errors import ScenarioError
 from locoman.common.modes import successors
 from locoman.common.results import KinematicResult
@@ -14,7 +15,6 @@ from locoman.common.scenario_files import parse_scenario
 from locoman.common.statuses import NodeStatus
 from locoman.coordinator.search.mcts import Search
 from locoman.coordinator.search.widening import Widening
-
 from tests.coordinator.fakes import kin_result
 from tests.paper import paper_scenario, paper_text
 

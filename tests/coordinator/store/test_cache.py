@@ -6,6 +6,9 @@ import json
 import logging
 
 import pytest
+from sqlalchemy import func, select, update
+from typer.testing import CliRunner
+
 from locoman.common.messages import KinResult, ToResult
 from locoman.common.scenario_files import parse_scenario, resolve
 from locoman.common.statuses import RunStatus
@@ -16,9 +19,6 @@ from locoman.coordinator.queue import gate
 from locoman.coordinator.queue.service import submit_run
 from locoman.coordinator.store import cache
 from locoman.workers.scenarios import w_jerk
-from sqlalchemy import func, select, update
-from typer.testing import CliRunner
-
 from tests.coordinator.conftest import select as select_job
 from tests.coordinator.conftest import wait_for
 from tests.coordinator.fakes import kin_result, to_result

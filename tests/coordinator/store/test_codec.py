@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hypothesis import given, settings
+
 from locoman.common.errors import DecodeError
 from locoman.coordinator.store import codec
-
 from tests.common.test_messages import arrays, configs
 
 

@@ -6,10 +6,11 @@ import logging
 import os
 
 import pytest
+from sqlalchemy import update
+
 from locoman.common.errors import LeaseError
 from locoman.coordinator import store
 from locoman.coordinator.store import lease
-from sqlalchemy import update
 
 
 def test_second_acquire_is_refused_naming_the_holder(engine):

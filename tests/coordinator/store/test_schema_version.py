@@ -5,10 +5,10 @@ from __future__ import annotations
 import sqlite3
 
 import pytest
+
 from locoman.common.errors import StoreError
 from locoman.coordinator import store
 from locoman.coordinator.queue.service import Coordinator
-
 from tests.coordinator.cli.test_cli_errors import _run
 from tests.coordinator.oldschema import old_file
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
+
 from locoman.common.errors import StoreError
 from locoman.coordinator import reports, store
-
 from tests.coordinator.conftest import new_run, select
 
 

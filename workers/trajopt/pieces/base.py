@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.end_state import Arrival, arrival
 from locoman.common.geometry import AXIS, FACE_AXES
 from locoman.common.modes import Prefix

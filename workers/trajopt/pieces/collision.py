@@ -23,6 +23,7 @@ import itertools
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.contact_rules import exempt_pairs, touching
 from locoman.common.end_state import Arrival, settling
 from locoman.common.geometry import table_box

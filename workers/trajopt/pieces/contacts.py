@@ -16,6 +16,7 @@ Units: [m], [N], [N·m].
 from __future__ import annotations
 
 import casadi as ca
+
 from locoman.common.contact_rules import TORSION, patch_limits
 from locoman.common.modes import Prefix
 from locoman.workers.kinematic.surfaces import pose_mismatch, relative_pose, rotation_cosine

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.robot.body import GRAVITY
 from locoman.workers.trajopt.pieces.base import Piece, Pieces
 from locoman.workers.trajopt.pieces.dynamics import external_wrench

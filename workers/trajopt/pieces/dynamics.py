@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.end_state import drift_bounds
 from locoman.common.robot import lie
 from locoman.common.robot.body import GRAVITY

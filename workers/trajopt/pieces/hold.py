@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+
 from locoman.common.end_state import Arrival
 from locoman.workers.trajopt.constants import WRENCH_BOUND
 from locoman.workers.trajopt.pieces.base import INF, Pieces, SequenceBounds

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+
 from locoman.common.end_state import LANDING_SPIN, Arrival
 from locoman.common.robot import lie
 from locoman.workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
