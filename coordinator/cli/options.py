@@ -131,36 +131,44 @@ NO_COORDINATOR_S = 10.0
 OPEN = (RunStatus.QUEUED, RunStatus.RUNNING)
 
 
-def _coordinator_live(conn) -> bool:
-    c = reports.coordinator_status(conn)
-    return c is not None and bool(c["live"])
+class CoordinatorWatch:
+    """Open runs that no live coordinator serves for ``NO_COORDINATOR_S`` (the
+    environment's ``LOCOMAN_NO_COORDINATOR_S``) end a wait with one error line."""
 
+    def __init__(self, db: str) -> None:
+        self.db = db
+        self.patience = float(os.environ.get("LOCOMAN_NO_COORDINATOR_S", NO_COORDINATOR_S))
+        self.alone_since: float | None = None
 
-def _no_coordinator(db: str, what: str) -> LocomanError:
-    return LocomanError(
-        f"no live coordinator holds {db} ({what}): start one with `locoman coordinator{db_arg(db)}`"
-    )
+    def check(self, conn, what: str) -> None:
+        """Called once per poll while something is open; raises once it waited too long."""
+        c = reports.coordinator_status(conn)
+        if c is not None and c["live"]:
+            self.alone_since = None
+            return
+        self.alone_since = self.alone_since or time.monotonic()
+        if time.monotonic() - self.alone_since > self.patience:
+            raise LocomanError(
+                f"no live coordinator holds {self.db} ({what}): start one with "
+                f"`locoman coordinator{db_arg(self.db)}`"
+            )
 
 
 def follow(db: str, run_id: int, live: bool) -> dict:
     """Poll a run until it ends (``submit --wait``, ``status RUN --watch``); an open run
-    that no live coordinator serves for ``NO_COORDINATOR_S`` is an error, not a wait."""
+    that no live coordinator serves (``CoordinatorWatch``) is an error, not a wait."""
     engine = reader(db)
-    patience = float(os.environ.get("LOCOMAN_NO_COORDINATOR_S", NO_COORDINATOR_S))
-    alone_since = None
+    watch = CoordinatorWatch(db)
     try:
         with RunProgress() if live else nullcontext() as bar:
             while True:
                 with engine.connect() as conn:
                     p = reports.progress(conn, run_id)
-                    served = p["status"] not in OPEN or _coordinator_live(conn)
-                if bar is not None:
-                    bar.show(p)
-                if p["status"] not in OPEN:
-                    break
-                alone_since = None if served else (alone_since or time.monotonic())
-                if alone_since is not None and time.monotonic() - alone_since > patience:
-                    raise _no_coordinator(db, f"run {run_id} stays {p['status']}")
+                    if bar is not None:
+                        bar.show(p)
+                    if p["status"] not in OPEN:
+                        break
+                    watch.check(conn, f"run {run_id} stays {p['status']}")
                 time.sleep(0.5)
         if live:
             sys.stderr.write(f"{p['reason']}\n")
@@ -172,23 +180,18 @@ def follow(db: str, run_id: int, live: bool) -> dict:
 def watch_all(db: str, lines) -> None:
     """``status --watch`` without RUN: every run's line (``lines(conn)``), again every
     ``LOCOMAN_WATCH_EVERY`` s (default 2) while a run is queued or running, and as long
-    as a live coordinator serves them (``NO_COORDINATOR_S``)."""
+    as a live coordinator serves them (``CoordinatorWatch``)."""
     every = float(os.environ.get("LOCOMAN_WATCH_EVERY", 2.0))
-    patience = float(os.environ.get("LOCOMAN_NO_COORDINATOR_S", NO_COORDINATOR_S))
     engine = reader(db)
-    alone_since = None
+    watch = CoordinatorWatch(db)
     try:
         while True:
             with engine.connect() as conn:
-                runs = [reports.progress(conn, i) for i in store.run_ids(conn, OPEN)]
-                served = not runs or _coordinator_live(conn)
-                text = lines(conn)
-            typer.echo(text + "\n")
-            if not runs:
-                return
-            alone_since = None if served else (alone_since or time.monotonic())
-            if alone_since is not None and time.monotonic() - alone_since > patience:
-                raise _no_coordinator(db, f"open runs: {len(runs)}")
+                typer.echo(lines(conn) + "\n")
+                n_open = len(store.run_ids(conn, OPEN))
+                if n_open == 0:
+                    return
+                watch.check(conn, f"open runs: {n_open}")
             time.sleep(every)
     finally:
         engine.dispose()
