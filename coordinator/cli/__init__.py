@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from locoman.coordinator.cli import reading, scenario, search, simulate, viz
+from locoman.coordinator.cli import export, reading, scenario, search, simulate, viz
 from locoman.workers.cli import register as register_worker_commands
 
 app = typer.Typer(
@@ -25,6 +25,7 @@ app.add_typer(scenario.app, name="scenario")
 register_worker_commands(app)
 search.register(app)
 reading.register(app)
+export.register(app)
 viz.register(app)
 simulate.register(app)
 

@@ -1,4 +1,4 @@
-"""The commands that only read: status, workers, solutions, export, query.
+"""The commands that only read: status, workers, solutions, query (export: ``cli.export``).
 
 They open the database read-only (``coordinator.store.db``: ``mode=ro``, or ``immutable=1``
 in a directory they cannot write), so they work without write access and cannot
@@ -9,12 +9,11 @@ sha256 (or base64 with ``query --blobs``).
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import typer
 
 from locoman.common.clitools import blob_json, emit_json, guarded
-from locoman.common.errors import LocomanError, StoreError
+from locoman.common.errors import LocomanError
 from locoman.common.statuses import RunStatus
 from locoman.coordinator import reports, store
 from locoman.coordinator.cli.options import (
@@ -32,7 +31,7 @@ from locoman.coordinator.store.schema import RUN_STATUSES
 
 def register(app: typer.Typer) -> None:
     """Add the read-only commands to ``app``."""
-    for fn in (status, workers, solutions, export, query):
+    for fn in (status, workers, solutions, query):
         app.command(fn.__name__)(fn)
 
 
@@ -179,31 +178,6 @@ def solutions(
         emit_json(sols)
         return
     print_solutions(db, run_id)
-
-
-@guarded
-def export(
-    solution_id: int = typer.Argument(..., help="Solution id (see locoman solutions)."),
-    file: str = typer.Argument(..., help="Output .npz file (the trajectory contract)."),
-    db: str = db_option,
-) -> None:
-    """Write a solution's trajectory to an .npz file (t, q, v, h, object_pose, ...).
-
-    \b
-    Example: locoman export 7 best.npz
-    """
-    if not file.endswith(".npz"):
-        raise StoreError(f"{file}: the export file must end in .npz")
-    if not Path(file).resolve().parent.is_dir():
-        raise StoreError(f"{file}: directory {Path(file).parent} does not exist")
-    engine = reader(db)
-    try:
-        with engine.connect() as conn:
-            traj = reports.solution_trajectory(conn, solution_id)
-    finally:
-        engine.dispose()
-    traj.save(file)  # the contract was checked on the way out of the database
-    typer.echo(f"wrote {file} ({', '.join(sorted(traj.to_arrays()))})")
 
 
 def _cell(v: object) -> str:

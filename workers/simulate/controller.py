@@ -14,7 +14,8 @@ clamped to the URDF effort limit. The reference follows the plan's integration r
   plan's wrenches and accelerations imply at knot i, held over interval i as the plan
   holds its wrenches. It carries the palms' squeeze on the box and the legs' share of
   the weight; the PD terms only correct the error the engine's own contact model and
-  the plan's discretisation leave.
+  the plan's discretisation leave. ``common.inverse_dynamics.plan_torques`` computes
+  them (the dense export reads the same function).
 
 After the plan's end the reference holds q_N with v_ref = 0 and the hold torques of c_K
 (the plan's ``hold_wrenches``: the goal mode's static equilibrium).
@@ -34,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from locoman.common.inverse_dynamics import plan_torques
 from locoman.common.robot import RobotModel
 from locoman.common.trajectory import Trajectory
 
@@ -57,51 +59,6 @@ def default_gains(robot: RobotModel) -> dict[str, tuple[float, float]]:
         kv = max(2.0 * DAMPING_RATIO * np.sqrt(kp * inertia), MIN_DAMPING)
         out[name] = (kp, kv)
     return out
-
-
-def plan_torques(traj: Trajectory, robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
-    """(τ per interval (N, nv), τ of the hold at the last knot (nv,)) [N·m].
-
-    τ_i = rnea(q_i, v_i, a_i) − Σ_k J_k(q_i)ᵀ w_{k,i} with a_i = (v_{i+1} − v_i)/dt_i; the
-    hold: rnea(q_N, 0, 0) − Σ_k J_k(q_N)ᵀ w_hold,k (zero wrenches when not recorded).
-    """
-    model = robot.model
-    data = model.createData()
-    sc = traj.scenario_obj()
-    frames = {
-        n: model.getFrameId(sc.interface(n).frame)
-        for n in traj.interfaces
-        if sc.interface(n).body == "robot"
-    }
-    cols = {n: traj.interfaces.index(n) for n in frames}
-
-    def torque(q, v, a, wrenches, points):
-        tau = np.array(pin.rnea(model, data, q, v, a))
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        for name, fid in frames.items():
-            w = wrenches[cols[name]]
-            if not np.any(w):
-                continue
-            joint = model.frames[fid].parentJoint
-            J = np.array(pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED))
-            r = np.asarray(points[cols[name]]) - data.oMi[joint].translation
-            J[0:3] -= np.cross(r, J[3:6].T).T  # the Jacobian of the contact point
-            tau -= J.T @ w
-        return tau
-
-    taus = np.zeros((traj.n_intervals, model.nv))
-    for i, dt in enumerate(traj.dt):
-        a = (traj.v[i + 1] - traj.v[i]) / dt
-        taus[i] = torque(traj.q[i], traj.v[i], a, traj.wrenches[i], traj.contact_points[i])
-    zero = np.zeros(model.nv)
-    if len(traj.hold_wrenches):
-        hold = torque(traj.q[-1], zero, zero, traj.hold_wrenches, traj.hold_points)
-    else:
-        hold = torque(
-            traj.q[-1], zero, zero, np.zeros_like(traj.wrenches[-1]), traj.contact_points[-1]
-        )
-    return taus, hold
 
 
 @dataclass(frozen=True)
