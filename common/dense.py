@@ -8,11 +8,13 @@ interval i, t ∈ [t_i, t_{i+1}), s = t − t_i:
 
 - q(t) = q_i ⊕ s·v_{i+1} (``pin.integrate``): the semi-implicit Euler path, through every
   knot; the box likewise, pose(t) = pose_i · exp6(s·ν_{i+1});
-- v(t) = v_i + s·a_i, a_i = (v_{i+1} − v_i)/dt_i: linear, continuous, the knots' v; the
-  box twist ν and the momentum h likewise;
-- v̇(t) = a_i, the wrenches w_{k,i} (and points p_{k,i}) and τ_i = rnea(q_i, v_i, a_i) −
-  Σ_k J_kᵀ w_{k,i} (``common.inverse_dynamics``) are held over the interval, as the
-  transcription holds its wrenches;
+- v(t) = v_{i+1} and ν(t) = ν_{i+1} for s > 0: that path's own rate (the tracking
+  controller's v_ref, ``workers.simulate.controller``); at a knot time, the knot's v_i
+  (the rate the path arrives with);
+- v̇(t) = a_i = (v_{i+1} − v_i)/dt_i, the wrenches w_{k,i} (and points p_{k,i}) and
+  τ_i = rnea(q_i, v_i, a_i) − Σ_k J_kᵀ w_{k,i} (``common.inverse_dynamics``): held over
+  the interval, as the transcription holds its wrenches;
+- h(t) = h_i + (s/dt_i)(h_{i+1} − h_i): linear, the momentum the held wrenches deliver;
 - at t ≥ t_N: the last knot with v̇ = 0 and the hold of c_K (``hold_wrenches``, its
   static torques).
 
@@ -57,7 +59,8 @@ class DenseTrajectory:
         stage: stage of each sample (S,): k(i) inside interval i, K at and after t_N.
         q: robot configuration (S, nq), pinocchio order (base position [m], quaternion
             x y z w, joints [rad]).
-        v: robot velocity (S, nv): base (v [m/s], ω [rad/s]) in the base frame, joints [rad/s].
+        v: robot velocity (S, nv): base (v [m/s], ω [rad/s]) in the base frame, joints
+            [rad/s]; the path's rate v_{i+1} inside interval i, v_i at knot i.
         a: robot acceleration v̇ (S, nv), same frames [m/s², rad/s²].
         tau: joint torques (S, nj) [N·m], ``joint_names`` order.
         contact: (S, n) whether each interface is in contact in the sample's mode.
@@ -207,12 +210,12 @@ def densify(
             continue
         frac = elapsed / dt
         out["q"][s] = pin.integrate(model, traj.q[i], elapsed * traj.v[i + 1])
-        out["v"][s] = traj.v[i] + frac * (traj.v[i + 1] - traj.v[i])
+        out["v"][s] = traj.v[i + 1]
         out["h"][s] = traj.h[i] + frac * (traj.h[i + 1] - traj.h[i])
-        nu0, nu1 = traj.object_twist[i], traj.object_twist[i + 1]
+        nu1 = traj.object_twist[i + 1]
         pose = pin.XYZQUATToSE3(traj.object_pose[i]) * pin.exp6(pin.Motion(elapsed * nu1))
         out["object_pose"][s] = pin.SE3ToXYZQUAT(pose)
-        out["object_twist"][s] = nu0 + frac * (nu1 - nu0)
+        out["object_twist"][s] = nu1
     return DenseTrajectory(
         t=times,
         stage=stage.astype(np.int64),

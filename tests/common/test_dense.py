@@ -52,33 +52,52 @@ def test_the_grid_has_floor_t_rate_plus_one_samples_and_ends_at_t_n(lift):
     assert d.rate == RATE and len(d.t) == len(d.q) == len(d.tau) == len(d.wrenches)
 
 
-def test_between_knots_q_moves_at_v_next_and_v_is_linear(lift):
+def test_between_knots_q_moves_at_v_next_the_rate_it_reports(lift):
     """Inside interval i the configuration's rate (pin.difference over a 2 ms step) is
-    v_{i+1}, the box's body twist ν_{i+1}; v changes at a_i; and both ends of the
-    interval are reached: approaching t_{i+1} gives knot i+1 within the validator's
-    integration tolerance (1e-6)."""
+    v_{i+1}, the reported v, and the box's body twist ν_{i+1}; v̇ is a_i; approaching
+    t_{i+1} reaches knot i+1 within the validator's integration tolerance (1e-6)."""
     traj, robot, d = lift
     model = robot.model
+    inside = 0
     for s in range(len(d.t) - 2):
         i = int(np.searchsorted(traj.t, d.t[s], side="right") - 1)
-        if d.t[s + 1] >= traj.t[i + 1]:
-            continue  # the step crosses a knot
+        if d.t[s] == traj.t[i] or d.t[s + 1] >= traj.t[i + 1]:
+            continue  # a knot, or a step that crosses one
+        inside += 1
         step = d.t[s + 1] - d.t[s]
         rate = pin.difference(model, d.q[s], d.q[s + 1]) / step
         assert np.allclose(rate, traj.v[i + 1], rtol=0, atol=1e-7), s
-        a = (traj.v[i + 1] - traj.v[i]) / traj.dt[i]
-        assert np.allclose((d.v[s + 1] - d.v[s]) / step, a, rtol=1e-6, atol=1e-6), s
-        assert np.array_equal(d.a[s], a)
+        assert np.array_equal(d.v[s], traj.v[i + 1]) and np.array_equal(d.v[s + 1], d.v[s])
+        assert np.array_equal(d.a[s], (traj.v[i + 1] - traj.v[i]) / traj.dt[i])
         M0, M1 = (pin.XYZQUATToSE3(d.object_pose[k]) for k in (s, s + 1))
         nu = pin.log6(M0.inverse() * M1).vector / step
         assert np.allclose(nu, traj.object_twist[i + 1], rtol=0, atol=1e-7), s
-    ends = traj.t[1:] - 1e-12
-    late = densify(traj, robot, ends)
+        assert np.array_equal(d.object_twist[s], traj.object_twist[i + 1])
+    assert inside > len(d.t) // 2
+    late = densify(traj, robot, traj.t[1:] - 1e-12)
     for i in range(traj.n_intervals):
         gap = pin.difference(model, late.q[i], traj.q[i + 1])
         assert np.max(np.abs(gap)) < 1e-6, i
-        assert np.allclose(late.v[i], traj.v[i + 1], rtol=0, atol=1e-6), i
         assert np.allclose(late.object_pose[i, :3], traj.object_pose[i + 1, :3], atol=1e-6)
+        assert np.allclose(late.h[i], traj.h[i + 1], rtol=0, atol=1e-9)
+
+
+def test_the_dense_file_is_what_the_tracking_controller_follows(lift):
+    """At 500 Hz, q, v and the joint torques equal the MuJoCo controller's reference and
+    feedforward (``workers.simulate.controller.reference``) away from the knots."""
+    from locoman.workers.simulate.controller import reference
+
+    traj, robot, d = lift
+    ref = reference(traj, robot, 1 / RATE, settle=0.0)
+    compared = 0
+    for s, t in enumerate(d.t):
+        r = int(np.argmin(np.abs(ref.t - t)))
+        if abs(ref.t[r] - t) > 1e-9 or np.min(np.abs(traj.t - t)) < 1e-9:
+            continue  # another grid point, or a knot the two grids may put on either side
+        compared += 1
+        assert np.allclose(d.q[s], ref.q[r], rtol=0, atol=1e-12), s
+        assert np.array_equal(d.v[s], ref.v[r]) and np.array_equal(d.tau[s], ref.tau[r, 6:])
+    assert compared > len(d.t) - traj.n_intervals - 3
 
 
 def test_contact_flags_follow_the_modes_and_free_interfaces_carry_nothing(lift):
