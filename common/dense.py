@@ -39,8 +39,9 @@ from locoman.common.modes import Mode
 from locoman.common.robot import RobotModel
 from locoman.common.trajectory import Trajectory
 
-#: Most samples one dense file may hold (a bound on --rate times the duration).
-MAX_SAMPLES = 2_000_000
+#: Most samples one dense file may hold (a bound on --rate times the duration: 10 kHz
+#: over 10 s; a sample is ~1.6 kB of arrays for the G1).
+MAX_SAMPLES = 100_000
 #: The file kinds ``save`` writes.
 SUFFIXES = (".npz", ".csv")
 _BASE_Q = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
@@ -152,6 +153,7 @@ def sample_times(traj: Trajectory, rate: float) -> np.ndarray:
     t = t0 + np.arange(last + 1) / rate
     if t[-1] < traj.t[-1] - 1e-9:
         t = np.append(t, traj.t[-1])
+    t[-1] = traj.t[-1]  # the grid's own last point when T·rate is whole (up to rounding)
     return t
 
 

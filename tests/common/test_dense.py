@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -50,6 +52,24 @@ def test_the_grid_has_floor_t_rate_plus_one_samples_and_ends_at_t_n(lift):
     assert d.t[0] == traj.t[0] and d.t[-1] == traj.t[-1]
     assert np.allclose(np.diff(d.t[:on_grid]), 1 / RATE, rtol=0, atol=1e-12)
     assert d.rate == RATE and len(d.t) == len(d.q) == len(d.tau) == len(d.wrenches)
+
+
+def test_a_rate_that_puts_t_n_on_the_grid_adds_no_extra_sample(lift):
+    """With T·rate whole (rate = 100/T) the grid has exactly 101 samples, the last t_N."""
+    traj, _, _ = lift
+    duration = float(traj.t[-1] - traj.t[0])
+    t = sample_times(traj, 100 / duration)
+    assert len(t) == 101 and t[-1] == traj.t[-1] and t[0] == traj.t[0]
+
+
+def test_common_dense_imports_no_casadi():
+    """``import locoman.common.dense`` (pinocchio + numpy) loads neither CasADi nor workers."""
+    code = (
+        "import sys, locoman.common.dense; "
+        "print([m for m in ('casadi', 'locoman.workers') if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "[]", (out.stdout, out.stderr)
 
 
 def test_between_knots_q_moves_at_v_next_the_rate_it_reports(lift):
