@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from locoman.coordinator.cli import reading, scenario, search, simulate, viz
+from locoman.coordinator.cli import dashboard, reading, scenario, search, simulate, viz
 from locoman.workers.cli import register as register_worker_commands
 
 app = typer.Typer(
@@ -27,6 +27,7 @@ search.register(app)
 reading.register(app)
 viz.register(app)
 simulate.register(app)
+dashboard.register(app)
 
 
 def main() -> None:
