@@ -50,7 +50,7 @@ def dashboard(
     side by side. It never writes the database and never blocks the coordinator.
 
     \b
-    Example: locoman dashboard --db runs.db --port 8765   (then open http://127.0.0.1:8765/)
+    Example: locoman dashboard --db runs.db   (then open http://127.0.0.1:8765/)
     """
     _server().serve(db, host=host, port=port, run_id=run_id)
 

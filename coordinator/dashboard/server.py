@@ -159,6 +159,10 @@ def serve(db: str, host: str = "127.0.0.1", port: int = 8765, run_id: int | None
         )
         sys.stderr.flush()
         config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="off")
-        uvicorn.Server(config).run(sockets=[sock])
+        try:
+            uvicorn.Server(config).run(sockets=[sock])
+        except KeyboardInterrupt:  # uvicorn stops serving, then re-raises the Ctrl-C it caught
+            pass
+        sys.stderr.write("dashboard: stopped\n")
     finally:
         dash.close()
