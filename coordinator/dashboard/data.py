@@ -270,15 +270,16 @@ def run_view(
     verdict: str = "all",
     family: str | None = None,
     now: float | None = None,
+    rows: list[RunRow] | None = None,
 ) -> RunView:
     """Everything the page shows of one run; ``verdict`` (``VERDICTS``) and ``family``
-    filter its solutions table. ``StoreError`` for an unknown run, ``LocomanError`` for
-    an unknown verdict."""
+    filter its solutions table; ``rows``: the run list already read at ``now``.
+    ``StoreError`` for an unknown run, ``LocomanError`` for an unknown verdict."""
     if verdict not in VERDICTS:
         raise LocomanError(f"verdict {verdict!r}: one of {', '.join(VERDICTS)}")
     now = time.time() if now is None else now
     run = store.get_run(conn, run_id)
-    row = next(r for r in runs(conn, now) if r.run_id == run_id)
+    row = next(r for r in (rows if rows is not None else runs(conn, now)) if r.run_id == run_id)
     times = reports.solve_times(conn, run_id)
     sols = [_solution_row(s) for s in reports.list_solutions(conn, run_id)]
     names = sorted({s.family for s in sols})
@@ -321,6 +322,6 @@ def state(
         now=now,
         coordinator_live=bool(coordinator and coordinator["live"]),
         runs=rows,
-        run=None if run_id is None else run_view(conn, run_id, verdict, family, now),
+        run=None if run_id is None else run_view(conn, run_id, verdict, family, now, rows),
         compare=None if pair is None else compare(*(run_summary(conn, i, db) for i in pair)),
     )

@@ -73,7 +73,12 @@
         tr.append(td);
       });
       if (r.run_id === view.run) tr.classList.add("selected");
-      tr.addEventListener("click", () => { view.run = r.run_id; view.family = ""; refresh(); });
+      tr.addEventListener("click", () => {
+        view.run = r.run_id;
+        view.family = "";
+        history.replaceState(null, "", `#run=${r.run_id}`); // a reload shows the same run
+        refresh();
+      });
       return tr;
     });
     fill($("runs").tBodies[0], rows);

@@ -53,7 +53,8 @@ def live_run(tmp_path):
 
 def test_counts_grow_live_and_two_runs_compare(live_run):
     """Without a reload the run's iterations and TO solves on the page grow as the worker
-    solves; the comparison view lists run 1 and run 2 with their own rules."""
+    solves; the comparison view lists run 1 and run 2 with their own rules; a click on a
+    run and the verdict filter change what is shown, still without a reload."""
     from playwright.sync_api import sync_playwright
 
     db, run_id = live_run
@@ -96,6 +97,20 @@ def test_counts_grow_live_and_two_runs_compare(live_run):
             expansion = page.locator("#compare tr[data-key=expansion] td").all_text_contents()
             assert expansion == ["full", "widening"]
             assert page.locator("#compare tr[data-key=validated] td").count() == 2
+            # a click selects the finished run; the verdict filter keeps its validated ones
+            page.click("#run-row-1")
+            page.wait_for_function(
+                "document.querySelector('#run-title').textContent.startsWith('Run 1:')"
+            )
+            page.select_option("#f-verdict", "validated")
+            page.wait_for_function(
+                "(() => { const v = Array.from(document.querySelectorAll("
+                "'#solutions tbody tr td:nth-child(2)'), td => td.textContent);"
+                " return v.length > 0 && v.every(t => t === 'validated'); })()"
+            )
+            shown = page.locator("#solutions tbody tr").count()
+            assert shown == progress(db, 1)["validated"]
+            assert page.evaluate("location.hash") == "#run=1" and loads == [1]
             assert errors == [], errors
         finally:
             browser.close()
