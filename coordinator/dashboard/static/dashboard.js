@@ -271,6 +271,10 @@
     try {
       const response = await fetch(query(), { cache: "no-store" });
       const doc = await response.json();
+      if (response.status === 404) {
+        // a run the address or a choice named is not in this database: back to the defaults
+        view.run = null; view.a = null; view.b = null;
+      }
       if (!response.ok) throw new Error(doc.error || response.statusText);
       draw(doc);
       status.error = null;
