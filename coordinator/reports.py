@@ -54,14 +54,17 @@ __all__ = [
 ]
 
 
-def families(conn: Connection, run_id: int) -> list[dict]:
+def families(conn: Connection, run_id: int, solutions: list[dict] | None = None) -> list[dict]:
     """Per behaviour family of the run's validated solutions: ``family``, ``count``,
     ``best`` (the id of its lowest-J solution, the one to play), ``simulated`` (rolled out
-    in MuJoCo) and ``executed`` (of those, executed), most solutions first."""
+    in MuJoCo) and ``executed`` (of those, executed), most solutions first. ``solutions``:
+    the run's ``list_solutions`` when the caller has read it already."""
     best: dict[str, int] = {}
     simulated: dict[str, int] = {}
     executed: dict[str, int] = {}
-    for sol in list_solutions(conn, run_id):  # validated first, best J first
+    if solutions is None:
+        solutions = list_solutions(conn, run_id)
+    for sol in solutions:  # validated first, best J first
         if sol["validated"]:
             name = sol["family"] or UNLABELLED
             best.setdefault(name, sol["id"])

@@ -16,7 +16,7 @@ from sqlalchemy import Connection
 
 from locoman.common.errors import LocomanError
 from locoman.coordinator import reports, store
-from locoman.coordinator.store.dashboard_reads import solve_returns
+from locoman.coordinator.store.dashboard_reads import first_validated_at
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ def first_solution_s(conn: Connection, run_id: int, started_at: float | None) ->
     """Seconds from the run's start to its first validated solution (None: none yet)."""
     if started_at is None:
         return None
-    first = next((t for t, ok in solve_returns(conn, run_id) if ok), None)
+    first = first_validated_at(conn, run_id)
     return None if first is None else first - started_at
 
 

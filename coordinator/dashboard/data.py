@@ -281,7 +281,8 @@ def run_view(
     run = store.get_run(conn, run_id)
     row = next(r for r in (rows if rows is not None else runs(conn, now)) if r.run_id == run_id)
     times = reports.solve_times(conn, run_id)
-    sols = [_solution_row(s) for s in reports.list_solutions(conn, run_id)]
+    listed = reports.list_solutions(conn, run_id)
+    sols = [_solution_row(s) for s in listed]
     names = sorted({s.family for s in sols})
     chosen = [
         s
@@ -295,7 +296,7 @@ def run_view(
         depths=[DepthRow(**d) for d in reports.tree_by_depth(conn, run_id)],
         kin=distribution("kin", times.get("kin", [])),
         to=distribution("to", times.get("to", [])),
-        families=[FamilyRow(**f) for f in reports.families(conn, run_id)],
+        families=[FamilyRow(**f) for f in reports.families(conn, run_id, listed)],
         family_names=names,
         solutions=chosen[:SOLUTIONS_SHOWN],
         solutions_matching=len(chosen),

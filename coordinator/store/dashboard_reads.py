@@ -1,5 +1,5 @@
-"""The dashboard's queries: every run of a database in one pass, and when each TO solve
-of a run returned.
+"""The dashboard's queries: every run of a database in one pass, when each TO solve of a
+run returned, and its first validated solution.
 
 ``coordinator.dashboard`` builds its views from these and from ``reads`` (the tree per
 depth, solve times, solutions); all of them run on a read-only connection
@@ -76,3 +76,12 @@ def solve_returns(conn: Connection, run_id: int) -> list[tuple[float, bool]]:
         .order_by(solutions.c.created_at, solutions.c.id)
     )
     return [(float(t), bool(v)) for t, v in conn.execute(stmt).all()]
+
+
+def first_validated_at(conn: Connection, run_id: int) -> float | None:
+    """Unix time [s] of the run's first validated solution (None: none yet)."""
+    stmt = select(func.min(solutions.c.created_at)).where(
+        solutions.c.run_id == run_id, solutions.c.validated
+    )
+    first = conn.execute(stmt).scalar()
+    return None if first is None else float(first)
