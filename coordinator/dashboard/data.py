@@ -19,11 +19,14 @@ from sqlalchemy import Connection
 
 from locoman.common.errors import LocomanError
 from locoman.common.search_rules import recorded_rules
+from locoman.common.statuses import RunStatus
 from locoman.coordinator import reports, store
-from locoman.coordinator.dashboard.compare import Comparison, compare, run_summary
+from locoman.coordinator.dashboard.compare import Comparison, RunSummary, compare, run_summary
 from locoman.coordinator.store.dashboard_reads import run_rows, solve_returns
 
 VERDICTS = ("all", "validated", "failed")
+#: run statuses after which nothing changes a run's views
+ENDED = (RunStatus.DONE, RunStatus.EXHAUSTED, RunStatus.FAILED)
 #: rows of the solutions table sent at most (the count of all that match is sent too)
 SOLUTIONS_SHOWN = 200
 #: bins of a solve-time histogram at most
@@ -303,6 +306,38 @@ def run_view(
     )
 
 
+class Kept:
+    """Views of ended runs (``ENDED``: nothing changes them any more), kept between polls
+    so a page left open on a finished search costs the run list only; at most ``size``
+    of each kind."""
+
+    def __init__(self, size: int = 64) -> None:
+        self.size = size
+        self.views: dict[tuple[int, str, str | None], RunView] = {}
+        self.summaries: dict[int, RunSummary] = {}
+
+    def _keep(self, table: dict, key, value, status: str) -> None:
+        if self.size and status in ENDED:
+            if len(table) >= self.size:
+                table.clear()
+            table[key] = value
+
+    def view(self, conn, run_id, verdict, family, now, rows) -> RunView:
+        key = (run_id, verdict, family)
+        if key not in self.views:
+            v = run_view(conn, run_id, verdict, family, now, rows)
+            self._keep(self.views, key, v, v.run.status)
+            return v
+        return self.views[key]
+
+    def summary(self, conn, run_id: int, db: str) -> RunSummary:
+        if run_id not in self.summaries:
+            s = run_summary(conn, run_id, db)
+            self._keep(self.summaries, run_id, s, s.status)
+            return s
+        return self.summaries[run_id]
+
+
 def state(
     conn: Connection,
     db: str,
@@ -310,19 +345,22 @@ def state(
     verdict: str = "all",
     family: str | None = None,
     pair: tuple[int, int] | None = None,
+    kept: Kept | None = None,
 ) -> State:
     """The page's document: every run, the selected one (default: the newest) and the
-    comparison of ``pair`` (two run ids of this database)."""
+    comparison of ``pair`` (two run ids of this database); ``kept``: the views of ended
+    runs from earlier polls (None: build everything)."""
     now = time.time()
     rows = runs(conn, now)
     if run_id is None and rows:
         run_id = rows[0].run_id
+    kept = kept or Kept(size=0)
     coordinator = reports.coordinator_status(conn)
     return State(
         db=db,
         now=now,
         coordinator_live=bool(coordinator and coordinator["live"]),
         runs=rows,
-        run=None if run_id is None else run_view(conn, run_id, verdict, family, now, rows),
-        compare=None if pair is None else compare(*(run_summary(conn, i, db) for i in pair)),
+        run=None if run_id is None else kept.view(conn, run_id, verdict, family, now, rows),
+        compare=None if pair is None else compare(*(kept.summary(conn, i, db) for i in pair)),
     )

@@ -54,6 +54,7 @@ class Dashboard:
     def __init__(self, db: str) -> None:
         self.db = str(db)
         self.engine = store.open_reader(db)
+        self.kept = data.Kept()
         self._page = functools.lru_cache(maxsize=PAGES_KEPT)(self._render_solution)
 
     def close(self) -> None:
@@ -76,6 +77,7 @@ class Dashboard:
                     verdict=request.query_params.get("verdict", "all"),
                     family=request.query_params.get("family") or None,
                     pair=pair,
+                    kept=self.kept,
                 )
         except StoreError as exc:
             return JSONResponse({"error": str(exc)}, status_code=404)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,25 @@ def test_state_selects_the_newest_run_and_compares_a_pair(conn, two_runs):
     assert s.run.run.run_id == 2 and [r.run_id for r in s.runs] == [2, 1]
     assert (s.compare.a.run_id, s.compare.b.run_id) == (1, 2)
     assert s.to_json()["compare"]["rows"][0]["key"] == "scenario"
+
+
+def test_views_of_ended_runs_are_kept_and_of_open_runs_rebuilt(two_runs, tmp_path):
+    """``Kept`` builds an ended run's view and summary once and hands the same back on the
+    next poll; an open (running) run's are built again on every poll."""
+    db = tmp_path / "kept.db"
+    shutil.copy(two_runs, db)
+    writer = store.open_store(db)
+    with writer.begin() as c:
+        store.update_run(c, 2, status="running")
+    writer.dispose()
+    kept = data.Kept()
+    engine = store.open_reader(db)
+    with engine.connect() as c:
+        first = data.state(c, str(db), 1, pair=(1, 2), kept=kept)
+        again = data.state(c, str(db), 1, pair=(1, 2), kept=kept)
+        assert again.run is first.run and again.run == data.run_view(c, 1)
+        assert again.compare.a is first.compare.a
+        assert again.compare.b is not first.compare.b and again.compare.b == first.compare.b
+        live = [data.state(c, str(db), 2, kept=kept).run for _ in range(2)]
+        assert live[0] is not live[1] and live[0].run.status == "running"
+    engine.dispose()
