@@ -16,6 +16,7 @@ from sqlalchemy import Connection
 
 from locoman.common.errors import LocomanError
 from locoman.coordinator import reports, store
+from locoman.coordinator.dashboard.jsonable import finite
 from locoman.coordinator.store.dashboard_reads import first_validated_at
 
 
@@ -155,7 +156,8 @@ class Comparison:
     rows: list[ComparisonRow]
 
     def to_json(self) -> dict:
-        return asdict(self)
+        """The comparison as JSON values (a non-finite number as null)."""
+        return finite(asdict(self))
 
 
 def compare(a: RunSummary, b: RunSummary) -> Comparison:

@@ -22,6 +22,7 @@ from locoman.common.search_rules import recorded_rules
 from locoman.common.statuses import RunStatus
 from locoman.coordinator import reports, store
 from locoman.coordinator.dashboard.compare import Comparison, RunSummary, compare, run_summary
+from locoman.coordinator.dashboard.jsonable import finite
 from locoman.coordinator.store.dashboard_reads import run_rows, solve_returns
 
 VERDICTS = ("all", "validated", "failed")
@@ -159,7 +160,9 @@ class State:
     compare: Comparison | None
 
     def to_json(self) -> dict:
-        return asdict(self)
+        """The document as JSON values (a non-finite number, which JSON cannot hold, as
+        null)."""
+        return finite(asdict(self))
 
 
 def _elapsed(row: dict, now: float) -> float:

@@ -18,6 +18,7 @@ reads (WAL readers never block the coordinator's writes).
 from __future__ import annotations
 
 import functools
+import html
 import importlib
 import socket
 import sys
@@ -98,7 +99,7 @@ class Dashboard:
         try:
             text = self._page(solution_id)
         except LocomanError as exc:
-            return HTMLResponse(f"<p>{exc}</p>", status_code=404)
+            return HTMLResponse(f"<p>{html.escape(str(exc))}</p>", status_code=404)
         return HTMLResponse(text)
 
 
