@@ -123,3 +123,14 @@ def test_views_of_ended_runs_are_kept_and_of_open_runs_rebuilt(two_runs, tmp_pat
         live = [data.state(c, str(db), 2, kept=kept).run for _ in range(2)]
         assert live[0] is not live[1] and live[0].run.status == "running"
     engine.dispose()
+
+
+def test_a_database_without_runs_is_an_empty_state(tmp_path):
+    """A fresh database (schema, no run) gives an empty run list and no selected run."""
+    db = tmp_path / "empty.db"
+    store.open_store(db).dispose()
+    engine = store.open_reader(db)
+    with engine.connect() as c:
+        s = data.state(c, str(db))
+    engine.dispose()
+    assert (s.runs, s.run, s.compare, s.coordinator_live) == ([], None, None, False)
