@@ -1,4 +1,5 @@
-// locoman dashboard: polls /api/state every second and redraws the page from it.
+// locoman dashboard: polls /api/state every second (while the tab is shown) and redraws
+// the page from it.
 // No library: the charts are inline SVG built here; every text goes in through
 // textContent, so nothing of the database is parsed as HTML.
 "use strict";
@@ -266,8 +267,9 @@
 
   async function refresh() {
     if (busy) return;
-    busy = true;
     clearTimeout(timer);
+    if (document.hidden) return; // a hidden tab does not poll; it asks again when shown
+    busy = true;
     try {
       const response = await fetch(query(), { cache: "no-store" });
       const doc = await response.json();
@@ -309,5 +311,6 @@
   $("f-family").addEventListener("change", (e) => { view.family = e.target.value; refresh(); });
   $("cmp-a").addEventListener("change", (e) => { view.a = Number(e.target.value); refresh(); });
   $("cmp-b").addEventListener("change", (e) => { view.b = Number(e.target.value); refresh(); });
+  document.addEventListener("visibilitychange", () => { if (!document.hidden) refresh(); });
   refresh();
 })();
