@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from locoman.coordinator.cli import export, reading, scenario, search, simulate, viz
+from locoman.coordinator.cli import dashboard, export, reading, scenario, search, simulate, viz
 from locoman.workers.cli import register as register_worker_commands
 
 app = typer.Typer(
@@ -28,6 +28,7 @@ reading.register(app)
 export.register(app)
 viz.register(app)
 simulate.register(app)
+dashboard.register(app)
 
 
 def main() -> None:
