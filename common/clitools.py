@@ -7,13 +7,16 @@ it goes up to Typer, which ends the process quietly with exit code 1. ``emit_jso
 renders the whole document before writing a byte, so a value that cannot be encoded
 never leaves half a document on stdout; binary values (blobs) become
 ``{"bytes": n, "sha256": hex}``, or ``{"bytes": n, "base64": ...}`` with ``blobs=True``.
+``render_rows`` prints a query's rows as an aligned table, CSV or TSV.
 """
 
 from __future__ import annotations
 
 import base64
+import csv
 import functools
 import hashlib
+import io
 import json
 import sys
 from collections.abc import Callable
@@ -91,3 +94,66 @@ def _encoder(blobs: bool) -> Callable[[Any], Any]:
         raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
     return default
+
+
+ROW_FORMATS = ("table", "tsv", "csv", "json")
+#: a table cell longer than this is cut with … (tsv, csv and json keep every character)
+TABLE_CELL_CHARS = 60
+
+
+def _blob_cell(value: bytes | bytearray | memoryview) -> str:
+    b = blob_json(value)
+    return f"<blob {b['bytes']} bytes sha256:{b['sha256'][:16]}>"
+
+
+def _cell(value: Any, table: bool) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bytes | bytearray | memoryview):
+        return _blob_cell(value)
+    if table and isinstance(value, float):
+        return format(value, ".4g")
+    text = str(value)
+    if table:
+        text = " ".join(text.split())
+        if len(text) > TABLE_CELL_CHARS:
+            text = text[: TABLE_CELL_CHARS - 1] + "…"
+    return text
+
+
+def render_rows(columns: list[str], rows: list[tuple], fmt: str, blobs: bool = False) -> str:
+    """Rows under their column names as ``fmt`` (``ROW_FORMATS``): ``table`` aligns the
+    columns under a header rule, numbers to the right, floats to 4 significant digits,
+    cells cut at ``TABLE_CELL_CHARS``; ``tsv`` and ``csv`` hold every value in full;
+    ``json`` a list of objects (blobs as size + sha256, or base64 with ``blobs``). Blobs
+    are ``<blob N bytes sha256:…>`` in the text formats, NULL an empty cell."""
+    if fmt == "json":
+        payload = [dict(zip(columns, r, strict=True)) for r in rows]
+        return json.dumps(payload, indent=2, default=_encoder(blobs))
+    if fmt == "csv":
+        buf = io.StringIO()
+        out = csv.writer(buf, lineterminator="\n")
+        out.writerow(columns)
+        out.writerows([_cell(v, False) for v in r] for r in rows)
+        return buf.getvalue().rstrip("\n")
+    if fmt == "tsv":
+        lines = ["\t".join(columns), *("\t".join(_cell(v, False) for v in r) for r in rows)]
+        return "\n".join(lines)
+    if fmt != "table":
+        raise LocomanError(f"--format: {fmt!r}; valid: {', '.join(ROW_FORMATS)}")
+    cells = [[_cell(v, True) for v in r] for r in rows]
+    widths = [max([len(c), *(len(r[k]) for r in cells)]) for k, c in enumerate(columns)]
+    numeric = [
+        bool(rows) and all(isinstance(r[k], int | float) or r[k] is None for r in rows)
+        for k in range(len(columns))
+    ]
+
+    def line(values: list[str]) -> str:
+        parts = [
+            v.rjust(w) if num else v.ljust(w)
+            for v, w, num in zip(values, widths, numeric, strict=True)
+        ]
+        return "  ".join(parts).rstrip()
+
+    rule = "  ".join("-" * w for w in widths)
+    return "\n".join([line(list(columns)), rule, *(line(r) for r in cells)])

@@ -10,10 +10,11 @@ A sequence (a prefix) joins modes with ``;``.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
-from locoman.common.errors import ModeError
+from locoman.common.errors import LocomanError, ModeError
 from locoman.common.scenario import CONTACT_TYPES, Scenario
 
 FREE = "free"
@@ -215,6 +216,37 @@ def consistent_interfaces(a: Mode, b: Mode) -> tuple[str, ...]:
     configuration q_{i+1}. Hence: every interface in contact in ``a``.
     """
     return tuple(s.interface for s in a.states if not s.free)
+
+
+def changes(prev: Mode | None, mode: Mode) -> tuple[str, ...]:
+    """What changed from ``prev`` into ``mode``, one short label per interface:
+    ``left_hand→box_left`` (a contact made or switched; ``box_left:slide`` when it
+    slides), ``box_bottom→free`` (released); ``("start",)`` for the first mode and
+    ``("unchanged",)`` when nothing did."""
+    if prev is None:
+        return ("start",)
+    out = []
+    for name in prev.changed(mode):
+        st = mode[name]
+        target = FREE if st.free else st.partner + (":slide" if st.type == "slide" else "")
+        out.append(f"{name}→{target}")
+    return tuple(out) or ("unchanged",)
+
+
+def sequence_label(modes: Sequence[str], scenario: Scenario | None) -> str:
+    """A mode sequence in short form, ``c1 left_hand→box_left, right_hand→box_right ·
+    c2 box_bottom→tabletop`` (c_0 is c_init); the raw texts joined by `` ; `` when
+    ``scenario`` is None or a mode does not parse against it."""
+    if scenario is None:
+        return " ; ".join(modes)
+    try:
+        parsed = [Mode.parse(m, scenario) for m in modes]
+    except LocomanError:
+        return " ; ".join(modes)
+    labels = (
+        f"c{k} " + ", ".join(changes(parsed[k - 1], parsed[k])) for k in range(1, len(parsed))
+    )
+    return " · ".join(labels)
 
 
 def describe(scenario: Scenario) -> dict:

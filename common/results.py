@@ -15,6 +15,7 @@ validated trajectory with finite costs, else ``INFEASIBLE_COST``.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -214,3 +215,34 @@ def j_to(validated: bool, j_res: float, j_jerk: float, w_jerk: float) -> float:
     """J_TO of eq. (15): J_res + w_jerk·J_jerk, or ``INFEASIBLE_COST`` if not validated."""
     ok = validated and math.isfinite(j_res) and math.isfinite(j_jerk)
     return j_res + w_jerk * j_jerk if ok else INFEASIBLE_COST
+
+
+FAKE_SOLVERS = ("instant",)
+"""The ``solver`` of the test solvers' results (``workers.fakes``: ``--solver instant`` and
+``sleep:S``): nothing was solved, so no view may show them as real."""
+
+
+FAKE_TITLE = " · FAKE (test solver, nothing solved)"
+"""What the title of a page or a playback of a test solver's results ends with."""
+
+
+def fake_banner(solvers: Iterable[str | None]) -> str | None:
+    """The warning every view of fake results carries (None when every solver is real)."""
+    fake = sorted({s for s in solvers if s in FAKE_SOLVERS})
+    if not fake:
+        return None
+    return (
+        f"FAKE RESULTS: solver {', '.join(fake)} (a test solver: nothing was solved, the "
+        "figures are pseudo-random; tests and benchmarks only)"
+    )
+
+
+def failure_reason(status: str | None, failures: Sequence[str]) -> str:
+    """Why a TO result did not validate, in one line: the solver's status and the
+    validator's first failed check, ``Stalled_Infeasible; 8 checks fail, first
+    integration_q: 0.1182 (tolerance 1e-06) at interval 23``."""
+    out = f"solver {status or 'gave no status'}"
+    if failures:
+        n = len(failures)
+        out += f"; {n} check{'s' if n > 1 else ''} fail{'' if n > 1 else 's'}, first {failures[0]}"
+    return out

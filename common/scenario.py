@@ -252,3 +252,30 @@ class Scenario:
             f"{self.source}: unknown interface {name!r}; valid: "
             + ", ".join(i.name for i in self.interfaces)
         )
+
+
+def scene_summary(scenario: Scenario) -> dict:
+    """The scene's figures ``locoman scenario show`` prints: the box (size [m], mass [kg],
+    initial centre [m]), the table (top height [m], centre, footprint [m]) and the goal
+    region X_goal (partner, x and y ranges of the box centre [m])."""
+    box, table, goal = scenario.box, scenario.table, scenario.goal
+    return {
+        "box": {
+            "size_m": list(box.size),
+            "mass_kg": box.mass,
+            "initial_position_m": list(box.initial_position),
+        },
+        "table": {
+            "top_m": table.top,
+            "center_xy_m": list(table.center_xy),
+            "footprint_m": list(table.size[:2]),
+        },
+        "goal": None
+        if goal is None
+        else {
+            "interface": goal.interface,
+            "partner": goal.partner,
+            "region_x_m": list(goal.region_x),
+            "region_y_m": list(goal.region_y),
+        },
+    }

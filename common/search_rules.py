@@ -69,7 +69,8 @@ def with_search(text: str, source: str, **rules: str | bool | None) -> str:
 @functools.lru_cache(maxsize=64)
 def recorded_rules(scenario_text: str) -> dict | None:
     """The ``[search]`` rules a run's recorded scenario text ran with: the preset name
-    (``discovery``, ``paper`` or ``custom``) and its three keys; None if it does not parse."""
+    (``discovery``, ``paper`` or ``custom``), its three keys and widening's k and α;
+    None if it does not parse."""
     try:
         s = parse_scenario(scenario_text, source="run").search
     except (ScenarioError, ModeError):
@@ -81,4 +82,18 @@ def recorded_rules(scenario_text: str) -> dict | None:
         "expansion": s.expansion,
         "order": s.order,
         "goal_only_at_limit": s.goal_only_at_limit,
+        "widening_k": s.widening_k,
+        "widening_alpha": s.widening_alpha,
     }
+
+
+def rules_summary(rules: dict | None) -> str:
+    """A run's ``recorded_rules`` in one line: ``discovery: expansion widening (k 1,
+    α 0.5), order stance, goal modes only at the limit``."""
+    if rules is None:
+        return "unknown (the run's scenario text does not parse)"
+    expansion = rules["expansion"]
+    if expansion == "widening" and "widening_k" in rules:
+        expansion += f" (k {rules['widening_k']:g}, α {rules['widening_alpha']:g})"
+    limit = "goal modes only" if rules["goal_only_at_limit"] else "all of Γ"
+    return f"{rules['rules']}: expansion {expansion}, order {rules['order']}, {limit} at the limit"

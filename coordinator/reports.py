@@ -9,12 +9,20 @@ module puts them together for the CLI and the viewer.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from sqlalchemy import Connection
 
-from locoman.common.errors import StoreError
+from locoman.common.errors import LocomanError, StoreError
+from locoman.common.modes import sequence_label
+from locoman.common.results import fake_banner
+from locoman.common.scenario import Scenario
+from locoman.common.scenario_files import parse_scenario
+from locoman.common.search_rules import rules_summary
 from locoman.common.trajectory import Trajectory
 from locoman.coordinator.store import get_run, get_solution
+from locoman.coordinator.store import reads as _reads
 from locoman.coordinator.store.codec import decode_arrays
 from locoman.coordinator.store.reads import (
     EXECUTED,
@@ -24,7 +32,6 @@ from locoman.coordinator.store.reads import (
     UNLABELLED,
     coordinator_status,
     family_counts,
-    list_solutions,
     progress,
     readonly_query,
     sim_verdicts,
@@ -35,6 +42,7 @@ from locoman.coordinator.store.reads import (
 
 __all__ = [
     "EXECUTED",
+    "fake_banner",
     "NOT_SIMULATED",
     "SIM_ERROR",
     "SIM_PENDING",
@@ -43,8 +51,10 @@ __all__ = [
     "families",
     "family_counts",
     "list_solutions",
+    "pick_solutions",
     "progress",
     "readonly_query",
+    "rules_summary",
     "run_report",
     "sim_verdicts",
     "solution_trajectory",
@@ -54,6 +64,34 @@ __all__ = [
 ]
 
 
+@functools.lru_cache(maxsize=16)
+def _run_scenario(text: str) -> Scenario | None:
+    try:
+        return parse_scenario(text, source="<run scenario>")
+    except LocomanError:
+        return None
+
+
+def list_solutions(conn: Connection, run_id: int) -> list[dict]:
+    """``coordinator.store.reads.list_solutions``, each with its ``sequence`` in short
+    form (``common.modes.sequence_label``: ``c1 left_hand→box_left · c2 …``)."""
+    rows = _reads.list_solutions(conn, run_id)
+    scenario = _run_scenario(get_run(conn, run_id)["scenario_text"])
+    for s in rows:
+        s["sequence"] = sequence_label(s["modes"], scenario)
+    return rows
+
+
+def pick_solutions(
+    rows: list[dict], validated: bool = False, failed: bool = False, limit: int | None = None
+) -> list[dict]:
+    """The rows ``solutions --validated/--failed --limit N`` lists: only the validated
+    ones, only the failed ones (both flags or neither: all), the first ``limit`` of them."""
+    if validated != failed:
+        rows = [s for s in rows if s["validated"] == validated]
+    return rows if limit is None else rows[:limit]
+
+
 def families(conn: Connection, run_id: int) -> list[dict]:
     """Per behaviour family of the run's validated solutions: ``family``, ``count``,
     ``best`` (the id of its lowest-J solution, the one to play), ``simulated`` (rolled out
@@ -61,7 +99,7 @@ def families(conn: Connection, run_id: int) -> list[dict]:
     best: dict[str, int] = {}
     simulated: dict[str, int] = {}
     executed: dict[str, int] = {}
-    for sol in list_solutions(conn, run_id):  # validated first, best J first
+    for sol in _reads.list_solutions(conn, run_id):  # validated first, best J first
         if sol["validated"]:
             name = sol["family"] or UNLABELLED
             best.setdefault(name, sol["id"])

@@ -19,12 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from locoman.common.errors import LocomanError
-from locoman.common.modes import Mode
+from locoman.common.modes import sequence_label as mode_labels
+from locoman.common.results import FAKE_SOLVERS, FAKE_TITLE, fake_banner
 from locoman.common.scenario_files import parse_scenario
+from locoman.common.search_rules import rules_summary
 from locoman.common.trajectory import Trajectory
 from locoman.viewer.page import Playback, write_show
 from locoman.viewer.plot import write_plot
-from locoman.viewer.timeline import changes
 
 PLAYBACK = "playback.html"
 
@@ -34,14 +35,13 @@ def plot_name(solution_id: int) -> str:
 
 
 def sequence_label(modes: list[str], scenario_text: str) -> str:
-    """``c1 left_hand→box_left · c2 box_bottom→free · …`` (the raw text if it does not parse)."""
+    """``c1 left_hand→box_left · c2 box_bottom→free · …`` (``common.modes.sequence_label``;
+    the raw text if it does not parse)."""
     try:
         sc = parse_scenario(scenario_text, source="<run scenario>")
-        parsed = [Mode.parse(m, sc) for m in modes]
     except LocomanError:
-        return " ; ".join(modes)
-    parts = [f"c{k} " + ", ".join(changes(parsed[k - 1], parsed[k])) for k in range(1, len(parsed))]
-    return " · ".join(parts)
+        sc = None
+    return mode_labels(modes, sc)
 
 
 def histogram_svg(values: list[float], title: str) -> str:
@@ -83,10 +83,13 @@ def render_index(report: dict, played: set[int]) -> str:
     """The report page; ``played`` are the solution ids with a playback and a plot."""
     p = report["progress"]
     esc = html.escape
+    banner = fake_banner(p.get("solvers", ()))
     summary = (
-        f"<p>scenario <b>{esc(p['scenario'])}</b> · status <b>{esc(p['status'])}</b> "
+        (f'<p class="fake">{esc(banner)}</p>' if banner else "")
+        + f"<p>scenario <b>{esc(p['scenario'])}</b> · status <b>{esc(p['status'])}</b> "
         f"({esc(p['reason'] or '')}) · iterations {p['iterations']}/{p['budget']} · depth "
         f"{p['depth']} · seed {p['seed']} · elapsed {p['elapsed_s']:.1f} s</p>"
+        f"<p>search rules {esc(rules_summary(p.get('search_rules')))}</p>"
         f"<p>nodes: {p['feasible']} feasible, {p['pruned']} pruned · kin jobs "
         f"{p['kin_time_s']:.1f} s, TO jobs {p['to_time_s']:.1f} s · solutions: "
         f"{p['validated']} validated of {p['solutions']}</p>"
@@ -140,16 +143,18 @@ def render_index(report: dict, played: set[int]) -> str:
             cell = f"{f['executed']} of {f['simulated']}"
             row.insert(2, cell + (f" ({share:.0%})" if share is not None else ""))
     fams = _table(fam_headers, fam_rows) if fam_rows else "<p>No validated solutions.</p>"
+    fake = FAKE_TITLE if banner else ""
     return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>locoman run {p["run_id"]}</title>
+<html lang="en"><head><meta charset="utf-8"><title>locoman run {p["run_id"]}{fake}</title>
 <style>
 body {{ font: 14px/1.4 system-ui, sans-serif; margin: 20px; color: #222; }}
 table {{ border-collapse: collapse; margin: 8px 0 16px; }}
 th, td {{ border: 1px solid #ccc; padding: 3px 8px; text-align: left; vertical-align: top; }}
 th {{ background: #f0f0f0; }} svg {{ max-width: 48%; height: auto; }}
+.fake {{ background: #c00; color: #fff; font-weight: bold; padding: 6px 10px; }}
 </style></head>
 <body>
-<h1>locoman run {p["run_id"]}</h1>
+<h1>locoman run {p["run_id"]}{fake}</h1>
 {summary}
 <h2>Tree size per depth</h2>
 {depths}
@@ -177,11 +182,16 @@ def write_report(
     if ranked:
         playbacks = [
             Playback(
-                str(s["id"]), f"solution #{s['id']} · J {s['cost']:.4g}", trajectories[s["id"]]
+                str(s["id"]),
+                f"solution #{s['id']} · J {s['cost']:.4g}"
+                + (FAKE_TITLE if s.get("solver") in FAKE_SOLVERS else ""),
+                trajectories[s["id"]],
             )
             for s in ranked
         ]
-        write_show(playbacks, out / PLAYBACK, heading=f"locoman run {report['progress']['run_id']}")
+        p = report["progress"]
+        fake = FAKE_TITLE if p.get("fake") else ""
+        write_show(playbacks, out / PLAYBACK, heading=f"locoman run {p['run_id']}{fake}")
         written.append(out / PLAYBACK)
         for s in ranked:
             write_plot(trajectories[s["id"]], out / plot_name(s["id"]), f"solution #{s['id']}")

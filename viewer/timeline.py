@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from locoman.common.modes import Mode
+from locoman.common.modes import changes
 from locoman.common.trajectory import Trajectory
 from locoman.viewer.forces import modes_of
 
@@ -38,18 +38,6 @@ class Band:
             "changes": list(self.changes),
             "mode": self.mode,
         }
-
-
-def changes(prev: Mode | None, mode: Mode) -> tuple[str, ...]:
-    """What changed from ``prev`` into ``mode`` (``("start",)`` for the first mode)."""
-    if prev is None:
-        return ("start",)
-    out = []
-    for name in prev.changed(mode):
-        st = mode[name]
-        target = "free" if st.free else st.partner + (":slide" if st.type == "slide" else "")
-        out.append(f"{name}→{target}")
-    return tuple(out) or ("unchanged",)
 
 
 def bands(traj: Trajectory) -> list[Band]:

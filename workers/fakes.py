@@ -18,7 +18,12 @@ import numpy as np
 from locoman.common.errors import SolverError
 from locoman.common.messages import Job, KinResult, Result, SimResult, ToResult
 from locoman.common.modes import Prefix, is_goal_mode
-from locoman.common.results import KinematicResult, SimulationResult, TrajectoryResult
+from locoman.common.results import (
+    FAKE_SOLVERS,
+    KinematicResult,
+    SimulationResult,
+    TrajectoryResult,
+)
 from locoman.common.trajectory import Trajectory
 from locoman.workers.scenarios import scenario_for, w_jerk
 from locoman.workers.simulate.verdict import CRITERIA
@@ -47,7 +52,7 @@ def instant_kin(job: Job, worker: str) -> KinResult:
         configurations=configs if feasible else (),
         status="instant",
         reason=None if feasible else "instant: pseudo-infeasible",
-        solver="instant",
+        solver=FAKE_SOLVERS[0],
     )
     return KinResult(job_id=job.job_id, attempt=job.attempt, worker=worker, result=result)
 
@@ -67,7 +72,7 @@ def instant_to(job: Job, worker: str) -> ToResult:
         trajectory=still_trajectory(job, k) if validated else None,
         status="instant",
         residuals={"dynamics": 0.0},
-        solver="instant",
+        solver=FAKE_SOLVERS[0],
     )
     result.with_j_to(w_jerk(scenario_for(job)))
     return ToResult(job_id=job.job_id, attempt=job.attempt, worker=worker, result=result)

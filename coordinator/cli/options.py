@@ -93,13 +93,9 @@ def reader(db: str):
 
 
 def rules_text(rules: dict | None) -> str:
-    """``discovery`` / ``paper``, or ``custom (widening, statics, goal only at limit)``."""
-    if rules is None:
-        return "?"
-    if rules["rules"] != "custom":
-        return rules["rules"]
-    limit = "goal only at limit" if rules["goal_only_at_limit"] else "all of Γ at limit"
-    return f"custom ({rules['expansion']}, {rules['order']}, {limit})"
+    """``discovery: expansion widening (k 1, α 0.5), order stance, goal modes only at the
+    limit`` (``common.search_rules.rules_summary``)."""
+    return reports.rules_summary(rules)
 
 
 def sim_text(p: dict) -> str:
@@ -113,9 +109,9 @@ def sim_text(p: dict) -> str:
 
 
 def run_line(p: dict) -> str:
+    """A run's progress in one line (``status``); its rules are ``run_lines``' second."""
     return (
-        f"run {p['run_id']} {p['scenario']} {p['status']:<9} "
-        f"rules {rules_text(p.get('search_rules'))}  iter {p['iterations']}/"
+        f"run {p['run_id']} {p['scenario']} {p['status']:<9} iter {p['iterations']}/"
         f"{p['budget']}  feasible {p['feasible']}  pruned {p['pruned']}  in flight "
         f"{p['jobs_in_flight']}  validated {p['validated']}/{p['solutions']}  "
         + (f"{sim_text(p)}  " if p.get("simulate") else "")
@@ -123,6 +119,17 @@ def run_line(p: dict) -> str:
         + (f"retries {p['retries_validated']}/{p['retries']}  " if p.get("retries") else "")
         + (f"cache hits {p['cache_hits']}" if p["use_cache"] else "cache off")
     )
+
+
+def run_lines(p: dict) -> list[str]:
+    """``status``'s lines of a run: its progress, its search rules (with depth and seed)
+    and, for a test solver's results, the fake banner."""
+    out = [
+        run_line(p) + (f"  ({p['reason']})" if p["status"] == RunStatus.FAILED else ""),
+        f"  rules {rules_text(p.get('search_rules'))}; depth {p['depth']}, seed {p['seed']}",
+    ]
+    banner = reports.fake_banner(p.get("solvers", ()))
+    return out + ([f"  {banner}"] if banner else [])
 
 
 #: how long a follower waits for a live coordinator on the database before it gives up
@@ -197,23 +204,47 @@ def watch_all(db: str, lines) -> None:
         engine.dispose()
 
 
-def print_solutions(db: str, run_id: int) -> None:
-    """The solutions of a run, one line each with its modes; ``sim``: the MuJoCo verdict
-    (``executed``, the first failing criterion, ``-`` when not simulated)."""
+SOLUTION_HEADER = (
+    f"  {'id':<5} {'verdict':<9} {'J':>9} {'J_kin':>9} {'J_TO':>9} {'TO [s]':>7}  "
+    f"{'solver':<10} {'sim':<12} family"
+)
+
+
+def solution_lines(s: dict) -> list[str]:
+    """One solution of ``locoman solutions``: its figures under ``SOLUTION_HEADER``, the
+    failure reason of one that did not validate, its modes in short form."""
+    verdict = "validated" if s["validated"] else "failed"
+    out = [
+        f"  #{s['id']:<4} {verdict:<9} {s['cost']:>9.4g} {s['j_kin'] or 0:>9.3g} "
+        f"{s['j_to'] or 0:>9.3g} {s['solve_time_s'] or 0:>7.1f}  {s['solver']:<10} "
+        f"{s['sim']:<12} {s['family'] or reports.UNLABELLED}"
+    ]
+    if s.get("reason"):
+        out.append(f"        why: {s['reason']}")
+    return out + [f"        {s.get('sequence') or ' ; '.join(s['modes'])}"]
+
+
+def print_solutions(
+    db: str, run_id: int, validated: bool = False, failed: bool = False, limit: int | None = None
+) -> None:
+    """The solutions of a run (``reports.pick_solutions`` of them), two lines each (three
+    for a failed one: why); ``sim``: the MuJoCo verdict (``executed``, the first failing
+    criterion, ``-`` when not simulated). A test solver's results open with the banner."""
     engine = reader(db)
     with engine.connect() as conn:
         sols = reports.list_solutions(conn, run_id)
         families = reports.family_counts(conn, run_id)
+        banner = reports.fake_banner(reports.progress(conn, run_id)["solvers"])
     engine.dispose()
-    typer.echo(f"run {run_id}: {sum(s['validated'] for s in sols)} validated of {len(sols)}")
+    if banner:
+        typer.echo(banner)
+    n_ok = sum(s["validated"] for s in sols)
+    shown = reports.pick_solutions(sols, validated, failed, limit)
+    more = f", {len(shown)} shown" if len(shown) < len(sols) else ""
+    typer.echo(f"run {run_id}: {n_ok} validated of {len(sols)}{more}")
     if families:
         typer.echo("  families: " + ", ".join(f"{k} ×{n}" for k, n in families.items()))
-    for s in sols:
-        mark = "validated" if s["validated"] else "failed   "
-        typer.echo(
-            f"  #{s['id']:<4} {mark} J {s['cost']:.4g} (kin {s['j_kin'] or 0:.3g}, "
-            f"TO {s['j_to'] or 0:.3g})  {s['solve_time_s'] or 0:.1f}s  sim {s['sim']}  "
-            f"{s['family'] or reports.UNLABELLED}"
-        )
-        for k, mode in enumerate(s["modes"]):
-            typer.echo(f"        c{k}: {mode}")
+    if shown:
+        typer.echo(SOLUTION_HEADER)
+    for s in shown:
+        typer.echo("\n".join(solution_lines(s)))

@@ -1,4 +1,4 @@
-"""The commands that only read: status, workers, solutions, export, query.
+"""The commands that only read: status, workers, solutions, export, query, schema.
 
 They open the database read-only (``coordinator.store.db``: ``mode=ro``, or ``immutable=1``
 in a directory they cannot write), so they work without write access and cannot
@@ -8,14 +8,14 @@ sha256 (or base64 with ``query --blobs``).
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
 import typer
 
-from locoman.common.clitools import blob_json, emit_json, guarded
+from locoman.common.clitools import ROW_FORMATS, emit_json, guarded, render_rows
 from locoman.common.errors import LocomanError, StoreError
-from locoman.common.statuses import RunStatus
 from locoman.coordinator import reports, store
 from locoman.coordinator.cli.options import (
     db_arg,
@@ -24,15 +24,16 @@ from locoman.coordinator.cli.options import (
     json_option,
     print_solutions,
     reader,
-    run_line,
+    run_lines,
     watch_all,
 )
+from locoman.coordinator.store.reads import QUERY_HELP
 from locoman.coordinator.store.schema import RUN_STATUSES
 
 
 def register(app: typer.Typer) -> None:
     """Add the read-only commands to ``app``."""
-    for fn in (status, workers, solutions, export, query):
+    for fn in (status, workers, solutions, export, query, schema):
         app.command(fn.__name__)(fn)
 
 
@@ -58,7 +59,7 @@ def _coordinator_line(c: dict | None, n_workers: int) -> str:
 
 @guarded
 def status(
-    run_id: int = typer.Argument(None, metavar="[RUN]", help="Run id (default: every run)."),
+    run_id: int = typer.Argument(None, metavar="RUN", help="Run id (default: every run)."),
     db: str = db_option,
     json_: bool = json_option,
     watch: bool = typer.Option(
@@ -102,8 +103,7 @@ def _status_lines(conn, run_id: int | None) -> list[str]:
     ids = [run_id] if run_id is not None else store.run_ids(conn, RUN_STATUSES)
     out = []
     for i in ids:
-        p = reports.progress(conn, i)
-        out.append(run_line(p) + (f"  ({p['reason']})" if p["status"] == RunStatus.FAILED else ""))
+        out += run_lines(reports.progress(conn, i))
     live_workers = reports.worker_list(conn)
     out.append(_coordinator_line(reports.coordinator_status(conn), len(live_workers)))
     return out
@@ -145,13 +145,24 @@ def solutions(
         help="Count the validated solutions per behaviour family, each with the command "
         "that plays its best one (with --json: an object family -> count).",
     ),
+    validated: bool = typer.Option(False, "--validated", help="Only the validated ones."),
+    failed: bool = typer.Option(
+        False, "--failed", help="Only the failed ones, each with why (both flags: all)."
+    ),
+    limit: int = typer.Option(None, "--limit", min=1, help="At most N solutions (the best)."),
 ) -> None:
-    """Trajectory-optimisation results of a run, validated first, best J first, each with
-    its MuJoCo verdict ("sim": executed, the first failing criterion, or - if not simulated).
+    """Trajectory-optimisation results of a run, validated first, best J first: J, the
+    solver, the MuJoCo verdict ("sim": executed, the first failing criterion, or - if
+    not simulated), the family, why a failed one failed, the modes in short form
+    (c1 left_hand→box_left: what changed into c1).
 
     \b
-    Example: locoman solutions 1 --families
+    Example: locoman solutions 1 --failed --limit 5
     """
+    if families and (validated or failed or limit is not None):
+        raise LocomanError(
+            "--families counts every validated solution; drop --validated, --failed and --limit"
+        )
     if families:
         engine = reader(db)
         with engine.connect() as conn:
@@ -176,9 +187,9 @@ def solutions(
         with engine.connect() as conn:
             sols = reports.list_solutions(conn, run_id)
         engine.dispose()
-        emit_json(sols)
+        emit_json(reports.pick_solutions(sols, validated, failed, limit))
         return
-    print_solutions(db, run_id)
+    print_solutions(db, run_id, validated, failed, limit)
 
 
 @guarded
@@ -206,22 +217,21 @@ def export(
     typer.echo(f"wrote {file} ({', '.join(sorted(traj.to_arrays()))})")
 
 
-def _cell(v: object) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bytes | bytearray | memoryview):
-        b = blob_json(v)
-        return f"<blob {b['bytes']} bytes sha256:{b['sha256'][:16]}>"
-    return str(v)
-
-
 @guarded
 def query(
-    sql: str = typer.Argument(..., help="One read-only SQL statement (SELECT/WITH/EXPLAIN)."),
+    sql: str = typer.Argument(..., metavar="SQL", help=f"One read-only statement: {QUERY_HELP}."),
     db: str = db_option,
-    json_: bool = json_option,
+    fmt: str = typer.Option(
+        None,
+        "--format",
+        "-f",
+        metavar="|".join(ROW_FORMATS),
+        help="table: aligned columns, floats to 4 digits, long cells cut; tsv, csv, json: "
+        "every value in full (default: table on a terminal, tsv in a pipe or file).",
+    ),
+    json_: bool = typer.Option(False, "--json", help="The same as --format json."),
     blobs: bool = typer.Option(
-        False, "--blobs", help="With --json: blobs in full (base64), not size + sha256."
+        False, "--blobs", help="With json: blobs in full (base64), not size + sha256."
     ),
 ) -> None:
     """Run a read-only SQL query on the search database (writes are refused).
@@ -229,10 +239,44 @@ def query(
     \b
     Example: locoman query "SELECT status, count(*) FROM nodes GROUP BY status"
     """
+    if json_ and fmt not in (None, "json"):
+        raise LocomanError(f"--json and --format {fmt}: choose one")
+    if fmt is not None and fmt not in ROW_FORMATS:
+        raise LocomanError(f"--format: {fmt!r}; valid: {', '.join(ROW_FORMATS)}")
+    chosen = "json" if json_ else fmt or ("table" if sys.stdout.isatty() else "tsv")
     columns, rows = reports.readonly_query(db, sql)
+    typer.echo(render_rows(columns, rows, chosen, blobs=blobs))
+
+
+@guarded
+def schema(
+    table: str = typer.Argument(None, metavar="TABLE", help="One table (default: every table)."),
+    json_: bool = json_option,
+) -> None:
+    """The tables of a search database and their columns: SQL type, NULL allowed, primary
+    key, the column referenced (the schema locoman writes; no database needed).
+
+    \b
+    Example: locoman schema solutions
+    """
+    cols = store.describe_schema(table)
     if json_:
-        emit_json([dict(zip(columns, r, strict=True)) for r in rows], blobs=blobs)
+        tables: dict[str, list] = {}
+        for c in cols:
+            tables.setdefault(c.table, []).append(
+                {k: v for k, v in vars(c).items() if k != "table"}
+            )
+        emit_json({"schema_version": store.SCHEMA_VERSION, "tables": tables})
         return
-    typer.echo("\t".join(columns))
-    for r in rows:
-        typer.echo("\t".join(_cell(v) for v in r))
+    typer.echo(f"schema version {store.SCHEMA_VERSION}")
+    width = max(len(c.name) for c in cols)
+    kind = max(len(c.type) for c in cols)
+    last = None
+    for c in cols:
+        if c.table != last:
+            typer.echo(f"{c.table}")
+            last = c.table
+        notes = ["primary key"] if c.primary_key else []
+        notes += [] if c.nullable or c.primary_key else ["not null"]
+        notes += [f"-> {c.references}"] if c.references else []
+        typer.echo(f"  {c.name:<{width}}  {c.type:<{kind}}  {', '.join(notes)}".rstrip())

@@ -6,6 +6,7 @@ import typer
 
 from locoman.common.clitools import emit_json, guarded
 from locoman.common.modes import describe
+from locoman.common.scenario import scene_summary
 from locoman.common.scenario_files import load_scenario, scenario_descriptions
 
 app = typer.Typer(
@@ -74,8 +75,8 @@ def show(
     scenario: str = typer.Argument(..., help="Scenario name (scenario1) or path to a .toml file."),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Validate a scenario (file and door checks) and show its interfaces, mode count and
-    Γ of the initial mode.
+    """Validate a scenario (file and door checks) and show the box (size, mass), the table
+    height, the goal region, the interfaces, the mode count and Γ of the initial mode.
 
     \b
     Example: locoman scenario show scenario2
@@ -84,13 +85,15 @@ def show(
 
     sc = load_scenario(scenario)
     report = door.check_scenario(sc)
-    info = describe(sc)
+    info = {**describe(sc), **scene_summary(sc)}
     if json_:
         emit_json({**info, "warnings": [f.message for f in report.warnings]})
         return
     for line in report.lines():
         typer.echo(line, err=True)
     typer.echo(f"{info['name']}: {info['description']}")
+    for line in scene_lines(info):
+        typer.echo(f"  {line}")
     typer.echo(f"  active interfaces:  {', '.join(info['interfaces']['active'])}")
     typer.echo(f"  passive interfaces: {', '.join(info['interfaces']['passive'])}")
     typer.echo(
@@ -99,3 +102,27 @@ def show(
     )
     typer.echo(f"  initial mode: {info['initial_mode']}")
     typer.echo(f"  successors of the initial mode: {len(info['successors_of_initial'])}")
+
+
+def _m(values: list[float]) -> str:
+    return " × ".join(f"{v:g}" for v in values)
+
+
+def scene_lines(info: dict) -> list[str]:
+    """``scene_summary``'s figures in three lines: box, table, goal region."""
+    box, table, goal = info["box"], info["table"], info["goal"]
+    x, y, z = box["initial_position_m"]
+    cx, cy = table["center_xy_m"]
+    out = [
+        f"box:   {_m(box['size_m'])} m, {box['mass_kg']:g} kg, centre at ({x:g}, {y:g}, {z:g}) m",
+        f"table: top at {table['top_m']:g} m, {_m(table['footprint_m'])} m centred at "
+        f"({cx:g}, {cy:g}) m",
+    ]
+    if goal is None:
+        return [*out, "goal:  none"]
+    (x0, x1), (y0, y1) = goal["region_x_m"], goal["region_y_m"]
+    return [
+        *out,
+        f"goal:  {goal['interface']} on {goal['partner']}, box centre in x [{x0:g}, {x1:g}] m, "
+        f"y [{y0:g}, {y1:g}] m",
+    ]

@@ -40,7 +40,7 @@ def simulate(
         None, "--out", "-o", help="Write the simulated motion as a trajectory file (.npz)."
     ),
     settle: float = typer.Option(
-        1.0, "--settle", min=0.0, help="Seconds the final pose is held after the plan, in s."
+        1.0, "--settle", min=0.0, help="How long the final pose is held after the plan [s]."
     ),
     mjcf: Path = typer.Option(  # noqa: B008
         None, "--mjcf", help="Also write the scene's MuJoCo model (MJCF) to this file."

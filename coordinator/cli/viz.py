@@ -14,6 +14,7 @@ import typer
 
 from locoman.common.clitools import guarded
 from locoman.common.errors import LocomanError, StoreError
+from locoman.common.results import FAKE_SOLVERS, FAKE_TITLE
 from locoman.common.trajectory import Trajectory
 from locoman.coordinator import reports, store
 from locoman.coordinator.cli.options import db_option, reader
@@ -65,7 +66,8 @@ def load_target(target: str, db: str) -> tuple[Trajectory, str, str]:
     finally:
         engine.dispose()
     cost = f" · J {row['cost']:.4g}" if row is not None else ""
-    return traj, str(sid), f"solution #{sid} (run {run_id}){cost}"
+    fake = FAKE_TITLE if row is not None and row["solver"] in FAKE_SOLVERS else ""
+    return traj, str(sid), f"solution #{sid} (run {run_id}){cost}{fake}"
 
 
 def _best(run_id: int, n: int, db: str) -> list[tuple[Trajectory, str, str]]:
@@ -76,7 +78,8 @@ def _best(run_id: int, n: int, db: str) -> list[tuple[Trajectory, str, str]]:
             rows = [s for s in rows if s["has_trajectory"]][:n]
             out = [
                 (reports.solution_trajectory(conn, s["id"]), str(s["id"]),
-                 f"#{s['id']} · J {s['cost']:.4g}")
+                 f"#{s['id']} · J {s['cost']:.4g}"
+                 + (FAKE_TITLE if s["solver"] in FAKE_SOLVERS else ""))
                 for s in rows
             ]  # fmt: skip
     finally:
@@ -95,7 +98,8 @@ def show(
         None,
         "--out",
         "-o",
-        help="Output .html (default: solution-ID.html, FILE.html, run-RUN-best.html).",
+        help="Output .html (default: solution-ID.html, FILE.html or, with --best, "
+        "run-RUN-best.html).",
     ),
     best: int = typer.Option(
         None,

@@ -65,7 +65,7 @@ from locoman.common.clitools import one_line
 from locoman.common.errors import DecodeError
 from locoman.common.messages import VERSION as WIRE_VERSION
 from locoman.common.modes import initial_mode
-from locoman.common.results import KinematicResult, TrajectoryResult
+from locoman.common.results import FAKE_SOLVERS, KinematicResult, TrajectoryResult
 from locoman.common.scenario import Scenario
 from locoman.common.statuses import JobKind
 from locoman.coordinator.search.results import unusable
@@ -86,7 +86,7 @@ to its support, and a refused prefix's reason lists every attempt. 3: a
 foot that the goal mode puts down is exempt from collision at knot N − 1
 (``common.end_state.settling``): such sequences, cached as failures before, now solve."""
 
-UNCACHED_SOLVERS = frozenset({"instant"})
+UNCACHED_SOLVERS = frozenset(FAKE_SOLVERS)
 """``result.solver`` of the test solvers (``workers.fakes``): never written."""
 
 RESULT_TYPES: dict[str, type] = {JobKind.KIN: KinematicResult, JobKind.TO: TrajectoryResult}

@@ -7,6 +7,7 @@ times, the coordinator holding the database, its workers, and read-only SQL.
 from __future__ import annotations
 
 import json
+import re
 import time
 from pathlib import Path
 
@@ -14,12 +15,21 @@ from sqlalchemy import Connection, case, func, inspect, select
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from locoman.common.errors import StoreError
+from locoman.common.results import FAKE_SOLVERS, failure_reason
 from locoman.common.search_rules import recorded_rules
 from locoman.common.statuses import JobKind, JobStatus, NodeStatus, WorkerStatus
 from locoman.coordinator.store import lease as leases
 from locoman.coordinator.store.db import make_engine
 from locoman.coordinator.store.run_rows import get_run
-from locoman.coordinator.store.schema import jobs, nodes, simulations, solutions, workers
+from locoman.coordinator.store.schema import (
+    describe_schema,
+    jobs,
+    metadata,
+    nodes,
+    simulations,
+    solutions,
+    workers,
+)
 
 
 def progress(conn: Connection, run_id: int) -> dict:
@@ -31,7 +41,9 @@ def progress(conn: Connection, run_id: int) -> dict:
     are among ``solutions``). With
     ``simulate`` (``--simulate``): ``simulated`` solutions rolled out in MuJoCo, of which
     ``executed`` executed; ``sim_failed`` sim jobs that failed for good, ``sim_pending``
-    those still queued or leased, ``sim_time_s`` the rollouts' wall time."""
+    those still queued or leased, ``sim_time_s`` the rollouts' wall time. ``solvers``:
+    the solvers whose results the run holds, ``fake`` whether one is a test solver
+    (``common.results.FAKE_SOLVERS``: nothing of it was solved)."""
     run = get_run(conn, run_id)
     counts = dict(
         conn.execute(
@@ -73,6 +85,7 @@ def progress(conn: Connection, run_id: int) -> dict:
     sim_jobs = {s: n for (k, s), (n, _) in jobs_by.items() if k == JobKind.SIM}
     start = run["started_at"]
     end = run["finished_at"] or (time.time() if start else None)
+    used = run_solvers(conn, run_id)
     return {
         "run_id": run_id,
         "scenario": run["scenario"],
@@ -106,7 +119,19 @@ def progress(conn: Connection, run_id: int) -> dict:
         "sim_failed": sim_jobs.get(JobStatus.FAILED, 0),
         "sim_pending": sim_jobs.get(JobStatus.QUEUED, 0) + sim_jobs.get(JobStatus.LEASED, 0),
         "sim_time_s": sum(t for (k, _), (_, t) in jobs_by.items() if k == JobKind.SIM),
+        "solvers": used,
+        "fake": any(s in FAKE_SOLVERS for s in used),
     }
+
+
+def run_solvers(conn: Connection, run_id: int) -> list[str]:
+    """The solvers whose results a run holds (``nodes.solver``, ``solutions.solver``)."""
+    stmt = (
+        select(nodes.c.solver)
+        .where(nodes.c.run_id == run_id, nodes.c.solver.is_not(None))
+        .union(select(solutions.c.solver).where(solutions.c.run_id == run_id))
+    )
+    return sorted(conn.execute(stmt).scalars())
 
 
 NOT_SIMULATED = "-"
@@ -142,7 +167,9 @@ def sim_verdicts(conn: Connection, run_id: int) -> dict[int, str]:
 
 def list_solutions(conn: Connection, run_id: int) -> list[dict]:
     """Solutions of a run, validated first, then by J = J_kin + J_TO (eq. 13). ``executed``:
-    the MuJoCo rollout's verdict (None: not simulated); ``sim``: see ``sim_verdicts``."""
+    the MuJoCo rollout's verdict (None: not simulated); ``sim``: see ``sim_verdicts``;
+    ``failures``: the validator's failed checks; ``reason``: why one did not validate
+    (``common.results.failure_reason``; None when validated)."""
     get_run(conn, run_id)
     sims = sim_verdicts(conn, run_id)
     stmt = (
@@ -157,6 +184,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             solutions.c.durations,
             solutions.c.solve_time_s,
             solutions.c.status,
+            solutions.c.failures,
             solutions.c.solver,
             solutions.c.family,
             nodes.c.j_kin,
@@ -180,6 +208,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             durations,
             solve_time,
             status,
+            failures,
             solver,
             family,
             j_kin,
@@ -187,6 +216,7 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
             has_traj,
             executed,
         ) = row
+        failures = json.loads(failures or "[]")
         out.append(
             {
                 "id": sid,
@@ -201,6 +231,8 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
                 "durations": json.loads(durations),
                 "solve_time_s": solve_time,
                 "status": status,
+                "failures": failures,
+                "reason": None if validated else failure_reason(status, failures),
                 "solver": solver,
                 "family": family,
                 "modes": prefix.split(";"),
@@ -307,20 +339,72 @@ def worker_list(conn: Connection, include_gone: bool = False) -> list[dict]:
 
 
 _READ_ONLY = ("select", "with", "explain", "values")
+#: PRAGMAs that only read whatever their argument (a table or index name, a count)
+_PRAGMAS_WITH_ARG = (
+    "table_info", "table_xinfo", "index_list", "index_info", "index_xinfo",
+    "foreign_key_list", "foreign_key_check", "integrity_check", "quick_check",
+)  # fmt: skip
+#: PRAGMAs that only read when given no value (``PRAGMA user_version = 7`` writes)
+_PRAGMAS_BARE = (
+    "table_list", "user_version", "schema_version", "page_count", "page_size",
+    "freelist_count", "database_list", "compile_options", "data_version", "encoding",
+)  # fmt: skip
+_PRAGMA = re.compile(
+    r"^pragma\s+(?:main\.)?(\w+)\s*(\(\s*(['\"]?)\w+\3\s*\))?\s*;?$", re.IGNORECASE
+)
+_DOT = re.compile(r"^\.(tables|schema)(?:\s+(\w+))?\s*;?$")
+QUERY_HELP = "SELECT/WITH/EXPLAIN, PRAGMA table_info(T) or another that reads, .tables, .schema [T]"
+
+
+def _read_only(sql: str) -> bool:
+    """Whether ``sql`` is a statement ``readonly_query`` runs (the engine is read-only too)."""
+    text = sql.strip()
+    pragma = _PRAGMA.match(text)
+    if pragma is not None:
+        name, arg = pragma.group(1).lower(), pragma.group(2)
+        return name in _PRAGMAS_WITH_ARG or (name in _PRAGMAS_BARE and arg is None)
+    words = text.lstrip("(").split(None, 1)
+    return bool(words) and words[0].lower() in _READ_ONLY
+
+
+def _dot_command(conn: Connection, command: str, table: str | None):
+    """``.tables``: every table with its row count; ``.schema [TABLE]``: the columns
+    (``schema.describe_schema``), as (columns, rows) like a query's."""
+    if command == "schema":
+        rows = [
+            (c.table, c.name, c.type, c.nullable, c.primary_key, c.references)
+            for c in describe_schema(table)
+        ]
+        return ["table", "column", "type", "nullable", "primary_key", "references"], rows
+    if table is not None:
+        raise StoreError(".tables takes no argument (.schema TABLE shows one table)")
+    present = set(inspect(conn).get_table_names())
+    rows = [
+        (t.name, conn.execute(select(func.count()).select_from(t)).scalar_one())
+        for t in metadata.tables.values()
+        if t.name in present
+    ]
+    return ["table", "rows"], rows
 
 
 def readonly_query(db: str | Path | None, sql: str) -> tuple[list[str], list[tuple]]:
-    """Run one read-only statement; anything that would write raises ``StoreError``."""
-    words = sql.strip().lstrip("(").split(None, 1)
-    first = words[0].lower() if words else ""
-    if first not in _READ_ONLY:
+    """Run one read-only statement (``QUERY_HELP``: a query, a PRAGMA that only reads, or
+    the shortcuts ``.tables`` and ``.schema [TABLE]``); anything that could write raises
+    ``StoreError``, and the database is opened read-only besides."""
+    dot = _DOT.match(sql.strip())
+    if dot is None and not _read_only(sql):
+        text = " ".join(sql.split())
+        if not text:
+            raise StoreError(f"refused: an empty statement; use {QUERY_HELP}")
+        what = f"{text[:40]!r}" + (" …" if len(text) > 40 else "")
         raise StoreError(
-            f"refused: locoman query is read-only and {first.upper() or 'an empty'} "
-            f"statement could write; use SELECT/WITH/EXPLAIN"
+            f"refused: locoman query is read-only and {what} could write; use {QUERY_HELP}"
         )
     engine = make_engine(db, readonly=True)
     try:
         with engine.connect() as conn:
+            if dot is not None:
+                return _dot_command(conn, dot.group(1), dot.group(2))
             result = conn.exec_driver_sql(sql)
             columns = list(result.keys())
             rows = [tuple(r) for r in result.all()]

@@ -19,6 +19,8 @@ refuses a file of another version.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from sqlalchemy import (
     Boolean,
     Column,
@@ -33,6 +35,7 @@ from sqlalchemy import (
     Text,
 )
 
+from locoman.common.errors import StoreError
 from locoman.common.statuses import JobStatus, RunStatus
 
 SCHEMA_VERSION = 6
@@ -296,3 +299,36 @@ workers = Table(
     Column("left_at", Float),
     Column("last_seen", Float, nullable=False),
 )
+
+
+@dataclass(frozen=True)
+class ColumnInfo:
+    """One column of the schema as ``locoman schema`` shows it: SQL type, NULL allowed,
+    part of the primary key, the ``table.column`` it references (or None)."""
+
+    table: str
+    name: str
+    type: str
+    nullable: bool
+    primary_key: bool
+    references: str | None
+
+
+def describe_schema(table: str | None = None) -> list[ColumnInfo]:
+    """Every column of every table (or of ``table``), in declaration order; an unknown
+    table raises ``StoreError`` naming the tables."""
+    if table is not None and table not in metadata.tables:
+        raise StoreError(f"no table {table!r}; valid: {', '.join(metadata.tables)}")
+    chosen = [metadata.tables[table]] if table is not None else metadata.tables.values()
+    return [
+        ColumnInfo(
+            t.name,
+            c.name,
+            str(c.type),
+            bool(c.nullable),
+            bool(c.primary_key),
+            next((fk.target_fullname for fk in c.foreign_keys), None),
+        )
+        for t in chosen
+        for c in t.columns
+    ]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 import typer
 from typer.testing import CliRunner
@@ -47,3 +49,25 @@ def test_run_help_keeps_the_search_table_name_and_the_presets():
     out = CliRunner().invoke(app, ["run", "--help"], terminal_width=80)
     assert "[search] rules: discovery | paper" in " ".join(out.output.split())
     assert "--goal-only-at-limit / --all-at-limit" in out.output
+
+
+def _source_texts(cmd) -> list[str]:
+    """The help texts a command is written with: its docstring and each parameter's help."""
+    return [cmd.help or "", *(getattr(p, "help", None) or "" for p in cmd.params)]
+
+
+@pytest.mark.parametrize("argv", _commands(), ids=" ".join)
+def test_help_is_plain_text_that_loses_nothing_in_brackets(argv):
+    """At 80 columns: no RST ``literal`` markup, every [bracketed] text of the source (units
+    such as [s], [search]) shown, no doubled brackets in the usage line, no word split at
+    a hyphen across two lines."""
+    out = CliRunner().invoke(app, [*argv, "--help"], terminal_width=80).output
+    flat = " ".join(out.split())
+    assert "``" not in out, "RST double backticks in the help"
+    for text in _source_texts(_command(argv)):
+        for bracketed in re.findall(r"\[[^\[\]\n]+\]", text):
+            assert " ".join(bracketed.split()) in flat, f"{bracketed} is lost from the help"
+    usage = out.splitlines()[0]
+    assert "[[" not in usage and "]]" not in usage, usage
+    broken = [line for line in out.splitlines() if re.search(r"[A-Za-z0-9]-$", line)]
+    assert not broken, f"a word split at a hyphen: {broken}"
