@@ -125,7 +125,7 @@ class Solution:
 
 class Database:
     """A read-only view of a locoman SQLite file (``open_database``); its tables are also
-    open to SQL (``query``, docs/schema.md)."""
+    open to SQL (``query``; ``locoman schema`` lists them)."""
 
     def __init__(self, db: str | Path) -> None:
         from locoman.coordinator.store import open_reader

@@ -99,6 +99,17 @@ CASES = {
     "worker tls without config": ["worker", "--connect", "tls/127.0.0.1:7449"],
     "worker count 0": ["worker", "--count", "0"],
     "query writes": ["query", "DELETE FROM runs", "--db", "{db}"],
+    "query pragma sets": ["query", "PRAGMA user_version = 1", "--db", "{db}"],
+    "query pragma call sets": ["query", "PRAGMA journal_mode(DELETE)", "--db", "{db}"],
+    "query pragma two statements": [
+        "query",
+        "PRAGMA table_info(runs); DELETE FROM runs",
+        "--db",
+        "{db}",
+    ],
+    "query schema of no table": ["query", ".schema nope", "--db", "{db}"],
+    "query bad format": ["query", "SELECT 1", "--format", "xml", "--db", "{db}"],
+    "families with a limit": ["solutions", "1", "--families", "--limit", "2", "--db", "{db}"],
     "missing database": ["status", "--db", "{root}/nothere.db"],
 }
 

@@ -124,8 +124,10 @@ def test_a_simulating_run_rolls_out_every_validated_solution(coordinator, monkey
         assert listed[s["id"]]["sim"] == want and listed[s["id"]]["executed"] == s["executed"]
     out = CliRunner().invoke(app, ["solutions", str(run_id), "--db", db])
     assert out.exit_code == 0, out.output
-    for sim in by_solution.values():
-        assert f"sim {sim['first_failure'] or 'executed'}" in out.output
+    rows = out.output.splitlines()
+    lines = {int(line.split()[0][1:]): line for line in rows if line.startswith("  #")}
+    for sid, sim in by_solution.items():  # the sim column of the solution's line
+        assert f" {sim['first_failure'] or 'executed'} " in lines[sid]
     with c.engine.begin() as conn:
         report = reports.run_report(conn, run_id)
     assert sum(f["simulated"] for f in report["families"]) == len(validated)

@@ -227,7 +227,8 @@ def test_hits_appear_in_locoman_status(tmp_path):
     assert (p["cache_hits_kin"], p["cache_hits_to"]) == (want.get("kin", 0), want.get("to", 0))
     listing = json.loads(runner.invoke(app, ["status", "--json", "--db", db]).output)
     assert [r["cache_hits"] for r in listing["runs"]] == [0, p["cache_hits"], 0]
-    text = runner.invoke(app, ["status", "--db", db]).output.splitlines()
+    out = runner.invoke(app, ["status", "--db", db]).output.splitlines()
+    text = [line for line in out if line.startswith("run ")]  # one per run
     assert f"cache hits {p['cache_hits']}" in text[1] and "cache off" in text[2]
 
 
