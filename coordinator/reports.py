@@ -31,6 +31,7 @@ from locoman.coordinator.store.reads import (
     SIM_PENDING,
     UNLABELLED,
     coordinator_status,
+    failed_to_jobs,
     family_counts,
     progress,
     readonly_query,
@@ -48,12 +49,14 @@ __all__ = [
     "SIM_PENDING",
     "UNLABELLED",
     "coordinator_status",
+    "failed_to_jobs",
     "families",
     "family_counts",
     "list_solutions",
     "pick_solutions",
     "progress",
     "readonly_query",
+    "run_scenario",
     "rules_summary",
     "run_report",
     "sim_verdicts",
@@ -72,11 +75,16 @@ def _run_scenario(text: str) -> Scenario | None:
         return None
 
 
+def run_scenario(conn: Connection, run_id: int) -> Scenario | None:
+    """The scenario a run recorded, parsed (None if its text no longer parses)."""
+    return _run_scenario(get_run(conn, run_id)["scenario_text"])
+
+
 def list_solutions(conn: Connection, run_id: int) -> list[dict]:
     """``coordinator.store.reads.list_solutions``, each with its ``sequence`` in short
     form (``common.modes.sequence_label``: ``c1 left_hand→box_left · c2 …``)."""
     rows = _reads.list_solutions(conn, run_id)
-    scenario = _run_scenario(get_run(conn, run_id)["scenario_text"])
+    scenario = run_scenario(conn, run_id)
     for s in rows:
         s["sequence"] = sequence_label(s["modes"], scenario)
     return rows

@@ -11,6 +11,7 @@ from contextlib import nullcontext
 import typer
 
 from locoman.common.errors import LocomanError
+from locoman.common.modes import sequence_label
 from locoman.common.scenario import EXPANSIONS, ORDERS, RULES
 from locoman.common.statuses import RunStatus
 from locoman.coordinator import reports, store
@@ -235,12 +236,15 @@ def print_solutions(
         sols = reports.list_solutions(conn, run_id)
         families = reports.family_counts(conn, run_id)
         banner = reports.fake_banner(reports.progress(conn, run_id)["solvers"])
+        lost = reports.failed_to_jobs(conn, run_id)
+        scenario = reports.run_scenario(conn, run_id) if lost else None
     engine.dispose()
     if banner:
         typer.echo(banner)
     n_ok = sum(s["validated"] for s in sols)
     shown = reports.pick_solutions(sols, validated, failed, limit)
     more = f", {len(shown)} shown" if len(shown) < len(sols) else ""
+    more += f"; {len(lost)} TO jobs failed for good" if lost else ""
     typer.echo(f"run {run_id}: {n_ok} validated of {len(sols)}{more}")
     if families:
         typer.echo("  families: " + ", ".join(f"{k} ×{n}" for k, n in families.items()))
@@ -248,3 +252,9 @@ def print_solutions(
         typer.echo(SOLUTION_HEADER)
     for s in shown:
         typer.echo("\n".join(solution_lines(s)))
+    if lost and (failed or not validated):
+        typer.echo(f"  {len(lost)} TO jobs failed for good, without a solution:")
+    for j in lost if failed or not validated else ():
+        retry = ", a retry" if j["retry"] else ""
+        typer.echo(f"  job {j['job_id']} (node {j['node_id']}{retry}): {j['reason']}")
+        typer.echo(f"        {sequence_label(j['modes'], scenario)}")

@@ -219,13 +219,13 @@ def run(
         return
     sys.stderr.write(f"{summary['reason']}\n")
     typer.echo(
-        f"run {summary['run_id']}: rules {rules_text(summary['search_rules'])}, "
-        f"{summary['iterations']} iterations, "
+        f"run {summary['run_id']}: {summary['iterations']} iterations, "
         f"{summary['feasible']} feasible / {summary['pruned']} pruned nodes, "
         f"kin {summary['kin_time_s']:.1f}s, TO {summary['to_time_s']:.1f}s, "
         f"wall {summary['elapsed_s']:.1f}s, {summary['workers']} workers, "
         f"{summary['cache_hits']} cache hits"
         + (f", {sim_text(summary)}" if summary["simulate"] else "")
+        + f"; rules {rules_text(summary['search_rules'])}"
     )
     print_solutions(db, summary["run_id"])
 

@@ -245,6 +245,35 @@ def list_solutions(conn: Connection, run_id: int) -> list[dict]:
     return out
 
 
+def failed_to_jobs(conn: Connection, run_id: int) -> list[dict]:
+    """The run's TO jobs that failed for good, so without a ``solutions`` row (lost
+    leases, worker errors; audits' jobs aside): ``job_id``, ``node_id``, ``modes``,
+    ``attempts``, ``retry`` (seeded from a sibling) and ``reason`` (``jobs.error``)."""
+    stmt = (
+        select(
+            jobs.c.id, jobs.c.node_id, jobs.c.prefix, jobs.c.attempts, jobs.c.guess_id, jobs.c.error
+        )
+        .where(
+            jobs.c.run_id == run_id,
+            jobs.c.kind == JobKind.TO,
+            jobs.c.status == JobStatus.FAILED,
+            jobs.c.audit_id.is_(None),
+        )
+        .order_by(jobs.c.id)
+    )
+    return [
+        {
+            "job_id": job_id,
+            "node_id": node_id,
+            "modes": prefix.split(";"),
+            "attempts": attempts,
+            "retry": guess_id is not None,
+            "reason": error,
+        }
+        for job_id, node_id, prefix, attempts, guess_id, error in conn.execute(stmt).all()
+    ]
+
+
 UNLABELLED = "unlabelled"
 """The family counted for a solutions row written without one (``family`` NULL)."""
 

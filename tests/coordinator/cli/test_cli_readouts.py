@@ -11,12 +11,18 @@ import sqlite3
 import tomllib
 
 import pytest
+from typer.testing import CliRunner
 
 from locoman.common.modes import sequence_label
 from locoman.common.results import FAKE_TITLE, failure_reason, fake_banner
 from locoman.common.scenario_files import load_scenario, parse_scenario, resolve
 from locoman.coordinator import store
+from locoman.coordinator.cli import app
+from locoman.workers.scenarios import w_jerk
 from tests.coordinator.cli.test_cli_errors import _run
+from tests.coordinator.conftest import new_run
+from tests.coordinator.conftest import select as select_job
+from tests.coordinator.fakes import kin_result, to_result
 
 BANNER = "FAKE RESULTS: solver instant"
 
@@ -246,3 +252,37 @@ def test_scenario_show_prints_box_table_and_goal(name):
     assert f"x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m" in text
     data = json.loads(_run(["scenario", "show", name, "--json"]).stdout)
     assert data["box"]["mass_kg"] == box["mass"] and data["table"]["top_m"] == table["size"][2]
+
+
+def test_solutions_failed_lists_to_jobs_that_failed_for_good(tmp_path):
+    """A TO job that failed for good has no solutions row: ``--failed`` lists it with its
+    stored reason and its modes in short form, the header counts it, ``--validated`` not."""
+    engine = store.open_store(tmp_path / "lost.db")
+    run = new_run(engine, iterations=30)
+    lost = []
+    while (job := select_job(engine, run)) is not None:
+        with engine.begin() as conn:
+            assert store.finish_job(conn, job.id, "done", solve_time_s=0.0)
+            for to_job in run.kin_done(conn, job, kin_result(job.prefix)):
+                if not lost:  # what the scheduler does after the last attempt
+                    reason = "failed after 3 attempts: lease expired"
+                    assert store.finish_job(conn, to_job.id, "failed", error=reason)
+                    run.to_failed(conn, to_job, reason)
+                    lost.append(to_job)
+                else:
+                    assert store.finish_job(conn, to_job.id, "done")
+                    run.to_done(conn, to_job, to_result(w_jerk(run.scenario)))
+    engine.dispose()
+    assert lost
+    db = str(tmp_path / "lost.db")
+    out = CliRunner().invoke(app, ["solutions", str(run.run_id), "--failed", "--db", db])
+    assert out.exit_code == 0, out.output
+    lines = out.output.splitlines()
+    header = next(line for line in lines if line.startswith(f"run {run.run_id}: "))
+    assert header.endswith("; 1 TO jobs failed for good")
+    at = lines.index(
+        f"  job {lost[0].id} (node {lost[0].node_id}): failed after 3 attempts: lease expired"
+    )
+    assert lines[at + 1].strip() == sequence_label(lost[0].prefix.split(";"), run.scenario)
+    shown = CliRunner().invoke(app, ["solutions", str(run.run_id), "--validated", "--db", db])
+    assert f"job {lost[0].id} " not in shown.output
