@@ -9,12 +9,20 @@ module puts them together for the CLI and the viewer.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from sqlalchemy import Connection
 
-from locoman.common.errors import StoreError
+from locoman.common.errors import LocomanError, StoreError
+from locoman.common.modes import sequence_label
+from locoman.common.results import fake_banner
+from locoman.common.scenario import Scenario
+from locoman.common.scenario_files import parse_scenario
+from locoman.common.search_rules import rules_summary
 from locoman.common.trajectory import Trajectory
 from locoman.coordinator.store import get_run, get_solution
+from locoman.coordinator.store import reads as _reads
 from locoman.coordinator.store.codec import decode_arrays
 from locoman.coordinator.store.reads import (
     EXECUTED,
@@ -23,8 +31,8 @@ from locoman.coordinator.store.reads import (
     SIM_PENDING,
     UNLABELLED,
     coordinator_status,
+    failed_to_jobs,
     family_counts,
-    list_solutions,
     progress,
     readonly_query,
     sim_verdicts,
@@ -35,16 +43,21 @@ from locoman.coordinator.store.reads import (
 
 __all__ = [
     "EXECUTED",
+    "fake_banner",
     "NOT_SIMULATED",
     "SIM_ERROR",
     "SIM_PENDING",
     "UNLABELLED",
     "coordinator_status",
+    "failed_to_jobs",
     "families",
     "family_counts",
     "list_solutions",
+    "pick_solutions",
     "progress",
     "readonly_query",
+    "run_scenario",
+    "rules_summary",
     "run_report",
     "sim_verdicts",
     "solution_trajectory",
@@ -52,6 +65,39 @@ __all__ = [
     "tree_by_depth",
     "worker_list",
 ]
+
+
+@functools.lru_cache(maxsize=16)
+def _run_scenario(text: str) -> Scenario | None:
+    try:
+        return parse_scenario(text, source="<run scenario>")
+    except LocomanError:
+        return None
+
+
+def run_scenario(conn: Connection, run_id: int) -> Scenario | None:
+    """The scenario a run recorded, parsed (None if its text no longer parses)."""
+    return _run_scenario(get_run(conn, run_id)["scenario_text"])
+
+
+def list_solutions(conn: Connection, run_id: int) -> list[dict]:
+    """``coordinator.store.reads.list_solutions``, each with its ``sequence`` in short
+    form (``common.modes.sequence_label``: ``c1 left_hand→box_left · c2 …``)."""
+    rows = _reads.list_solutions(conn, run_id)
+    scenario = run_scenario(conn, run_id)
+    for s in rows:
+        s["sequence"] = sequence_label(s["modes"], scenario)
+    return rows
+
+
+def pick_solutions(
+    rows: list[dict], validated: bool = False, failed: bool = False, limit: int | None = None
+) -> list[dict]:
+    """The rows ``solutions --validated/--failed --limit N`` lists: only the validated
+    ones, only the failed ones (both flags or neither: all), the first ``limit`` of them."""
+    if validated != failed:
+        rows = [s for s in rows if s["validated"] == validated]
+    return rows if limit is None else rows[:limit]
 
 
 def families(conn: Connection, run_id: int, solutions: list[dict] | None = None) -> list[dict]:
@@ -63,7 +109,7 @@ def families(conn: Connection, run_id: int, solutions: list[dict] | None = None)
     simulated: dict[str, int] = {}
     executed: dict[str, int] = {}
     if solutions is None:
-        solutions = list_solutions(conn, run_id)
+        solutions = _reads.list_solutions(conn, run_id)
     for sol in solutions:  # validated first, best J first
         if sol["validated"]:
             name = sol["family"] or UNLABELLED
