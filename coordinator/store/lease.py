@@ -6,7 +6,10 @@ holder id, host, pid, what it is for, its endpoint and cluster) and it writes
 ``heartbeat_at`` every ``heartbeat_s`` (``stale_after_s / 5``, at most 2 s). Another
 coordinator on the same database refuses to start while the heartbeat is younger than
 the holder's own ``stale_after_s`` (default 15 s) and names the holder; after that it
-takes the lease over and logs whose it was. A clean stop releases the lease
+takes the lease over and logs whose it was. A holder of this host whose process no
+longer runs (killed, crashed: the row names its host and pid) is not waited for: its
+lease is taken over at once. A holder on another host cannot be checked, so its lease
+is waited out. A clean stop releases the lease
 (``released_at``), so the next coordinator starts at once.
 
 Every write transaction of a coordinator first checks (``Lease.check``, the fence)
@@ -20,7 +23,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import socket
 import time
 import uuid
 from contextlib import contextmanager
@@ -29,6 +31,7 @@ from dataclasses import dataclass, field
 from sqlalchemy import Connection, Engine, insert, select, update
 
 from locoman.common.errors import LeaseError
+from locoman.common.hostpid import holder_gone, this_host
 from locoman.coordinator.store.schema import lease
 
 log = logging.getLogger("locoman.lease")
@@ -54,11 +57,19 @@ def read(conn: Connection) -> dict | None:
     return dict(row) if row is not None else None
 
 
+def dead_here(row: dict) -> bool:
+    """Whether the row's holder is a process of this host that no longer runs."""
+    return holder_gone(row.get("host"), row.get("pid"))
+
+
 def is_live(row: dict | None, now: float | None = None) -> bool:
-    """Held (not released) and heartbeating within its holder's ``stale_after_s``."""
+    """Held (not released), heartbeating within its holder's ``stale_after_s``, and not
+    a process of this host that no longer runs."""
     if row is None or row["released_at"] is not None:
         return False
-    return (now or time.time()) - row["heartbeat_at"] <= row["stale_after_s"]
+    if (now or time.time()) - row["heartbeat_at"] > row["stale_after_s"]:
+        return False
+    return not dead_here(row)
 
 
 @dataclass
@@ -134,7 +145,7 @@ def acquire(
     now = time.time()
     values = dict(
         holder=holder,
-        host=socket.gethostname(),
+        host=this_host(),
         pid=os.getpid(),
         purpose=purpose,
         listen=listen,
@@ -155,7 +166,13 @@ def acquire(
                     f"the database is in use by {describe(row, now)}; stop it first, or wait "
                     f"{row['stale_after_s']:.0f} s after it died for its lease to go stale"
                 )
-            if row["released_at"] is None:
+            if row["released_at"] is None and dead_here(row):
+                log.warning(
+                    "took over the lease of %s: pid %s no longer runs on this host",
+                    describe(row, now),
+                    row["pid"],
+                )
+            elif row["released_at"] is None:
                 log.warning("took over the stale lease of %s", describe(row, now))
             conn.execute(update(lease).where(lease.c.id == 1).values(**values))
     return Lease(engine, holder, float(stale_after_s), purpose, last_heartbeat=now)

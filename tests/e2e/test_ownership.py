@@ -45,11 +45,12 @@ def test_second_coordinator_and_run_are_refused_naming_the_holder(tmp_path):
     assert lease_row(db)["released_at"] is not None
 
 
-def test_killed_coordinator_is_taken_over_and_the_run_completes(tmp_path):
-    """SIGKILL the coordinator mid-run: a new one is refused until the lease is stale
-    (--db-lease 4), then takes it over, logs whose it was, and finishes the run."""
+def test_killed_coordinator_is_taken_over_at_once_and_the_run_completes(tmp_path):
+    """SIGKILL the coordinator mid-run: a restart on the same host takes its lease at once
+    (its pid no longer runs, however fresh the heartbeat; --db-lease 60), logs whose it
+    was, and finishes the run."""
     db, ep = str(tmp_path / "take.db"), free_local_endpoint()
-    common = ("--db", db, "--listen", ep, "--cluster", "o2", "--db-lease", "4")
+    common = ("--db", db, "--listen", ep, "--cluster", "o2", "--db-lease", "60")
     first = Proc("coordinator", *common)
     workers = Proc(
         "worker", "--count", "2", "--connect", ep, "--cluster", "o2", "--solver", "sleep:0.05"
@@ -60,23 +61,21 @@ def test_killed_coordinator_is_taken_over_and_the_run_completes(tmp_path):
         out = locoman("submit", "scenario1", "--iterations", "30", "--seed", "4", "--db", db)
         run_id = int(out.stdout)
         wait_until(lambda: progress(db, run_id)["iterations"] >= 5, 60, "5 iterations")
+        pid = first.p.pid
         first.p.send_signal(signal.SIGKILL)
         first.p.wait(10)
-        refused = 0
-        while True:  # what systemd's Restart=on-failure does
-            second = Proc("coordinator", *common)
-            line = second.wait_line(r"coordinator \w+: db |error: ")
-            if not line.startswith("error: "):
-                break
-            assert second.p.wait(10) == 2 and holder in line
-            refused += 1
-        second.wait_line(rf"took over the stale lease of coordinator {holder}")
+        assert lease_row(db)["released_at"] is None  # the kill left the lease held
+        second = Proc("coordinator", *common)
+        line = second.wait_line(r"coordinator \w+: db |error: ")
+        assert not line.startswith("error: "), line
+        second.wait_line(
+            rf"took over the lease of coordinator {holder} .*: pid {pid} no longer runs on this host"
+        )
         wait_until(lambda: progress(db, run_id)["status"] == "done", 90, "run done")
     finally:
         for p in (workers, second, first):
             if p is not None:
                 p.stop()
-    assert refused >= 1  # the lease was still live right after the kill
     rows = invariants(db, run_id)
     assert progress(db, run_id)["iterations"] == 30 and len(rows) == 31
 

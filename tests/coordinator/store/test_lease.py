@@ -1,9 +1,12 @@
-"""The database lease: one holder, refusal naming it, stale takeover, the write fence."""
+"""The database lease: one holder, refusal naming it, stale takeover, takeover from a dead
+holder of this host, the write fence."""
 
 from __future__ import annotations
 
 import logging
 import os
+import subprocess
+import sys
 
 import pytest
 from sqlalchemy import update
@@ -62,3 +65,36 @@ def test_heartbeat_keeps_the_lease_and_stores_counters(engine):
         row = lease.read(conn)
     assert row["heartbeat_at"] >= t0 and '"bad_messages": 7' in row["counters"]
     assert lease.is_live(row) and not lease.is_live(row, now=row["heartbeat_at"] + 6)
+
+
+def _gone_pid() -> int:
+    """The pid of a process of this host that ran and was reaped."""
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    return gone.pid
+
+
+def test_fresh_lease_of_a_dead_local_holder_is_taken_at_once(engine, caplog):
+    """A lease heartbeating just now but naming a pid of this host that no longer runs is
+    not live and is taken over at once, logged with that pid."""
+    old = lease.acquire(engine, "old", stale_after_s=3600.0)
+    pid = _gone_pid()
+    with engine.begin() as conn:
+        conn.execute(update(store.schema.lease).values(pid=pid))
+        assert not lease.is_live(lease.read(conn))
+    with caplog.at_level(logging.WARNING, logger="locoman.lease"):
+        new = lease.acquire(engine, "new")
+    assert f"took over the lease of coordinator {old.holder}" in caplog.text
+    assert f"pid {pid} no longer runs on this host" in caplog.text
+    with engine.begin() as conn:
+        assert lease.read(conn)["holder"] == new.holder
+
+
+def test_fresh_lease_of_a_holder_on_another_host_is_waited_out(engine):
+    """The same dead pid under another host name: the lease stays live until stale."""
+    lease.acquire(engine, "old", stale_after_s=3600.0)
+    with engine.begin() as conn:
+        conn.execute(update(store.schema.lease).values(pid=_gone_pid(), host="elsewhere"))
+        assert lease.is_live(lease.read(conn))
+    with pytest.raises(LeaseError, match="host elsewhere"):
+        lease.acquire(engine, "new")
