@@ -19,8 +19,10 @@ cluster-local: $(VENV)/.installed
 	echo "  $(LOCOMAN) submit $(SCENARIO) --wait --db $(CLUSTER_DB)"; \
 	wait
 
-## run: the main job, a scenario 1 search end to end (embedded coordinator + workers)
+## run: the main job, a scenario 1 search end to end (embedded coordinator + workers);
+## first the compiled kinematic NLP (locoman compile: gcc ~3 min once, ~1 s when cached)
 run: $(VENV)/.installed
+	$(LOCOMAN) compile $(SCENARIO)
 	$(LOCOMAN) run $(SCENARIO) --db $(CLUSTER_DB)
 
 ## table2: the paper's Table II reproduced (bench/bench_table2.py: seeded searches per

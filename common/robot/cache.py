@@ -3,9 +3,10 @@
 Compiling a large SX function takes seconds to tens of seconds; loading the cached
 ``.so`` with ``casadi.external`` takes milliseconds. Entries are keyed by a SHA-256
 of the function's serialisation, the CasADi version and the compiler flags, so a
-changed function never loads a stale binary. Writes are atomic (compile to a temp
-file in the cache directory, then ``os.replace``): processes compiling the same
-function at once each produce a complete file and the last rename wins.
+changed function never loads a stale binary. Writes are atomic (compile in a ``.build-*``
+folder of the cache directory, then ``os.replace``): processes compiling the same
+function at once each produce a complete file and the last rename wins. Each gcc holds
+a host-wide compiler slot (``slots.py``) and dies with its caller (``compiler.py``).
 """
 
 from __future__ import annotations
@@ -14,24 +15,19 @@ import hashlib
 import logging
 import os
 import shutil
-import tempfile
 import warnings
 from pathlib import Path
 
 import casadi as ca
 
+from locoman.common.robot.builds import build_dir, clean_stale_builds
+from locoman.common.robot.cachedir import default_cache_dir
 from locoman.common.robot.compiler import run_compiler
 
 log = logging.getLogger(__name__)
 
 #: gcc flags; -O1 is the measured sweet spot (-O2/-O3 compile much longer for ~no gain).
 CFLAGS = ("-O1", "-fPIC", "-shared")
-
-
-def default_cache_dir() -> Path:
-    """``$LOCOMAN_CACHE_DIR`` or ``~/.cache/locoman/casadi``."""
-    env = os.environ.get("LOCOMAN_CACHE_DIR")
-    return Path(env) if env else Path.home() / ".cache" / "locoman" / "casadi"
 
 
 def cache_key(fn: ca.Function, cflags=CFLAGS) -> str:
@@ -65,12 +61,13 @@ def compiled(fn: ca.Function, cache_dir: str | os.PathLike | None = None) -> ca.
                 stacklevel=2,
             )
             return fn
-        so.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=so.parent, prefix=".build-") as tmp:
+        clean_stale_builds(so.parent)
+        tmp = build_dir(so.parent)
+        try:
             gen = ca.CodeGenerator(f"{so.stem}.c", {"with_header": False})
             gen.add(fn)
-            c_file = gen.generate(tmp + os.sep)
-            tmp_so = Path(tmp) / so.name
+            c_file = gen.generate(str(tmp) + os.sep)
+            tmp_so = tmp / so.name
             cmd = [cc, *CFLAGS, c_file, "-o", str(tmp_so), "-lm"]
             proc = run_compiler(cmd)
             if proc.returncode != 0:
@@ -82,5 +79,7 @@ def compiled(fn: ca.Function, cache_dir: str | os.PathLike | None = None) -> ca.
                 )
                 return fn
             os.replace(tmp_so, so)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
         log.info("compiled %s -> %s", fn.name(), so)
     return ca.external(fn.name(), str(so))

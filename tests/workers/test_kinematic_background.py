@@ -1,45 +1,18 @@
-"""Background compilation of problem (8): the lock file, the interpreted solver meanwhile,
-and a failed compile that leaves the interpreted solver in place."""
+"""Background compilation of problem (8): the interpreted solver meanwhile, another
+process's compile respected, and a failed compile that leaves the interpreted solver in
+place."""
 
 from __future__ import annotations
 
-import os
-import socket
 import stat
 import subprocess
 import sys
-import time
 
 from locoman.common.scenario_files import load_scenario
-from locoman.workers.kinematic import background
-from locoman.workers.kinematic.background import BackgroundSolver, _take_lock
+from locoman.workers.kinematic.background import BackgroundSolver
+from locoman.workers.kinematic.compile_entry import is_compiling, kin_spec
 
 S1 = load_scenario("scenario1")
-
-
-def test_lock_is_exclusive_and_a_stale_one_is_taken_over(tmp_path):
-    """A second taker is refused while the lock is fresh and wins once it is stale."""
-    lock = tmp_path / "kin1_x.lock"
-    assert _take_lock(lock) and lock.exists()
-    assert not _take_lock(lock)
-    old = time.time() - background.LOCK_STALE_S - 1
-    os.utime(lock, (old, old))
-    assert _take_lock(lock)
-
-
-def test_a_lock_whose_holder_died_is_taken_over_at_once(tmp_path):
-    """A fresh lock naming a dead process of this host is stale; one naming a live process
-    (or another host's) is not, however long its compile takes."""
-    lock = tmp_path / "kin2_x.lock"
-    gone = subprocess.Popen([sys.executable, "-c", "pass"])
-    gone.wait()
-    lock.write_text(f"{gone.pid} {socket.gethostname()}\n")
-    assert _take_lock(lock)
-    assert lock.read_text().split() == [str(os.getpid()), socket.gethostname()]
-    lock.write_text(f"{gone.pid} elsewhere\n")
-    assert not _take_lock(lock)
-    lock.write_text(f"{os.getppid()} {socket.gethostname()}\n")
-    assert not _take_lock(lock)
 
 
 def _compiler(tmp_path, body: str) -> str:
@@ -51,46 +24,66 @@ def _compiler(tmp_path, body: str) -> str:
 
 def test_failed_compile_keeps_the_interpreted_solver(tmp_path, monkeypatch):
     """With a compiler that fails, the solver is the interpreted one before and after the
-    background compile, the lock is released and no cache entry appears."""
+    detached compile, the lock is free, the failure is recorded, no cache entry appears
+    and the next solver starts no compile."""
     monkeypatch.setenv("LOCOMAN_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv("LOCOMAN_KIN_COMPILE", "1")
     monkeypatch.setenv("CC", _compiler(tmp_path, "sleep 1; exit 1"))
     s = BackgroundSolver(S1, 1)
     first = s.get()
-    assert first is not None and not s.compiled and s.lock.exists()
-    after = s.wait(timeout=60)
-    assert after is first and not s.compiled
-    assert not s.lock.exists() and not (s.folder / "meta.json").exists()
+    proc = s.process
+    assert first is not None and not s.compiled and proc is not None
+    after = s.wait(timeout=300)
+    assert after is first and not s.compiled and proc.wait() == 1
+    assert not is_compiling(s.spec) and not (s.folder / "meta.json").exists()
+    assert s.spec.failed.exists()
     assert not list(s.folder.parent.glob(".build-*"))  # the staging directory is gone
+    assert BackgroundSolver(S1, 1).process is None
 
 
-def test_fresh_lock_of_another_process_is_respected(tmp_path, monkeypatch):
-    """While another process holds a fresh lock this one starts no compile of its own."""
+#: Holds the lock of argv[1] (an entry's lock file) until killed.
+HOLD = """
+import fcntl, sys, time
+fh = open(sys.argv[1], "a+")
+fcntl.flock(fh, fcntl.LOCK_EX)
+print("held", flush=True)
+time.sleep(600)
+"""
+
+
+def test_a_compile_of_another_process_is_respected(tmp_path, monkeypatch):
+    """While another process holds the entry's lock this one starts no compile of its own."""
     monkeypatch.setenv("LOCOMAN_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv("LOCOMAN_KIN_COMPILE", "1")
     marker = tmp_path / "called"
     monkeypatch.setenv("CC", _compiler(tmp_path, f"touch {marker}; exit 1"))
-    from locoman.workers.kinematic.compiled import entry_folder
-
-    folder = entry_folder(S1, 1)
-    lock = folder.with_name(folder.name + ".lock")
-    assert _take_lock(lock)
-    s = BackgroundSolver(S1, 1)
-    assert s.get() is not None and s._thread is None
-    s.wait(timeout=10)
-    assert not marker.exists() and lock.exists()
+    spec = kin_spec(S1, 1)
+    spec.lock.parent.mkdir(parents=True)
+    other = subprocess.Popen(
+        [sys.executable, "-c", HOLD, str(spec.lock)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert other.stdout.readline().strip() == "held"
+        s = BackgroundSolver(S1, 1)
+        assert s.get() is not None and s.process is None and is_compiling(spec)
+        s.wait(timeout=1)
+        assert not marker.exists() and s.process is None
+    finally:
+        other.kill()
+        other.wait()
+    assert not is_compiling(spec)
 
 
 def test_no_compile_when_switched_off(tmp_path, monkeypatch):
-    """``LOCOMAN_KIN_COMPILE=0``: interpreted, no lock, no thread."""
+    """``LOCOMAN_KIN_COMPILE=0``: interpreted, no lock, no compile process."""
     monkeypatch.setenv("LOCOMAN_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv("LOCOMAN_KIN_COMPILE", "0")
     s = BackgroundSolver(S1, 1)
-    assert s.get() is not None and s._thread is None and not s.lock.exists()
+    assert s.get() is not None and s.process is None and not s.lock.exists()
 
 
 def test_background_compile_switches_to_the_compiled_solver(tmp_path, monkeypatch):
-    """A real background compile (gcc at -O0 to keep it short): ``get`` serves the
+    """A real detached compile (gcc at -O0 to keep it short): ``get`` serves the
     interpreted solver first and the compiled one after, with the same verdict and
     configuration on a depth-1 prefix; a second process loads the entry at once."""
     from locoman.workers.kinematic import problem as problem_module
@@ -105,9 +98,9 @@ def test_background_compile_switches_to_the_compiled_solver(tmp_path, monkeypatc
     monkeypatch.setenv("CC", _compiler(tmp_path, args))
     s = BackgroundSolver(S1, 1)
     interpreted = s.get()
-    assert not s.compiled and s._thread is not None
-    compiled = s.wait(timeout=600)
-    assert s.compiled and compiled is not interpreted and not s.lock.exists()
+    assert not s.compiled and s.process is not None
+    compiled = s.wait(timeout=1800)
+    assert s.compiled and compiled is not interpreted and not is_compiling(s.spec)
     p = prefix(S1, LIFT[:2])
     results = []
     for nlp in (interpreted, compiled):
@@ -118,4 +111,4 @@ def test_background_compile_switches_to_the_compiled_solver(tmp_path, monkeypatc
     assert a.feasible and b.feasible and a.iterations == b.iterations
     assert abs(a.j_kin - b.j_kin) < 1e-9
     again = BackgroundSolver(S1, 1)
-    assert again.compiled and again._thread is None
+    assert again.compiled and again.process is None

@@ -6,15 +6,17 @@ version and the compiler flags; it holds the IPOPT problem's code-generated
 functions as a shared object (``nlpsol(..., "ipopt", "x.so")``), the ``configs``
 function (CasADi serialisation) and the block layout (JSON). IPOPT's options are
 given when the entry is loaded, so one depth-1 entry serves the joint depth-1 solve
-and the incremental one (``INCREMENTAL_OPTIONS``). Writes are atomic (temporary
-directory + ``os.replace``).
+and the incremental one (``INCREMENTAL_OPTIONS``). Writes are atomic (a ``.build-*``
+folder naming its owner, then ``os.replace``).
 
 ``LOCOMAN_KIN_COMPILE`` selects what is compiled: ``0`` nothing (the SX solvers,
 interpreted; no C compiler needed), ``1`` (the default) the depth-1 NLP (every depth-1
 prefix and every incremental solve: 3× faster solves, after ~3 min of
 gcc once per scenario structure), ``N`` every depth up to N, ``all`` every depth (gcc
 needs minutes per depth and GBs of memory: the depth-3 NLP's C file is 68 MB).
-``background.py`` compiles in the background, so no job waits for gcc.
+``background.py`` has a missing entry compiled by a detached process
+(``compile_entry.py``), so no job waits for gcc; ``locoman compile`` compiles in the
+foreground.
 """
 
 from __future__ import annotations
@@ -24,7 +26,6 @@ import json
 import logging
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import casadi as ca
@@ -32,6 +33,7 @@ import numpy as np
 
 from locoman.common import robot as robot_package
 from locoman.common.robot import Pair
+from locoman.common.robot.builds import build_dir
 from locoman.common.robot.cache import CFLAGS, default_cache_dir
 from locoman.common.robot.compiler import run_compiler
 from locoman.common.scenario import Scenario
@@ -103,8 +105,7 @@ def load(folder: Path, scenario: Scenario, depth: int, options=None) -> Kinemati
 def stage(nlp: KinematicNLP, folder: Path) -> Path:
     """Write the solver's C code, ``configs`` and layout into a fresh temporary directory
     beside ``folder`` (CasADi work: call from the thread that owns ``nlp``)."""
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
+    tmp = build_dir(folder.parent)
     try:
         cwd = os.getcwd()
         try:
@@ -132,14 +133,17 @@ def stage(nlp: KinematicNLP, folder: Path) -> Path:
     return tmp
 
 
-def finish(tmp: Path, folder: Path, cc: str) -> None:
-    """Compile the staged C code and move the entry into place (no CasADi: any thread)."""
+def finish(tmp: Path, folder: Path, cc: str, timeout_s: float | None = None) -> None:
+    """Compile the staged C code (``nlp.c``) and move the entry into place (no CasADi:
+    any thread); ``OSError`` if the compiler fails or runs over ``timeout_s`` [s]."""
     try:
         cmd = [cc, *CFLAGS, str(tmp / "nlp.c"), "-o", str(tmp / "nlp.so"), "-lm"]
-        proc = run_compiler(cmd)
+        proc = run_compiler(cmd, timeout_s=timeout_s)
         if proc.returncode != 0:
             raise OSError(f"{cc} exited {proc.returncode}: {proc.stderr[-500:]}")
         (tmp / "nlp.c").unlink()
+        (tmp / "owner").unlink(missing_ok=True)
+        tmp.chmod(0o755)  # mkdtemp's 0700 would hide the entry from other users
         os.replace(tmp, folder)  # atomic; fails if another process stored it first
     except OSError:
         if not (folder / "meta.json").exists():
