@@ -1,14 +1,14 @@
 """Host-wide compiler slots: at most one gcc per ``GIB_PER_COMPILE`` GiB of free memory.
 
-gcc on a compiled NLP peaks at 3.3 GB (``cc1`` of the depth-1 kinematic NLP; measured),
-and several processes of one host may each want a compile at once. Before a compiler
-starts, its caller takes one of ``MAX_SLOTS`` slot files in ``<cache>/.gcc-slots/``
-with an exclusive ``flock`` (the kernel drops it when the holder exits, however it
-exits). A slot is granted when no other slot is held, or when ``MemAvailable`` is at
-least ``GIB_PER_COMPILE`` × (the slots held + 1): every running compile is counted
-at its full peak on top of what it already uses, so the rule errs on the side of
-waiting. Without ``/proc/meminfo`` compiles run one at a time. ``LOCOMAN_GCC_GIB``
-overrides ``GIB_PER_COMPILE``.
+gcc on a compiled NLP peaks at 3.3–3.7 GiB (resident ``cc1`` of the depth-1 kinematic
+NLP at ``-O1``, measured), and several processes of one host may each want a compile
+at once. Before a compiler starts, its caller takes one of ``MAX_SLOTS`` slot files in
+``<cache>/.gcc-slots/`` with an exclusive ``flock`` (the kernel drops it when the
+holder exits, however it exits). A slot is granted when no other slot is held, or
+when ``MemAvailable`` is at least ``GIB_PER_COMPILE`` × (the slots held + 1): every
+running compile is counted at its full peak on top of what it already uses, so the
+rule errs on the side of waiting. Without ``/proc/meminfo`` compiles run one at a
+time. ``LOCOMAN_GCC_GIB`` overrides ``GIB_PER_COMPILE``.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ from locoman.common.hostpid import owner_line
 log = logging.getLogger(__name__)
 
 #: Memory one compile may need [GiB]: the measured peak of gcc on the depth-1
-#: kinematic NLP (3.3 GB) plus a margin.
-GIB_PER_COMPILE = 3.5
+#: kinematic NLP (3.67 GiB resident ``cc1``, sampled every second) plus a margin.
+GIB_PER_COMPILE = 4.0
 #: Slot files per cache directory (a bound on concurrent compiles whatever the memory).
 MAX_SLOTS = 8
 #: Seconds between looks while every grantable slot is taken.

@@ -76,7 +76,11 @@ class BackgroundSolver:
             log.warning("no C compiler: the kinematic solver stays interpreted")
             self._waiting = False
             return
-        self.process = request(self.spec) or self.process
+        try:
+            self.process = request(self.spec) or self.process
+        except OSError as exc:  # the cache is not writable, no process can be started
+            log.warning("the kinematic solver stays interpreted: no compile (%s)", exc)
+            self._waiting = False
 
     def get(self) -> KinematicNLP:
         """The compiled solver once it is on disk, else the interpreted one."""
