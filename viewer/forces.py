@@ -1,4 +1,5 @@
-"""Contact forces of a trajectory split into normal and tangential parts, per interface.
+"""Contact forces of a trajectory: normal and tangential parts per interface, and the kind
+of each interface (feet, hands, box) that the playback scales its arrows by.
 
 For interval i in stage k, an interface in contact in c_k has partner P; the normal
 force is f_n = z_P · f (z_P the partner's outward normal, f the force exerted on the
@@ -14,7 +15,23 @@ import numpy as np
 
 from locoman.common.geometry import fixed_surface, object_surface
 from locoman.common.modes import Mode
+from locoman.common.roles import roles
 from locoman.common.trajectory import Trajectory
+
+#: Interface kinds, in legend order: the scenario's feet and hands (``common.roles``: by
+#: their allowed partners) and the box's faces. Their forces differ by an order of
+#: magnitude (~350 N at a foot, 5-50 N at a palm).
+KINDS = ("feet", "hands", "box")
+
+
+def interface_kind(traj: Trajectory, name: str) -> str:
+    """``feet``, ``hands`` or ``box``: the kind of active interface ``name`` (see KINDS);
+    a robot interface that is neither hand nor foot counts as a hand."""
+    sc = traj.scenario_obj()
+    r = roles(sc)
+    if name in r.objects:
+        return "box"
+    return "feet" if name in r.feet else "hands"
 
 
 @dataclass(frozen=True, eq=False)

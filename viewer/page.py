@@ -7,9 +7,14 @@ embedded as base64 msgpack. The robot meshes are sent once; each trajectory adds
 ``set_animation`` command, so a page with several solutions stays small. Below the 3-D
 view: play/pause, a time slider, speed, loop, the mode timeline and a legend.
 
-A playback may carry an overlay (``locoman show PLAN --overlay SIM.npz``): a simulation
-of the plan drawn as a second, translucent robot and box on the same clock, with its
-own mode timeline under the plan's; the page then runs over the longer of the two.
+A playback may carry overlays, each a translucent robot and box on the same clock with
+its own mode timeline under the plan's: a simulation of the plan (``locoman show PLAN
+--overlay SIM.npz``), or other solutions of the same scenario as ghosts (``locoman show
+A.npz B.npz``, ``--ghosts``); the page then runs over the longest of them.
+
+The page's camera frames ``scene.scene_bounds`` of everything it plays (player.js fits
+it to the window's aspect ratio, again on every resize); the force arrows have one scale
+per interface kind (``scene.arrow_scales``), given in the legend.
 """
 
 from __future__ import annotations
@@ -26,22 +31,42 @@ import meshcat
 from locoman.common.errors import LocomanError
 from locoman.common.trajectory import Trajectory
 from locoman.viewer import scene, timeline
+from locoman.viewer.forces import interface_kind
 from locoman.viewer.meshes import visual_robot
 
 _STATIC = Path(__file__).with_name("static")
 SPEEDS = (0.1, 0.25, 0.5, 1.0, 2.0)
 PLAN_LABEL, OVERLAY_LABEL = "plan", "simulation (MuJoCo)"
+#: Vertical field of view of the page's camera [deg] (meshcat's 75° distorts the robot).
+FOV = 40.0
+#: What ``write_show`` writes: the page, or a video of it (``viewer.video``).
+PAGE_SUFFIXES = (".html", ".htm")
+
+
+@dataclass(frozen=True)
+class Ghost:
+    """Another solution played with a playback, translucent; ``label`` names its timeline."""
+
+    label: str
+    trajectory: Trajectory
 
 
 @dataclass(frozen=True)
 class Playback:
     """One trajectory of a page: ``key`` selects it (``#solution=KEY``), ``title`` heads it;
-    ``overlay`` (a simulation of it) plays with it on the translucent robot."""
+    ``overlay`` (a simulation of it) and ``ghosts`` (other solutions) play with it on
+    translucent robots."""
 
     key: str
     title: str
     trajectory: Trajectory
     overlay: Trajectory | None = None
+    ghosts: tuple[Ghost, ...] = ()
+
+    def overlays(self) -> list[tuple[str, Trajectory]]:
+        """(timeline label, trajectory) of every translucent robot, the simulation first."""
+        sim = [(OVERLAY_LABEL, self.overlay)] if self.overlay is not None else []
+        return sim + [(g.label, g.trajectory) for g in self.ghosts]
 
 
 def check_overlay(plan: Trajectory, overlay: Trajectory, name: str = "the overlay") -> None:
@@ -58,6 +83,33 @@ def check_overlay(plan: Trajectory, overlay: Trajectory, name: str = "the overla
         )
     if overlay.modes != plan.modes:
         raise LocomanError(f"{name}: its modes differ from the plan's (not a rollout of it)")
+
+
+def check_ghost(plan: Trajectory, ghost: Trajectory, name: str = "a ghost") -> None:
+    """Raise ``LocomanError`` unless ``ghost`` can share ``plan``'s scene: the same scenario
+    text (box, table) and interfaces (its modes may differ: another behaviour)."""
+    if ghost.scenario != plan.scenario:
+        theirs, ours = ghost.scenario_obj().name, plan.scenario_obj().name
+        detail = f" ({theirs!r}, the first one's is {ours!r})" if theirs != ours else ""
+        raise LocomanError(f"{name}: its scenario differs from the first trajectory's{detail}")
+    if ghost.interfaces != plan.interfaces:
+        raise LocomanError(
+            f"{name}: its interfaces ({', '.join(ghost.interfaces)}) differ from the first "
+            f"trajectory's ({', '.join(plan.interfaces)})"
+        )
+
+
+def arrow_legend(traj: Trajectory) -> list[dict]:
+    """Per interface kind of ``traj``: its arrow scale [N/cm] and its interfaces."""
+    scales = scene.arrow_scales(traj)
+    return [
+        {
+            "kind": kind,
+            "newton_per_cm": n,
+            "interfaces": [i for i in traj.interfaces if interface_kind(traj, i) == kind],
+        }
+        for kind, n in scales.items()
+    ]
 
 
 def _b64(blob: bytes) -> str:
@@ -79,44 +131,55 @@ def page_data(playbacks: list[Playback]) -> dict:
         raise LocomanError("the trajectories of one page must share their interfaces")
     solutions = []
     for p in playbacks:
-        traj, sim = p.trajectory, p.overlay
-        newton = scene.ARROW_LENGTH / scene.arrow_scale(traj)  # the largest force [N]
-        entry = {
-            "key": p.key,
-            "title": p.title,
-            "duration": float(traj.t[-1]),
-            "bands": [b.to_dict() for b in timeline.bands(traj)],
-            "arrow": f"force arrows: {scene.ARROW_LENGTH:.1f} m = {newton:.0f} N",
-            "overlay": None,
-        }
-        if sim is not None:
-            check_overlay(traj, sim)
-            # one clock over the longer motion; the plan then holds its final pose
-            entry["duration"] = max(entry["duration"], float(sim.t[-1]))
-            entry["overlay"] = {
-                "duration": float(sim.t[-1]),
-                "bands": [b.to_dict() for b in timeline.bands(sim)],
+        traj = p.trajectory
+        if p.overlay is not None:
+            check_overlay(traj, p.overlay)
+        for g in p.ghosts:
+            check_ghost(traj, g.trajectory, g.label)
+        overlays = p.overlays()
+        others = [o for _, o in overlays]
+        solutions.append(
+            {
+                "key": p.key,
+                "title": p.title,
+                # one clock over the longest motion; the others then hold their final pose
+                "duration": max(float(x.t[-1]) for x in (traj, *others)),
+                "end": float(traj.t[-1]),
+                "bands": [b.to_dict() for b in timeline.bands(traj)],
+                "arrows": arrow_legend(traj),
+                "bounds": scene.scene_bounds([traj, *others], robot),
+                "overlays": [
+                    {
+                        "label": label,
+                        "index": k,
+                        "duration": float(o.t[-1]),
+                        "bands": [b.to_dict() for b in timeline.bands(o)],
+                    }
+                    for k, (label, o) in enumerate(overlays)
+                ],
+                "animation": _b64(scene.animation_command(traj, robot, others)),
             }
-            entry["arrow"] = entry["arrow"].replace("force arrows", f"force arrows ({PLAN_LABEL})")
-        entry["animation"] = _b64(scene.animation_command(traj, robot, sim))
-        solutions.append(entry)
-    overlaid = any(p.overlay is not None for p in playbacks)
+        )
+    n_overlays = max(len(s["overlays"]) for s in solutions)
     return {
         "scene": [_b64(c) for c in scene.scene_commands(first, robot)],
         "target": list(scene.TARGET),
+        "camera": list(scene.CAMERA),
+        "fov": FOV,
         "interfaces": [
-            {"name": n, "color": scene.interface_color(k)} for k, n in enumerate(first.interfaces)
+            {"name": n, "color": scene.interface_color(k), "kind": interface_kind(first, n)}
+            for k, n in enumerate(first.interfaces)
         ],
         "solutions": solutions,
-        # The translucent robot and box: made in the page from the first robot's meshes.
+        # The translucent robots and boxes: made in the page from the first robot's meshes.
         "overlay": {
-            "root": ["locoman", scene.OVERLAY],
+            "roots": [["locoman", scene.overlay_root(k)] for k in range(n_overlays)],
+            "colors": [scene.overlay_color(k) for k in range(n_overlays)],
             "meshes": [m.name for m in robot.meshes],
-            "color": f"#{scene.OVERLAY_COLOR:06x}",
             "opacity": scene.OVERLAY_OPACITY,
-            "labels": [PLAN_LABEL, OVERLAY_LABEL],
+            "plan": PLAN_LABEL,
         }
-        if overlaid
+        if n_overlays
         else None,
     }
 
@@ -124,7 +187,6 @@ def page_data(playbacks: list[Playback]) -> dict:
 def render(playbacks: list[Playback], heading: str = "locoman") -> str:
     """The whole page as one string (no external resource: scripts, styles, data inline)."""
     content = page_data(playbacks)
-    overlaid = content["overlay"] is not None
     data = json.dumps(content).replace("</", "<\\/")
     options = "".join(
         f'<option value="{i}">{html.escape(p.title)}</option>' for i, p in enumerate(playbacks)
@@ -139,8 +201,10 @@ def render(playbacks: list[Playback], heading: str = "locoman") -> str:
 <html lang="en">
 <head><meta charset="utf-8"><title>{html.escape(heading)}</title>
 <style>{css}</style></head>
-<body{' class="lm-overlay"' if overlaid else ""}>
-<div id="lm-header">{select}<span id="lm-title"></span></div>
+<body>
+<div id="lm-header">{select}<span id="lm-title"></span>
+  <button id="lm-fit" type="button" title="frame robot, box and table (key f)">fit view</button>
+</div>
 <div id="meshcat-pane"></div>
 <div id="lm-bottom">
   <div id="lm-controls">
@@ -150,9 +214,10 @@ def render(playbacks: list[Playback], heading: str = "locoman") -> str:
     <label>speed <select id="lm-speed">{speeds}</select></label>
     <label><input id="lm-loop" type="checkbox" checked> loop</label>
   </div>
-{_timeline_rows(overlaid)}
+  <div id="lm-rows"></div>
   <div id="lm-final-label"></div>
   <div id="lm-legend"></div>
+  <div id="lm-arrows"></div>
 </div>
 <script>{_meshcat_js()}</script>
 <script type="application/json" id="lm-data">{data}</script>
@@ -162,30 +227,10 @@ def render(playbacks: list[Playback], heading: str = "locoman") -> str:
 """
 
 
-def _timeline_rows(overlay: bool) -> str:
-    """The mode timeline; with an overlay, the plan's and the simulation's, labelled."""
-    tip = "mode timeline: one band per stage"
-    if not overlay:
-        return (
-            f'  <div class="lm-row"><div id="lm-timeline" class="lm-timeline" title="{tip}"></div>'
-            + "</div>"
-        )
-    rows = []
-    for row_id, box_id, label in (
-        ("lm-plan-row", "lm-timeline", PLAN_LABEL),
-        ("lm-overlay-row", "lm-overlay-timeline", OVERLAY_LABEL),
-    ):
-        rows.append(
-            f'  <div class="lm-row" id="{row_id}"><span class="lm-row-label">{label}</span>'
-            f'<div id="{box_id}" class="lm-timeline" title="{label} {tip}"></div></div>'
-        )
-    return "\n".join(rows)
-
-
 def write_show(playbacks: list[Playback], out: str | os.PathLike, heading: str = "locoman") -> int:
     """Write the page to ``out`` (must end in .html); returns its size in bytes."""
     out = Path(out)
-    if out.suffix.lower() not in (".html", ".htm"):
+    if out.suffix.lower() not in PAGE_SUFFIXES:
         raise LocomanError(f"{out}: the playback file must end in .html")
     text = render(playbacks, heading)
     try:

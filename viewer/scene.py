@@ -7,18 +7,23 @@ them), so the page only replays commands into meshcat's viewer. Paths:
 - ``/locoman/robot/<geometry>``: the G1's decimated link meshes (sent once);
 - ``/locoman/box``, ``/locoman/table``, ``/locoman/floor``;
 - ``/locoman/contacts/<interface>/{point,shaft,head}``: the contact point and its force
-  arrow (force exerted on the interface's own body, length ∝ |f|);
-- ``/locoman/overlay/robot/<geometry>``, ``/locoman/overlay/box``: a second, translucent
-  robot and box playing an overlaid trajectory (a simulation of the plan). The page's
-  script makes them from the first robot's meshes (same three.js geometry, another
-  material), so the meshes are still sent once.
+  arrow (force exerted on the interface's own body, length ∝ |f| with one scale per
+  interface kind, ``arrow_scales``: a palm's 20 N is as legible as a foot's 350 N);
+- ``/locoman/overlay/robot/<geometry>``, ``/locoman/overlay/box`` (then ``overlay1``,
+  ``overlay2``, …): translucent robots and boxes playing overlaid trajectories (a
+  simulation of the plan, or other solutions as ghosts). The page's script makes them
+  from the first robot's meshes (same three.js geometry, another material), so the
+  meshes are still sent once.
 
 A trajectory becomes one ``set_animation`` command: position/quaternion tracks of
 every link mesh and of the box at the knots (linear interpolation, slerp), and the
 contact markers per interval (held constant over the interval: discrete tracks). An
-overlay adds the second robot's and box's tracks to the same command, so both play on one
+overlay adds its robot's and box's tracks to the same command, so all play on one
 clock; after the shorter one ends, its objects hold their last pose (meshcat clamps
 each track at its end).
+
+``scene_bounds`` is what the page's camera frames: every link mesh and the box over
+every frame of every trajectory shown, and the table.
 """
 
 from __future__ import annotations
@@ -33,25 +38,29 @@ from meshcat.path import Path
 
 from locoman.common.geometry import table_box
 from locoman.common.trajectory import Trajectory
-from locoman.viewer.forces import force_magnitudes, modes_of
+from locoman.viewer.forces import KINDS, force_magnitudes, interface_kind, modes_of
 from locoman.viewer.meshes import VisualRobot, trajectory_joint_names
 
-#: Length [m] of the longest force arrow of a trajectory.
+#: Length [m] that the largest force of an interface kind may reach (at most).
 ARROW_LENGTH = 0.4
 HEAD_LENGTH = 0.05
 HIDDEN = 1e-4  # scale of a marker that is not shown (free interface)
 DISCRETE = 2300  # THREE.InterpolateDiscrete
 COLORS = (0xE6194B, 0x3CB44B, 0x4363D8, 0xF58231, 0x911EB4, 0x42D4F4, 0xF032E6, 0x9A6324)
 BOX_COLOR, TABLE_COLOR, FLOOR_COLOR = 0xD08C3C, 0x8B6B4A, 0xD8D8D8
-#: Tint and opacity of the overlaid (simulated) robot and box.
-OVERLAY_COLOR, OVERLAY_OPACITY = 0x6F8FB8, 0.45
-#: Scene path of the overlaid robot and box (under /locoman).
+#: Tints of the overlaid robots and boxes (the first: a simulation's blue-grey), and
+#: their opacity.
+OVERLAY_COLORS = (0x6F8FB8, 0x5FA86F, 0xC06A78, 0x9C7FC8, 0xC0A040, 0x50A8B0)
+OVERLAY_COLOR, OVERLAY_OPACITY = OVERLAY_COLORS[0], 0.45
+#: Scene path of the first overlaid robot and box (under /locoman).
 OVERLAY = "overlay"
 #: Float32Array, as meshcat's msgpack codec tags typed arrays (meshcat.geometry).
 _FLOAT32_EXT = 0x17
 #: Camera position and orbit target, world frame (z up) [m]: an oblique view from the
-#: robot's right side: the robot, the box and the table side by side.
-CAMERA = (0.15, -2.0, 1.35)
+#: robot's right side and a little behind it: the robot, the box and the table side by
+#: side, and the hands' sideways squeeze on the box not end-on. The page keeps this
+#: direction and fits the distance and target to ``scene_bounds`` (player.js).
+CAMERA = (-0.6, -2.0, 1.4)
 TARGET = (0.4, 0.0, 0.9)
 
 
@@ -66,6 +75,16 @@ def _pack(cmd) -> bytes:
 def _rgb(color) -> int:
     r, gr, b = (int(round(255 * min(max(c, 0.0), 1.0))) for c in color[:3])
     return (r << 16) | (gr << 8) | b
+
+
+def overlay_root(k: int) -> str:
+    """Scene path (under /locoman) of the k-th overlaid robot and box."""
+    return OVERLAY if k == 0 else f"{OVERLAY}{k}"
+
+
+def overlay_color(k: int) -> str:
+    """CSS colour of the k-th overlaid robot and box."""
+    return f"#{OVERLAY_COLORS[k % len(OVERLAY_COLORS)]:06x}"
 
 
 def interface_color(k: int) -> str:
@@ -124,27 +143,86 @@ def _first_frame(traj: Trajectory, robot: VisualRobot) -> list:
     return [*cmds, SetTransform(box, _path("box"))]
 
 
-def arrow_scale(traj: Trajectory) -> float:
-    """Metres of arrow per newton: the largest force of the trajectory gets ARROW_LENGTH."""
-    return ARROW_LENGTH / max(float(force_magnitudes(traj).max(initial=0.0)), 1.0)
+#: Mantissas of the arrow scales: round numbers, at most 33 % apart (so that the largest
+#: force of a kind gets at least 3/4 of ARROW_LENGTH).
+NICE = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
+
+
+def _nice_ceil(x: float) -> float:
+    """The smallest of NICE × 10^k that is ≥ x (x > 0)."""
+    exp = float(np.floor(np.log10(x)))
+    return next(m * 10.0**exp for m in NICE if m * 10.0**exp >= x * (1 - 1e-9))
+
+
+def arrow_scales(traj: Trajectory) -> dict[str, float]:
+    """Newtons per centimetre of arrow [N/cm] for each interface kind of ``traj`` (KINDS
+    order): the kind's largest force over ARROW_LENGTH, rounded up to NICE × 10^k, so that
+    the legend reads in round numbers and no arrow is longer than ARROW_LENGTH."""
+    mags = force_magnitudes(traj)
+    kinds = [interface_kind(traj, name) for name in traj.interfaces]
+    out = {}
+    for kind in KINDS:
+        cols = [k for k, c in enumerate(kinds) if c == kind]
+        if cols:
+            largest = max(float(mags[:, cols].max(initial=0.0)), 1.0)
+            out[kind] = _nice_ceil(largest / (100.0 * ARROW_LENGTH))
+    return out
+
+
+def scene_bounds(trajs: list[Trajectory], robot: VisualRobot) -> list[list[list[float]]]:
+    """World-frame boxes [m] (lower, upper corner) that the camera frames: the robot (every
+    link mesh at every frame of ``trajs``), the box (at every frame) and the table of the
+    first one's scenario. Three boxes, not their union: the union's empty corners (above
+    the robot's head, behind the table) would only shrink the picture."""
+    robot_lo, robot_hi, box_lo, box_hi = [], [], [], []
+    for traj in trajs:
+        q_full = robot.full_configuration(traj.q, trajectory_joint_names(traj))
+        poses = np.array([robot.placements(q) for q in q_full])  # (F, meshes, 4, 4)
+        for k, mesh in enumerate(robot.meshes):
+            corners = _corners(mesh.vertices.min(axis=0), mesh.vertices.max(axis=0))
+            pts = poses[:, k, :3, :3] @ corners.T + poses[:, k, :3, 3:]  # (F, 3, 8)
+            robot_lo.append(pts.min(axis=(0, 2)))
+            robot_hi.append(pts.max(axis=(0, 2)))
+        half = np.asarray(traj.scenario_obj().box.size, dtype=float) / 2
+        box = _corners(-half, half)
+        for pose in traj.object_pose:
+            m = pin.XYZQUATToSE3(np.asarray(pose, dtype=float))
+            pts = box @ m.rotation.T + m.translation
+            box_lo.append(pts.min(axis=0))
+            box_hi.append(pts.max(axis=0))
+    center, half = table_box(trajs[0].scenario_obj())
+    boxes = [
+        (np.min(robot_lo, axis=0), np.max(robot_hi, axis=0)),
+        (np.min(box_lo, axis=0), np.max(box_hi, axis=0)),
+        (np.asarray(center) - half, np.asarray(center) + half),
+    ]
+    return [[[float(v) for v in lo], [float(v) for v in hi]] for lo, hi in boxes]
+
+
+def _corners(lo, hi) -> np.ndarray:
+    """The 8 corners (8, 3) of the axis-aligned box [lo, hi]."""
+    return np.array([[(lo, hi)[i][0], (lo, hi)[j][1], (lo, hi)[k][2]]
+                     for i in (0, 1) for j in (0, 1) for k in (0, 1)])  # fmt: skip
 
 
 def animation_command(
-    traj: Trajectory, robot: VisualRobot, overlay: Trajectory | None = None
+    traj: Trajectory, robot: VisualRobot, overlays: list[Trajectory] | tuple = ()
 ) -> bytes:
     """One ``set_animation`` command playing ``traj`` (time in seconds, not started), and
-    ``overlay`` on the translucent robot and box (``/locoman/overlay``) on the same clock.
+    each of ``overlays`` on its translucent robot and box (``/locoman/overlay_root(k)``)
+    on the same clock.
 
-    The overlay shows robot and box only: the force arrows are the plan's.
+    The overlays show robot and box only: the force arrows are ``traj``'s.
     """
     anim = Animation()
     anim.clips.update(_motion_clips(traj, robot, (), AnimationTrack))
-    scale = arrow_scale(traj)
+    scales = arrow_scales(traj)
     for k, name in enumerate(traj.interfaces):
-        for part, clip in _contact_clips(traj, k, scale).items():
+        metres_per_newton = 0.01 / scales[interface_kind(traj, name)]
+        for part, clip in _contact_clips(traj, k, metres_per_newton).items():
             anim.clips[_path("contacts", name, part)] = clip
-    if overlay is not None:
-        anim.clips.update(_motion_clips(overlay, robot, (OVERLAY,), _PackedTrack))
+    for k, other in enumerate(overlays):
+        anim.clips.update(_motion_clips(other, robot, (overlay_root(k),), _PackedTrack))
     return _pack(SetAnimation(anim, play=False, repetitions=1))
 
 

@@ -74,15 +74,16 @@ class Page:
 
 
 @contextmanager
-def open_page(path: Path):
-    """Load ``path`` offline (no network: offline context, only file:// allowed)."""
+def open_page(path: Path, viewport: dict | None = None, fragment: str = ""):
+    """Load ``path`` offline (no network: offline context, only file:// allowed) in a
+    window of ``viewport`` (default VIEWPORT), with the URL fragment ``fragment``."""
     require_browser()
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
         try:
-            context = browser.new_context(viewport=VIEWPORT, offline=True)
+            context = browser.new_context(viewport=viewport or VIEWPORT, offline=True)
             context.route(
                 "**/*",
                 lambda route: (
@@ -90,7 +91,7 @@ def open_page(path: Path):
                 ),
             )
             page = Page(context.new_page())
-            page.page.goto(path.resolve().as_uri())
+            page.page.goto(path.resolve().as_uri() + (f"#{fragment}" if fragment else ""))
             page.page.wait_for_function("window.locoman && window.locoman.ready", timeout=30000)
             yield page
         finally:

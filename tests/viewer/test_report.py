@@ -109,3 +109,83 @@ def test_unknown_run_is_one_line_exit_2(finished):
     db, _, _ = finished
     result = CliRunner().invoke(app, ["report", "999", "--db", str(db)])
     assert result.exit_code == 2 and "unknown run 999" in result.output
+
+
+def _best_per_family(sols):
+    best: dict[str, dict] = {}
+    for s in sols:  # ranked best first
+        if s["validated"] and s["has_trajectory"]:
+            best.setdefault(s["family"], s)
+    return best
+
+
+def test_show_best_per_family_labels_one_playback_per_family(finished, tmp_path):
+    """``show RUN --best-per-family``: one playback per behaviour family, its lowest-J
+    solution, titled (and offered in the selector) by the family's name."""
+    db, run_id, sols = finished
+    best = _best_per_family(sols)
+    out = tmp_path / "families.html"
+    args = ["show", str(run_id), "--best-per-family", "--db", str(db), "--out", str(out)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    with open_page(out, fragment="paused") as page:
+        keys, titles = page.js("locoman.keys"), page.js("locoman.titles")
+        options = page.js(
+            "[...document.querySelectorAll('#lm-select option')].map((o) => o.textContent)"
+        )
+        assert page.errors == []
+    assert keys == [str(s["id"]) for s in best.values()]
+    assert [t.split(" · ")[0] for t in titles] == list(best)
+    if len(best) > 1:
+        assert options == titles
+
+
+def test_show_best_per_family_ghosts_overlays_the_families(finished, tmp_path):
+    """``--best-per-family --ghosts``: one playback, the best family's solution solid, each
+    other family's best a translucent ghost with its own labelled timeline row."""
+    db, run_id, sols = finished
+    best = _best_per_family(sols)
+    out = tmp_path / "ghosts.html"
+    args = [
+        "show",
+        str(run_id),
+        "--best-per-family",
+        "--ghosts",
+        "--db",
+        str(db),
+        "--out",
+        str(out),
+    ]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    with open_page(out, fragment="paused") as page:
+        state = page.js(
+            """({keys: locoman.keys, overlays: locoman.overlays.map((o) => o.label),
+                 rows: document.querySelectorAll('#lm-rows .lm-row').length})"""
+        )
+        assert page.errors == []
+    first, *rest = best.values()
+    assert state["keys"] == [str(first["id"])]
+    assert [o.split(" · ")[0] for o in state["overlays"]] == [s["family"] for s in rest]
+    assert state["rows"] == len(best)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--best", "2", "--best-per-family"], "exclude each other"),
+        (["2", "--best-per-family"], "takes one RUN id"),
+        (["--ghosts"], "--ghosts needs several solutions"),
+    ],
+)
+def test_show_flag_clashes_exit_2_with_one_line(finished, tmp_path, args, needle):
+    """Contradictory selections: one error line naming the clash, exit code 2, no page."""
+    db, run_id, _ = finished
+    out = tmp_path / "x.html"
+    result = CliRunner().invoke(
+        app, ["show", str(run_id), *args, "--db", str(db), "--out", str(out)]
+    )
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], lines
+    assert not out.exists()

@@ -236,3 +236,45 @@ def test_mismatched_overlay_exits_2_with_one_line(case, needle, lift_file, tmp_p
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0], lines
     assert not out.exists()
+
+
+# ------------------------------------------------------ ghosts: show A.npz B.npz
+def test_several_files_play_as_ghosts_on_one_timeline(lift_file, sim_file, tmp_path):
+    """``show A.npz B.npz`` writes one playback: A solid, B as a translucent ghost on the
+    same clock, with a labelled timeline row each and the legend naming both."""
+    out = tmp_path / "ghosts.html"
+    result = CliRunner().invoke(app, ["show", str(lift_file), str(sim_file), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "2 trajectories on one timeline" in result.output
+    with open_page(out, fragment="paused") as page:
+        state = page.js(
+            f"""({{
+              keys: locoman.keys,
+              overlays: locoman.overlays.map((o) => o.label),
+              ghost: locoman.viewer.scene_tree.find({OVERLAY}).object.visible,
+              opacity: locoman.viewer.scene_tree.find([...{OVERLAY}, "box", "<object>"])
+                .object.material.opacity,
+              rows: [...document.querySelectorAll('.lm-row-label')].map((r) => r.textContent),
+              legend: document.getElementById('lm-legend').textContent,
+              duration: locoman.duration,
+            }})"""
+        )
+        assert page.errors == []
+    label = f"{sim_file.name} · scenario1"
+    assert state["keys"] == [lift_file.stem] and state["overlays"] == [label]
+    assert state["ghost"] and state["opacity"] < 0.8
+    assert state["rows"] == ["plan", label] and label in state["legend"]
+    assert state["duration"] == pytest.approx(float(Trajectory.load(sim_file).t[-1]), abs=1e-6)
+
+
+def test_a_ghost_of_another_scenario_exits_2(lift_file, tmp_path):
+    """A second file of another scenario cannot share the scene: one error line, exit 2."""
+    other = _tampered(
+        lift_file, tmp_path / "s2.npz", scenario=resolve("scenario2").read_text(encoding="utf-8")
+    )
+    out = tmp_path / "g.html"
+    result = CliRunner().invoke(app, ["show", str(lift_file), str(other), "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "its scenario differs from the first trajectory's" in lines[0]
+    assert not out.exists()
