@@ -8,8 +8,8 @@ last frame is the motion's end) and screenshots the window, so the video shows w
 page shows (3-D view, time label, mode timeline, legend) at a fixed frame rate whatever
 the renderer's speed. A page with several playbacks (``--best N``, ``--best-per-family``)
 plays them one after the other. Encoding: mp4 is H.264 (yuv420p) through imageio and the
-ffmpeg binary of the imageio-ffmpeg wheel; gif is Pillow's (an adaptive palette per frame,
-looping).
+ffmpeg binary of the imageio-ffmpeg wheel; gif is Pillow's (one adaptive palette for all
+frames, no dithering, looping).
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ FLAGS = [
     "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
 ]  # fmt: skip
 MIN_SIZE, MAX_SIZE = 160, 3840
-#: Colours of a gif frame's palette (of 256): fewer colours, a smaller file.
-GIF_COLORS = 128
+#: Colours of the gif's palette (of 256; one palette for all frames, see gif_palette).
+GIF_COLORS = 255
 _SETTLE = "new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
 
 
@@ -123,14 +123,28 @@ def render_frames(
     return frames
 
 
+def gif_palette(frames: list[Image.Image], samples: int = 8) -> Image.Image:
+    """One palette of GIF_COLORS colours for every frame, from a montage of ``samples``
+    frames spread over the video: the page's fixed colours (legend swatches, timeline)
+    keep their colour in every frame, and frames without dithering compress better."""
+    step = max(1, len(frames) // samples)
+    picked = frames[::step][:samples]
+    w, h = picked[0].size
+    montage = Image.new("RGB", (w, h * len(picked)))
+    for k, f in enumerate(picked):
+        montage.paste(f, (0, h * k))
+    return montage.quantize(colors=GIF_COLORS, method=Image.Quantize.MEDIANCUT)
+
+
 def encode(frames: list[Image.Image], out: Path, fps: float) -> None:
     """Write ``frames`` as an mp4 (H.264) or a looping gif, by ``out``'s suffix."""
     if out.suffix.lower() == ".gif":
-        palette = [f.quantize(colors=GIF_COLORS, method=Image.Quantize.MEDIANCUT) for f in frames]
-        palette[0].save(
+        palette = gif_palette(frames)
+        indexed = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+        indexed[0].save(
             out,
             save_all=True,
-            append_images=palette[1:],
+            append_images=indexed[1:],
             duration=gif_delays(len(frames), fps),
             loop=0,
             disposal=1,

@@ -69,8 +69,8 @@ def load_target(target: str, db: str) -> tuple[Trajectory, str, str]:
 
 
 def _best(run_id: int, n: int | None, db: str) -> list[tuple[Trajectory, str, str]]:
-    """The run's ``n`` best validated solutions with a trajectory, or (``n`` None) the best
-    of every behaviour family, titled by the family."""
+    """The run's ``n`` best validated solutions with a trajectory (titled by id, family and
+    J), or (``n`` None) the best of every behaviour family, titled by the family first."""
     engine = reader(db)
     try:
         with engine.connect() as conn:
@@ -85,7 +85,10 @@ def _best(run_id: int, n: int | None, db: str) -> list[tuple[Trajectory, str, st
                     for name, row in firsts.items()
                 ]
             else:
-                chosen = [(s, f"#{s['id']} · J {s['cost']:.4g}") for s in rows[:n]]
+                chosen = [
+                    (s, f"#{s['id']} · {s['family'] or reports.UNLABELLED} · J {s['cost']:.4g}")
+                    for s in rows[:n]
+                ]
             out = [(reports.solution_trajectory(conn, s["id"]), str(s["id"]), title)
                    for s, title in chosen]  # fmt: skip
     finally:
