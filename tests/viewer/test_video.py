@@ -93,3 +93,14 @@ def test_plot_refuses_a_video_and_points_at_show(lift_file, tmp_path):
     result = CliRunner().invoke(app, ["plot", str(lift_file), "--out", str(tmp_path / "x.gif")])
     assert result.exit_code == 2
     assert ".png or .svg" in result.output and "locoman show" in result.output
+
+
+def test_missing_chromium_is_one_line_exit_2(lift_file, tmp_path, monkeypatch):
+    """A video without a Chromium at LOCOMAN_CHROMIUM: one error line naming it, exit 2, no file."""
+    monkeypatch.setenv("LOCOMAN_CHROMIUM", str(tmp_path / "no-chromium"))
+    out = tmp_path / "x.gif"
+    result = CliRunner().invoke(app, ["show", str(lift_file), "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "a video needs Chromium" in lines[0] and "no-chromium" in lines[0]
+    assert not out.exists()
