@@ -45,7 +45,9 @@ def dashboard(
         None, "--run", metavar="RUN", help="The run shown first (default: the newest)."
     ),
 ) -> None:
-    """Serve a live web page over the database, read-only: runs and their rules, the
+    """Serve a live, read-only web page over the database.
+
+    Serve a live web page over the database, read-only: runs and their rules, the
     discovery curve, the tree per depth, solve times, families, solutions, two runs
     side by side. It never writes the database and never blocks the coordinator.
 
@@ -62,7 +64,9 @@ def compare(
     db: str = db_option,
     json_: bool = json_option,
 ) -> None:
-    """Two runs side by side: rules, tree counts, TO solves, validated solutions, first
+    """Compare two runs side by side.
+
+    Two runs side by side: rules, tree counts, TO solves, validated solutions, first
     solution, elapsed time, TO and kin medians, behaviour families.
 
     \b

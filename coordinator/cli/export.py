@@ -46,7 +46,9 @@ def export(
     db: str = db_option,
     json_: bool = json_option,
 ) -> None:
-    """Write a solution's trajectory: the knot file (.npz), or dense at --rate HZ.
+    """Write a solution's trajectory: knots, or dense.
+
+    Write a solution's trajectory: the knot file (.npz), or dense at --rate HZ.
 
     \b
     Example: locoman export 7 best-500hz.csv --rate 500

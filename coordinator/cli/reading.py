@@ -66,7 +66,9 @@ def status(
         False, "--watch", help="Refresh until the run (or, without RUN, every run) ends."
     ),
 ) -> None:
-    """Runs (iterations, nodes, jobs, solutions) and the coordinator with its counters.
+    """Runs, their rules and progress, and the coordinator.
+
+    Runs (iterations, nodes, jobs, solutions) and the coordinator with its counters.
 
     \b
     Example: locoman status 1 --watch
@@ -115,7 +117,9 @@ def workers(
     all_: bool = typer.Option(False, "--all", help="Also list workers that left."),
     json_: bool = json_option,
 ) -> None:
-    """Workers connected to the coordinator of this database: kind, host, pid, job, counts.
+    """The workers the coordinator sees live.
+
+    Workers connected to the coordinator of this database: kind, host, pid, job, counts.
 
     \b
     Example: locoman workers --all
@@ -151,7 +155,9 @@ def solutions(
     ),
     limit: int = typer.Option(None, "--limit", min=1, help="At most N solutions (the best)."),
 ) -> None:
-    """Trajectory-optimisation results of a run, validated first, best J first: J, the
+    """A run's solutions: validated first, best J first.
+
+    Trajectory-optimisation results of a run, validated first, best J first: J, the
     solver, the MuJoCo verdict ("sim": executed, the first failing criterion, or - if
     not simulated), the family, why a failed one failed, the modes in short form
     (c1 left_hand→box_left: what changed into c1).
@@ -209,7 +215,9 @@ def query(
         False, "--blobs", help="With json: blobs in full (base64), not size + sha256."
     ),
 ) -> None:
-    """Run a read-only SQL query on the search database (writes are refused).
+    """Run one read-only SQL statement on the database.
+
+    Run a read-only SQL query on the search database (writes are refused).
 
     \b
     Example: locoman query "SELECT status, count(*) FROM nodes GROUP BY status"
@@ -228,7 +236,9 @@ def schema(
     table: str = typer.Argument(None, metavar="TABLE", help="One table (default: every table)."),
     json_: bool = json_option,
 ) -> None:
-    """The tables of a search database and their columns: SQL type, NULL allowed, primary
+    """The database's tables and their columns.
+
+    The tables of a search database and their columns: SQL type, NULL allowed, primary
     key, the column referenced (the schema locoman writes; no database needed).
 
     \b

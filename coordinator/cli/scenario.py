@@ -10,7 +10,7 @@ from locoman.common.scenario import scene_summary
 from locoman.common.scenario_files import load_scenario, scenario_descriptions
 
 app = typer.Typer(
-    help="Inspect scenario files, check them at the door, show their contact-mode graphs.",
+    help="Inspect scenario files and check them at the door.",
     no_args_is_help=True,
     rich_markup_mode=None,
 )
@@ -19,7 +19,9 @@ app = typer.Typer(
 @app.command("list")
 @guarded
 def list_(json_: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
-    """List the scenarios shipped with locoman (or those in $LOCOMAN_SCENARIOS), each with
+    """List the shipped scenarios.
+
+    List the scenarios shipped with locoman (or those in $LOCOMAN_SCENARIOS), each with
     its one-line description.
 
     \b
@@ -40,7 +42,9 @@ def check(
     scenario: str = typer.Argument(..., help="Scenario name (scenario1) or path to a .toml file."),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Check a scene at the door: x_init clear of every collision margin, its contacts
+    """Check a scene at the door.
+
+    Check a scene at the door: x_init clear of every collision margin, its contacts
     holding, the goal region on the tabletop, palm patches that fit, the table off the
     robot's footprint; warn when a lift cannot reach the goal. One line per finding;
     exit 0 when it passes (warnings allowed), 2 when refused.
@@ -75,7 +79,9 @@ def show(
     scenario: str = typer.Argument(..., help="Scenario name (scenario1) or path to a .toml file."),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Validate a scenario (file and door checks) and show the box (size, mass), the table
+    """Show a scene: box, table, goal, interfaces, modes.
+
+    Validate a scenario (file and door checks) and show the box (size, mass), the table
     height, the goal region, the interfaces, the mode count and Γ of the initial mode.
 
     \b

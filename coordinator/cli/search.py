@@ -67,7 +67,9 @@ def coordinator(
     ),
     zenoh_config: str = typer.Option(None, help=ZENOH_CONFIG_HELP),
 ) -> None:
-    """Run the coordinator in the foreground (Ctrl-C stops it; runs resume on restart).
+    """Run the coordinator in the foreground.
+
+    Run the coordinator in the foreground (Ctrl-C stops it; runs resume on restart).
 
     \b
     Example: locoman coordinator --db locoman.db --listen tcp/127.0.0.1:7447
@@ -120,7 +122,9 @@ def submit(
     simulate: bool = simulate_option,
     json_: bool = json_option,
 ) -> None:
-    """Queue a search run in the database and print its id (a coordinator runs it).
+    """Queue a search run in the database; print its id.
+
+    Queue a search run in the database and print its id (a coordinator runs it).
 
     \b
     Example: locoman submit scenario1 --rules paper --wait
@@ -176,7 +180,9 @@ def run(
     ),
     json_: bool = json_option,
 ) -> None:
-    """Embedded search: local coordinator + workers, submit, progress, summary, stop.
+    """Search a scene end to end on this machine.
+
+    Embedded search: local coordinator + workers, submit, progress, summary, stop.
 
     \b
     Example: locoman run scenario1 --time-limit 600
@@ -244,7 +250,9 @@ def audit(
     solver: str = typer.Option("real", help="real | instant | sleep:S (tests and benchmarks)."),
     json_: bool = json_option,
 ) -> None:
-    """Pruning audit: the full TO of N pruned goal prefixes; verdicts and the FN rate.
+    """Pruning audit: solve N pruned goal prefixes in full.
+
+    Pruning audit: the full TO of N pruned goal prefixes; verdicts and the FN rate.
 
     \b
     Example: locoman audit 1 --false-negatives 25

@@ -54,7 +54,9 @@ def simulate(
     json_out: bool = typer.Option(False, "--json", help="Print the verdict as JSON."),
     db: str = db_option,
 ) -> None:
-    """Track a planned motion in MuJoCo (1 kHz, feedforward + PD) and judge it.
+    """Roll a plan out in MuJoCo and judge it.
+
+    Track a planned motion in MuJoCo (1 kHz, feedforward + PD) and judge it.
 
     \b
     Example: locoman simulate 7 --db s1.db --out sim-7.npz

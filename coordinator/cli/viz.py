@@ -188,11 +188,14 @@ def show(
     size: str = typer.Option("960x540", "--size", metavar="WxH", help="Video frame size [px]."),
     db: str = db_option,
 ) -> None:
-    """Write one self-contained HTML page that plays the behaviour offline (meshcat), or a
+    """Play a behaviour: an offline HTML page or a video.
+
+    Write one self-contained HTML page that plays the behaviour offline (meshcat), or a
     video of it (--out x.mp4 or x.gif, rendered in headless Chromium).
 
     \b
-    Example: locoman show 7 --overlay sim.npz   (or: locoman show 1 --best-per-family)
+    Example: locoman show 7 --overlay sim.npz
+             locoman show 1 --best-per-family --out families.mp4
     """
     video = _is_video(out)
     _check_flags(targets, best, best_per_family, ghosts, overlay)
@@ -244,7 +247,9 @@ def plot(
     ),
     db: str = db_option,
 ) -> None:
-    """Plot contact forces (normal, tangential), box height and speed, CoM height, modes.
+    """Plot a behaviour's contact forces, box and CoM.
+
+    Plot contact forces (normal, tangential), box height and speed, CoM height, modes.
 
     \b
     Example: locoman plot 7 --out forces.svg
@@ -270,7 +275,9 @@ def report(
     ),
     db: str = db_option,
 ) -> None:
-    """Write an HTML report of a run: tree per depth, solve times, behaviour families (each
+    """Write an HTML report of a run.
+
+    Write an HTML report of a run: tree per depth, solve times, behaviour families (each
     with its best solution's playback), ranked solutions.
 
     \b

@@ -27,7 +27,9 @@ def compile_(
     ),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Compile every missing kinematic NLP cache entry now, with a progress bar.
+    """Compile the missing kinematic NLP cache entries now.
+
+    Compile every missing kinematic NLP cache entry now, with a progress bar.
 
     Exit 0 when every entry exists (cached or compiled now), 1 if a compile failed.
     Takes a few seconds when the cache is warm; gcc needs ~3 min and ~3.3 GB per

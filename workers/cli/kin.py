@@ -20,7 +20,9 @@ def kin(
     ),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Check a prefix's kinematic feasibility (eq. 8, 9a, 9b) and print J_kin (eq. 14).
+    """Check a prefix's kinematic feasibility, problem (8).
+
+    Check a prefix's kinematic feasibility (eq. 8, 9a, 9b) and print J_kin (eq. 14).
 
     \b
     Example: locoman kin scenario1 -s "$SEQ"

@@ -55,7 +55,9 @@ def trajopt(
     ),
     json_: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Solve the full trajectory optimisation (eq. 10) warm-started from problem (8)
+    """Solve the trajectory optimisation, problem (10).
+
+    Solve the full trajectory optimisation (eq. 10) warm-started from problem (8)
     (or from --guess, a sibling's solved trajectory).
 
     Exit 0 when IPOPT converged and the validator accepts the trajectory, 1 otherwise,

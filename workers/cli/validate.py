@@ -26,7 +26,9 @@ def validate(
     file: Annotated[Path, typer.Argument(help="Trajectory file (.npz, see docs/trajectory.md).")],
     json_out: bool = typer.Option(False, "--json", help="Print the report as JSON."),
 ) -> None:
-    """Check a trajectory against physics and its scenario (docs/trajectory.md).
+    """Check a trajectory file against physics and its scene.
+
+    Check a trajectory against physics and its scenario (docs/trajectory.md).
 
     \b
     Example: locoman validate plan.npz

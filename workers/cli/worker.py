@@ -39,7 +39,9 @@ def worker(
         "doubling to 8 s), then exit non-zero.",
     ),
 ) -> None:
-    """Run workers in the foreground (spawned processes; Ctrl-C stops them all).
+    """Run solver workers in the foreground.
+
+    Run workers in the foreground (spawned processes; Ctrl-C stops them all).
 
     A worker that dies is respawned (at most 5 times a minute per process).
 

@@ -71,3 +71,17 @@ def test_help_is_plain_text_that_loses_nothing_in_brackets(argv):
     assert "[[" not in usage and "]]" not in usage, usage
     broken = [line for line in out.splitlines() if re.search(r"[A-Za-z0-9]-$", line)]
     assert not broken, f"a word split at a hyphen: {broken}"
+
+
+@pytest.mark.parametrize("group", [[], ["scenario"]], ids=["locoman", "locoman scenario"])
+def test_command_lists_show_each_summary_whole(group):
+    """At 80 columns the command list of ``locoman --help`` (and of a sub-app) shows every
+    command's one-line summary whole: no cut ("..."), no sentence ended inside brackets."""
+    out = CliRunner().invoke(app, [*group, "--help"], terminal_width=80)
+    assert out.exit_code == 0, out.output
+    listing = out.output.split("Commands:", 1)[1].splitlines()
+    rows = [line.split(None, 1) for line in listing if line.strip()]
+    assert len(rows) == len(_command(group).commands)
+    for name, summary in rows:
+        assert not summary.endswith("..."), f"{name}: the summary is cut: {summary!r}"
+        assert summary.count("(") == summary.count(")"), f"{name}: {summary!r}"
