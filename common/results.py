@@ -217,9 +217,10 @@ def j_to(validated: bool, j_res: float, j_jerk: float, w_jerk: float) -> float:
     return j_res + w_jerk * j_jerk if ok else INFEASIBLE_COST
 
 
-FAKE_SOLVERS = ("instant",)
+FAKE_SOLVERS = ("instant", "replay")
 """The ``solver`` of the test solvers' results (``workers.fakes``: ``--solver instant`` and
-``sleep:S``): nothing was solved, so no view may show them as real."""
+``sleep:S``; ``workers.replay``: ``replay:DB``, a recorded run's answers): nothing was
+solved, so no view may show them as real."""
 
 
 FAKE_TITLE = " · FAKE (test solver, nothing solved)"
@@ -233,7 +234,7 @@ def fake_banner(solvers: Iterable[str | None]) -> str | None:
         return None
     return (
         f"FAKE RESULTS: solver {', '.join(fake)} (a test solver: nothing was solved, the "
-        "figures are pseudo-random; tests and benchmarks only)"
+        "figures are pseudo-random or replayed from a recorded run; tests and benchmarks only)"
     )
 
 

@@ -1,5 +1,7 @@
 """Test solvers of the job queue: ``instant`` and ``sleep:SECONDS``. Never the default.
 
+(``replay:DB``, the third, answers from a recorded run: ``workers.replay``.)
+
 They exist only for tests and benchmarks of the job queue: they return a deterministic
 pseudo-result derived from the prefix text without solving anything (``sleep`` waits
 first, to simulate long jobs). Their results have the real solvers' types
@@ -148,9 +150,14 @@ def instant(job: Job, worker: str) -> Result:
 
 
 def resolve(solver: str) -> Handler | None:
-    """``instant`` | ``sleep:SECONDS`` -> the handler; None for any other name."""
+    """``instant`` | ``sleep:SECONDS`` | ``replay:DB[,speed=X][,seed=S]`` -> the handler;
+    None for any other name."""
     if solver == "instant":
         return instant
+    if solver.startswith("replay:"):
+        from locoman.workers import replay
+
+        return replay.resolve(solver)
     if not solver.startswith("sleep:"):
         return None
     try:

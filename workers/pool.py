@@ -23,7 +23,7 @@ import time
 from locoman.common.errors import ConnectError, TransportError
 from locoman.workers import handlers
 from locoman.workers.runtime import THREAD_ENV
-from locoman.workers.service import WorkerConfig, serve
+from locoman.workers.service import WorkerConfig, check_sessions, serve_sessions
 
 log = logging.getLogger("locoman.worker")
 
@@ -44,7 +44,7 @@ def process_main(config: WorkerConfig) -> None:
     signal.signal(signal.SIGTERM, _handler)
     signal.signal(signal.SIGINT, _handler)
     try:
-        serve(config, stop)
+        serve_sessions(config, stop)
     except ConnectError as exc:
         log.error("%s", exc)
         sys.exit(GAVE_UP)
@@ -54,7 +54,8 @@ def process_main(config: WorkerConfig) -> None:
 
 
 class Pool:
-    """``count`` worker processes started with ``spawn``; ``stop()`` ends them all."""
+    """``count`` worker processes started with ``spawn`` (each running
+    ``config.sessions`` workers); ``stop()`` ends them all."""
 
     def __init__(
         self,
@@ -64,6 +65,7 @@ class Pool:
         window_s: float = DEFAULT_WINDOW_S,
     ) -> None:
         handlers.resolve(config.solver)  # fail early on a bad --solver
+        check_sessions(config.solver, config.sessions)
         self.config = config
         self.count = count or os.cpu_count() or 1
         self.max_restarts, self.window_s = max_restarts, window_s

@@ -13,7 +13,9 @@ it); the worker logs when it loses and regains the router. A bad wire message is
 counted and logged (rate-limited); nothing on the wire can stop the loop.
 
 Pools (``workers.pool``) use the multiprocessing ``spawn`` method (Zenoh does not
-survive ``fork``).
+survive ``fork``). ``serve_sessions`` runs several such workers as threads of one process
+(``locoman worker --sessions K``), for the test solvers only: a benchmark's hundreds of
+sleeping workers without a ~100 MB process each.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import time
 import uuid
 from dataclasses import dataclass
 
-from locoman.common.errors import ConnectError, DecodeError, TransportError
+from locoman.common.errors import ConnectError, DecodeError, ParameterError, TransportError
 from locoman.common.messages import Job, Ready, decode
 from locoman.common.ratelog import RateLimitedLog
 from locoman.common.transport import DEFAULT_CLUSTER, DEFAULT_ENDPOINT, Keys, open_client
@@ -56,6 +58,7 @@ class WorkerConfig:
     zenoh_config: str | None = None
     connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S
     log_level: str = "INFO"
+    sessions: int = 1
 
 
 def new_worker_id() -> str:
@@ -157,6 +160,54 @@ def serve(config: WorkerConfig, stop: threading.Event | None = None) -> dict:
     finally:
         session.close()
     return counters
+
+
+def serve_sessions(config: WorkerConfig, stop: threading.Event | None = None) -> dict:
+    """Run ``config.sessions`` independent workers in this process, one thread each (own
+    worker id, Zenoh session and one job at a time), until ``stop``; summed counters.
+    Only the test solvers may share a process (``TEST_SOLVER_PREFIXES``): they sleep,
+    while a real solver holds the interpreter."""
+    stop = stop or threading.Event()
+    if config.sessions <= 1:
+        return serve(config, stop)
+    check_sessions(config.solver, config.sessions)
+    one = dataclasses.replace(config, sessions=1, worker_id=None)
+    totals = {"jobs": 0, "failed": 0, "bad_messages": 0}
+    errors: list[BaseException] = []
+    lock = threading.Lock()
+
+    def run() -> None:
+        try:
+            counters = serve(one, stop)
+        except BaseException as exc:  # one session's failure ends the process's sessions
+            errors.append(exc)
+            stop.set()
+            return
+        with lock:
+            for k, v in counters.items():
+                totals[k] += v
+
+    threads = [threading.Thread(target=run, daemon=True) for _ in range(config.sessions)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        while t.is_alive():
+            t.join(0.2)
+    if errors:
+        raise errors[0]
+    return totals
+
+
+TEST_SOLVER_PREFIXES = ("instant", "sleep:", "replay:")
+
+
+def check_sessions(solver: str, sessions: int) -> None:
+    """``ParameterError`` unless ``sessions`` is 1 or the solver is a test solver."""
+    if sessions < 1 or (sessions > 1 and not solver.startswith(TEST_SOLVER_PREFIXES)):
+        raise ParameterError(
+            f"--sessions {sessions}: must be >= 1, and above 1 only with a test solver "
+            f"(instant, sleep:S, replay:DB), not --solver {solver!r}"
+        )
 
 
 def _watch_router(session, connected: bool, worker_id: str, endpoint: str) -> bool:

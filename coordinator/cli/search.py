@@ -164,7 +164,9 @@ def run(
     workers: int = typer.Option(None, min=1, help="Worker processes (default: CPU count)."),
     db: str = db_option,
     solver: str = typer.Option(
-        "real", help="real | instant | sleep:S (the last two only for tests and benchmarks)."
+        "real",
+        help="real | instant | sleep:S | replay:DB[,speed=X][,seed=S] (the last three only "
+        "for tests and benchmarks; replay answers from a recorded run's database).",
     ),
     no_cache: bool = no_cache_option,
     simulate: bool = simulate_option,
@@ -241,7 +243,9 @@ def audit(
     seed: int = typer.Option(0, help="Seed of the sample of pruned prefixes, 0..2**63-1."),
     workers: int = typer.Option(None, min=1, help="Worker processes (default: CPU count)."),
     db: str = db_option,
-    solver: str = typer.Option("real", help="real | instant | sleep:S (tests and benchmarks)."),
+    solver: str = typer.Option(
+        "real", help="real | instant | sleep:S | replay:DB (tests and benchmarks)."
+    ),
     json_: bool = json_option,
 ) -> None:
     """Pruning audit: the full TO of N pruned goal prefixes; verdicts and the FN rate.

@@ -25,8 +25,15 @@ def worker(
     cluster: str = typer.Option(DEFAULT_CLUSTER, help="Cluster name: keys locoman/<cluster>/…"),
     solver: str = typer.Option(
         "real",
-        help="real (default) | instant | sleep:SECONDS; the "
-        "last two exist only for tests and benchmarks.",
+        help="real (default) | instant | sleep:SECONDS | replay:DB[,speed=X][,seed=S]; "
+        "the last three exist only for tests and benchmarks (replay answers every job from "
+        "the recorded run in the search database DB, sleeping its solve time / X).",
+    ),
+    sessions: int = typer.Option(
+        1,
+        min=1,
+        help="Workers per process, one thread each (own id and Zenoh session); above 1 "
+        "only with a test solver (many sleeping workers without a process each).",
     ),
     zenoh_config: str = typer.Option(
         None,
@@ -45,6 +52,7 @@ def worker(
 
     \b
     Example: locoman worker --count 2 --connect tcp/127.0.0.1:7447
+             locoman worker --count 4 --sessions 8 --solver replay:run.db,speed=30
     """
     import logging
     import signal
@@ -52,7 +60,7 @@ def worker(
 
     from locoman.workers import handlers
     from locoman.workers.pool import Pool
-    from locoman.workers.service import WorkerConfig, serve
+    from locoman.workers.service import WorkerConfig, check_sessions, serve_sessions
 
     if kind not in WORKER_KINDS:
         raise TransportError(f"--kind {kind!r}: valid kinds are {', '.join(WORKER_KINDS)}")
@@ -63,6 +71,7 @@ def worker(
     check_endpoint_config(connect, "connect", zenoh_config)
     Keys(cluster)
     handlers.resolve(solver)
+    check_sessions(solver, sessions)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     config = WorkerConfig(
         connect=connect,
@@ -71,18 +80,20 @@ def worker(
         solver=solver,
         zenoh_config=zenoh_config,
         connect_timeout_s=connect_timeout,
+        sessions=sessions,
     )
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     if count == 1:  # in this process: its pid is the worker's (handy for kill tests)
         try:
-            serve(config, stop)
+            serve_sessions(config, stop)
         except KeyboardInterrupt:
             pass
         return
     pool = Pool(config, count).start()
     typer.echo(
-        f"worker: started {pool.count} {kind} workers ({solver}); they connect to {connect}",
+        f"worker: started {pool.count * sessions} {kind} workers ({pool.count} processes, "
+        f"{solver}); they connect to {connect}",
         err=True,
     )
     try:
