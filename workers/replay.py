@@ -14,8 +14,8 @@ times faster).
   recorded answer of the same job kind and depth, drawn by the SHA-256 of
   ``"<seed>:<kind>:<prefix>"`` (deterministic: the same prefix and seed always draw the
   same answer); a drawn trajectory carries the job's mode texts. When nothing of that
-  kind and depth was recorded, the answer is a failure: infeasible (J_kin = 1) or not
-  validated (J_TO = ``INFEASIBLE_COST``), after no sleep.
+  kind and depth was recorded, the answer is a failure after no sleep: infeasible, or not
+  validated, with J_kin or J_TO = ``INFEASIBLE_COST``.
 * ``sim`` job: the ``instant`` fake's pseudo rollout (``workers.fakes``).
 
 Every result says ``solver = "replay"``, one of ``common.results.FAKE_SOLVERS``: views
@@ -112,7 +112,8 @@ def answer_kin(trace: Trace, prefix: str, seed: int) -> KinematicResult:
     if not pool:
         return KinematicResult(
             feasible=False,
-            j_kin=1.0,
+            j_kin=INFEASIBLE_COST,
+            configurations=(),
             status="replay",
             reason=f"replay: no recorded kin answer at depth {depth_of(prefix)}",
             solver=SOLVER,

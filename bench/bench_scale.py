@@ -1,0 +1,231 @@
+"""Does the search keep many workers busy? Trace replay with 1..256 workers.
+
+For each recorded search database (``--trace DB``: a real run's nodes, jobs and
+solutions) and each worker count N, the real coordinator (in this process, a Zenoh router
+on 127.0.0.1) runs the recorded run's scenario text, iterations, depth, β and seed again
+(``--no-cache``) with N workers of the ``replay:DB,speed=X`` test solver
+(``workers.replay``: every job answered from the recording after its recorded solve time
+/ X). Workers are processes up to ``--max-processes`` (default 8, ~100 MB each); above
+that each process runs N / processes workers as threads (``--sessions``, one Zenoh
+session and one job at a time each), so every worker is a distinct Zenoh client.
+
+Per run: wall time (submit -> run finished), speed-up and parallel efficiency against the
+same trace's 1-worker wall time (when 1 is among the counts), worker utilisation (the
+jobs' replayed solve time / (N × wall)) and busy workers (replayed time / wall),
+validated solutions and the time to the first, coordinator CPU per job
+(``time.process_time`` of this process: the coordinator and its Zenoh threads, not the
+worker processes), dispatch latency p50/p99 (``jobs.leased_at − jobs.created_at``), the
+database size. Medians over ``--repeats``; JSON in
+bench/results/scale_<scenario>_x<speed>.json with the date, commit and command.
+
+    .venv/bin/python bench/bench_scale.py --trace /tmp/t2db/scenario2-…-seed0.db \
+        --workers 1,2,8,32 --speed 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import math
+import os
+import sqlite3
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from locoman.common.transport import free_local_endpoint
+from locoman.coordinator import params
+from locoman.coordinator.queue.service import Coordinator, submit_run
+from locoman.workers.pool import Pool
+from locoman.workers.service import WorkerConfig
+
+RESULTS = Path(__file__).parent / "results"
+COUNTS = (1, 2, 4, 8, 16, 32, 64, 128, 256)
+
+
+def recorded_run(db: Path) -> dict:
+    """The first run of a recorded database: its scenario text and search parameters."""
+    conn = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+    try:
+        row = conn.execute(
+            "SELECT scenario, scenario_text, iterations, depth, beta, seed, "
+            "finished_at - started_at FROM runs ORDER BY id LIMIT 1"
+        ).fetchone()
+    finally:
+        conn.close()
+    keys = ("scenario", "text", "iterations", "depth", "beta", "seed", "recorded_wall_s")
+    return dict(zip(keys, row, strict=True))
+
+
+def split(n: int, max_processes: int) -> tuple[int, int]:
+    """(processes, sessions per process) for n workers: the most processes <= the cap
+    that divide n."""
+    p = max(d for d in range(1, min(n, max_processes) + 1) if n % d == 0)
+    return p, n // p
+
+
+def measure(trace: Path, rec: dict, n: int, speed: float, max_processes: int) -> dict:
+    """One replayed run with n workers; its figures (see the module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = Path(tmp) / f"{rec['scenario']}.toml"
+        scenario.write_text(rec["text"], encoding="utf-8")
+        p = params.run_params(scenario, rec["iterations"], rec["depth"], rec["seed"], rec["beta"])
+        ep, cluster, db = free_local_endpoint(), f"scale{n}", Path(tmp) / "r.db"
+        coord = Coordinator(db, ep, cluster, pickup_s=0.1).open()
+        processes, sessions = split(n, max_processes)
+        solver = f"replay:{trace},speed={speed:g}"
+        config = WorkerConfig(connect=ep, cluster=cluster, solver=solver, sessions=sessions)
+        pool = Pool(config, processes).start()
+        try:
+            deadline = time.monotonic() + 120 + n
+            while sum(w.idle for w in coord.scheduler.workers.values()) < n:
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"only {len(coord.scheduler.workers)} of {n} joined")
+                coord.step(0.05)
+            run_id = submit_run(coord.engine, p, use_cache=False)
+            coord.pickup()
+            t0, c0 = time.perf_counter(), time.process_time()
+            while run_id not in coord.scheduler.finished:
+                coord.step(0.05)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        finally:
+            pool.stop()
+            coord.close()
+        out = read_run(db, run_id, speed)
+        size = sum(f.stat().st_size for f in Path(tmp).glob("r.db*"))
+    jobs = out.pop("jobs")
+    return {
+        "workers": n,
+        "processes": processes,
+        "sessions_per_process": sessions,
+        "wall_s": wall,
+        "replayed_work_s": out["replayed_s"],
+        "utilisation": out["replayed_s"] / (n * wall),
+        "busy_workers": out.pop("replayed_s") / wall,
+        "coordinator_cpu_s": cpu,
+        "coordinator_cpu_ms_per_job": cpu / jobs * 1e3,
+        "jobs": jobs,
+        "db_bytes": size,
+        **out,
+    }
+
+
+def read_run(db: Path, run_id: int, speed: float) -> dict:
+    conn = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+    try:
+        started = conn.execute("SELECT started_at FROM runs WHERE id = ?", (run_id,)).fetchone()[0]
+        rows = conn.execute(
+            "SELECT kind, leased_at - created_at, solve_time_s FROM jobs WHERE run_id = ?",
+            (run_id,),
+        ).fetchall()
+        first = conn.execute(
+            "SELECT MIN(created_at), COUNT(*) FROM solutions WHERE run_id = ? AND validated",
+            (run_id,),
+        ).fetchone()
+    finally:
+        conn.close()
+    lat = sorted(r[1] for r in rows if r[1] is not None)
+    return {
+        "jobs": len(rows),
+        "kin_jobs": sum(r[0] == "kin" for r in rows),
+        "to_jobs": sum(r[0] == "to" for r in rows),
+        "replayed_s": sum((r[2] or 0.0) for r in rows) / speed,
+        "validated": first[1],
+        "first_solution_s": None if first[0] is None else first[0] - started,
+        "dispatch_p50_ms": 1e3 * lat[len(lat) // 2] if lat else None,
+        "dispatch_p99_ms": 1e3 * lat[min(len(lat) - 1, math.ceil(0.99 * len(lat)) - 1)]
+        if lat
+        else None,
+    }
+
+
+def median_row(rows: list[dict]) -> dict:
+    out = dict(rows[0])
+    for k, v in rows[0].items():
+        if isinstance(v, float) and k != "workers":
+            vals = [r[k] for r in rows if r[k] is not None]
+            out[k] = statistics.median(vals) if vals else None
+    out["repeats"] = len(rows)
+    return out
+
+
+def commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def fmt(r: dict) -> str:
+    first = "-" if r["first_solution_s"] is None else f"{r['first_solution_s']:.1f}"
+    return (
+        f"{r['workers']:>4} {r['processes']:>3}x{r['sessions_per_process']:<3} "
+        f"{r['wall_s']:8.1f} {r['speedup']:6.2f} {r['efficiency']:5.2f} "
+        f"{r['utilisation']:5.2f} {r['busy_workers']:6.2f} {r['validated']:>4} {first:>7} "
+        f"{r['coordinator_cpu_ms_per_job']:7.2f} {r['dispatch_p50_ms']:7.1f} "
+        f"{r['dispatch_p99_ms']:8.1f} {r['db_bytes'] / 1e6:6.1f}"
+    )
+
+
+HEADER = (
+    "   N  proc     wall[s] speed-up eff  util   busy  val first[s] cpu/job[ms] "
+    "disp p50 p99[ms] DB[MB]"
+)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trace", action="append", required=True, help="a recorded search DB")
+    ap.add_argument("--workers", default=",".join(map(str, COUNTS)), help="counts, e.g. 1,2,8")
+    ap.add_argument("--speed", type=float, default=30.0, help="replay speed (time / X)")
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--max-processes", type=int, default=8)
+    args = ap.parse_args(argv)
+    counts = [int(x) for x in args.workers.split(",")]
+    for trace in map(Path, args.trace):
+        rec = recorded_run(trace)
+        print(
+            f"{trace.name}: {rec['scenario']}, {rec['iterations']} iterations, recorded wall "
+            f"{rec['recorded_wall_s']:.0f} s; replay speed {args.speed:g}\n{HEADER}",
+            flush=True,
+        )
+        rows = []
+        for n in counts:
+            reps = [
+                measure(trace, rec, n, args.speed, args.max_processes) for _ in range(args.repeats)
+            ]
+            r = median_row(reps)
+            base = rows[0]["wall_s"] if rows and rows[0]["workers"] == 1 else None
+            base = r["wall_s"] if n == 1 else base
+            r["speedup"] = base / r["wall_s"] if base else float("nan")
+            r["efficiency"] = r["speedup"] / n
+            rows.append(r)
+            print(fmt(r), flush=True)
+        out = RESULTS / f"scale_{rec['scenario']}_x{args.speed:g}.json"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        doc = {
+            "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+            "commit": commit(),
+            "command": " ".join([Path(sys.executable).name, *sys.argv]),
+            "trace": str(trace),
+            "recorded": {k: v for k, v in rec.items() if k != "text"},
+            "speed": args.speed,
+            "cpu_count": os.cpu_count(),
+            "rows": rows,
+        }
+        out.write_text(json.dumps(doc, indent=2))
+        print(f"wrote {out}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
