@@ -14,7 +14,9 @@ same trace's 1-worker wall time (when 1 is among the counts), worker utilisation
 jobs' replayed solve time / (N × wall)) and busy workers (replayed time / wall),
 validated solutions and the time to the first, coordinator CPU per job
 (``time.process_time`` of this process: the coordinator and its Zenoh threads, not the
-worker processes), dispatch latency p50/p99 (``jobs.leased_at − jobs.created_at``), the
+worker processes), dispatch latency p50/p99 (``jobs.leased_at − jobs.created_at``), a
+worker's idle gap p50/p99 (its next ``leased_at`` − its previous job's ``finished_at``:
+the coordinator's turnaround from recording a result to the worker's next job), the
 database size. Medians over ``--repeats``; JSON in
 bench/results/scale_<scenario>_x<speed>.json with the date, commit and command.
 
@@ -29,6 +31,7 @@ import datetime as dt
 import json
 import math
 import os
+import signal
 import sqlite3
 import statistics
 import subprocess
@@ -122,6 +125,12 @@ def read_run(db: Path, run_id: int, speed: float) -> dict:
             "SELECT kind, leased_at - created_at, solve_time_s FROM jobs WHERE run_id = ?",
             (run_id,),
         ).fetchall()
+        leases = conn.execute(
+            "SELECT worker, leased_at, finished_at FROM jobs WHERE run_id = ? AND worker "
+            "IS NOT NULL AND leased_at IS NOT NULL AND finished_at IS NOT NULL "
+            "ORDER BY worker, leased_at",
+            (run_id,),
+        ).fetchall()
         first = conn.execute(
             "SELECT MIN(created_at), COUNT(*) FROM solutions WHERE run_id = ? AND validated",
             (run_id,),
@@ -129,6 +138,7 @@ def read_run(db: Path, run_id: int, speed: float) -> dict:
     finally:
         conn.close()
     lat = sorted(r[1] for r in rows if r[1] is not None)
+    gaps = sorted(b[1] - a[2] for a, b in zip(leases, leases[1:], strict=False) if a[0] == b[0])
     return {
         "jobs": len(rows),
         "kin_jobs": sum(r[0] == "kin" for r in rows),
@@ -136,11 +146,18 @@ def read_run(db: Path, run_id: int, speed: float) -> dict:
         "replayed_s": sum((r[2] or 0.0) for r in rows) / speed,
         "validated": first[1],
         "first_solution_s": None if first[0] is None else first[0] - started,
-        "dispatch_p50_ms": 1e3 * lat[len(lat) // 2] if lat else None,
-        "dispatch_p99_ms": 1e3 * lat[min(len(lat) - 1, math.ceil(0.99 * len(lat)) - 1)]
-        if lat
-        else None,
+        "dispatch_p50_ms": _ms(lat, 0.5),
+        "dispatch_p99_ms": _ms(lat, 0.99),
+        "idle_gap_p50_ms": _ms(gaps, 0.5),
+        "idle_gap_p99_ms": _ms(gaps, 0.99),
     }
+
+
+def _ms(sorted_s: list[float], q: float) -> float | None:
+    """The q-quantile [ms] of sorted values [s] (nearest rank); None when empty."""
+    if not sorted_s:
+        return None
+    return 1e3 * sorted_s[min(len(sorted_s) - 1, max(0, math.ceil(q * len(sorted_s)) - 1))]
 
 
 def median_row(rows: list[dict]) -> dict:
@@ -173,14 +190,19 @@ def fmt(r: dict) -> str:
         f"{r['wall_s']:8.1f} {r['speedup']:6.2f} {r['efficiency']:5.2f} "
         f"{r['utilisation']:5.2f} {r['busy_workers']:6.2f} {r['validated']:>4} {first:>7} "
         f"{r['coordinator_cpu_ms_per_job']:7.2f} {r['dispatch_p50_ms']:7.1f} "
-        f"{r['dispatch_p99_ms']:8.1f} {r['db_bytes'] / 1e6:6.1f}"
+        f"{r['dispatch_p99_ms']:8.1f} {r['idle_gap_p50_ms']:7.1f} {r['idle_gap_p99_ms']:8.1f} "
+        f"{r['db_bytes'] / 1e6:6.1f}"
     )
 
 
 HEADER = (
     "   N  proc     wall[s] speed-up eff  util   busy  val first[s] cpu/job[ms] "
-    "disp p50 p99[ms] DB[MB]"
+    "disp p50 p99[ms]  gap p50 p99[ms] DB[MB]"
 )
+
+
+def _interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -191,6 +213,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--max-processes", type=int, default=8)
     args = ap.parse_args(argv)
+    signal.signal(signal.SIGTERM, _interrupt)  # stop the workers on the way out
     counts = [int(x) for x in args.workers.split(",")]
     for trace in map(Path, args.trace):
         rec = recorded_run(trace)
