@@ -17,7 +17,8 @@ validated solutions and the time to the first, coordinator CPU per job
 worker processes), dispatch latency p50/p99 (``jobs.leased_at − jobs.created_at``), a
 worker's idle gap p50/p99 (its next ``leased_at`` − its previous job's ``finished_at``:
 the coordinator's turnaround from recording a result to the worker's next job), the
-database size. Medians over ``--repeats``; JSON in
+database size; in the JSON also the longest replayed job, the last lease after the
+start and the tail from it to the end of the run [s]. Medians over ``--repeats``; JSON in
 bench/results/scale_<scenario>_x<speed>.json with the date, commit and command.
 
     .venv/bin/python bench/bench_scale.py --trace /tmp/t2db/scenario2-…-seed0.db \
@@ -120,7 +121,12 @@ def measure(trace: Path, rec: dict, n: int, speed: float, max_processes: int) ->
 def read_run(db: Path, run_id: int, speed: float) -> dict:
     conn = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
     try:
-        started = conn.execute("SELECT started_at FROM runs WHERE id = ?", (run_id,)).fetchone()[0]
+        started, ended = conn.execute(
+            "SELECT started_at, finished_at FROM runs WHERE id = ?", (run_id,)
+        ).fetchone()
+        last = conn.execute(
+            "SELECT MAX(leased_at) FROM jobs WHERE run_id = ?", (run_id,)
+        ).fetchone()[0]
         rows = conn.execute(
             "SELECT kind, leased_at - created_at, solve_time_s FROM jobs WHERE run_id = ?",
             (run_id,),
@@ -144,6 +150,9 @@ def read_run(db: Path, run_id: int, speed: float) -> dict:
         "kin_jobs": sum(r[0] == "kin" for r in rows),
         "to_jobs": sum(r[0] == "to" for r in rows),
         "replayed_s": sum((r[2] or 0.0) for r in rows) / speed,
+        "longest_job_s": max((r[2] or 0.0) for r in rows) / speed,
+        "last_lease_s": last - started,
+        "tail_s": ended - last,
         "validated": first[1],
         "first_solution_s": None if first[0] is None else first[0] - started,
         "dispatch_p50_ms": _ms(lat, 0.5),
