@@ -179,10 +179,13 @@ def test_label_names_the_pose_on_screen_across_a_loop_wrap(lift_page, lift_file)
         samples = []
         for _ in range(30):
             samples.append(page.js(f"[{LABEL}, locoman.drawn, locoman.time]"))
-        page.page.wait_for_function("locoman.time > 0.05 && locoman.time < 1.0", timeout=30000)
+        # pause in the same evaluation that sees the wrap: a slow host cannot play on past it
+        page.page.wait_for_function(
+            "locoman.time > 0.05 && locoman.time < 1.0 ? (locoman.pause(), true) : false",
+            timeout=30000,
+        )
         for _ in range(10):
             samples.append(page.js(f"[{LABEL}, locoman.drawn, locoman.time]"))
-        page.js("locoman.pause()")
         label, box = page.js(LABEL), page.js(BOX)
         assert page.errors == []
     for text, drawn, t in samples:
