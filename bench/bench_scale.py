@@ -3,11 +3,13 @@
 For each recorded search database (``--trace DB``: a real run's nodes, jobs and
 solutions) and each worker count N, the real coordinator (in this process, a Zenoh router
 on 127.0.0.1) runs the recorded run's scenario text, iterations, depth, β and seed again
-(``--no-cache``) with N workers of the ``replay:DB,speed=X`` test solver
+(``--no-cache``) with N workers of the ``replay:TRACE,speed=X`` test solver
 (``workers.replay``: every job answered from the recording after its recorded solve time
-/ X). Workers are processes up to ``--max-processes`` (default 8, ~100 MB each); above
-that each process runs N / processes workers as threads (``--sessions``, one Zenoh
-session and one job at a time each), so every worker is a distinct Zenoh client.
+/ X). TRACE is the database's trace file (``coordinator.trace.write_trace``: every run's
+answers), written once per database into a temporary folder. Workers are processes up to
+``--max-processes`` (default 8, ~100 MB each); above that each process runs
+N / processes workers as threads (``--sessions``, one Zenoh session and one job at a
+time each), so every worker is a distinct Zenoh client.
 
 Per run: wall time (submit -> run finished), speed-up and parallel efficiency against the
 same trace's 1-worker wall time (when 1 is among the counts), worker utilisation (the
@@ -44,6 +46,7 @@ from pathlib import Path
 from locoman.common.transport import free_local_endpoint
 from locoman.coordinator import params
 from locoman.coordinator.queue.service import Coordinator, submit_run
+from locoman.coordinator.trace import write_trace
 from locoman.workers.pool import Pool
 from locoman.workers.service import WorkerConfig
 
@@ -73,7 +76,8 @@ def split(n: int, max_processes: int) -> tuple[int, int]:
 
 
 def measure(trace: Path, rec: dict, n: int, speed: float, max_processes: int) -> dict:
-    """One replayed run with n workers; its figures (see the module docstring)."""
+    """One replayed run with n workers answering from the trace file ``trace``; its
+    figures (see the module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
         scenario = Path(tmp) / f"{rec['scenario']}.toml"
         scenario.write_text(rec["text"], encoding="utf-8")
@@ -226,23 +230,10 @@ def main(argv: list[str] | None = None) -> None:
     counts = [int(x) for x in args.workers.split(",")]
     for trace in map(Path, args.trace):
         rec = recorded_run(trace)
-        print(
-            f"{trace.name}: {rec['scenario']}, {rec['iterations']} iterations, recorded wall "
-            f"{rec['recorded_wall_s']:.0f} s; replay speed {args.speed:g}\n{HEADER}",
-            flush=True,
-        )
-        rows = []
-        for n in counts:
-            reps = [
-                measure(trace, rec, n, args.speed, args.max_processes) for _ in range(args.repeats)
-            ]
-            r = median_row(reps)
-            base = rows[0]["wall_s"] if rows and rows[0]["workers"] == 1 else None
-            base = r["wall_s"] if n == 1 else base
-            r["speedup"] = base / r["wall_s"] if base else float("nan")
-            r["efficiency"] = r["speedup"] / n
-            rows.append(r)
-            print(fmt(r), flush=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            trace_file = Path(tmp) / f"{trace.stem}.trace"
+            write_trace(trace, trace_file)
+            rows = run_counts(trace.name, trace_file, rec, counts, args)
         out = RESULTS / f"scale_{rec['scenario']}_x{args.speed:g}.json"
         out.parent.mkdir(parents=True, exist_ok=True)
         doc = {
@@ -257,6 +248,30 @@ def main(argv: list[str] | None = None) -> None:
         }
         out.write_text(json.dumps(doc, indent=2))
         print(f"wrote {out}", flush=True)
+
+
+def run_counts(
+    name: str, trace_file: Path, rec: dict, counts: list[int], args: argparse.Namespace
+) -> list[dict]:
+    """The rows of one recorded database: a replayed run per worker count (medians)."""
+    print(
+        f"{name}: {rec['scenario']}, {rec['iterations']} iterations, recorded wall "
+        f"{rec['recorded_wall_s']:.0f} s; replay speed {args.speed:g}\n{HEADER}",
+        flush=True,
+    )
+    rows: list[dict] = []
+    for n in counts:
+        reps = [
+            measure(trace_file, rec, n, args.speed, args.max_processes) for _ in range(args.repeats)
+        ]
+        r = median_row(reps)
+        base = rows[0]["wall_s"] if rows and rows[0]["workers"] == 1 else None
+        base = r["wall_s"] if n == 1 else base
+        r["speedup"] = base / r["wall_s"] if base else float("nan")
+        r["efficiency"] = r["speedup"] / n
+        rows.append(r)
+        print(fmt(r), flush=True)
+    return rows
 
 
 if __name__ == "__main__":

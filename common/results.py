@@ -219,7 +219,7 @@ def j_to(validated: bool, j_res: float, j_jerk: float, w_jerk: float) -> float:
 
 FAKE_SOLVERS = ("instant", "replay")
 """The ``solver`` of the test solvers' results (``workers.fakes``: ``--solver instant`` and
-``sleep:S``; ``workers.replay``: ``replay:DB``, a recorded run's answers): nothing was
+``sleep:S``; ``workers.replay``: ``replay:TRACE``, a recorded run's answers): nothing was
 solved, so no view may show them as real."""
 
 

@@ -1,6 +1,6 @@
 """Test solvers of the job queue: ``instant`` and ``sleep:SECONDS``. Never the default.
 
-(``replay:DB``, the third, answers from a recorded run: ``workers.replay``.)
+(``replay:TRACE``, the third, answers from a recorded run: ``workers.replay``.)
 
 They exist only for tests and benchmarks of the job queue: they return a deterministic
 pseudo-result derived from the prefix text without solving anything (``sleep`` waits
@@ -150,7 +150,7 @@ def instant(job: Job, worker: str) -> Result:
 
 
 def resolve(solver: str) -> Handler | None:
-    """``instant`` | ``sleep:SECONDS`` | ``replay:DB[,speed=X][,seed=S]`` -> the handler;
+    """``instant`` | ``sleep:SECONDS`` | ``replay:TRACE[,speed=X][,seed=S]`` -> the handler;
     None for any other name."""
     if solver == "instant":
         return instant

@@ -8,7 +8,7 @@ message body, with J_TO (eq. 15) set here from the scenario's w_jerk. Any except
 (including a missing solver module or a scenario digest this worker does not hold) or a
 non-finite cost becomes a ``JobFailed`` with the exception's one-line message; the
 coordinator retries a bounded number of times. The test solvers ``instant`` and
-``sleep:SECONDS`` live in ``workers.fakes``, ``replay:DB`` in ``workers.replay``.
+``sleep:SECONDS`` live in ``workers.fakes``, ``replay:TRACE`` in ``workers.replay``.
 """
 
 from __future__ import annotations
@@ -106,7 +106,7 @@ def _real(job: Job, worker: str) -> Result:
 
 
 def resolve(solver: str) -> Handler:
-    """``real`` | ``instant`` | ``sleep:SECONDS`` | ``replay:DB[,speed=X][,seed=S]`` -> the
+    """``real`` | ``instant`` | ``sleep:SECONDS`` | ``replay:TRACE[,speed=X][,seed=S]`` -> the
     handler; SolverError otherwise."""
     if solver == "real":
         return _real
@@ -115,7 +115,7 @@ def resolve(solver: str) -> Handler:
     fake = fakes.resolve(solver)
     if fake is None:
         raise SolverError(
-            f"unknown --solver {solver!r}; valid: real, instant, sleep:SECONDS, replay:DB"
+            f"unknown --solver {solver!r}; valid: real, instant, sleep:SECONDS, replay:TRACE"
         )
     return fake
 

@@ -1,13 +1,13 @@
-"""The ``replay:DB[,speed=X][,seed=S]`` test solver: a recorded real run answers every job.
+"""The ``replay:TRACE[,speed=X][,seed=S]`` test solver: a recorded real run answers every job.
 
 It measures the job queue and the search with real solve times but no solver: a job is
-answered from the search database ``DB`` of a real run (``workers.trace``), after
-sleeping the recorded solve time divided by ``speed`` (default 1: real time; 30 = thirty
-times faster).
+answered from ``TRACE``, the trace file of a real run (``common.trace_file``, written by
+``locoman trace``: workers never touch the database), after sleeping the recorded solve
+time divided by ``speed`` (default 1: real time; 30 = thirty times faster).
 
-* ``kin`` job: the recorded node of the same prefix text gives the ``KinematicResult``
+* ``kin`` job: the recorded answer of the same prefix text gives the ``KinematicResult``
   (verdict, J_kin, configurations, status, solve time).
-* ``to`` job: the recorded solution of that prefix gives the ``TrajectoryResult``
+* ``to`` job: the recorded answer of that prefix gives the ``TrajectoryResult``
   (validated, J_TO, status, trajectory, solve time); a job carrying a sibling's guess
   (a retry) prefers a recorded retry's answer, any other job a first attempt's.
 * A prefix the recording never saw (the replayed search took another path) gets a
@@ -33,10 +33,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from locoman.common.errors import SolverError
+from locoman.common.errors import DecodeError, SolverError
 from locoman.common.messages import Job, KinResult, Result, ToResult
 from locoman.common.results import INFEASIBLE_COST, KinematicResult, TrajectoryResult
-from locoman.workers.trace import ToRecord, Trace
+from locoman.common.trace_file import ToRecord, Trace
 
 PREFIX = "replay:"
 SOLVER = "replay"
@@ -46,15 +46,15 @@ _lock = threading.Lock()
 
 @dataclass(frozen=True)
 class ReplaySpec:
-    """A parsed ``replay:`` spec: the trace ``db``, ``speed`` (> 0) and ``seed`` (>= 0)."""
+    """A parsed ``replay:`` spec: the ``trace`` file, ``speed`` (> 0) and ``seed`` (>= 0)."""
 
-    db: str
+    trace: str
     speed: float = 1.0
     seed: int = 0
 
 
 def parse(solver: str) -> ReplaySpec:
-    """``replay:DB[,speed=X][,seed=S]`` -> the spec; ``SolverError`` naming the bad part."""
+    """``replay:TRACE[,speed=X][,seed=S]`` -> the spec; ``SolverError`` naming the bad part."""
     parts = solver[len(PREFIX) :].split(",")
     options: dict[str, str] = {}
     while len(parts) > 1 and "=" in parts[-1]:
@@ -62,12 +62,12 @@ def parse(solver: str) -> ReplaySpec:
         if key in options or key not in ("speed", "seed"):
             raise SolverError(
                 f"--solver {solver!r}: unknown or repeated option {key!r}; "
-                "expected replay:DB[,speed=X][,seed=S]"
+                "expected replay:TRACE[,speed=X][,seed=S]"
             )
         options[key] = value
-    db = ",".join(parts)
-    if not db:
-        raise SolverError(f"--solver {solver!r}: expected replay:DB[,speed=X][,seed=S]")
+    trace = ",".join(parts)
+    if not trace:
+        raise SolverError(f"--solver {solver!r}: expected replay:TRACE[,speed=X][,seed=S]")
     try:
         speed = float(options.get("speed", "1"))
     except ValueError:
@@ -80,17 +80,35 @@ def parse(solver: str) -> ReplaySpec:
         seed = -1
     if seed < 0:
         raise SolverError(f"--solver {solver!r}: seed must be an integer >= 0")
-    return ReplaySpec(db=db, speed=speed, seed=seed)
+    return ReplaySpec(trace=trace, speed=speed, seed=seed)
 
 
-def load(db: str) -> Trace:
-    """The trace of ``db``, read once per process (per file modification time)."""
-    path = Path(db)
-    key = (str(path.resolve()), path.stat().st_mtime if path.is_file() else 0.0)
+def load(trace: str) -> Trace:
+    """The trace file ``trace``, read once per process (per file modification time);
+    ``SolverError`` (one line) when it is missing, not a trace file or records nothing."""
+    path = Path(trace)
+    if not path.is_file():
+        raise SolverError(f"replay trace {trace!r}: no such file")
+    key = (str(path.resolve()), path.stat().st_mtime)
     with _lock:
         if key not in _traces:
-            _traces[key] = Trace.open(path)
+            _traces[key] = _read(path)
         return _traces[key]
+
+
+def _read(path: Path) -> Trace:
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SolverError(f"replay trace {str(path)!r}: cannot read ({exc.strerror})") from None
+    try:
+        trace = Trace.decode(data)
+    except DecodeError as exc:
+        hint = "; write one with `locoman trace [RUN] OUT.trace --db DB`"
+        raise SolverError(f"replay trace {str(path)!r}: not a trace file ({exc}){hint}") from None
+    if not trace.kin:
+        raise SolverError(f"replay trace {str(path)!r}: records no expanded node")
+    return trace
 
 
 def draw(items: list, seed: int, kind: str, prefix: str):
@@ -149,11 +167,11 @@ def answer_to(trace: Trace, prefix: str, seed: int, retry: bool) -> TrajectoryRe
 
 
 def resolve(solver: str):
-    """The handler of a ``replay:`` spec (reads the trace now: a bad DB fails here)."""
+    """The handler of a ``replay:`` spec (reads the trace now: a bad file fails here)."""
     from locoman.workers.fakes import instant_sim
 
     spec = parse(solver)
-    trace = load(spec.db)
+    trace = load(spec.trace)
 
     def replay(job: Job, worker: str) -> Result:
         if job.kind == "sim":

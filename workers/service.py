@@ -206,7 +206,7 @@ def check_sessions(solver: str, sessions: int) -> None:
     if sessions < 1 or (sessions > 1 and not solver.startswith(TEST_SOLVER_PREFIXES)):
         raise ParameterError(
             f"--sessions {sessions}: must be >= 1, and above 1 only with a test solver "
-            f"(instant, sleep:S, replay:DB), not --solver {solver!r}"
+            f"(instant, sleep:S, replay:TRACE), not --solver {solver!r}"
         )
 
 

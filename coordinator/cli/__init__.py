@@ -10,7 +10,16 @@ import sys
 
 import typer
 
-from locoman.coordinator.cli import dashboard, export, reading, scenario, search, simulate, viz
+from locoman.coordinator.cli import (
+    dashboard,
+    export,
+    reading,
+    scenario,
+    search,
+    simulate,
+    trace,
+    viz,
+)
 from locoman.workers.cli import register as register_worker_commands
 
 app = typer.Typer(
@@ -29,6 +38,7 @@ export.register(app)
 viz.register(app)
 simulate.register(app)
 dashboard.register(app)
+trace.register(app)
 
 
 def main() -> None:

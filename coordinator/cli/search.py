@@ -169,8 +169,9 @@ def run(
     db: str = db_option,
     solver: str = typer.Option(
         "real",
-        help="real | instant | sleep:S | replay:DB[,speed=X][,seed=S] (the last three only "
-        "for tests and benchmarks; replay answers from a recorded run's database).",
+        help="real | instant | sleep:S | replay:TRACE[,speed=X][,seed=S] (the last three "
+        "only for tests and benchmarks; replay answers from a trace file of a recorded run, "
+        "written by `locoman trace`).",
     ),
     no_cache: bool = no_cache_option,
     simulate: bool = simulate_option,
@@ -250,7 +251,7 @@ def audit(
     workers: int = typer.Option(None, min=1, help="Worker processes (default: CPU count)."),
     db: str = db_option,
     solver: str = typer.Option(
-        "real", help="real | instant | sleep:S | replay:DB (tests and benchmarks)."
+        "real", help="real | instant | sleep:S | replay:TRACE (tests and benchmarks)."
     ),
     json_: bool = json_option,
 ) -> None:

@@ -1,4 +1,5 @@
-"""The import graph of ``common/``: no cycles, and nothing above it imported."""
+"""The import graph of ``common/``: no cycles, and nothing above it imported; and the
+workers never touch the database (no SQLite, SQLAlchemy or coordinator store import)."""
 
 from __future__ import annotations
 
@@ -74,3 +75,38 @@ def test_common_imports_nothing_above_it():
             in (["locoman", "coordinator"], ["locoman", "workers"], ["locoman", "viewer"])
         }
         assert not above, f"{path.relative_to(ROOT)} imports {sorted(above)}"
+
+
+DATABASE_MODULES = ("sqlite3", "sqlalchemy", "locoman.coordinator")
+
+
+def _database_imports(path: Path) -> set[str]:
+    """The imports of ``path`` that reach a database: SQLite, SQLAlchemy, the coordinator."""
+    return {
+        n for n in _imports(path) if any(n == m or n.startswith(f"{m}.") for m in DATABASE_MODULES)
+    }
+
+
+def test_workers_never_touch_the_database():
+    """No module of workers/ imports sqlite3, sqlalchemy or the coordinator (its store):
+    a worker's inputs are messages and files (the replay solver's trace file)."""
+    found = {
+        str(p.relative_to(ROOT)): sorted(_database_imports(p))
+        for p in sorted((ROOT / "workers").rglob("*.py"))
+        if _database_imports(p)
+    }
+    assert found == {}
+
+
+def test_the_database_import_check_finds_one(tmp_path):
+    """The check above reports planted imports, function-local ones too."""
+    planted = tmp_path / "m.py"
+    planted.write_text(
+        "import os\nimport sqlite3\ndef f():\n    from sqlalchemy import select\n"
+        "    from locoman.coordinator.store import codec\n"
+    )
+    assert _database_imports(planted) >= {
+        "sqlite3",
+        "sqlalchemy",
+        "locoman.coordinator.store",
+    }

@@ -1,4 +1,4 @@
-"""A search replayed from a recorded run: coordinator + two replay workers over Zenoh."""
+"""A search replayed from a recorded run's trace file: coordinator + two replay workers."""
 
 from __future__ import annotations
 
@@ -6,15 +6,16 @@ import json
 
 from locoman.common.transport import free_local_endpoint
 from tests.e2e.cluster import Proc, invariants, locoman
-from tests.workers.test_replay import _rows, record
+from tests.workers.test_replay import _rows, record, write_trace
 
 
 def test_replayed_run_completes_with_replay_results(tmp_path):
-    """Two replay workers (threads of one `locoman worker --sessions 2` process) serve a
-    run over real Zenoh: it completes, every node and solution says solver 'replay', the
+    """Two replay workers (threads of one `locoman worker --sessions 2` process) answering
+    from the trace file `locoman trace` wrote of a recorded run serve a run over real Zenoh: it completes, every node and solution says solver 'replay', the
     nodes the recording holds keep their recorded verdict and J_kin, the result cache
     stays empty and the solutions listing opens with the FAKE banner."""
     rec = record(tmp_path / "rec.db", iterations=40)
+    trace = write_trace(rec, tmp_path / "rec.trace", "1")
     db, ep = str(tmp_path / "replayed.db"), free_local_endpoint()
     coord = Proc("coordinator", "--db", db, "--listen", ep, "--cluster", "rp")
     workers = Proc(
@@ -28,7 +29,7 @@ def test_replayed_run_completes_with_replay_results(tmp_path):
         "--cluster",
         "rp",
         "--solver",
-        f"replay:{rec},speed=10",
+        f"replay:{trace},speed=10",
     )
     try:
         coord.wait_line(r"coordinator \w+: db ")

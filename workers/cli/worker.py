@@ -25,9 +25,10 @@ def worker(
     cluster: str = typer.Option(DEFAULT_CLUSTER, help="Cluster name: keys locoman/<cluster>/…"),
     solver: str = typer.Option(
         "real",
-        help="real (default) | instant | sleep:SECONDS | replay:DB[,speed=X][,seed=S]; "
+        help="real (default) | instant | sleep:SECONDS | replay:TRACE[,speed=X][,seed=S]; "
         "the last three exist only for tests and benchmarks (replay answers every job from "
-        "the recorded run in the search database DB, sleeping its solve time / X).",
+        "the trace file TRACE of a recorded run, written by `locoman trace`, sleeping its "
+        "solve time / X).",
     ),
     sessions: int = typer.Option(
         1,
@@ -54,7 +55,7 @@ def worker(
 
     \b
     Example: locoman worker --count 2 --connect tcp/127.0.0.1:7447
-             locoman worker --count 4 --sessions 8 --solver replay:run.db,speed=30
+             locoman worker --sessions 32 --solver replay:run.trace,speed=30
     """
     import logging
     import signal
