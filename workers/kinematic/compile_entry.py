@@ -23,7 +23,6 @@ import fcntl
 import json
 import logging
 import os
-import pickle
 import shutil
 import signal
 import subprocess
@@ -35,6 +34,7 @@ from locoman.common.hostpid import owner_line
 from locoman.common.robot.builds import build_dir, clean_stale_builds
 from locoman.common.robot.cache import default_cache_dir
 from locoman.common.scenario import Scenario
+from locoman.common.scenario_files import parse_scenario
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +69,23 @@ class EntrySpec:
     def done(self) -> bool:
         """Whether the entry is complete on disk."""
         return (self.folder / "meta.json").exists()
+
+    def to_json(self) -> bytes:
+        """The spec as JSON for the detached process (the scenario by its file text)."""
+        scenario = None
+        if self.scenario is not None:
+            scenario = {"text": self.scenario.text, "source": self.scenario.source}
+        body = {"folder": str(self.folder), "depth": self.depth, "kind": self.kind}
+        return json.dumps(body | {"scenario": scenario}).encode()
+
+    @classmethod
+    def from_json(cls, data: bytes) -> EntrySpec:
+        """The spec ``to_json`` wrote (the scenario parsed again from its text)."""
+        body = json.loads(data)
+        scenario = body["scenario"]
+        if scenario is not None:
+            scenario = parse_scenario(scenario["text"], source=scenario["source"])
+        return cls(Path(body["folder"]), int(body["depth"]), scenario, str(body["kind"]))
 
 
 def kin_spec(scenario: Scenario, depth: int) -> EntrySpec:
@@ -182,7 +199,7 @@ def request(spec: EntrySpec) -> subprocess.Popen | None:
                 start_new_session=True,  # outlives its caller, untouched by its Ctrl-C
             )
         with contextlib.suppress(BrokenPipeError):
-            proc.stdin.write(pickle.dumps(spec))
+            proc.stdin.write(spec.to_json())
             proc.stdin.close()
         log.info("compiling %s in process %d", spec.folder.name, proc.pid)
         return proc
@@ -200,13 +217,13 @@ def _stop(signum, _frame):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The detached compile: the spec on stdin (pickle), the locked descriptor given."""
+    """The detached compile: the spec on stdin (JSON), the locked descriptor given."""
     parser = argparse.ArgumentParser(prog="compile_entry")
     parser.add_argument("--lock-fd", type=int, required=True)
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     signal.signal(signal.SIGTERM, _stop)
-    spec: EntrySpec = pickle.load(sys.stdin.buffer)
+    spec = EntrySpec.from_json(sys.stdin.buffer.read())
     os.set_inheritable(args.lock_fd, False)  # gcc and the supervisor get no copy
     lock = os.fdopen(args.lock_fd, "a+")
     mark_held(lock)
