@@ -24,6 +24,7 @@ from locoman.common.trajectory import Trajectory
 from locoman.coordinator.store import get_run, get_solution
 from locoman.coordinator.store import reads as _reads
 from locoman.coordinator.store.codec import decode_arrays
+from locoman.coordinator.store.query import readonly_query
 from locoman.coordinator.store.reads import (
     EXECUTED,
     NOT_SIMULATED,
@@ -34,7 +35,6 @@ from locoman.coordinator.store.reads import (
     failed_to_jobs,
     family_counts,
     progress,
-    readonly_query,
     sim_verdicts,
     solve_times,
     tree_by_depth,

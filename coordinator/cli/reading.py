@@ -27,7 +27,7 @@ from locoman.coordinator.cli.options import (
     run_lines,
     watch_all,
 )
-from locoman.coordinator.store.reads import QUERY_HELP
+from locoman.coordinator.store.query import QUERY_HELP
 from locoman.coordinator.store.schema import RUN_STATUSES
 
 

@@ -9,10 +9,10 @@ transaction (``with engine.begin() as conn``). Status values are the ``StrEnum``
 One module per table group: ``run_rows``, ``job_rows`` (and ``JobRow``), ``tree_rows``
 (nodes, solutions, simulations), ``retries`` (the queries of the retry rules),
 ``audit_rows``, ``worker_rows``, ``cache`` (``result_cache``), ``lease`` (the
-coordinator's lease row), ``reads`` (what readers ask); ``schema``, ``db`` (engines),
-``codec`` and ``columns`` (results <-> columns), ``conflict`` (idempotent inserts). The
-names below are the ones the rest of the coordinator uses (tables as in ``schema``,
-but for ``lease``, the module).
+coordinator's lease row), ``reads`` (what readers ask), ``query`` (``locoman query``);
+``schema``, ``db`` (engines), ``codec`` and ``columns`` (results <-> columns),
+``conflict`` (idempotent inserts). The names below are the ones the rest of the
+coordinator uses (tables as in ``schema``, but for ``lease``, the module).
 """
 
 from __future__ import annotations
