@@ -72,15 +72,7 @@ class Playback:
 def check_overlay(plan: Trajectory, overlay: Trajectory, name: str = "the overlay") -> None:
     """Raise ``LocomanError`` unless ``overlay`` is a motion of ``plan``'s problem: the same
     scenario text, interfaces and modes (what a rollout of the plan records)."""
-    if overlay.scenario != plan.scenario:
-        theirs, ours = overlay.scenario_obj().name, plan.scenario_obj().name
-        detail = f" ({theirs!r}, the plan's is {ours!r})" if theirs != ours else ""
-        raise LocomanError(f"{name}: its scenario differs from the plan's{detail}")
-    if overlay.interfaces != plan.interfaces:
-        raise LocomanError(
-            f"{name}: its interfaces ({', '.join(overlay.interfaces)}) differ from the "
-            f"plan's ({', '.join(plan.interfaces)})"
-        )
+    _check_scene(plan, overlay, name, "the plan's")
     if overlay.modes != plan.modes:
         raise LocomanError(f"{name}: its modes differ from the plan's (not a rollout of it)")
 
@@ -88,14 +80,20 @@ def check_overlay(plan: Trajectory, overlay: Trajectory, name: str = "the overla
 def check_ghost(plan: Trajectory, ghost: Trajectory, name: str = "a ghost") -> None:
     """Raise ``LocomanError`` unless ``ghost`` can share ``plan``'s scene: the same scenario
     text (box, table) and interfaces (its modes may differ: another behaviour)."""
-    if ghost.scenario != plan.scenario:
-        theirs, ours = ghost.scenario_obj().name, plan.scenario_obj().name
-        detail = f" ({theirs!r}, the first one's is {ours!r})" if theirs != ours else ""
-        raise LocomanError(f"{name}: its scenario differs from the first trajectory's{detail}")
-    if ghost.interfaces != plan.interfaces:
+    _check_scene(plan, ghost, name, "the first trajectory's")
+
+
+def _check_scene(plan: Trajectory, other: Trajectory, name: str, whose: str) -> None:
+    """``other`` has ``plan``'s scenario text and interfaces, or ``LocomanError`` naming
+    which differs (``whose``: how the message names ``plan``)."""
+    if other.scenario != plan.scenario:
+        theirs, ours = other.scenario_obj().name, plan.scenario_obj().name
+        detail = f" ({theirs!r}, {whose} is {ours!r})" if theirs != ours else ""
+        raise LocomanError(f"{name}: its scenario differs from {whose}{detail}")
+    if other.interfaces != plan.interfaces:
         raise LocomanError(
-            f"{name}: its interfaces ({', '.join(ghost.interfaces)}) differ from the first "
-            f"trajectory's ({', '.join(plan.interfaces)})"
+            f"{name}: its interfaces ({', '.join(other.interfaces)}) differ from {whose} "
+            f"({', '.join(plan.interfaces)})"
         )
 
 

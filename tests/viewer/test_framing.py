@@ -8,10 +8,8 @@ import re
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from locoman.common.trajectory import Trajectory
-from locoman.coordinator.cli import app
 from locoman.viewer.forces import force_magnitudes, interface_kind
 from tests.viewer.browser import open_page
 
@@ -67,14 +65,6 @@ ARROW_PIXELS = """((name) => {
 
 BOX = 'locoman.viewer.scene_tree.find(["locoman", "box"]).object.position.toArray()'
 LABEL = "document.getElementById('lm-time').textContent"
-
-
-@pytest.fixture(scope="module")
-def lift_page(lift_file, tmp_path_factory):
-    out = tmp_path_factory.mktemp("framing") / "lift.html"
-    result = CliRunner().invoke(app, ["show", str(lift_file), "--out", str(out)])
-    assert result.exit_code == 0, result.output
-    return out
 
 
 @pytest.fixture(scope="module")

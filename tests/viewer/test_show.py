@@ -25,17 +25,9 @@ TORSO = '["locoman", "robot", "torso_link_0"]'
 
 
 @pytest.fixture(scope="module")
-def page_file(lift_file, tmp_path_factory):
-    out = tmp_path_factory.mktemp("show") / "lift.html"
-    result = CliRunner().invoke(app, ["show", str(lift_file), "--out", str(out)])
-    assert result.exit_code == 0, result.output
-    return out
-
-
-@pytest.fixture(scope="module")
-def loaded(page_file):
+def loaded(lift_page):
     """Page state at t = 0 and t = T: canvas pixels, torso position, timeline text, errors."""
-    with open_page(page_file) as page:
+    with open_page(lift_page) as page:
         page.js("locoman.pause(); locoman.seek(0)")
         start = (
             page.canvas(),
@@ -61,11 +53,11 @@ def loaded(page_file):
     return state  # the browser is closed: one playwright instance at a time
 
 
-def test_page_is_one_small_file(page_file):
+def test_page_is_one_small_file(lift_page):
     """The page references no external resource and stays small enough to mail (< 4 MB)."""
-    text = page_file.read_text(encoding="utf-8")
+    text = lift_page.read_text(encoding="utf-8")
     assert not re.search(r"<(script|link|img|iframe)[^>]+(src|href)=", text)
-    assert page_file.stat().st_size < 4_000_000
+    assert lift_page.stat().st_size < 4_000_000
 
 
 def test_no_javascript_errors_offline(loaded):
@@ -193,9 +185,9 @@ def test_overlay_page_has_no_javascript_errors(overlaid):
     assert all(url.startswith("file://") for url in overlaid["requests"]), overlaid["requests"]
 
 
-def test_overlay_sends_the_meshes_once(overlay_file, page_file):
+def test_overlay_sends_the_meshes_once(overlay_file, lift_page):
     """The overlay costs its animation only: the page grows by far less than the meshes."""
-    grown = overlay_file.stat().st_size - page_file.stat().st_size
+    grown = overlay_file.stat().st_size - lift_page.stat().st_size
     assert 0 < grown < 700_000, grown
 
 
