@@ -19,6 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from cluster_timing import timed_run
+
 from locoman.common.messages import Job
 from locoman.common.results import TrajectoryResult
 from locoman.common.transport import free_local_endpoint
@@ -85,15 +87,11 @@ def cluster(workers: int, solver: str, iterations: int) -> dict:
             WorkerConfig(connect=ep, cluster=f"bench{workers}", solver=solver), workers
         ).start()
         try:
-            # warm up: wait until every worker has sent a credit
-            while len([w for w in coord.scheduler.workers.values() if w.idle]) < workers:
-                coord.step(0.05)
-            run_id = submit_run(coord.engine, "scenario1", iterations=iterations, seed=0)
-            coord.pickup()
-            t0, c0 = time.perf_counter(), time.process_time()
-            while run_id not in coord.scheduler.finished:
-                coord.step(0.01)
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            run_id, wall, cpu = timed_run(
+                coord, workers,
+                lambda: submit_run(coord.engine, "scenario1", iterations=iterations, seed=0),
+                step_s=0.01,
+            )  # fmt: skip
         finally:
             pool.stop()
             coord.close()

@@ -40,8 +40,9 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from cluster_timing import timed_run
 
 from locoman.common.transport import free_local_endpoint
 from locoman.coordinator import params
@@ -89,17 +90,10 @@ def measure(trace: Path, rec: dict, n: int, speed: float, max_processes: int) ->
         config = WorkerConfig(connect=ep, cluster=cluster, solver=solver, sessions=sessions)
         pool = Pool(config, processes).start()
         try:
-            deadline = time.monotonic() + 120 + n
-            while sum(w.idle for w in coord.scheduler.workers.values()) < n:
-                if time.monotonic() > deadline:
-                    raise RuntimeError(f"only {len(coord.scheduler.workers)} of {n} joined")
-                coord.step(0.05)
-            run_id = submit_run(coord.engine, p, use_cache=False)
-            coord.pickup()
-            t0, c0 = time.perf_counter(), time.process_time()
-            while run_id not in coord.scheduler.finished:
-                coord.step(0.05)
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            run_id, wall, cpu = timed_run(
+                coord, n, lambda: submit_run(coord.engine, p, use_cache=False),
+                join_timeout_s=120 + n,
+            )  # fmt: skip
         finally:
             pool.stop()
             coord.close()
