@@ -137,6 +137,9 @@ class SearchSettings:
     goal_only_at_limit: bool = False
     #: the preset (``RULES``) the file named, or "custom" when its keys differ from it
     rules: str = "paper"
+    #: at most this many expansions in flight at once (selections made on statistics that
+    #: the in-flight results have not yet updated); 0 (the default): ``auto_in_flight``
+    max_in_flight: int = 0
 
     def __post_init__(self) -> None:
         if self.rules not in (*RULES, "custom"):
@@ -156,6 +159,9 @@ class SearchSettings:
                 f"search.expansion: unknown value {self.expansion!r}; valid: "
                 + ", ".join(EXPANSIONS)
             )
+        cap = self.max_in_flight
+        if not (isinstance(cap, int) and not isinstance(cap, bool) and cap >= 0):
+            raise ScenarioError(f"search.max_in_flight: must be an integer >= 0, got {cap!r}")
         k, alpha = self.widening_k, self.widening_alpha
         if not (_finite(k) and k > 0):
             raise ScenarioError(f"search.widening_k: must be a number > 0, got {k!r}")
@@ -163,6 +169,18 @@ class SearchSettings:
             raise ScenarioError(
                 f"search.widening_alpha: must be a number with 0 < α < 1, got {alpha!r}"
             )
+
+
+#: the automatic in-flight cap is one eighth of the run's iteration budget, at least
+#: ``MIN_IN_FLIGHT``: measured on scenario 1 (250 iterations) by trace replay, 32
+#: expansions in flight still find as many solutions as 1–8 do, 128 find half
+IN_FLIGHT_SHARE = 8
+MIN_IN_FLIGHT = 4
+
+
+def auto_in_flight(budget: int) -> int:
+    """The in-flight cap of a run of ``budget`` iterations when ``max_in_flight = 0``."""
+    return max(MIN_IN_FLIGHT, math.ceil(budget / IN_FLIGHT_SHARE))
 
 
 def _finite(value: object) -> bool:

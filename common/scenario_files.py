@@ -288,6 +288,7 @@ def _search(f: Fields) -> SearchSettings:
             "order",
             "goal_only_at_limit",
             "rules",
+            "max_in_flight",
         )
     )
     preset_name = f.string("rules", default=DEFAULT_RULES, choices=tuple(RULES))
@@ -306,6 +307,7 @@ def _search(f: Fields) -> SearchSettings:
     )
     same = all(values[key] == value for key, value in preset.items())
     values["rules"] = preset_name if same else "custom"
+    values["max_in_flight"] = f.integer("max_in_flight", default=0, low=0)
     try:  # the expansion rule's ranges are checked by SearchSettings itself
         return SearchSettings(**values)
     except ScenarioError as exc:

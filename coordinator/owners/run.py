@@ -137,6 +137,11 @@ class RunRecorder:
         return self.search.iterations
 
     @property
+    def changes(self) -> int:
+        """How many results the tree has recorded (``choose`` answers the same in between)."""
+        return self.search.changes
+
+    @property
     def finished(self) -> bool:
         """The tree is finished and no sim job is still queued or leased."""
         return self.search.finished and self.sim_pending == 0

@@ -4,7 +4,10 @@ For each idle worker, in id order, the next job its kind can do (``CAN_DO``: a `
 worker takes TO and sim jobs, an ``any`` worker everything, a ``kin`` worker kin jobs):
 a queued TO job first (a run's or a pruning audit's), then a sim job (a validated
 solution's MuJoCo rollout), then a requeued kin job, then a new expansion chosen by a
-run's tree (``RunRecorder.choose``, runs taken round robin). A job the shared result
+run's tree (``RunRecorder.choose``, runs taken round robin; a run whose tree found
+nothing to expand is not asked again until it has recorded a result: the same tree
+gives the same answer, and every idle worker's credit would otherwise pay a selection
+and a transaction for it). A job the shared result
 cache answers (``gate.replay``; never a sim job) is applied at once and never
 published; the worker takes the next one (at most ``MAX_HITS_PER_POLL`` hits per poll).
 Otherwise the job is leased in the database (``queued -> leased``, ``attempts + 1``,
@@ -70,6 +73,8 @@ class Dispatch:
         self.lease_s, self.clock, self.stats = lease_s, clock, stats
         self.fail_for_good = fail_for_good
         self._rr = 0
+        # run id -> its tree's ``changes`` when its last selection found nothing
+        self._nothing_at: dict[int, int] = {}
 
     def dispatch(self) -> None:
         """Give every idle worker one job (TO first, then sim, then requeued kin, then a
@@ -114,11 +119,17 @@ class Dispatch:
     def _new_expansion(self) -> JobRow | None:
         run_ids = sorted(self.runs)
         for k in range(len(run_ids)):
-            owner = self.runs[run_ids[(self._rr + k) % len(run_ids)]]
+            run_id = run_ids[(self._rr + k) % len(run_ids)]
+            owner = self.runs[run_id]
+            if self._nothing_at.get(run_id) == owner.changes:
+                self.stats["selections_skipped"] += 1
+                continue
             with self.begin() as conn:
                 job = owner.choose(conn)
             if job is None:
+                self._nothing_at[run_id] = owner.changes
                 continue
+            self._nothing_at.pop(run_id, None)
             self._rr = (self._rr + k + 1) % len(run_ids)
             self.jobs[job.id] = job
             return job

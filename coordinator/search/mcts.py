@@ -12,7 +12,11 @@ the rows, so a restarted coordinator continues the same tree.
   widening (``expansion = "widening"``, ``coordinator.search.widening``), only while it holds
   fewer than ⌈k·N(v)^α⌉ children, or when no child can be descended into. Virtual
   loss: every in-flight expansion below a node counts as one extra visit of cost
-  ``VIRTUAL_LOSS`` in N and V̄, so W parallel selections spread.
+  ``VIRTUAL_LOSS`` in N and V̄, so W parallel selections spread. At most
+  ``in_flight_cap`` expansions are in flight at once (``[search] max_in_flight``, by
+  default ``common.scenario.auto_in_flight``: an eighth of the budget): beyond it,
+  selections would be made on statistics most of the budget has not yet updated, and
+  the search turns shallow (many workers on a small budget).
 - *Expansion* (eq. 12): the untried successors of c_d ∈ Γ(c_d) are tried in an order
   drawn once per node from the run's seeded ``numpy.random.Generator`` (PCG64; its
   state is saved after every draw, ``Recorded.drew``), by ``[search] order``
@@ -41,7 +45,7 @@ import numpy as np
 
 from locoman.common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
 from locoman.common.results import INFEASIBLE_COST, KinematicResult
-from locoman.common.scenario import Scenario
+from locoman.common.scenario import Scenario, auto_in_flight
 from locoman.common.statuses import NodeStatus, RunStatus
 from locoman.coordinator.search.ordering import draw_order
 from locoman.coordinator.search.tree import Expand, Recorded, TreeNode, node_columns
@@ -64,9 +68,13 @@ class Search:
         iterations: int = 0,
         failed: int = 0,
         widening: Widening | None = None,
+        max_in_flight: int | None = None,
     ) -> None:
         self.scenario = scenario
         self.budget, self.depth_limit, self.beta = budget, depth_limit, beta
+        if max_in_flight is None:  # the scenario's [search] max_in_flight
+            max_in_flight = scenario.search.max_in_flight if scenario.search else 0
+        self.in_flight_cap = max_in_flight or auto_in_flight(budget)
         # progressive widening, or None: "full" expansion (default: the scenario's [search])
         self.widening = widening if widening is not None else Widening.of(scenario.search)
         self.iterations, self.failed = iterations, failed
@@ -76,6 +84,8 @@ class Search:
         self.nodes: dict[int, TreeNode] = {}  # by store id, once written
         self.root: TreeNode | None = None
         self.to_pending = 0
+        #: counts the results recorded: ``choose`` cannot change its answer in between
+        self.changes = 0
         self._seq = 0
         self._succ: dict[Mode, tuple[Mode, ...]] = {}
 
@@ -185,7 +195,7 @@ class Search:
 
     def choose(self) -> Expand | None:
         """The next expansion by eq. (17), now in flight; None if none may start."""
-        if self.budget_left <= 0 or self.root is None:
+        if self.budget_left <= 0 or self.root is None or self.in_flight >= self.in_flight_cap:
             return None
         node = self._descend(self.root)
         if node is None:
@@ -201,6 +211,7 @@ class Search:
             n.in_flight += 1
 
     def _drop_in_flight(self, node: TreeNode) -> None:
+        self.changes += 1
         node.pending -= 1
         for n in node.path():
             n.in_flight -= 1
@@ -259,6 +270,7 @@ class Search:
     def record_to(self, node: TreeNode, j_to: float) -> Recorded:
         """Add J_TO (eq. 15, from the worker) to ``cost_sum`` along the path (no visit)."""
         self.to_pending -= 1
+        self.changes += 1
         node.j_to = j_to
         path = node.path()
         for n in path:
@@ -273,6 +285,7 @@ class Search:
         """A retry's J_TO replaces the node's: each ``cost_sum`` on the path changes by
         the difference (no visit), as if the first solve had returned it."""
         self.to_pending -= 1
+        self.changes += 1
         delta = j_to - (node.j_to if node.j_to is not None else 0.0)
         node.j_to = j_to
         path = node.path()

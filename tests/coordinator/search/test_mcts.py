@@ -9,13 +9,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
+from locoman.common.errors import ScenarioError
 from locoman.common.modes import Prefix, all_modes, initial_mode, is_goal_mode, successors
 from locoman.common.results import INFEASIBLE_COST, KinematicResult
+from locoman.common.scenario_files import parse_scenario
 from locoman.common.statuses import NodeStatus
 from locoman.coordinator.search.mcts import Search
 from tests.coordinator.fakes import kin_result
-from tests.paper import paper_scenario
+from tests.paper import paper_scenario, paper_text
 
 S1 = paper_scenario("scenario1")
 ROOT = Path(__file__).resolve().parents[3]
@@ -173,3 +176,34 @@ def test_the_tree_runs_without_sqlalchemy():
         "assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_in_flight_cap_holds_selections_until_a_result():
+    """With ``max_in_flight`` = 3 a fourth selection finds nothing while three are in
+    flight, and one recorded result lets the next start; the automatic cap is an eighth
+    of the budget, at least 4."""
+    search = Search(S1, budget=500, depth_limit=3, beta=S1.search.beta, seed=0, max_in_flight=3)
+    ids = itertools.count(1)
+    search.index(search.start(), next(ids))
+    search.ids = ids
+    flying = [search.choose() for _ in range(3)]
+    assert all(flying) and search.choose() is None
+    changes = search.changes
+    _complete(search, flying[0])
+    assert search.changes > changes
+    assert search.choose() is not None and search.in_flight == 3
+    assert _search(iterations=250).in_flight_cap == 32
+    assert _search(iterations=10).in_flight_cap == 4
+
+
+def test_max_in_flight_is_read_and_checked_at_the_door():
+    """``[search] max_in_flight`` sets the cap; a negative or fractional one is refused
+    in one line naming the field."""
+    text = paper_text("scenario1")
+    read = parse_scenario(text.replace("[search]", "[search]\nmax_in_flight = 16"), source="s")
+    assert Search(read, 250, 3, 1.0, 0).in_flight_cap == 16
+    for bad, message in (("-1", "must be >= 0"), ("2.5", "must be an integer")):
+        with pytest.raises(ScenarioError) as err:
+            parse_scenario(text.replace("[search]", f"[search]\nmax_in_flight = {bad}"), "bad")
+        line = str(err.value)
+        assert "search.max_in_flight" in line and message in line and "\n" not in line
