@@ -100,7 +100,9 @@ def measure(trace: Path, rec: dict, n: int, speed: float, max_processes: int) ->
         out = read_run(db, run_id, speed)
         size = sum(f.stat().st_size for f in Path(tmp).glob("r.db*"))
     jobs = out.pop("jobs")
+    prefixes = out.pop("prefixes")
     return {
+        "prefixes": prefixes,
         "workers": n,
         "processes": processes,
         "sessions_per_process": sessions,
@@ -126,7 +128,7 @@ def read_run(db: Path, run_id: int, speed: float) -> dict:
             "SELECT MAX(leased_at) FROM jobs WHERE run_id = ?", (run_id,)
         ).fetchone()[0]
         rows = conn.execute(
-            "SELECT kind, leased_at - created_at, solve_time_s FROM jobs WHERE run_id = ?",
+            "SELECT kind, leased_at - created_at, solve_time_s, prefix FROM jobs WHERE run_id = ?",
             (run_id,),
         ).fetchall()
         leases = conn.execute(
@@ -144,6 +146,7 @@ def read_run(db: Path, run_id: int, speed: float) -> dict:
     lat = sorted(r[1] for r in rows if r[1] is not None)
     gaps = sorted(b[1] - a[2] for a, b in zip(leases, leases[1:], strict=False) if a[0] == b[0])
     return {
+        "prefixes": {r[3] for r in rows if r[0] == "kin"},
         "jobs": len(rows),
         "kin_jobs": sum(r[0] == "kin" for r in rows),
         "to_jobs": sum(r[0] == "to" for r in rows),
@@ -167,13 +170,18 @@ def _ms(sorted_s: list[float], q: float) -> float | None:
     return 1e3 * sorted_s[min(len(sorted_s) - 1, max(0, math.ceil(q * len(sorted_s)) - 1))]
 
 
-def median_row(rows: list[dict]) -> dict:
+def median_row(rows: list[dict], serial: set[str] | None) -> dict:
+    """The median of repeated rows; ``off_serial_jobs`` against the serial run's
+    prefixes (the median over repeats; None without a 1-worker run)."""
+    offs = [len(r["prefixes"] - serial) if serial is not None else None for r in rows]
+    rows = [{k: v for k, v in r.items() if k != "prefixes"} for r in rows]
     out = dict(rows[0])
     for k, v in rows[0].items():
         if isinstance(v, float) and k != "workers":
             vals = [r[k] for r in rows if r[k] is not None]
             out[k] = statistics.median(vals) if vals else None
     out["repeats"] = len(rows)
+    out["off_serial_jobs"] = None if serial is None else statistics.median(offs)
     return out
 
 
@@ -192,19 +200,20 @@ def commit() -> str:
 
 def fmt(r: dict) -> str:
     first = "-" if r["first_solution_s"] is None else f"{r['first_solution_s']:.1f}"
+    off = "-" if r["off_serial_jobs"] is None else f"{r['off_serial_jobs']:g}"
     return (
         f"{r['workers']:>4} {r['processes']:>3}x{r['sessions_per_process']:<3} "
         f"{r['wall_s']:8.1f} {r['speedup']:6.2f} {r['efficiency']:5.2f} "
         f"{r['utilisation']:5.2f} {r['busy_workers']:6.2f} {r['validated']:>4} {first:>7} "
         f"{r['coordinator_cpu_ms_per_job']:7.2f} {r['dispatch_p50_ms']:7.1f} "
         f"{r['dispatch_p99_ms']:8.1f} {r['idle_gap_p50_ms']:7.1f} {r['idle_gap_p99_ms']:8.1f} "
-        f"{r['db_bytes'] / 1e6:6.1f}"
+        f"{r['db_bytes'] / 1e6:6.1f} {off:>5}"
     )
 
 
 HEADER = (
     "   N  proc     wall[s] speed-up eff  util   busy  val first[s] cpu/job[ms] "
-    "disp p50 p99[ms]  gap p50 p99[ms] DB[MB]"
+    "disp p50 p99[ms]  gap p50 p99[ms] DB[MB]   off"
 )
 
 
@@ -254,15 +263,19 @@ def run_counts(
         flush=True,
     )
     rows: list[dict] = []
+    serial: set[str] | None = None
     for n in counts:
         reps = [
             measure(trace_file, rec, n, args.speed, args.max_processes) for _ in range(args.repeats)
         ]
-        r = median_row(reps)
+        if n == 1:
+            serial = set().union(*(r["prefixes"] for r in reps))
+        r = median_row(reps, serial)
         base = rows[0]["wall_s"] if rows and rows[0]["workers"] == 1 else None
         base = r["wall_s"] if n == 1 else base
         r["speedup"] = base / r["wall_s"] if base else float("nan")
         r["efficiency"] = r["speedup"] / n
+        r["speedup_bound"] = base / r["longest_job_s"] if base else None
         rows.append(r)
         print(fmt(r), flush=True)
     return rows
