@@ -80,6 +80,47 @@ def locoman(*args: str, timeout: float = 120.0, prefix: tuple[str, ...] = ()):
     )
 
 
+def need(ok: bool, why: str) -> None:
+    """Skip when ``ok`` is false, but fail under CI (``CI=true``): CI runs as root on a
+    machine where namespaces work, so a skip there would hide a test that never ran."""
+    if ok:
+        return
+    import pytest
+
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(f"{why} (CI=true: this test must run in CI, not skip)", pytrace=False)
+    pytest.skip(why)
+
+
+def sh(*args: str) -> subprocess.CompletedProcess:
+    """``args`` run to the end, output captured (never raises on a non-zero exit)."""
+    return subprocess.run(args, capture_output=True, text=True, timeout=60)
+
+
+def netns_pids(ns: str) -> list[int]:
+    """The processes whose network namespace is ``ns`` (none if it does not exist)."""
+    return [int(p) for p in sh("ip", "netns", "pids", ns).stdout.split()]
+
+
+def kill_netns(ns: str, timeout: float = 10.0) -> list[int]:
+    """SIGKILL every process in network namespace ``ns`` until none is left: its host's
+    processes all die at once, none stops cleanly (the kernel still closes their
+    sockets). Returns the pids found first."""
+    first = pids = netns_pids(ns)
+    deadline = time.monotonic() + timeout
+    while pids:
+        for pid in pids:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        if time.monotonic() > deadline:
+            raise AssertionError(f"processes {pids} of namespace {ns} survived SIGKILL")
+        time.sleep(0.05)
+        pids = netns_pids(ns)
+    return first
+
+
 def read(db, fn):
     """``fn(conn)`` on a read-only connection."""
     engine = store.open_reader(db)

@@ -1,56 +1,12 @@
 """A run across two network namespaces: coordinator in one, workers in the other.
 
 The test creates its own namespaces joined by a veth pair with addresses of its own
-(10.200.N.1 and 10.200.N.2); no traffic leaves them. It needs root (CI runs as root)."""
+(10.200.N.1 and 10.200.N.2, the `namespaces` fixture of tests/e2e/conftest.py); no
+traffic leaves them. It needs root: skipped without, but failed under CI=true."""
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
-
-import pytest
-
 from tests.e2e.cluster import Proc, invariants, locoman, progress, wait_until
-
-
-def _sh(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(args, capture_output=True, text=True)
-
-
-@pytest.fixture
-def namespaces():
-    """(coordinator namespace, worker namespace, coordinator address); removed after."""
-    if os.geteuid() != 0:
-        pytest.skip("needs root to create network namespaces (CI runs as root)")
-    if shutil.which("ip") is None:
-        pytest.skip("the `ip` tool (iproute2) is not installed")
-    tag = os.getpid() % 100000
-    net = 1 + os.getpid() % 250
-    a, b = f"lm{tag}c", f"lm{tag}w"
-    va, vb = f"lmv{tag}c", f"lmv{tag}w"
-    steps = [
-        ("netns", "add", a),
-        ("netns", "add", b),
-        ("link", "add", va, "type", "veth", "peer", "name", vb),
-        ("link", "set", va, "netns", a),
-        ("link", "set", vb, "netns", b),
-        ("-n", a, "addr", "add", f"10.200.{net}.1/24", "dev", va),
-        ("-n", b, "addr", "add", f"10.200.{net}.2/24", "dev", vb),
-        ("-n", a, "link", "set", va, "up"),
-        ("-n", b, "link", "set", vb, "up"),
-        ("-n", a, "link", "set", "lo", "up"),
-        ("-n", b, "link", "set", "lo", "up"),
-    ]
-    try:
-        for step in steps:
-            out = _sh("ip", *step)
-            if out.returncode != 0:
-                pytest.skip(f"cannot set up namespaces (ip {' '.join(step)}): {out.stderr.strip()}")
-        yield a, b, f"10.200.{net}.1"
-    finally:
-        _sh("ip", "netns", "del", a)
-        _sh("ip", "netns", "del", b)
 
 
 def test_run_across_two_network_namespaces(namespaces, tmp_path):
