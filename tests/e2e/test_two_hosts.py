@@ -173,9 +173,9 @@ def _door_is_locked(worker: Host) -> None:
 
 
 def _kill_mid_run(worker: Host, db: str, run_id: int) -> int:
-    """Wait until 30-70 % of the iterations are done and the worker is in the middle of
+    """Wait until 40-70 % of the iterations are done and the worker is in the middle of
     a job's sleep, then SIGKILL every process of the worker host; the job's id."""
-    low, high = 0.3 * ITERATIONS, 0.7 * ITERATIONS
+    low, high = 0.4 * ITERATIONS, 0.7 * ITERATIONS
     pids = netns_pids(worker.ns)  # the pool and its worker: listed now, killed at once
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -193,7 +193,7 @@ def _kill_mid_run(worker: Host, db: str, run_id: int) -> int:
             kill_netns(worker.ns)  # and anything else the host ran
             return leased[0].id
         time.sleep(0.02)
-    raise AssertionError("the run never reached 30 % of its iterations")
+    raise AssertionError("the run never reached 40 % of its iterations")
 
 
 def _job(db: str, job_id: int) -> store.JobRow:
