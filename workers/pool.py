@@ -7,6 +7,13 @@ given up, logged as an error. A child that exits on purpose is not respawned: ex
 0 (it was stopped) or ``GAVE_UP`` (it could not reach the coordinator within its
 connect timeout; respawning would only repeat that). ``serve()`` checks until stopped
 or until no slot is left, and returns how it ended.
+
+A child never outlives its pool: it watches its parent (``watch_parent``) and, once the
+pool process is gone (SIGKILLed, crashed: the child is re-parented), stops like on
+SIGTERM, and exits after ``ORPHAN_GRACE_S`` even if a solve is still running. Without
+this the children of a killed ``locoman run`` kept reconnecting to a coordinator that
+no longer existed, forever; their open job goes back to the queue when their
+liveliness token disappears.
 """
 
 from __future__ import annotations
@@ -31,12 +38,38 @@ GAVE_UP = 3
 CONFIG_ERROR = 2
 DEFAULT_MAX_RESTARTS = 5
 DEFAULT_WINDOW_S = 60.0
+PARENT_CHECK_S = 1.0
+"""How often a child looks for its pool process [s]."""
+ORPHAN_GRACE_S = 5.0
+"""How long an orphaned child may take to stop before it exits regardless [s]."""
 
 
-def process_main(config: WorkerConfig) -> None:
-    """Entry point of a spawned worker process: stop cleanly on SIGTERM/SIGINT."""
+def watch_parent(stop: threading.Event, parent: int) -> threading.Thread:
+    """A daemon thread that sets ``stop`` once this process's parent is no longer
+    ``parent``, then ends the process after ``ORPHAN_GRACE_S`` if it is still running."""
+
+    def run() -> None:
+        while not stop.wait(PARENT_CHECK_S):
+            if os.getppid() != parent:
+                log.warning(
+                    "worker process %s: its pool (pid %s) is gone; stopping", os.getpid(), parent
+                )
+                stop.set()
+                time.sleep(ORPHAN_GRACE_S)
+                os._exit(1)
+
+    thread = threading.Thread(target=run, name="watch-parent", daemon=True)
+    thread.start()
+    return thread
+
+
+def process_main(config: WorkerConfig, parent: int | None = None) -> None:
+    """Entry point of a spawned worker process: stop cleanly on SIGTERM/SIGINT, or when
+    the pool process ``parent`` is gone."""
     logging.basicConfig(level=config.log_level, format="%(asctime)s %(name)s: %(message)s")
     stop = threading.Event()
+    if parent is not None:
+        watch_parent(stop, parent)
 
     def _handler(_signum: int, _frame: object) -> None:
         stop.set()
@@ -78,7 +111,7 @@ class Pool:
     def _spawn(self) -> mp.process.BaseProcess:
         # a spawned child starts with these, before it imports numpy or CasADi
         os.environ.update(THREAD_ENV)
-        p = self._ctx.Process(target=process_main, args=(self.config,), daemon=True)
+        p = self._ctx.Process(target=process_main, args=(self.config, os.getpid()), daemon=True)
         p.start()
         return p
 

@@ -97,3 +97,44 @@ def _holder(db):
         ).all(),
     )
     return rows[0][0] if rows else None
+
+
+def test_children_of_a_sigkilled_pool_stop(tmp_path):
+    """SIGKILL the pool process itself: its children see they were orphaned, log it and
+    exit instead of serving on (or retrying to connect) for ever."""
+    pool = Proc("worker", "--count", "2", "--connect", free_local_endpoint(), "--solver", "instant")
+    try:
+        pool.wait_line(r"not reachable \(attempt 1\)")
+        wait_until(lambda: len(_children(pool.p.pid)) >= 2, 30, "two pool children")
+        children = _children(pool.p.pid)
+        os.kill(pool.p.pid, signal.SIGKILL)
+        pool.wait_line(r"its pool \(pid \d+\) is gone; stopping", timeout=30)
+        wait_until(lambda: not any(_running(pid) for pid in children), 30, "children gone")
+    finally:
+        pool.stop()
+        for pid in _children(pool.p.pid):
+            os.kill(pid, signal.SIGKILL)
+
+
+def _children(pid: int) -> list[int]:
+    """The pids whose parent is ``pid`` (from /proc)."""
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry))
+    return out
+
+
+def _running(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie does not count)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
