@@ -81,18 +81,22 @@ class Dispatch:
                 job = self._next_job(worker)
                 if job is None:
                     break
-                if self.replay(job):
+                leased = self._lease(worker, job)
+                if leased is None:  # the cache answered it: the worker takes the next job
                     hits += 1
                     if hits >= MAX_HITS_PER_POLL:
                         return
                     continue
-                if self._lease(worker, job):
+                if leased:
                     break
 
     def replay(self, job: JobRow) -> bool:
         """A queued job answered from the shared result cache; False on a miss."""
         with self.begin() as conn:
-            new_jobs = gate.replay(conn, self.owner_of(job), job)
+            return self._replay(conn, job)
+
+    def _replay(self, conn: Connection, job: JobRow) -> bool:
+        new_jobs = gate.replay(conn, self.owner_of(job), job)
         if new_jobs is None:
             return False
         for row in new_jobs:
@@ -124,14 +128,17 @@ class Dispatch:
             return job
         return None
 
-    def _lease(self, worker: WorkerState, job: JobRow) -> bool:
-        """Lease ``job`` to ``worker`` and publish it; False if the worker is still idle
-        (a sim job without a plan failed instead, and the worker takes the next job)."""
+    def _lease(self, worker: WorkerState, job: JobRow) -> bool | None:
+        """Answer ``job`` from the cache, or else lease it to ``worker`` and publish it, in
+        one transaction; None for a cache hit, False if the worker is still idle (a sim
+        job without a plan failed instead, and the worker takes the next job)."""
         until = self.clock() + self.lease_s[job.kind]
         token = gate.new_token()
         owner = self.owner_of(job)
         plan = None
         with self.begin() as conn:
+            if self._replay(conn, job):
+                return None
             if job.kind == JobKind.SIM:
                 plan = owner.plan(conn, job)
                 if plan is None:

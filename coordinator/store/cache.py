@@ -59,7 +59,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Connection, delete, select, update
+from sqlalchemy import Connection, bindparam, delete, select, update
 
 from locoman.common.clitools import one_line
 from locoman.common.errors import DecodeError
@@ -73,6 +73,7 @@ from locoman.coordinator.search.retry import GUESS_MARK
 from locoman.coordinator.store import codec
 from locoman.coordinator.store.conflict import insert_ignore
 from locoman.coordinator.store.job_rows import JobRow
+from locoman.coordinator.store.prepared import Prepared
 from locoman.coordinator.store.retries import solution_prefix
 from locoman.coordinator.store.schema import result_cache
 
@@ -91,6 +92,16 @@ UNCACHED_SOLVERS = frozenset(FAKE_SOLVERS)
 
 RESULT_TYPES: dict[str, type] = {JobKind.KIN: KinematicResult, JobKind.TO: TrajectoryResult}
 KEY_COLUMNS = ["kind", "scenario_digest", "settings_digest", "prefix"]
+_LOOKUP = Prepared(
+    select(result_cache.c.id, result_cache.c.result).where(
+        *(result_cache.c[name] == bindparam(name) for name in KEY_COLUMNS)
+    )
+)
+_COUNT_HIT = Prepared(
+    update(result_cache)
+    .where(result_cache.c.id == bindparam("entry"))
+    .values(hits=result_cache.c.hits + 1)
+)
 
 
 def _plain(value: Any) -> Any:
@@ -199,8 +210,7 @@ class RunCache:
         if not self.enabled or job.kind not in RESULT_TYPES:
             return None
         key = self.key(conn, job)
-        where = [result_cache.c[name] == value for name, value in key.values().items()]
-        row = conn.execute(select(result_cache.c.id, result_cache.c.result).where(*where)).first()
+        row = _LOOKUP.run(conn, **key.values()).first()
         if row is None:
             return None
         try:
@@ -225,11 +235,7 @@ class RunCache:
 
     def count_hit(self, conn: Connection, hit: CacheHit) -> None:
         """The entry answered a job of this run."""
-        conn.execute(
-            update(result_cache)
-            .where(result_cache.c.id == hit.entry)
-            .values(hits=result_cache.c.hits + 1)
-        )
+        _COUNT_HIT.run(conn, entry=hit.entry)
 
     def remember(self, conn: Connection, job: JobRow, result: Result) -> bool:
         """Store a worker's accepted result of ``job``; False if off, a test solver's, or

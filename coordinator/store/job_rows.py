@@ -3,24 +3,29 @@
 A job leaves ``queued``/``leased`` exactly once (a conditional UPDATE), so a duplicate or
 late result finds nothing to finish. ``JobRow`` is a frozen copy of a row: the
 scheduler keeps one per active job and replaces it when the lease changes it
-(``dataclasses.replace``), so nobody sees a job half changed.
+(``dataclasses.replace``), so nobody sees a job half changed. The writes of every job
+(insert, lease, finish, child) are prepared statements (``coordinator.store.prepared``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import ColumnElement, Connection, insert, select, update
+from sqlalchemy import ColumnElement, Connection, bindparam, or_, select, update
 
 from locoman.common.errors import StoreError
 from locoman.common.statuses import ACTIVE_JOB, JobStatus
+from locoman.coordinator.store.prepared import Prepared, insert_all, update_by
 from locoman.coordinator.store.schema import jobs
 
 ACTIVE = ACTIVE_JOB
+# ``status IN ACTIVE`` as equalities: a prepared statement has no expanding IN
+_IS_ACTIVE = or_(*(jobs.c.status == status for status in ACTIVE))
 
 
 @dataclass(frozen=True)
@@ -75,23 +80,21 @@ def insert_job(
     """A ``queued`` job (of a pruning audit with ``audit_id``; a TO retry seeded with the
     solution ``guess_id``; a sim job rolling out the solution ``solution_id``); returns
     its row."""
-    row = conn.execute(
-        insert(jobs)
-        .values(
-            run_id=run_id,
-            node_id=node_id,
-            kind=kind,
-            prefix=prefix,
-            audit_id=audit_id,
-            guess_id=guess_id,
-            solution_id=solution_id,
-            status=JobStatus.QUEUED,
-            attempts=0,
-            created_at=time.time(),
-        )
-        .returning(*jobs.c)
+    now = time.time()
+    values = dict(
+        run_id=run_id,
+        node_id=node_id,
+        kind=str(kind),
+        prefix=prefix,
+        audit_id=audit_id,
+        guess_id=guess_id,
+        solution_id=solution_id,
+        status=str(JobStatus.QUEUED),
+        attempts=0,
+        created_at=now,
     )
-    return JobRow.from_row(row.mappings().one())
+    job_id = insert_all(conn, jobs, values)
+    return JobRow(id=job_id, **values)
 
 
 def get_job(conn: Connection, job_id: int) -> JobRow:
@@ -101,18 +104,23 @@ def get_job(conn: Connection, job_id: int) -> JobRow:
     return JobRow.from_row(row)
 
 
+_LEASE = Prepared(
+    update(jobs)
+    .where(jobs.c.id == bindparam("job_id"), jobs.c.status == JobStatus.QUEUED)
+    .values(
+        status=JobStatus.LEASED,
+        attempts=jobs.c.attempts + 1,
+        worker=bindparam("worker"),
+        lease_until=bindparam("lease_until"),
+        leased_at=bindparam("leased_at"),
+    )
+)
+
+
 def lease_job(conn: Connection, job_id: int, worker: str, lease_until: float) -> bool:
     """queued -> leased to ``worker`` (attempts + 1); False if the job was not queued."""
-    res = conn.execute(
-        update(jobs)
-        .where(jobs.c.id == job_id, jobs.c.status == JobStatus.QUEUED)
-        .values(
-            status=JobStatus.LEASED,
-            attempts=jobs.c.attempts + 1,
-            worker=worker,
-            lease_until=lease_until,
-            leased_at=time.time(),
-        )
+    res = _LEASE.run(
+        conn, job_id=job_id, worker=worker, lease_until=lease_until, leased_at=time.time()
     )
     return res.rowcount == 1
 
@@ -148,14 +156,23 @@ def finish_job(
         values["error"] = error
     if child_id is not None:
         values["child_id"] = child_id
-    res = conn.execute(
-        update(jobs).where(jobs.c.id == job_id, jobs.c.status.in_(ACTIVE)).values(**values)
+    names = tuple(sorted(values))
+    params = {f"v_{name}": values[name] for name in names}
+    return _finisher(names).run(conn, job_id=job_id, **params).rowcount == 1
+
+
+@functools.cache
+def _finisher(names: tuple[str, ...]) -> Prepared:
+    """``finish_job``'s UPDATE setting the columns ``names``."""
+    return Prepared(
+        update(jobs)
+        .where(jobs.c.id == bindparam("job_id"), _IS_ACTIVE)
+        .values({name: bindparam(f"v_{name}") for name in names})
     )
-    return res.rowcount == 1
 
 
 def set_job_child(conn: Connection, job_id: int, child_id: int) -> None:
-    conn.execute(update(jobs).where(jobs.c.id == job_id).values(child_id=child_id))
+    update_by(conn, jobs, "id", job_id, child_id=child_id)
 
 
 def active_jobs(

@@ -15,7 +15,11 @@ is waited out. A clean stop releases the lease
 Every write transaction of a coordinator first checks (``Lease.check``, the fence)
 that the row still names it, inside the same ``BEGIN IMMEDIATE`` transaction: a
 coordinator that was frozen past its timeout and lost the lease cannot write one more
-row; it stops with ``LeaseError``. All times are the database host's wall clock.
+row; it stops with ``LeaseError``. The check is one prepared statement
+(``coordinator.store.prepared``) reading the holder and ``released_at``, and the
+holder's transactions run on one connection it keeps (``Lease.begin``; closed by
+``release`` or ``close``), so the fence costs a few tens of µs per transaction. All
+times are the database host's wall clock.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from sqlalchemy import Connection, Engine, insert, select, update
 
 from locoman.common.errors import LeaseError
 from locoman.common.hostpid import holder_gone, this_host
+from locoman.coordinator.store.prepared import Prepared
 from locoman.coordinator.store.schema import lease
 
 log = logging.getLogger("locoman.lease")
@@ -49,6 +54,9 @@ def describe(row: dict, now: float | None = None) -> str:
         f"coordinator {row['holder']} (host {row['host']}, pid {row['pid']}, "
         f"{row['purpose']}{where}, heartbeat {age:.1f} s ago)"
     )
+
+
+_HOLDER = Prepared(select(lease.c.holder, lease.c.released_at).where(lease.c.id == 1))
 
 
 def read(conn: Connection) -> dict | None:
@@ -82,6 +90,7 @@ class Lease:
     purpose: str
     last_heartbeat: float = 0.0
     counters: dict = field(default_factory=dict)
+    _conn: Connection | None = field(default=None, repr=False)
 
     @property
     def heartbeat_s(self) -> float:
@@ -89,17 +98,32 @@ class Lease:
 
     def check(self, conn: Connection) -> None:
         """The fence: raise ``LeaseError`` unless the row still names this holder."""
+        held = _HOLDER.run(conn).first()
+        if held is not None and held[0] == self.holder and held[1] is None:
+            return
         row = read(conn)
-        if row is None or row["holder"] != self.holder or row["released_at"] is not None:
-            other = describe(row) if row is not None else "nobody"
-            raise LeaseError(f"lost the database lease (now held by {other}); stopping")
+        other = describe(row) if row is not None else "nobody"
+        raise LeaseError(f"lost the database lease (now held by {other}); stopping")
 
     @contextmanager
     def begin(self):
-        """``engine.begin()`` with the fence checked first (use for every write)."""
-        with self.engine.begin() as conn:
-            self.check(conn)
-            yield conn
+        """A transaction on the holder's connection with the fence checked first (use for
+        every write); after an error the connection is closed (the next one is new)."""
+        if self._conn is None:
+            self._conn = self.engine.connect()
+        try:
+            with self._conn.begin():
+                self.check(self._conn)
+                yield self._conn
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        """Close the holder's connection (``begin`` opens a new one if called again)."""
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            conn.close()
 
     def heartbeat(self, counters: dict | None = None, force: bool = False) -> bool:
         """Write the heartbeat (and the counters) if one is due; ``LeaseError`` if lost."""
@@ -127,6 +151,7 @@ class Lease:
         values: dict = {"released_at": time.time()}
         if counters is not None:
             values["counters"] = json.dumps(dict(sorted(counters.items())))
+        self.close()
         with self.engine.begin() as conn:
             conn.execute(
                 update(lease).where(lease.c.id == 1, lease.c.holder == self.holder).values(**values)

@@ -5,11 +5,12 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from sqlalchemy import Connection, insert, select, update
+from sqlalchemy import Connection, insert, select
 
 from locoman.common.errors import StoreError
 from locoman.common.statuses import RunStatus
 from locoman.coordinator.store.job_rows import fail_jobs
+from locoman.coordinator.store.prepared import update_by
 from locoman.coordinator.store.schema import jobs, runs
 
 
@@ -59,7 +60,7 @@ def run_ids(conn: Connection, status: tuple[str, ...]) -> list[int]:
 
 
 def update_run(conn: Connection, run_id: int, **values: Any) -> None:
-    conn.execute(update(runs).where(runs.c.id == run_id).values(**values))
+    update_by(conn, runs, "id", run_id, **values)
 
 
 def fail_run(conn: Connection, run_id: int, reason: str) -> None:

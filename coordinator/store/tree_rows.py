@@ -2,7 +2,8 @@
 
 Backpropagation is written as the tree computed it (``coordinator.search``): the store
 never adds costs up. A solution row is idempotent by ``job_id`` and so is a rollout's.
-``write_child`` writes everything the end of one kin job changed, in one call.
+``write_child`` writes everything the end of one kin job changed, in one call. The
+statements of every result are prepared (``coordinator.store.prepared``).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from sqlalchemy import Connection, bindparam, insert, select, update
+from sqlalchemy import Connection, bindparam, select, update
 
 from locoman.common.errors import StoreError
 from locoman.common.results import KinematicResult
@@ -20,6 +21,7 @@ from locoman.coordinator.store import codec
 from locoman.coordinator.store.columns import kin_columns
 from locoman.coordinator.store.conflict import insert_ignore
 from locoman.coordinator.store.job_rows import JobRow, insert_job, set_job_child
+from locoman.coordinator.store.prepared import Prepared, insert_all, update_by
 from locoman.coordinator.store.run_rows import update_run
 from locoman.coordinator.store.schema import nodes, simulations, solutions
 
@@ -60,23 +62,24 @@ def write_child(
 
 def insert_node(conn: Connection, **values: Any) -> int:
     values.setdefault("created_at", time.time())
-    return int(conn.execute(insert(nodes).values(**values).returning(nodes.c.id)).scalar_one())
+    return insert_all(conn, nodes, values)
 
 
 def update_node(conn: Connection, node_id: int, **values: Any) -> None:
-    conn.execute(update(nodes).where(nodes.c.id == node_id).values(**values))
+    update_by(conn, nodes, "id", node_id, **values)
+
+
+_BACKPROPAGATE = Prepared(
+    update(nodes)
+    .where(nodes.c.id == bindparam("node"))
+    .values(visits=bindparam("visits"), cost_sum=bindparam("cost_sum"))
+)
 
 
 def backpropagate(conn: Connection, stats: list[tuple[int, int, float]]) -> None:
     """Backpropagation (eq. 13) written: (node id, visits, cost_sum) of each node on the
     path, as the tree computed them (the tree is the one place that adds them up)."""
-    if stats:
-        conn.execute(
-            update(nodes)
-            .where(nodes.c.id == bindparam("node"))
-            .values(visits=bindparam("visits"), cost_sum=bindparam("cost_sum")),
-            [{"node": i, "visits": v, "cost_sum": c} for i, v, c in stats],
-        )
+    _BACKPROPAGATE.many(conn, [{"node": i, "visits": v, "cost_sum": c} for i, v, c in stats])
 
 
 def mark_exhausted(conn: Connection, node_ids: list[int]) -> None:

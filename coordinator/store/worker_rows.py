@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import time
 
-from sqlalchemy import Connection, delete, insert, update
+from sqlalchemy import Connection, bindparam, delete, insert, update
 
 from locoman.common.statuses import WorkerStatus
+from locoman.coordinator.store.prepared import Prepared, update_by
 from locoman.coordinator.store.schema import workers as table
 
 
@@ -60,14 +61,19 @@ def seen(conn: Connection, worker_id: str, host: str, pid: int, bad: int, now: f
 
 
 def current_job(conn: Connection, worker_id: str, job_id: int | None) -> None:
-    conn.execute(update(table).where(table.c.id == worker_id).values(current_job=job_id))
+    update_by(conn, table, "id", worker_id, current_job=job_id)
+
+
+_JOB_ENDED = {
+    failed: Prepared(
+        update(table)
+        .where(table.c.id == bindparam("worker"))
+        .values({column: column + 1, "current_job": None, "last_seen": bindparam("now")})
+    )
+    for failed, column in ((False, table.c.jobs_done), (True, table.c.jobs_failed))
+}
 
 
 def job_ended(conn: Connection, worker_id: str, failed: bool) -> None:
     """One more job done (or failed) by ``worker_id``; it holds none now."""
-    column = table.c.jobs_failed if failed else table.c.jobs_done
-    conn.execute(
-        update(table)
-        .where(table.c.id == worker_id)
-        .values({column: column + 1, "current_job": None, "last_seen": time.time()})
-    )
+    _JOB_ENDED[failed].run(conn, worker=worker_id, now=time.time())
