@@ -35,7 +35,7 @@ import numpy as np
 from sqlalchemy import Connection
 
 from locoman.common.clitools import one_line
-from locoman.common.errors import DecodeError, TrajectoryError
+from locoman.common.errors import DecodeError, ModeError, TrajectoryError
 from locoman.common.families import family
 from locoman.common.messages import Configurations
 from locoman.common.modes import Mode, Prefix
@@ -290,8 +290,12 @@ class RunRecorder:
 
     # ------------------------------------------------------------ helpers
     def _child_prefix(self, job: JobRow) -> Prefix:
-        """The prefix a kin job solved, read from its row."""
-        return Prefix.parse(job.prefix, self.scenario, check_chain=False)
+        """The prefix a kin job solved, read from its row (each mode parsed once per run;
+        a text that does not parse raises ``Prefix.parse``'s error)."""
+        try:
+            return Prefix(tuple(self._mode(part) for part in job.prefix.split(";") if part.strip()))
+        except ModeError:
+            return Prefix.parse(job.prefix, self.scenario, check_chain=False)
 
     def _write(self, conn: Connection, rec: Recorded) -> None:
         store.backpropagate(conn, [(n.id, n.visits, n.cost_sum) for n in rec.path])

@@ -13,6 +13,8 @@ a fresh 128-bit lease token on the worker's own key; the scenario text goes alon
 while the worker is not known to hold it, a TO retry's guess (``coordinator.search.retry``)
 goes along as a trajectory and so does a sim job's plan (``RunRecorder.plan``). A sim job
 whose solution holds no readable trajectory fails at once: no worker could roll it out.
+What one worker's dispatch writes (the chosen expansion's kin job, the cache's answers,
+the lease) is one transaction: ``begin`` inside it joins the first one.
 
 ``Dispatch`` is a collaborator of the ``Scheduler``: it is handed the active jobs, the
 owners, the registry and the session it needs, and calls back ``fail_for_good`` for a
@@ -22,8 +24,8 @@ job that fails here.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable
-from contextlib import AbstractContextManager
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, ExitStack, contextmanager
 from typing import Protocol
 
 from sqlalchemy import Connection
@@ -66,29 +68,61 @@ class Dispatch:
         fail_for_good: Callable[[Connection, JobRow, str], None],
     ) -> None:
         self.jobs, self.runs, self.owner_of = jobs, runs, owner_of
-        self.registry, self.begin, self.session, self.keys = registry, begin, session, keys
+        self.registry, self.session, self.keys = registry, session, keys
         self.lease_s, self.clock, self.stats = lease_s, clock, stats
         self.fail_for_good = fail_for_good
         self._rr = 0
+        self._outer_begin = begin
+        self.begin = self._begin
+        self._scope: ExitStack | None = None  # a worker's dispatch: its one transaction
+        self._conn: Connection | None = None
+        self._outbox: list[tuple[str, bytes]] = []  # Job messages published after commit
+        self._hits = 0
 
     def dispatch(self) -> None:
         """Give every idle worker one job (TO first, then sim, then requeued kin, then a
         new expansion); jobs answered by the cache are applied on the way and the worker
-        takes the next."""
-        hits = 0
+        takes the next. What one worker's dispatch writes is one transaction (``begin``
+        joins it), and its ``Job`` is published once that transaction has committed."""
+        self._hits = 0
         for worker in sorted((w for w in self.registry.values() if w.idle), key=lambda w: w.id):
-            while True:
-                job = self._next_job(worker)
-                if job is None:
-                    break
-                leased = self._lease(worker, job)
-                if leased is None:  # the cache answered it: the worker takes the next job
-                    hits += 1
-                    if hits >= MAX_HITS_PER_POLL:
-                        return
-                    continue
-                if leased:
-                    break
+            try:
+                with ExitStack() as self._scope:
+                    full = self._serve(worker)
+            finally:
+                self._scope = self._conn = None
+            for key, payload in self._outbox:
+                self.session.put(key, payload)
+            self._outbox.clear()
+            if full:
+                return
+
+    def _serve(self, worker: WorkerState) -> bool:
+        """One job for ``worker`` (cache hits applied on the way); True once this poll's
+        ``MAX_HITS_PER_POLL`` hits are reached."""
+        while True:
+            job = self._next_job(worker)
+            if job is None:
+                return False
+            leased = self._lease(worker, job)
+            if leased is None:  # the cache answered it: the worker takes the next job
+                self._hits += 1
+                if self._hits >= MAX_HITS_PER_POLL:
+                    return True
+                continue
+            if leased:
+                return False
+
+    @contextmanager
+    def _begin(self) -> Iterator[Connection]:
+        """A transaction; inside a worker's dispatch the one it opened first."""
+        if self._scope is None:
+            with self._outer_begin() as conn:
+                yield conn
+            return
+        if self._conn is None:
+            self._conn = self._scope.enter_context(self._outer_begin())
+        yield self._conn
 
     def replay(self, job: JobRow) -> bool:
         """A queued job answered from the shared result cache; False on a miss."""
@@ -129,9 +163,9 @@ class Dispatch:
         return None
 
     def _lease(self, worker: WorkerState, job: JobRow) -> bool | None:
-        """Answer ``job`` from the cache, or else lease it to ``worker`` and publish it, in
-        one transaction; None for a cache hit, False if the worker is still idle (a sim
-        job without a plan failed instead, and the worker takes the next job)."""
+        """Answer ``job`` from the cache, or else lease it to ``worker`` and queue its
+        ``Job`` for publication; None for a cache hit, False if the worker is still idle
+        (a sim job without a plan failed instead, and the worker takes the next job)."""
         until = self.clock() + self.lease_s[job.kind]
         token = gate.new_token()
         owner = self.owner_of(job)
@@ -171,7 +205,7 @@ class Dispatch:
             plan=plan,
             token=token,
         )
-        self.session.put(self.keys.jobs_for(worker.id), message.encode())
+        self._outbox.append((self.keys.jobs_for(worker.id), message.encode()))
         self.stats["leased"] += 1
         self.stats["scenario_texts_sent"] += send_text
         return True
