@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
-from sqlalchemy import Connection, insert, select
+from sqlalchemy import Connection, insert, or_, select
 
 from locoman.common.errors import StoreError
 from locoman.common.statuses import RunStatus
 from locoman.coordinator.store.job_rows import fail_jobs
-from locoman.coordinator.store.prepared import update_by
+from locoman.coordinator.store.prepared import Prepared, update_by
 from locoman.coordinator.store.schema import jobs, runs
 
 
@@ -54,9 +55,18 @@ def get_run(conn: Connection, run_id: int) -> dict:
     return dict(row)
 
 
+@functools.cache
+def _run_ids(status: tuple[str, ...]) -> Prepared:
+    return Prepared(
+        select(runs.c.id).where(or_(*(runs.c.status == s for s in status))).order_by(runs.c.id)
+    )
+
+
 def run_ids(conn: Connection, status: tuple[str, ...]) -> list[int]:
-    rows = conn.execute(select(runs.c.id).where(runs.c.status.in_(status)).order_by(runs.c.id))
-    return [r[0] for r in rows]
+    """The ids of the runs in one of ``status`` (the coordinator asks every ``pickup_s``)."""
+    if not status:
+        return []
+    return [r[0] for r in _run_ids(tuple(status)).run(conn)]
 
 
 def update_run(conn: Connection, run_id: int, **values: Any) -> None:
