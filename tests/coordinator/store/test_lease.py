@@ -98,3 +98,27 @@ def test_fresh_lease_of_a_holder_on_another_host_is_waited_out(engine):
         assert lease.is_live(lease.read(conn))
     with pytest.raises(LeaseError, match="host elsewhere"):
         lease.acquire(engine, "new")
+
+
+def test_a_holder_whose_connection_stayed_open_is_fenced_after_a_takeover(engine):
+    """The holder keeps its connection between transactions; once another coordinator
+    took the stale lease over, the old holder's next transaction on that connection
+    raises LeaseError before writing, and release closes the connection."""
+    old = lease.acquire(engine, "old", stale_after_s=5.0)
+    with old.begin() as conn:  # opens the connection the holder keeps
+        store.update_run(conn, 1, status="done")
+    kept = old._conn
+    assert kept is not None and not kept.closed
+    with engine.begin() as conn:
+        conn.execute(
+            update(store.schema.lease).values(heartbeat_at=lease.read(conn)["heartbeat_at"] - 6)
+        )
+    new = lease.acquire(engine, "new")
+    with pytest.raises(LeaseError, match=new.holder):
+        with old.begin() as conn:
+            store.update_run(conn, 1, status="failed")
+    assert kept.closed and old._conn is None
+    with new.begin() as conn:
+        assert lease.read(conn)["holder"] == new.holder
+    new.release()
+    assert new._conn is None
