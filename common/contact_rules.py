@@ -7,7 +7,14 @@ c_{i-1} → c_i. There:
 * (9a, 9b): every interface in contact in c_{i-1} keeps its pose relative to that
   partner from q_{i-1} to q_i (kept, released, or switched: a switch is a release
   plus a make). Sliding contacts keep only the contact itself.
-* every contact of c_i holds at q_i;
+* every contact of c_i holds at q_i, and so does every contact that *slides* in
+  c_{i-1} (it slides on its surface up to q_i, released or not there);
+* stick ↔ slide on the same partner: the contact stays on the partner's surface with
+  its normal opposed at every transition (it holds at q_{i-1} and q_i); across a
+  ``slide`` stage its tangential position and its turn about the normal are free,
+  across a ``stick`` stage they are kept (9a). So a box that starts sliding
+  (stick → slide) leaves q_i where it stuck, and one that stops (slide → stick) sticks
+  wherever the slide took it;
 * every collision pair keeps the margin except the pairs that touch by design
   (``touching``: the contacts of c_{i-1} and of c_i).
 
@@ -60,9 +67,23 @@ def consist_on(prev: Mode, interface: str, partner: str) -> bool:
 
 
 def contact_on(prev: Mode, cur: Mode, interface: str, partner: str) -> bool:
-    """The contact holds at q_i and is not already implied by (9a) from q_{i-1}."""
-    s = cur[interface]
-    return s.partner == partner and not (prev[interface] == s and s.type == "stick")
+    """The contact holds at q_i and is not already implied by (9a) from q_{i-1}: a
+    contact of c_i that is not kept sticking, or one that slides in c_{i-1}."""
+    s, old = cur[interface], prev[interface]
+    if old.partner == partner and old.type == "slide":
+        return True
+    return s.partner == partner and not (old == s and s.type == "stick")
+
+
+def contacts_at(prev: Mode, cur: Mode) -> list[tuple[str, str]]:
+    """(interface, partner) in contact at q_i: those of c_i and those sliding in c_{i-1}."""
+    out = [(s.interface, s.partner) for s in cur.states if not s.free]
+    out += [
+        (s.interface, s.partner)
+        for s in prev.states
+        if not s.free and s.type == "slide" and (s.interface, s.partner) not in out
+    ]
+    return out
 
 
 #: plane coincidence tolerance of :func:`impossible_switches` [m, cos]

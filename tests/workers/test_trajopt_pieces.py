@@ -30,6 +30,7 @@ from locoman.workers.trajopt.pieces import (
 from locoman.workers.trajopt.pieces.base import INF
 from tests.common.test_modes import LIFT
 from tests.workers.test_trajopt import THROW
+from tests.workers.test_trajopt_sliding import PUSH
 
 KNOTS = 4
 
@@ -53,9 +54,15 @@ class _Layout(NlpIndex):
     row_offset: dict
 
 
-@pytest.fixture(scope="module", params=[("scenario1", LIFT), ("scenario2", THROW)])
+@pytest.fixture(
+    scope="module", params=[("scenario1", LIFT), ("scenario2", THROW), ("table_push", PUSH)]
+)
 def case(request):
-    name, modes = request.param
+    return layout_case(*request.param)
+
+
+def layout_case(name: str, modes) -> SimpleNamespace:
+    """The pieces, the row layout and a warm start stub of scenario ``name`` for ``modes``."""
     sc = load_scenario(name)
     prefix = Prefix.parse(";".join(modes), sc)
     pcs = Pieces(sc)

@@ -14,7 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from locoman.common.contact_rules import consist_on, exempt_pairs, patch_limits, touching
+from locoman.common.contact_rules import (
+    consist_on,
+    contacts_at,
+    exempt_pairs,
+    patch_limits,
+    touching,
+)
 from locoman.common.geometry import fixed_surface, object_surface, quat_to_matrix, table_box
 from locoman.common.modes import Prefix
 from locoman.common.robot import RobotModel, coal_distances, collision_pairs
@@ -110,25 +116,23 @@ def recheck(
             q[7:] - model.upperPositionLimit[7:], model.lowerPositionLimit[7:] - q[7:]
         )
         out.record("joint_limits", max(over.max(), 0.0), TOL_LIMIT, where)
-        for s in cur.states:
-            if s.free:
-                continue
-            pa, Ra = surf[i][s.interface]
-            pp, Rp = surf[i][s.partner]
+        for name, partner in contacts_at(prev, cur):
+            pa, Ra = surf[i][name]
+            pp, Rp = surf[i][partner]
             d, n = Rp.T @ (pa - pp), Rp.T @ Ra[:, 2]
-            lx, ly = patch_limits(scenario, s.interface, s.partner)
-            out.record("contact_distance", abs(d[2]), TOL_POS, f"{where} {s.interface}")
+            lx, ly = patch_limits(scenario, name, partner)
+            out.record("contact_distance", abs(d[2]), TOL_POS, f"{where} {name}")
             out.record(
                 "contact_normal",
                 float(np.hypot(n[0], n[1])) + max(n[2] + 0.5, 0),
                 TOL_ROT,
-                f"{where} {s.interface}",
+                f"{where} {name}",
             )
             out.record(
                 "contact_patch",
                 max(abs(d[0]) - lx, abs(d[1]) - ly, 0.0),
                 TOL_POS,
-                f"{where} {s.interface}",
+                f"{where} {name}",
             )
         for s in prev.states:
             if s.free or not consist_on(prev, s.interface, s.partner):

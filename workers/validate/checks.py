@@ -3,8 +3,8 @@
 Runs, in order: structure (model and scenario agree with the file), finite values,
 stage durations, unit quaternions, integration, centroidal momentum and its rate,
 RNEA base rows and torque limits, box Newton–Euler, joint limits, contact geometry
-and sticking, contact wrenches, collision, the goal and the hold of c_K at the last
-knot (``hold``). Structure or non-finite failures stop early (the other checks would
+and sticking, contact wrenches, sliding friction, collision, the goal and the hold of
+c_K at the last knot (``hold``). Structure or non-finite failures stop early (the other checks would
 be meaningless).
 """
 
@@ -69,6 +69,7 @@ def validate(
     dynamics.check_limits(s, rec)
     contacts.check_contact_geometry(s, rec)
     contacts.check_wrenches(s, rec, force_floor=tol["normal_force"])
+    contacts.check_sliding(s, rec)
     scene.check_collision(s, rec)
     scene.check_goal(s, rec)
     hold.check_hold(s, rec, force_floor=tol["normal_force"])

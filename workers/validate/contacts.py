@@ -8,6 +8,10 @@ Partner frame P of a contact: z is P's outward normal, pointing from the partner
 the active body; the wrench w_k is the one exerted ON the active body at its contact
 point, so the normal force is f_n = z_P · f ≥ 0 and the cone is |f − f_n z_P| ≤ μ f_n
 with μ = the partner interface's ``friction``.
+
+A ``slide`` contact obeys Coulomb's sliding friction instead of the static cone
+(``sliding_friction``): its tangential force is −μ f_n v̂_t, v_t its slip measured from
+the file's own knots (``common.sliding``, the rule problem (10) imposes).
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import numpy as np
 
 from locoman.common.contact_rules import torsion_limit
 from locoman.common.geometry import face_frame, passive_patch
+from locoman.common.sliding import offset, sliding_residual, slip_velocity
 from locoman.workers.validate.kinematics import Scene
 from locoman.workers.validate.report import Recorder
 
@@ -127,3 +132,32 @@ def check_contact_wrench(s, rec, st, w, point, i: int, where: str, force_floor: 
     rec.add("center_of_pressure", excess / max(fn, force_floor), where)
     over = max(abs(tau[2]) - torsion_limit(patch, mu, max(fn, 0.0)), 0.0)
     rec.add("torsion", over / max(fn, force_floor), where)
+
+
+def check_sliding(s: Scene, rec: Recorder) -> None:
+    """Per interval i, every ``slide`` contact of c_{k(i)}: the tangential force of w_i is
+    Coulomb's sliding friction −μ f_n v_t/√(‖v_t‖² + ε²) for the slip v_t from knot i to
+    i + 1 (``common.sliding``): residual ‖f_t − f_t*‖ [N]. Static friction while slipping
+    (a smaller magnitude) or friction along the slip fails it."""
+    traj = s.traj
+    rec.touch("sliding_friction")
+    for i in range(traj.n_intervals):
+        for st in s.modes[int(traj.mode_index[i])].states:
+            if st.free or st.type != "slide":
+                continue
+            ends = [s.interface_frame(st.interface, j) for j in (i, i + 1)]
+            parts = [s.interface_frame(st.partner, j) for j in (i, i + 1)]
+            d = [offset(a[0], *p) for a, p in zip(ends, parts, strict=True)]
+            v = slip_velocity(d[0], d[1], float(traj.dt[i]))
+            where = (
+                f"interval {i}, {st.interface} on {st.partner} (slip {np.linalg.norm(v):.3g} m/s)"
+            )
+            sliding_at(s, rec, st, s.wrench(i, st.interface), parts[0][1], v, where)
+
+
+def sliding_at(s: Scene, rec: Recorder, st, w, Rp, v, where: str) -> None:
+    """One ``sliding_friction`` residual: ``w``'s force against Coulomb's sliding friction
+    for slip ``v`` [m/s] on partner rotation ``Rp`` (v = 0 at rest: f_t must vanish)."""
+    mu = s.scenario.interface(st.partner).friction
+    res = sliding_residual(np.asarray(w[:3]), Rp, mu, np.asarray(v, dtype=float))
+    rec.add("sliding_friction", float(np.linalg.norm(res)), where)

@@ -15,7 +15,8 @@ the robot at rest (``[goal] robot_at_rest``, v_N = 0) the file's ``hold_wrenches
   must carry nothing (``hold_object`` too: the robot cannot lean on a sliding box);
 * every interface c_K frees carries no wrench, every contact of c_K sits at its frame
   origin inside the contact wrench cone of its own patch (the interval checks'
-  ``free_wrench`` … ``torsion``, "hold" in their location).
+  ``free_wrench`` … ``torsion``, "hold" in their location); a ``slide`` contact of
+  c_K rests, so it carries no tangential force (``sliding_friction`` with v_t = 0).
 
 A file without the hold fails ``hold``: it does not show that c_K holds.
 """
@@ -26,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from locoman.common.end_state import Arrival, arrival
-from locoman.workers.validate.contacts import check_contact_wrench
+from locoman.workers.validate.contacts import check_contact_wrench, sliding_at
 from locoman.workers.validate.dynamics import box_wrenches, record_torques
 from locoman.workers.validate.kinematics import Scene
 from locoman.workers.validate.report import Recorder
@@ -81,3 +82,6 @@ def check_hold(s: Scene, rec: Recorder, force_floor: float) -> None:
             rec.add("hold_object", float(np.max(np.abs(w))), f"{where}, {st.interface}")
         w, p = wrench(st.interface), point(st.interface)
         check_contact_wrench(s, rec, st, w, p, n, f"{where}, {st.interface}", force_floor)
+        if not st.free and st.type == "slide":  # at rest: no slip, so no friction
+            Rp = s.interface_frame(st.partner, n)[1]
+            sliding_at(s, rec, st, w, Rp, np.zeros(2), f"{where}, {st.interface}")

@@ -41,6 +41,7 @@ TOLERANCES: dict[str, tuple[float, str]] = {
     "free_wrench": (1e-3, "Mg"),  # |w| of a free interface
     "normal_force": (1e-3, "Mg"),  # −f_n (unilateral)
     "friction_cone": (1e-3, "Mg"),  # |f_t| − μ f_n
+    "sliding_friction": (1e-3, "Mg"),  # slide: |f_t + μ f_n v_t/√(|v_t|² + ε²)| (common.sliding)
     "center_of_pressure": (1e-4, "m"),  # CoP outside the own patch (soles, palms, box bottom)
     "torsion": (1e-4, "m"),  # (|τ_n| − TORSION μ min(patch) f_n) / f_n
     "collision": (1e-4, "m"),  # minimum signed distance; fails below −tolerance

@@ -10,7 +10,15 @@ One instance per interval holds, per combo c (interface, partner), the blocks
 ``stick:c`` (relative pose kept from knot i to i + 1, and cos θ ≥ 0.5), ``geom:c``
 (on the partner's plane, normals opposed, inside the patch, at knot i) and
 ``wrench:c``; a sequence switches on those of the contacts its stages make.
-Units: [m], [N], [N·m].
+
+A combo the scenario allows to ``slide`` has two more blocks: ``slide:c``, Coulomb's
+sliding friction f_t − (−μ f_n v_t/√(‖v_t‖² + ε²)) = 0 with v_t the slip from knot i to
+i + 1 over dt_i (``common.sliding``), and ``tangent:c``, f_t itself (the hold of c_K,
+where a slide contact rests: f_t = 0). In a ``slide`` stage the geometry holds at every
+knot (the contact slides on the surface, neither into nor off it), the friction-cone row
+of ``wrench:c`` is off (the sliding rows imply ‖f_t‖ < μ f_n) and its other rows stay.
+A scenario without a ``slide`` contact builds none of this: its pieces are unchanged.
+Units: [m], [s], [N], [N·m].
 """
 
 from __future__ import annotations
@@ -19,6 +27,7 @@ import casadi as ca
 
 from locoman.common.contact_rules import TORSION, patch_limits
 from locoman.common.modes import Prefix
+from locoman.common.sliding import offset, sliding_force, slip_velocity
 from locoman.workers.kinematic.surfaces import pose_mismatch, relative_pose, rotation_cosine
 from locoman.workers.trajopt.constants import FRICTION_EPS
 from locoman.workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
@@ -56,10 +65,18 @@ def build(pcs: Pieces) -> list[Piece]:
     return [contacts(pcs)]
 
 
+def sliding_combos(pcs: Pieces) -> tuple[int, ...]:
+    """Indices of the combos (interface, partner) the scenario allows to ``slide``."""
+    allowed = pcs.scenario.allowed
+    return tuple(c for c, (k, p) in enumerate(pcs.combos) if (p, "slide") in allowed[k])
+
+
 def contacts(pcs: Pieces) -> Piece:
-    """Per combo: sticking (relative pose kept i → i+1), geometry at i, wrench cone at i."""
+    """Per combo: sticking (relative pose kept i → i+1), geometry at i, wrench cone at i;
+    for a combo that may slide also its sliding friction over i → i+1 and f_t at i."""
     S = pcs.symbols()
     xa, xb, u, P = S["xa"], S["xb"], S["u"], pcs.split_gp(S["gp"])
+    sliding = sliding_combos(pcs)
     qa, pose_a = pcs.knot(xa, S["ra"])
     qb, pose_b = pcs.knot(xb, S["rb"])
     W = pcs.wrenches(u)
@@ -77,7 +94,13 @@ def contacts(pcs: Pieces) -> Piece:
                 wrench_rows(W[ki], fa[1], fp[1], P["mu"][c], P["patch"][2 * ki : 2 * ki + 2]),
             )
         )
-    return pcs.make_piece("contacts", "interval", ("xa", "xb", "u"), ("ra", "rb", "gp"), S, rows)
+        if c in sliding:
+            v = slip_velocity(offset(fa[0], *fp), offset(fb[0][0], *fb[1]), S["dt"])
+            ft, target, _ = sliding_force(W[ki][:3], fp[1], P["mu"][c], v)
+            rows.append((f"slide:{c}", ft - target))
+            rows.append((f"tangent:{c}", ft))
+    vs = ("xa", "xb", "u", "dt") if sliding else ("xa", "xb", "u")
+    return pcs.make_piece("contacts", "interval", vs, ("ra", "rb", "gp"), S, rows)
 
 
 def new_contact(prefix: Prefix, k: int, name: str) -> bool:
@@ -101,10 +124,19 @@ def geometry_bounds(sb: SequenceBounds, piece: str, m: int, c: int) -> None:
     sb.lbg[r[5]], sb.ubg[r[5]] = -INF, -0.5
 
 
+def slides_into(prefix: Prefix, k: int, name: str, partner: str) -> bool:
+    """Whether ``name`` slides on ``partner`` in c_{k-1} (so it touches it at q_k too)."""
+    prev = prefix.modes[k - 1][name] if k > 0 else None
+    return prev is not None and prev.partner == partner and prev.type == "slide"
+
+
 def bounds(sb: SequenceBounds) -> None:
     """Contact (interface, partner) of stage k: sticking over every interval of the stage
     (so a kept contact stays fixed across the transition, eq. 9a), the wrench cone over
-    the stage's intervals and the geometry at the stage's first knot if it is new."""
+    the stage's intervals and the geometry at the stage's first knot if it is new. A
+    ``slide`` contact instead has the geometry at every knot of its stage (the last one
+    too: the first knot of the next stage, or the terminal piece's at knot N), Coulomb's
+    sliding friction over every interval and the wrench cone without its friction row."""
     sc, n, N = sb.scenario, sb.n, sb.N
     for c, (name, partner) in enumerate(sb.pcs.combos):
         # over the last interval a contact between two resting bodies is kept by the
@@ -117,6 +149,17 @@ def bounds(sb: SequenceBounds) -> None:
                 continue
             if st.type == "stick" and not (implied and i == N - 1):  # row 6: cos θ ≥ 0.5
                 sb.rng("contacts", i, f"stick:{c}", [0.0] * 6 + [0.5], [0.0] * 6 + [INF])
+            if st.type == "slide":
+                sb.rng("contacts", i, f"wrench:{c}", 0.0, INF, idx=slice(1, None))
+                sb.eq("contacts", i, f"slide:{c}")
+                geometry_bounds(sb, "contacts", i, c)
+                continue
             sb.rng("contacts", i, f"wrench:{c}", 0.0, INF)
             if i == k * n and new_contact(sb.prefix, k, name):
                 geometry_bounds(sb, "contacts", i, c)
+        for k in range(1, sb.K):  # a slide released or switched at q_k touches it there
+            if (
+                slides_into(sb.prefix, k, name, partner)
+                and sb.prefix.modes[k][name].partner != partner
+            ):
+                geometry_bounds(sb, "contacts", k * n, c)

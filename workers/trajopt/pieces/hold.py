@@ -9,7 +9,8 @@ other piece's rows in g.
 
 When the robot ends at rest: RNEA(q_N, 0, 0) − Σ Jᵀ w = 0 on the base rows, joints
 within effort, the box's Newton–Euler at rest (a placed box), every contact of c_K in
-its wrench cone and every interface c_K frees unloaded. Only rows that do not read
+its wrench cone (a ``slide`` contact, at rest, with no tangential force:
+``common.sliding``) and every interface c_K frees unloaded. Only rows that do not read
 ``xb`` are ever switched on: with xa = xb = x_N the lower-triangle Hessian of a piece
 would count a mixed (xa, xb) term once on the diagonal.
 """
@@ -79,5 +80,11 @@ def bounds(sb: SequenceBounds) -> None:
         sb.eq("dynamics_hold", 0, "newton_euler")
     for c, (name, partner) in enumerate(sb.pcs.combos):
         on_box = sc.interface(name).body == "object"
-        if sb.prefix.modes[K][name].partner == partner and not (on_box and how is Arrival.LANDED):
+        st = sb.prefix.modes[K][name]
+        if st.partner != partner or (on_box and how is Arrival.LANDED):
+            continue
+        if st.type == "slide":  # at rest a slide contact carries no friction (v_t = 0)
+            sb.rng("contacts_hold", 0, f"wrench:{c}", 0.0, INF, idx=slice(1, None))
+            sb.eq("contacts_hold", 0, f"tangent:{c}")
+        else:
             sb.rng("contacts_hold", 0, f"wrench:{c}", 0.0, INF)

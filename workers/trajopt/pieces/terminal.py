@@ -1,6 +1,7 @@
 """Terminal piece of problem (10): the goal mode c_K at knot N (``common.end_state``).
 
-Blocks: ``geom:c`` (the geometry of combo c, on when c_K makes that contact anew),
+Blocks: ``geom:c`` (the geometry of combo c, on when c_K makes that contact anew or
+c_{K-1} slides on it),
 ``goal`` (box centre in goal.region), ``landing`` (a landed box: v_z ≤ 0 and a speed
 whose friction stopping distance v²/(2 μ g) fits on the table) and ``spin`` (|ω| ≤
 ``LANDING_SPIN``). A *placed* box ends at rest (twist_N = 0: the last interval is the
@@ -16,7 +17,12 @@ import numpy as np
 from locoman.common.end_state import LANDING_SPIN, Arrival
 from locoman.common.robot import lie
 from locoman.workers.trajopt.pieces.base import INF, Piece, Pieces, SequenceBounds
-from locoman.workers.trajopt.pieces.contacts import geometry_bounds, geometry_rows, new_contact
+from locoman.workers.trajopt.pieces.contacts import (
+    geometry_bounds,
+    geometry_rows,
+    new_contact,
+    slides_into,
+)
 
 
 def build(pcs: Pieces) -> list[Piece]:
@@ -61,7 +67,8 @@ def bounds(sb: SequenceBounds) -> None:
     if sb.at_rest:
         sb.fix(tr.xcol(N, "v"))
     for c, (name, partner) in enumerate(sb.pcs.combos):
-        if prefix.modes[K][name].partner == partner and new_contact(prefix, K, name):
+        made = prefix.modes[K][name].partner == partner and new_contact(prefix, K, name)
+        if made or slides_into(prefix, K, name, partner):  # a slide ends on its surface
             geometry_bounds(sb, "terminal", N, c)
     g = sb.scenario.goal
     sb.rng("terminal", N, "goal", [g.region_x[0], g.region_y[0]], [g.region_x[1], g.region_y[1]])
