@@ -159,3 +159,10 @@ def test_hand_made_modes_are_checked_against_the_scenario():
         family([init, bad], S1)
     with pytest.raises(ModeError, match="expected a Scenario"):
         family(LIFT, "scenario1")
+
+
+def test_a_box_pushed_across_the_table_is_a_push():
+    """table_push: palms on the near face while the box slides on the top, then sticks: push."""
+    from tests.workers.test_trajopt_sliding import PUSH
+
+    assert family(";".join(PUSH), load_scenario("table_push")) == "two-hand push"

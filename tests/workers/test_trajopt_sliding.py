@@ -134,3 +134,44 @@ def test_a_resting_slide_contact_of_c_K_carries_no_friction(push):
     assert (sb.lbg[r] == 0).all() and (sb.ubg[r] == 0).all()
     assert list(_bounded(sb, "contacts_hold", 0, f"wrench:{c}")) == [False] + [True] * 7
     assert sb.ubg[sb.rows("contacts_hold", 0, f"wrench:{c}")][1:].tolist() == [INF] * 7
+
+
+@pytest.fixture(scope="module")
+def pushed(push):
+    """The push solved by problem (10) with real IPOPT (the monotone ``ipopt`` solver)."""
+    from dataclasses import replace
+
+    from locoman.common.modes import Prefix
+    from locoman.workers.trajopt import solve_sequence
+
+    sc = replace(push, trajopt=replace(push.trajopt, nlp_solver="ipopt"))
+    return sc, solve_sequence(sc, Prefix.parse(";".join(PUSH), sc))
+
+
+@pytest.mark.slow
+def test_the_push_slides_the_box_under_coulomb_friction(pushed):
+    """The solved push validates; the box slides more than 5 cm in stage 1 with its friction
+    at μ f_n against the slip wherever it slips faster than 0.1 m/s, and stops in stage 2.
+    The same file with that friction turned along the slip is refused by sliding_friction."""
+    from locoman.workers.validate import validate
+
+    sc, r = pushed
+    assert r.validated, (r.status, r.failures)
+    traj = r.trajectory
+    k, n = traj.interfaces.index("box_bottom"), sc.trajopt.knots_per_stage
+    x = traj.object_pose[:, 0]
+    assert x[2 * n] - x[n] > 0.05 and abs(x[-1] - x[2 * n]) < 1e-6
+    mu = sc.interface("tabletop").friction
+    slips = 0
+    for i in range(n, 2 * n):
+        v = (traj.object_pose[i + 1, :2] - traj.object_pose[i, :2]) / traj.dt[i]
+        f = traj.wrenches[i, k, :3]
+        if np.linalg.norm(v) > 0.1:
+            slips += 1
+            assert np.linalg.norm(f[:2]) == pytest.approx(mu * f[2], rel=0.01)
+            assert f[:2] @ v < -0.99 * np.linalg.norm(f[:2]) * np.linalg.norm(v)
+    assert slips >= 3
+    W = np.array(traj.wrenches)
+    W[n : 2 * n, k, :2] *= -1.0
+    bad = validate(traj.replace(wrenches=W), sc)
+    assert "sliding_friction" in bad.failed_checks
