@@ -83,3 +83,17 @@ def test_a_released_slide_touches_its_surface_at_the_switch():
     up[2] += 0.01
     off = recheck(P, robot, prefix, [(q, pose), (q, pose), (q, up)], 0.0)
     assert [f for f in off.failures if f.startswith("contact_distance 0.01")], off.failures
+
+
+def test_a_box_nothing_pushes_does_not_start_to_slide():
+    """The box rests, then slides with nothing on it: sliding friction cannot start a
+    slip, so problem (8)'s re-check refuses the push into X_goal that its cost asks for
+    (``unpushed_slide``), while with the palms on the box the same slide is feasible."""
+    alone = [PUSH[0], f"{FREE},box_bottom=tabletop:slide", f"{FREE},box_bottom=tabletop:stick"]
+    r = solve_prefix(P, Prefix.parse(";".join(alone), P))
+    assert not r.feasible and "unpushed_slide" in (r.reason or ""), r.reason
+    robot = load_robot()
+    q, pose = initial_configuration(P)
+    still = recheck(P, robot, Prefix.parse(";".join(alone), P), [(q, pose)] * 3, 0.0)
+    assert "unpushed_slide" in still.residuals
+    assert not [f for f in still.failures if f.startswith("unpushed_slide")]

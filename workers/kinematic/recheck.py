@@ -150,6 +150,7 @@ def recheck(
         d, name = _closest(robot, q, obj, half, tc, th, live, margin + PREFILTER_SLACK)
         out.record("collision_margin", margin - d, TOL_POS, f"{where} {name}")
     _unlaunched_flights(scenario, prefix, configs, out, start)
+    _unpushed_slides(scenario, prefix, configs, out, start)
     return out
 
 
@@ -225,6 +226,31 @@ def _unlaunched_flights(
         out.record(
             "unlaunched_flight",
             max(p1[2] - p0[2], np.linalg.norm(p1[:2] - p0[:2])),
+            TOL_POS,
+            f"q_{i}->q_{i + 1}",
+        )
+
+
+def _unpushed_slides(
+    scenario: Scenario, prefix: Prefix, configs, out: Recheck, start: int = 1
+) -> None:
+    """A box nothing pushes cannot start sliding: if in c_{i−1} it rests on a support
+    (``_unlaunched_flights``' rule) and in c_i it only *slides* on its supports with
+    nothing of the robot on it, the only horizontal force on it is sliding friction,
+    which opposes a slip and cannot start one, so it is where it was from q_i to q_{i+1}
+    (the supports are level). A necessary condition of the dynamics (our addition, like
+    the unlaunched flight): without it problem (8) lets a lone box slide into X_goal."""
+    for i in range(max(start - 1, 1), min(len(configs) - 1, prefix.depth)):
+        if not object_contacts(prefix.modes[i - 1], scenario).rests:
+            continue
+        now = object_contacts(prefix.modes[i], scenario)
+        if now.supports == 0 or now.stuck or now.robot > 0:
+            continue
+        p0, p1 = np.asarray(configs[i][1]), np.asarray(configs[i + 1][1])
+        turn = _rot_angle(quat_to_matrix(p0[3:]), quat_to_matrix(p1[3:]))
+        out.record(
+            "unpushed_slide",
+            max(float(np.linalg.norm(p1[:3] - p0[:3])), turn),
             TOL_POS,
             f"q_{i}->q_{i + 1}",
         )
