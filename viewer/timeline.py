@@ -3,6 +3,8 @@
 Stage k (mode c_k) covers [t_start, t_end] of its knots; its name lists what changed
 from c_{k-1}: ``left_hand→box_left`` (a contact made or switched), ``box_bottom→free``
 (released). c_0 is ``start``; c_K, which holds at the last knot only, is a marker.
+A stage with ``slide`` contacts names them too (``box_bottom slides``): there the
+contact obeys Coulomb's sliding friction, not the static cone (``common.sliding``).
 """
 
 from __future__ import annotations
@@ -23,11 +25,13 @@ class Band:
     end: float
     changes: tuple[str, ...]
     mode: str
+    sliding: tuple[str, ...] = ()  # interfaces in a ``slide`` contact during the stage
 
     @property
     def label(self) -> str:
-        """``c1 left_hand→box_left, right_hand→box_right``."""
-        return f"c{self.index} " + ", ".join(self.changes)
+        """``c1 left_hand→box_left, right_hand→box_right`` (``· box_bottom slides``)."""
+        slides = "".join(f" · {name} slides" for name in self.sliding)
+        return f"c{self.index} " + ", ".join(self.changes) + slides
 
     def to_dict(self) -> dict:
         return {
@@ -37,6 +41,7 @@ class Band:
             "label": self.label,
             "changes": list(self.changes),
             "mode": self.mode,
+            "sliding": list(self.sliding),
         }
 
 
@@ -53,6 +58,9 @@ def bands(traj: Trajectory) -> list[Band]:
                 end=float(traj.t[knots[-1]]),
                 changes=changes(modes[k - 1] if k else None, modes[k]),
                 mode=traj.modes[k],
+                sliding=tuple(
+                    s.interface for s in modes[k].states if not s.free and s.type == "slide"
+                ),
             )
         )
     end = float(traj.t[-1])
