@@ -14,7 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from locoman.common.contact_rules import consist_on, exempt_pairs, patch_limits, touching
+from locoman.common.contact_rules import (
+    consist_on,
+    contacts_at,
+    exempt_pairs,
+    patch_limits,
+    touching,
+)
 from locoman.common.geometry import fixed_surface, object_surface, quat_to_matrix, table_box
 from locoman.common.modes import Prefix
 from locoman.common.robot import RobotModel, coal_distances, collision_pairs
@@ -110,25 +116,23 @@ def recheck(
             q[7:] - model.upperPositionLimit[7:], model.lowerPositionLimit[7:] - q[7:]
         )
         out.record("joint_limits", max(over.max(), 0.0), TOL_LIMIT, where)
-        for s in cur.states:
-            if s.free:
-                continue
-            pa, Ra = surf[i][s.interface]
-            pp, Rp = surf[i][s.partner]
+        for name, partner in contacts_at(prev, cur):
+            pa, Ra = surf[i][name]
+            pp, Rp = surf[i][partner]
             d, n = Rp.T @ (pa - pp), Rp.T @ Ra[:, 2]
-            lx, ly = patch_limits(scenario, s.interface, s.partner)
-            out.record("contact_distance", abs(d[2]), TOL_POS, f"{where} {s.interface}")
+            lx, ly = patch_limits(scenario, name, partner)
+            out.record("contact_distance", abs(d[2]), TOL_POS, f"{where} {name}")
             out.record(
                 "contact_normal",
                 float(np.hypot(n[0], n[1])) + max(n[2] + 0.5, 0),
                 TOL_ROT,
-                f"{where} {s.interface}",
+                f"{where} {name}",
             )
             out.record(
                 "contact_patch",
                 max(abs(d[0]) - lx, abs(d[1]) - ly, 0.0),
                 TOL_POS,
-                f"{where} {s.interface}",
+                f"{where} {name}",
             )
         for s in prev.states:
             if s.free or not consist_on(prev, s.interface, s.partner):
@@ -146,6 +150,7 @@ def recheck(
         d, name = _closest(robot, q, obj, half, tc, th, live, margin + PREFILTER_SLACK)
         out.record("collision_margin", margin - d, TOL_POS, f"{where} {name}")
     _unlaunched_flights(scenario, prefix, configs, out, start)
+    _unpushed_slides(scenario, prefix, configs, out, start)
     return out
 
 
@@ -221,6 +226,31 @@ def _unlaunched_flights(
         out.record(
             "unlaunched_flight",
             max(p1[2] - p0[2], np.linalg.norm(p1[:2] - p0[:2])),
+            TOL_POS,
+            f"q_{i}->q_{i + 1}",
+        )
+
+
+def _unpushed_slides(
+    scenario: Scenario, prefix: Prefix, configs, out: Recheck, start: int = 1
+) -> None:
+    """A box nothing pushes cannot start sliding: if in c_{i−1} it rests on a support
+    (``_unlaunched_flights``' rule) and in c_i it only *slides* on its supports with
+    nothing of the robot on it, the only horizontal force on it is sliding friction,
+    which opposes a slip and cannot start one, so it is where it was from q_i to q_{i+1}
+    (the supports are level). A necessary condition of the dynamics (our addition, like
+    the unlaunched flight): without it problem (8) lets a lone box slide into X_goal."""
+    for i in range(max(start - 1, 1), min(len(configs) - 1, prefix.depth)):
+        if not object_contacts(prefix.modes[i - 1], scenario).rests:
+            continue
+        now = object_contacts(prefix.modes[i], scenario)
+        if now.supports == 0 or now.stuck or now.robot > 0:
+            continue
+        p0, p1 = np.asarray(configs[i][1]), np.asarray(configs[i + 1][1])
+        turn = _rot_angle(quat_to_matrix(p0[3:]), quat_to_matrix(p1[3:]))
+        out.record(
+            "unpushed_slide",
+            max(float(np.linalg.norm(p1[:3] - p0[:3])), turn),
             TOL_POS,
             f"q_{i}->q_{i + 1}",
         )
