@@ -70,6 +70,8 @@ def test_sigkilled_pool_child_is_respawned_and_no_job_is_lost(tmp_path):
         pool.wait_line(r"died \(exit code -9\); respawned as pid \d+")
         coord.wait_line(rf"worker {victim} \(any\) left")
         wait_until(lambda: progress(db, run_id)["status"] == "done", 90, "run done")
+        # the run may end before the respawned child (a fresh interpreter) has joined
+        wait_until(lambda: len(_live(db)) == 2, 30, "the respawned worker live")
         everyone = json.loads(locoman("workers", "--db", db, "--all", "--json").stdout)
         assert len(everyone) == 3 and sum(w["status"] == "live" for w in everyone) == 2
     finally:
