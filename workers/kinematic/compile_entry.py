@@ -39,7 +39,7 @@ from locoman.common.scenario_files import parse_scenario
 log = logging.getLogger(__name__)
 
 #: A compile running longer than this [s] is killed and counts as failed (gcc needs ~3
-#: min for the depth-1 NLP and over 20 min for depth 2 on a shared core).
+#: min for the depth-1 NLP, 18 min for depth 2 and 34 min for depth 3 on a shared core).
 COMPILE_TIMEOUT_S = 3 * 3600.0
 
 

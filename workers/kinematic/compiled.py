@@ -13,7 +13,7 @@ folder naming its owner, then ``os.replace``).
 interpreted; no C compiler needed), ``1`` (the default) the depth-1 NLP (every depth-1
 prefix and every incremental solve: 3× faster solves, after ~3 min of
 gcc once per scenario structure), ``N`` every depth up to N, ``all`` every depth (gcc
-needs minutes per depth and GBs of memory: the depth-3 NLP's C file is 68 MB).
+needs 18 / 34 min and 8.6 / 13.1 GiB for the depth-2 / depth-3 NLP, measured).
 ``background.py`` has a missing entry compiled by a detached process
 (``compile_entry.py``), so no job waits for gcc; ``locoman compile`` compiles in the
 foreground.
