@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from locoman.common.robot.cachedir import default_cache_dir
-from locoman.common.robot.slots import compiler_slot
+from locoman.common.robot.slots import compile_need_gib, compiler_slot
 
 #: The supervisor: argv[1] is the parent's pid, argv[2:] the compiler command; exits
 #: with the compiler's code.
@@ -66,9 +66,11 @@ def run_compiler(
     cmd: Sequence[str], timeout_s: float | None = None, slots: Path | None = None
 ) -> subprocess.CompletedProcess:
     """Run ``cmd`` (a compiler call) under the supervisor, holding a compiler slot of
-    ``slots`` (default ``<cache>/.gcc-slots``); stdout and stderr captured.
+    ``slots`` (default ``<cache>/.gcc-slots``) sized to the C files it names
+    (``compile_need_gib``); stdout and stderr captured.
     ``CompileTimeout`` after ``timeout_s`` [s] (the compiler's whole group is killed)."""
-    with compiler_slot(slots if slots is not None else _default_slots()):
+    folder = slots if slots is not None else _default_slots()
+    with compiler_slot(folder, compile_need_gib(cmd)):
         proc = subprocess.Popen(
             [sys.executable, "-c", _SUPERVISOR, str(os.getpid()), *cmd],
             stdout=subprocess.PIPE,

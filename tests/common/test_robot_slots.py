@@ -11,7 +11,7 @@ import time
 import pytest
 
 from locoman.common.robot import slots
-from locoman.common.robot.slots import grantable, held_slots
+from locoman.common.robot.slots import compile_need_gib, grantable, held_slots
 
 #: Holds a slot of argv[1] and touches argv[2] once granted; then sleeps until killed.
 HOLDER = """
@@ -27,10 +27,23 @@ with compiler_slot(pathlib.Path(sys.argv[1])):
 def test_one_compile_always_runs_and_each_more_needs_its_share_of_memory():
     """No slot held: granted whatever the memory; h held: granted iff MemAvailable is at
     least (h + 1) × the per-compile share; unknown memory: one at a time."""
-    assert grantable(0, None, 3.5) and grantable(0, 0.1, 3.5)
-    assert grantable(1, 7.0, 3.5) and not grantable(1, 6.9, 3.5)
-    assert grantable(3, 14.0, 3.5) and not grantable(3, 13.9, 3.5)
-    assert not grantable(1, None, 3.5)
+    assert grantable([], None, 3.5) and grantable([], 0.1, 3.5)
+    assert grantable([3.5], 7.0, 3.5) and not grantable([3.5], 6.9, 3.5)
+    assert grantable([3.5] * 3, 14.0, 3.5) and not grantable([3.5] * 3, 13.9, 3.5)
+    assert not grantable([3.5], None, 3.5)
+
+
+def test_a_large_c_file_needs_its_share_and_blocks_by_it(tmp_path, monkeypatch):
+    """A compile's need grows with its C source (the depth-3 NLP's 74 MB: ~15 GiB, not
+    4); a running compile that needs 13 GiB keeps a 4 GiB one waiting below 17 GiB."""
+    monkeypatch.delenv("LOCOMAN_GCC_GIB", raising=False)
+    small, big = tmp_path / "small.c", tmp_path / "big.c"
+    small.write_text("int f(void) { return 0; }\n")
+    with open(big, "wb") as f:
+        f.truncate(74_400_000)
+    assert compile_need_gib(["gcc", "-O1", str(small), "-o", "x.so"]) == slots.GIB_PER_COMPILE
+    assert compile_need_gib(["gcc", str(big)]) >= 13.07
+    assert not grantable([13.1], 16.9, 4.0) and grantable([13.1], 17.1, 4.0)
 
 
 def test_the_per_compile_share_comes_from_the_environment(monkeypatch):
@@ -64,7 +77,7 @@ def test_a_second_compile_waits_until_the_holder_is_killed(tmp_path):
             subprocess.Popen([sys.executable, "-c", HOLDER, str(folder), marks[0]], env=env)
         )
         _wait(marks[0].exists, "the first holder got no slot")
-        assert held_slots(folder) == 1
+        assert held_slots(folder) == 1 and slots.held_needs(folder) == [1000000.0]
         second = subprocess.Popen(
             [sys.executable, "-c", HOLDER, str(folder), marks[1]],
             env=env,
