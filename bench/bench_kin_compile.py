@@ -37,10 +37,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from kin_timing import timed_solve  # noqa: E402
+
 from locoman.common.modes import Prefix  # noqa: E402
 from locoman.common.scenario_files import parse_scenario  # noqa: E402
 from locoman.coordinator.store.codec import decode_configurations  # noqa: E402
-from locoman.workers.kinematic import initial_configuration, solve_prefix  # noqa: E402
+from locoman.workers.kinematic import initial_configuration  # noqa: E402
 from locoman.workers.kinematic import problem as problem_module  # noqa: E402
 from locoman.workers.kinematic.compile_entry import kin_spec  # noqa: E402
 
@@ -112,17 +114,7 @@ def main() -> None:
         for name in order:
             problem_module._NLPS.clear()
             problem_module._NLPS.update(sets[name])
-            t0 = time.perf_counter()
-            r = solve_prefix(scenario, prefix, warm_start=warm)
-            row[name] = {
-                "wall_s": time.perf_counter() - t0,
-                "ipopt_s": r.solve_time_s,
-                "iterations": r.iterations,
-                "feasible": r.feasible,
-                "j_kin": r.j_kin,
-                "solver": r.solver,
-                "reason": r.reason,
-            }
+            _, row[name] = timed_solve(scenario, prefix, warm)
         out_rows.append(row)
         loads.append(os.getloadavg()[0])
         print(f"\r{len(out_rows)}/{len(chosen)} nodes", end="", flush=True)

@@ -33,10 +33,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from kin_timing import timed_solve
 
 from locoman.common.modes import Prefix, initial_mode, successors
 from locoman.common.scenario_files import load_scenario
-from locoman.workers.kinematic import initial_configuration, solve_prefix
+from locoman.workers.kinematic import initial_configuration
 from locoman.workers.kinematic.problem import get_nlp
 
 SOLVERS = ("old_cold", "old", "new")
@@ -107,19 +108,7 @@ def main() -> None:
         results = {}
         for name in order:
             warm = None if name == "old_cold" else parent_cfg
-            t0 = time.perf_counter()
-            r = solve_prefix(scen[name], prefix, warm_start=warm)
-            results[name] = r
-            row[name] = {
-                "wall_s": time.perf_counter() - t0,
-                "ipopt_s": r.solve_time_s,
-                "iterations": r.iterations,
-                "attempts": r.attempts,
-                "feasible": r.feasible,
-                "j_kin": r.j_kin,
-                "solver": r.solver,
-                "reason": r.reason,
-            }
+            results[name], row[name] = timed_solve(scen[name], prefix, warm)
         rows.append(row)
         if results["old"].feasible:
             frontier[prefix.depth].append((prefix, results["old"].configurations))
