@@ -55,7 +55,7 @@ def test_sigkilled_pool_child_is_respawned_and_no_job_is_lost(tmp_path):
     db, ep = str(tmp_path / "respawn.db"), free_local_endpoint()
     coord = Proc("coordinator", "--db", db, "--listen", ep, "--cluster", "w3")
     pool = Proc(
-        "worker", "--count", "2", "--connect", ep, "--cluster", "w3", "--solver", "sleep:0.1"
+        "worker", "--count", "2", "--connect", ep, "--cluster", "w3", "--solver", "sleep:0.4"
     )
     try:
         coord.wait_line(r"coordinator \w+: db ")
