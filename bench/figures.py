@@ -1,7 +1,9 @@
-"""Physical figures of a trajectory for the benchmarks (issue: physically honest TO).
+"""Physical figures of a trajectory for the benchmarks.
 
 ``physical_figures(traj)`` → palm moments against their contact wrench cones, the
-largest integrated momentum drift of the robot and the box, and the final speeds.
+largest integrated momentum drift of the robot and the box, the largest and median
+drift per interval as a fraction of the validator's bound, the knot-wise readings
+(``momentum_rate``, ``object_newton_euler``), and the final speeds.
 Independent of the solver: pinocchio numerics through ``workers.validate`` (the
 drifts are its ``integrated_*`` residuals).
 Units: [N], [N·m], [m/s], [rad/s].
@@ -14,8 +16,44 @@ import numpy as np
 from locoman.common.contact_rules import torsion_limit
 from locoman.common.robot import load_robot
 from locoman.common.trajectory import Trajectory
-from locoman.workers.validate import validate
+from locoman.workers.validate import dynamics, validate
 from locoman.workers.validate.kinematics import Scene
+from locoman.workers.validate.report import Recorder, tolerances
+
+#: per-interval drift checks → their figure prefix
+DRIFTS = {
+    "integrated_momentum": "robot_N",
+    "integrated_angular_momentum": "robot_Nm",
+    "object_integrated_momentum": "box_N",
+    "object_integrated_angular_momentum": "box_Nm",
+}
+
+
+class _Every(Recorder):
+    """A Recorder that keeps every residual of a check, not only the worst."""
+
+    def __init__(self, tol):
+        super().__init__(tol)
+        self.values: dict[str, list[float]] = {}
+
+    def add(self, check, value, where=""):
+        self.values.setdefault(check, []).append(float(value))
+        super().add(check, value, where)
+
+
+def drift_profile(s: Scene) -> dict:
+    """Per drift check: largest and median |e_i| over the intervals as a fraction of the
+    validator's bound (1 = at the tolerance)."""
+    tol = tolerances(s.robot.mass * 9.81, s.scenario.box.mass * 9.81)
+    rec = _Every(tol)
+    dynamics.check_momentum(s, rec)
+    dynamics.check_object(s, rec)
+    out = {}
+    for check, name in DRIFTS.items():
+        v = np.asarray(rec.values[check]) / tol[check]
+        out[f"drift_{name}_max_of_bound"] = float(np.max(v))
+        out[f"drift_{name}_median_of_bound"] = float(np.median(v))
+    return out
 
 
 def physical_figures(traj: Trajectory) -> dict:
@@ -45,6 +83,7 @@ def physical_figures(traj: Trajectory) -> dict:
                 palm_moment, palm_fn = float(np.max(np.abs(m))), fn
             palm_excess = max(palm_excess, ex)
     res = validate(traj, sc, robot=robot).residuals  # the drifts are validator checks
+    profile = drift_profile(s)
     tw = traj.object_twist[-1]
     return {
         "palm_max_moment_Nm": palm_moment,
@@ -54,6 +93,9 @@ def physical_figures(traj: Trajectory) -> dict:
         "robot_drift_Nm": res["integrated_angular_momentum"],
         "box_drift_N": res["object_integrated_momentum"],
         "box_drift_Nm": res["object_integrated_angular_momentum"],
+        **profile,
+        "knot_rate_gap_N": res["momentum_rate"],
+        "knot_box_gap_N": res["object_newton_euler"],
         "final_box_speed_mps": float(np.linalg.norm(tw[:3])),
         "final_box_spin_radps": float(np.linalg.norm(tw[3:])),
         "final_robot_speed": float(np.max(np.abs(traj.v[-1]))),

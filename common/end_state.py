@@ -25,7 +25,7 @@ from locoman.common.modes import Mode
 from locoman.common.scenario import Scenario
 
 #: Largest integrated momentum-balance error per interval, as a fraction of the weight.
-DRIFT = 0.05
+DRIFT = 0.01
 #: Lever [m] that turns the force bound into the moment bound.
 DRIFT_LEVER = 0.3
 #: Largest speed [m/s, rad/s] of a body "at rest" at the last knot (any component).

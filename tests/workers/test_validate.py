@@ -136,20 +136,35 @@ def test_resting_on_table_is_valid(on_table):
     report = validate(on_table)
     assert report.valid, report.failures
     assert set(report.residuals) == set(TOLERANCES)
-    assert report.residuals["rnea_base"] < 1e-9 and report.residuals["momentum_rate"] < 1e-9
+    assert report.residuals["momentum_rate"] < 1e-9
+    assert report.residuals["integrated_momentum"] < 1e-9
     assert report.residuals["collision"] > 0
 
 
 def test_integrated_momentum_is_judged(on_table):
-    """The integrated balance (h_{i+1} − h_i)/dt is judged: a standing robot passes, the
-    same file with h growing by 10 % of M·g per second of one interval fails it."""
+    """The integrated balance (h_{i+1} − h_i)/dt is judged at 1 % of M·g: a standing robot
+    passes, the same file with h growing by twice the tolerance per second of one
+    interval fails it."""
     report = validate(on_table)
     assert report.residuals["integrated_momentum"] < 1e-6
     tol = report.tolerances["integrated_momentum"]
+    assert tol == pytest.approx(0.01 * 9.81 * report.tolerances["centroidal_momentum"] / 1e-6)
     h = np.array(on_table.h)
     h[3:, 0] += 2.0 * tol * on_table.dt[2]
     bad = validate(on_table.replace(h=h))
     assert "integrated_momentum" in bad.failed_checks
+
+
+@pytest.mark.parametrize(("share", "fails"), [(0.005, False), (0.02, True)])
+def test_a_phantom_push_of_two_percent_is_refused(on_table, share, fails):
+    """A foot force raised by 2 % of M·g over one interval (momentum the motion does not
+    have) fails integrated_momentum; 0.5 % stays within the 1 % tolerance."""
+    weight = validate(on_table).tolerances["integrated_momentum"] / 0.01
+    w = np.array(on_table.wrenches)
+    w[2, _col(on_table, "left_foot"), 2] += share * weight
+    report = validate(on_table.replace(wrenches=w))
+    assert ("integrated_momentum" in report.failed_checks) is fails
+    assert report.residuals["integrated_momentum"] == pytest.approx(share * weight, rel=1e-6)
 
 
 def test_box_on_floor_fails_only_the_goal(scenario):
@@ -199,11 +214,11 @@ def test_sole_moved_during_sticking_stage_fails(on_table):
 
 
 def test_contact_wrench_scaled_fails(on_table):
-    """Doubling one foot wrench breaks the momentum rate and the RNEA base rows."""
+    """Doubling one foot wrench breaks the integrated momentum balance."""
     w = np.array(on_table.wrenches)
     w[2, _col(on_table, "left_foot")] *= 2.0
     failed = validate(on_table.replace(wrenches=w)).failed_checks
-    assert "momentum_rate" in failed and "rnea_base" in failed
+    assert "integrated_momentum" in failed
 
 
 def test_non_unit_quaternion_fails(on_table):
@@ -317,6 +332,7 @@ def test_cli_exit_codes(tmp_path, on_table):
     assert doc["valid"] is True and doc["failures"] == []
     out = _cli(bad, "--json")
     assert out.returncode == 1, out.stderr
-    assert "rnea_base" in {line.split(":")[0] for line in json.loads(out.stdout)["failures"]}
+    failures = json.loads(out.stdout)["failures"]
+    assert "integrated_momentum" in {line.split(":")[0] for line in failures}
     out = _cli(junk, "--json")
     assert out.returncode == 2 and "junk.npz" in out.stderr

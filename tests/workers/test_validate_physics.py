@@ -72,13 +72,13 @@ def palm_moment(sc, traj, axis=0):
 
 
 def drift(sc, traj):
-    """h gains 10 % of M·g·dt at one interval beyond what the wrenches deliver."""
+    """A sole pushes 2 % of M·g harder over one interval than the motion's momentum shows."""
     from locoman.common.robot import load_robot
 
-    h = np.array(traj.h)
+    w = np.array(traj.wrenches)
     i = traj.n_intervals // 2
-    h[i + 1 :, 2] += 0.10 * load_robot().mass * 9.81 * traj.dt[i]
-    return traj.replace(h=h)
+    w[i, traj.interfaces.index("left_foot"), 2] += 0.02 * load_robot().mass * 9.81
+    return traj.replace(wrenches=w)
 
 
 def hold_missing(sc, traj):
@@ -154,5 +154,5 @@ def test_one_palm_cannot_hold_the_box_in_the_air(valid):
     report = validate(bad, sc)
     assert not report.valid
     assert "friction_cone" in report.failed_checks, report.failures
-    physics = {"rnea_base", "momentum_rate", "object_newton_euler", "integrated_momentum"}
+    physics = {"integrated_momentum", "integrated_angular_momentum", "object_integrated_momentum"}
     assert not physics & set(report.failed_checks), report.failures  # only the cone catches it

@@ -11,10 +11,5 @@ FRICTION_EPS = 0.5
 SOFTMIN_BETA = 500.0
 #: Weight of the joint-posture pull towards the warm start, per knot [1/rad²].
 W_POSTURE = 1e-3
-#: Fraction of the validator's bounds (``common.end_state``) that problem (10)'s rows
-#: allow: integrated momentum balances, rest speeds (margin for the check's own numerics).
-BOUND_MARGIN = 0.8
-#: Weight of the momentum-consistency penalty (see ``pieces.cost``).
-W_MOMENTUM = 0.0
 #: Bound of every scaled wrench variable, |ŵ_j| ≤ 20 (2000 N, 200 N·m).
 WRENCH_BOUND = 20.0

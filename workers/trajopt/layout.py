@@ -6,7 +6,8 @@ by position kept in order in several modules:
 - knot state ``x`` [nx]: ``dq`` [nv], ``v`` [nv], ``h`` [6], ``dobj`` [6],
   ``twist`` [6], ``plane`` [4] (see ``pieces.base`` for their meaning);
 - interval control ``u`` [nu]: ``a`` [nv], one scaled wrench ``w`` [6] per active
-  interface, ``acc`` [6];
+  interface, ``acc`` [6], ``ab`` [6] (the base acceleration of the dynamics, see
+  ``pieces.dynamics``);
 - scenario numbers ``gp`` [ngp]: ``GP_SIZES`` (sizes [m], masses [kg], μ, patches,
   the goal region, weights), packed by :func:`global_params`;
 - NLP parameters ``p``: ``ref`` (the per-knot references, nref × (N+1), column per
@@ -20,7 +21,7 @@ import numpy as np
 from locoman.common.contact_rules import combos
 from locoman.common.geometry import face_frame, passive_patch
 from locoman.common.scenario import Scenario
-from locoman.workers.trajopt.constants import W_MOMENTUM, W_POSTURE
+from locoman.workers.trajopt.constants import W_POSTURE
 
 _STATE = ("dq", "v", "h", "dobj", "twist", "plane")
 
@@ -43,13 +44,13 @@ class Layout:
             "patch": 2 * len(self.active),
             "goal": 4,
             "mu_top": 1,
-            "weights": 3,
+            "weights": 2,
         }
         sizes = dict(zip(_STATE, (nv, nv, 6, 6, 6, 4), strict=True))
         self.state = _slices(sizes)
         self.gp = _slices(self.gp_sizes)
         self.nx = sum(sizes.values())
-        self.nu = nv + 6 * len(self.active) + 6
+        self.nu = nv + 6 * len(self.active) + 12
         self.nref = nq + 7
         self.ngp = sum(self.gp_sizes.values())
 
@@ -61,7 +62,7 @@ class Layout:
             raise KeyError(f"no state slice {name!r}; valid: {', '.join(_STATE)}") from None
 
     def us(self, name: str, k: int = 0) -> slice:
-        """Slice of an interval control (``a``, ``w`` of active interface k, ``acc``)."""
+        """Slice of an interval control (``a``, ``w`` of active interface k, ``acc``, ``ab``)."""
         nv, nw = self.nv, 6 * len(self.active)
         if name == "a":
             return slice(0, nv)
@@ -69,7 +70,9 @@ class Layout:
             return slice(nv + 6 * k, nv + 6 * k + 6)
         if name == "acc":
             return slice(nv + nw, nv + nw + 6)
-        raise KeyError(f"no control slice {name!r}; valid: a, w, acc")
+        if name == "ab":
+            return slice(nv + nw + 6, nv + nw + 12)
+        raise KeyError(f"no control slice {name!r}; valid: a, w, acc, ab")
 
     def split_gp(self, gp) -> dict:
         """``gp`` (symbolic or numeric) as name → its entries."""
@@ -120,7 +123,7 @@ def global_params(layout: Layout, scenario: Scenario) -> np.ndarray:
         "patch": patch,
         "goal": [*g.region_x, *g.region_y],
         "mu_top": [scenario.interface(g.partner).friction],
-        "weights": [ts.w_regularisation, W_POSTURE, W_MOMENTUM],
+        "weights": [ts.w_regularisation, W_POSTURE],
     }
     gp = np.empty(layout.ngp)
     for name, s in layout.gp.items():

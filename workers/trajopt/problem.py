@@ -51,6 +51,7 @@ def sequence_bounds(tr: Transcription, scenario: Scenario, prefix: Prefix, ws: W
     X[:, pcs.xs("plane")] = [initial_plane(scenario, o) for o in ws.oref]
     U = np.zeros((N, pcs.nu))
     U[:, pcs.us("a")], U[:, pcs.us("acc")] = ws.a, ws.acc
+    U[:, pcs.us("ab")] = ws.a[:, :6]
     for k in range(len(scenario.active)):
         U[:, pcs.us("w", k)] = ws.wrenches[:, k] / WRENCH_SCALE
     x0 = tr.pack(X, U, ws.durations, initial_hold(pcs, U))

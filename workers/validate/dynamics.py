@@ -3,7 +3,10 @@ box's Newton–Euler equations, all with pinocchio numerics (docs/trajectory.md,
 
 Semi-implicit Euler over interval i (dt_i = t[i+1] − t[i]):
 a_i = (v_{i+1} − v_i)/dt_i, q_{i+1} = q_i ⊕ dt_i v_{i+1}; the box: acc_i = (ν_{i+1} −
-ν_i)/dt_i, pose_{i+1} = pose_i · exp6(dt_i ν_{i+1}).
+ν_i)/dt_i, pose_{i+1} = pose_i · exp6(dt_i ν_{i+1}). The wrenches are constant over an
+interval, so the momentum change of robot and box from knot to knot is their impulse
+(the integrated balances, judged); the knot-wise balances with the finite-difference
+accelerations then carry the scheme's truncation and are reported only.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from locoman.common.inverse_dynamics import balance_base, mass_matrix
 from locoman.workers.validate.kinematics import Scene, pose_matrix
 from locoman.workers.validate.report import Recorder
 
@@ -43,17 +47,13 @@ def check_integration(s: Scene, rec: Recorder) -> None:
 
 
 def check_momentum(s: Scene, rec: Recorder) -> None:
-    """h_i = A_G(q_i) v_i; the knot-wise balance ḣ_i = (Σf + Mg; Σ (p − c_i)×f + τ) over
-    the robot's interfaces (wrenches on the robot, moments about their contact points);
-    and the integrated balance (h_{i+1} − h_i)/dt_i against the same wrenches.
-
-    ḣ_i is pinocchio's centroidal momentum rate at (q_i, v_i, a_i), with a_i =
-    (v_{i+1} − v_i)/dt_i the finite difference of the semi-implicit Euler rule: the
-    momentum balance of the motion the scheme integrates, about the CoM (an
-    independent cross-check of ``rnea_base``, which is taken about the base). The
-    integrated balance is the momentum the wrenches actually deliver from knot to knot;
-    ``integrated_momentum`` [N] and ``integrated_angular_momentum`` [N·m] judge its
-    linear and angular parts (``common.end_state.drift_bounds``).
+    """h_i = A_G(q_i) v_i; the integrated balance (h_{i+1} − h_i)/dt_i = (Σf + Mg;
+    Σ (p − c_i)×f + τ) over the robot's interfaces (wrenches on the robot, moments about
+    their contact points), judged by ``integrated_momentum`` [N] and
+    ``integrated_angular_momentum`` [N·m] (``common.end_state.drift_bounds``); and the
+    knot-wise reading ḣ(q_i, v_i, a_i) − the same wrenches, a_i = (v_{i+1} − v_i)/dt_i,
+    reported as ``momentum_rate`` (pinocchio's centroidal momentum rate: the truncation
+    of the first-order scheme, O(dt·|v|·|a|), not a force on the robot).
     """
     traj, model = s.traj, s.robot.model
     data = model.createData()
@@ -77,20 +77,27 @@ def check_momentum(s: Scene, rec: Recorder) -> None:
 
 
 def joint_torques(s: Scene, i: int) -> np.ndarray:
-    """τ_i = rnea(q_i, v_i, a_i) − Σ_k J_k(q_i)ᵀ w_{k,i} [N, N·m] (nv)."""
+    """τ_i = rnea(q_i, v_i, ã_i) − Σ_k J_k(q_i)ᵀ w_{k,i} [N, N·m] (nv): ã_i is a_i =
+    (v_{i+1} − v_i)/dt_i with the base acceleration that zeroes the floating-base rows
+    (``common.inverse_dynamics.balance_base``), so the joint rows are the torques that
+    give the plan's joint accelerations under its wrenches."""
     traj, model = s.traj, s.robot.model
+    data = model.createData()
     a = (traj.v[i + 1] - traj.v[i]) / traj.dt[i]
-    tau = np.array(pin.rnea(model, model.createData(), traj.q[i], traj.v[i], a))
+    tau = np.array(pin.rnea(model, data, traj.q[i], traj.v[i], a))
     for name in s.robot_interfaces:
         tau -= s.jac[i][name].T @ s.wrench(i, name)
-    return tau
+    return balance_base(mass_matrix(model, data, traj.q[i]), tau)[0]
 
 
-def record_torques(s: Scene, rec: Recorder, tau: np.ndarray, where: str, prefix: str = "") -> None:
-    """Record τ's floating-base rows (``rnea_base``) and its joint rows against
-    ``model.effortLimit`` (``torque_limit``), the names prefixed by ``prefix``."""
+def record_torques(
+    s: Scene, rec: Recorder, tau: np.ndarray, where: str, prefix: str = "", base: bool = True
+) -> None:
+    """Record τ's floating-base rows (``rnea_base``, when ``base``) and its joint rows
+    against ``model.effortLimit`` (``torque_limit``), the names prefixed by ``prefix``."""
     limit = np.asarray(s.robot.model.effortLimit)[6:]
-    rec.add(f"{prefix}rnea_base", np.max(np.abs(tau[:6])), where)
+    if base:
+        rec.add(f"{prefix}rnea_base", np.max(np.abs(tau[:6])), where)
     ratio = np.abs(tau[6:]) / limit
     j = int(np.argmax(ratio))
     rec.add(
@@ -101,9 +108,9 @@ def record_torques(s: Scene, rec: Recorder, tau: np.ndarray, where: str, prefix:
 
 
 def check_rnea(s: Scene, rec: Recorder) -> None:
-    """Floating-base rows of τ_i vanish and joint rows stay within ``model.effortLimit``."""
+    """The joint rows of τ_i (``joint_torques``) stay within ``model.effortLimit``."""
     for i in range(s.traj.n_intervals):
-        record_torques(s, rec, joint_torques(s, i), f"interval {i}")
+        record_torques(s, rec, joint_torques(s, i), f"interval {i}", base=False)
 
 
 def check_limits(s: Scene, rec: Recorder) -> None:
@@ -145,10 +152,12 @@ def box_wrenches(s: Scene, mode, wrench, point) -> list[tuple[np.ndarray, np.nda
 
 
 def check_object(s: Scene, rec: Recorder) -> None:
-    """Box Newton–Euler at knot i, body frame about the centre:
-    m(v̇ + ω×v) = Rᵀ(Σf + mg), Iω̇ + ω×Iω = RᵀΣ(τ + (p − x)×f); and the integrated
-    balance over interval i in the world frame: (m(R v)_{i+1} − m(R v)_i)/dt_i = Σf + mg,
-    ((R I ω)_{i+1} − (R I ω)_i)/dt_i = Σ(τ + (p − x_i)×f)."""
+    """The box's integrated balance over interval i in the world frame, judged:
+    (m(R v)_{i+1} − m(R v)_i)/dt_i = Σf + mg, ((R I ω)_{i+1} − (R I ω)_i)/dt_i =
+    Σ(τ + (p − x_i)×f); and its Newton–Euler at knot i with the finite-difference
+    acceleration, body frame about the centre, m(v̇ + ω×v) = Rᵀ(Σf + mg),
+    Iω̇ + ω×Iω = RᵀΣ(τ + (p − x)×f), reported as ``object_newton_euler`` (the
+    scheme's truncation: R(Δω × v) per interval for a spinning box)."""
     traj, box = s.traj, s.scenario.box
     m, inertia = box.mass, np.diag(box.inertia)
     for i, dt in enumerate(traj.dt):

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 from locoman.common.end_state import DRIFT, DRIFT_LEVER, REST_SPEED
 
+#: Tolerance of a reported figure that never fails (JSON null).
+INFORMATIVE = float("inf")
 #: Check name → (tolerance, unit). Scales ``Mg`` / ``mg`` are filled in per trajectory.
 TOLERANCES: dict[str, tuple[float, str]] = {
     "structure": (0.0, "-"),  # model/scenario agreement (nq, nv, interfaces, modes, T_k)
@@ -22,12 +24,11 @@ TOLERANCES: dict[str, tuple[float, str]] = {
     "integration_q": (1e-6, "m, rad"),  # q_{i+1} vs pin.integrate(q_i, dt_i v_{i+1})
     "integration_object": (1e-6, "m, 1"),  # pose_{i+1} vs pose_i · exp6(dt_i ν_{i+1})
     "centroidal_momentum": (1e-6, "Mg·s"),  # h_i vs A_G(q_i) v_i, relative to M·(1 m/s)
-    "momentum_rate": (1e-3, "Mg"),  # ḣ(q_i, v_i, a_i) − (Σf + Mg; Σ(p−c)×f + τ)
+    "momentum_rate": (INFORMATIVE, "Mg"),  # ḣ(q_i, v_i, a_i) − (Σf + Mg; Σ(p−c)×f + τ)
     "integrated_momentum": (DRIFT, "Mg"),  # (h_{i+1} − h_i)/dt_i − (Σf + Mg), linear
     "integrated_angular_momentum": (DRIFT * DRIFT_LEVER, "Mg·m"),  # the same, angular
-    "rnea_base": (1e-3, "Mg"),  # floating-base rows of rnea − Σ Jᵀ w
-    "torque_limit": (1e-6, "relative"),  # max(|τ_j| / effort_j) − 1
-    "object_newton_euler": (1e-3, "mg"),  # box Newton–Euler residual, body frame
+    "torque_limit": (1e-6, "relative"),  # max(|τ_j| / effort_j) − 1, base rows balanced
+    "object_newton_euler": (INFORMATIVE, "mg"),  # box Newton–Euler at a_i, body frame
     "object_integrated_momentum": (DRIFT, "mg"),  # box Δ(m ṗ)/dt − (Σf + mg), world
     "object_integrated_angular_momentum": (DRIFT * DRIFT_LEVER, "mg·m"),  # box Δ(R I ω)/dt − Σ τ
     "joint_position": (1e-6, "rad"),

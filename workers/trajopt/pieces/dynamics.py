@@ -1,13 +1,19 @@
 """Dynamics pieces of problem (10): integration, momentum balances, RNEA, h = A_G v.
 
 ``dynamics`` (every interval): semi-implicit Euler of robot and box, the robot's
-integrated centroidal balance, the box's Newton–Euler equations and its integrated
-momentum balance. ``rnea`` (every interval): the full dynamics τ = RNEA(q, v, a) −
-Σ J_kᵀ w_k, zero on the base rows, joints within the URDF effort limits. ``momentum``
-(every knot): h_i = A_G(q_i) v_i.
+integrated centroidal balance h_{i+1} = h_i + dt_i (Σf + Mg; Σ(p − c) × f + τ), the
+box's integrated momentum balance in the world frame, and the box's body-frame
+Newton–Euler rows (used by the hold only). ``rnea`` (every interval): the full
+dynamics τ = RNEA(q_i, v_i, ã_i) − Σ J_kᵀ w_k with zero base rows and joints within
+the URDF effort limits, where ã_i = (ab_i, a_i,joints) carries the dynamics' own base
+acceleration ``ab``: the torques are those that, with these wrenches, give the planned
+joint accelerations at knot i. ``momentum`` (every knot): h_i = A_G(q_i) v_i.
 
-The integrated balances are ranges, within ``BOUND_MARGIN`` of the validator's
-``common.end_state.drift_bounds``; everything else is an equality.
+Every row is an equality except the torques. The momentum the wrenches deliver over an
+interval is the momentum the motion has at its ends (docs/trajopt.md, "Integrated
+momentum"); the base acceleration of the integration, (v_{i+1} − v_i)/dt_i, and ``ab``
+differ by the scheme's truncation O(dt·|v|·|a|), which lands in the base acceleration
+the torques are computed for, not in a force on the robot.
 Units: [m], [rad], [s], [N], [N·m].
 """
 
@@ -16,10 +22,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from locoman.common.end_state import drift_bounds
 from locoman.common.robot import lie
 from locoman.common.robot.body import GRAVITY
-from locoman.workers.trajopt.constants import BOUND_MARGIN
 from locoman.workers.trajopt.pieces.base import Piece, Pieces, SequenceBounds
 
 
@@ -33,7 +37,7 @@ def build(pcs: Pieces) -> list[Piece]:
 
 
 def dynamics(pcs: Pieces) -> Piece:
-    """Semi-implicit Euler (robot, object), centroidal balance, box Newton–Euler."""
+    """Semi-implicit Euler (robot, object), integrated balances, box Newton–Euler."""
     S, sym = pcs.symbols(), pcs.sym
     xa, xb, u, dt, P = S["xa"], S["xb"], S["u"], S["dt"], pcs.split_gp(S["gp"])
     qa, pose_a = pcs.knot(xa, S["ra"])
@@ -108,7 +112,8 @@ def _box_balance(pose_a, pose_b, ta, tb, dt, wrenches, P):
 
 
 def rnea(pcs: Pieces) -> Piece:
-    """Full dynamics at knot i: τ = RNEA(q, v, a) − Σ J_kᵀ w_k; base rows 0, joints ≤ effort."""
+    """Full dynamics at knot i: τ = RNEA(q, v, ã) − Σ J_kᵀ w_k, ã = (ab, a_joints) [m/s²,
+    rad/s²]; base rows 0, joints ≤ effort."""
     S, sym = pcs.symbols(), pcs.sym
     xa, u = S["xa"], S["u"]
     qa, _ = pcs.knot(xa, S["ra"])
@@ -121,7 +126,8 @@ def rnea(pcs: Pieces) -> Piece:
             w = ca.SX.sym("w", 6)
             jtw = ca.Function("jtw", [sym.q, w], [ca.gradient(ca.dot(w, nu), sym.v)])
             gen = gen + jtw(qa, W[k])
-    tau = sym.rnea()(qa, xa[pcs.xs("v")], u[pcs.us("a")]) - gen
+    a_dyn = ca.vertcat(u[pcs.us("ab")], u[pcs.us("a")][6:])
+    tau = sym.rnea()(qa, xa[pcs.xs("v")], a_dyn) - gen
     return pcs.make_piece(
         "rnea",
         "interval",
@@ -148,20 +154,14 @@ def effort(sb: SequenceBounds) -> np.ndarray:
 
 
 def bounds(sb: SequenceBounds) -> None:
-    """Every interval: integration and Newton–Euler = 0, integrated balances within
-    their drift ranges, RNEA base rows = 0, torques within effort; knots i ≥ 1:
-    h_i = A_G(q_i) v_i (h_0 is fixed with x_0)."""
-    g0 = float(np.linalg.norm(GRAVITY))
-    fr, mr = drift_bounds(sb.pcs.robot.mass * g0)
-    fb, mb = drift_bounds(sb.scenario.box.mass * g0)
-    robot_drift = BOUND_MARGIN * np.array([fr] * 3 + [mr] * 3)
-    box_drift = BOUND_MARGIN * np.array([fb] * 3 + [mb] * 3)
+    """Every interval: integration and the integrated balances (robot and box) = 0,
+    RNEA base rows = 0, torques within effort; knots i ≥ 1: h_i = A_G(q_i) v_i (h_0 is
+    fixed with x_0). The box's knot-wise Newton–Euler rows stay off: its integrated
+    balance is its dynamics (they bind in the hold, at rest)."""
     tau = effort(sb)
     for i in range(sb.N):
-        for block in ("int_q", "int_v", "int_obj", "int_twist", "newton_euler"):
+        for block in ("int_q", "int_v", "int_obj", "int_twist", "centroidal", "box_balance"):
             sb.eq("dynamics", i, block)
-        sb.rng("dynamics", i, "centroidal", -robot_drift, robot_drift)
-        sb.rng("dynamics", i, "box_balance", -box_drift, box_drift)
         sb.eq("rnea", i, "rnea_base")
         sb.rng("rnea", i, "torque", -tau, tau)
     for j in range(1, sb.N + 1):

@@ -50,17 +50,18 @@ def hold_fns(fns: list) -> list:
 def initial_hold(pcs: Pieces, U: np.ndarray) -> np.ndarray:
     """Guess of u_hold: the last interval's wrenches, at rest (clipped to c_K's bounds)."""
     hold = U[-1].copy()
-    hold[pcs.us("a")], hold[pcs.us("acc")] = 0.0, 0.0
+    hold[pcs.us("a")], hold[pcs.us("acc")], hold[pcs.us("ab")] = 0.0, 0.0, 0.0
     return hold
 
 
 def bounds(sb: SequenceBounds) -> None:
-    """u_hold: a = acc = 0, the wrenches of c_K's contacts bounded, every other zero; the
+    """u_hold: a = acc = ab = 0, the wrenches of c_K's contacts bounded, every other zero; the
     rows (module docstring) when the robot ends at rest. A landed box still moves: its
     rows stay off and neither its support nor the robot leans on it."""
     sc, tr, K, how = sb.scenario, sb.tr, sb.K, sb.how
     sb.fix(tr.hcol("a"))
     sb.fix(tr.hcol("acc"))
+    sb.fix(tr.hcol("ab"))
     for k, name in enumerate(sc.active):
         c = tr.hcol("w", k)
         st = sb.prefix.modes[K][name]
