@@ -32,9 +32,9 @@ def test_arrival_needs_a_stage():
 
 
 def test_drift_bounds_scale_with_weight():
-    """The integrated-balance bounds are 5 % of the weight [N] and that times 0.3 m [N·m]."""
+    """The integrated-balance bounds are 1 % of the weight [N] and that times 0.3 m [N·m]."""
     f, m = drift_bounds(327.0)
-    assert f == pytest.approx(16.35) and m == pytest.approx(16.35 * 0.3)
+    assert f == pytest.approx(3.27) and m == pytest.approx(3.27 * 0.3)
 
 
 LANDING = LIFT[0].replace("box_bottom=floor", "box_bottom=tabletop")

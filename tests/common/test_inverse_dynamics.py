@@ -41,7 +41,7 @@ def _hold_torque(s: Scene) -> np.ndarray:
 
 def test_plan_torques_are_the_validators_inverse_dynamics(scene):
     """τ_i of every interval and the hold's τ equal the validator's RNEA − Σ Jᵀw (1e-9 N·m),
-    and their floating-base rows are within the rnea_base tolerance (1e-3·Mg)."""
+    and their floating-base rows are balanced (below 1e-3·Mg)."""
     taus, hold = plan_torques(scene.traj, scene.robot)
     weight = scene.robot.mass * 9.81
     for i in range(scene.traj.n_intervals):

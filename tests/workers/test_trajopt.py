@@ -198,7 +198,7 @@ def test_warm_start_integrates_exactly_and_diagnosis_ranks_rows():
 def test_trajopt_cli_json_and_out_file(tmp_path):
     """``locoman trajopt --json --out`` on the lift: converged and valid, and in the file the
     box is set down at rest, the robot ends at rest and every interval's integrated linear
-    momentum balance is within 0.05·M·g."""
+    momentum balance is within 0.01·M·g."""
     from locoman.common.robot import load_robot
     from locoman.coordinator.cli import app
     from locoman.workers.cli.trajopt import JSON_KEYS
@@ -227,7 +227,7 @@ def test_trajopt_cli_json_and_out_file(tmp_path):
     for i, dt in enumerate(traj.dt):  # recomputed here, independent of the validator's sums
         force = weight + sum(s.wrench(i, n)[:3] for n in s.robot_interfaces)
         drift = (traj.h[i + 1, :3] - traj.h[i, :3]) / dt - force
-        assert np.max(np.abs(drift)) <= 0.05 * robot.mass * 9.81, (i, drift)
+        assert np.max(np.abs(drift)) <= 0.01 * robot.mass * 9.81, (i, drift)
 
 
 def _palm_cone_excess(traj) -> float:
@@ -257,7 +257,7 @@ def _palm_cone_excess(traj) -> float:
 @pytest.mark.parametrize("which", ["lift_solution", "throw_solution"])
 def test_end_state_momentum_and_palm_cones_are_physical(which, request):
     """Lift and throw: robot at rest at the end on a foot, integrated momentum within
-    0.05·M·g per interval (robot and box), every palm wrench inside its patch's cone."""
+    0.01·M·g per interval (robot and box), every palm wrench inside its patch's cone."""
     sc, r = request.getfixturevalue(which)
     assert r.converged, (r.status, r.failures)
     traj, tol = r.trajectory, validate(r.trajectory, sc).tolerances
@@ -273,7 +273,7 @@ def test_end_state_momentum_and_palm_cones_are_physical(which, request):
         assert r.residuals[name] <= tol[name], name
     from locoman.common.robot import load_robot
 
-    assert tol["integrated_momentum"] == pytest.approx(0.05 * load_robot().mass * 9.81, rel=1e-6)
+    assert tol["integrated_momentum"] == pytest.approx(0.01 * load_robot().mass * 9.81, rel=1e-6)
     assert _palm_cone_excess(traj) <= 1e-6
     if which == "lift_solution":  # placed: the box is set down at rest
         assert np.max(np.abs(traj.object_twist[-1])) <= 1e-3

@@ -156,3 +156,18 @@ def test_one_palm_cannot_hold_the_box_in_the_air(valid):
     assert "friction_cone" in report.failed_checks, report.failures
     physics = {"integrated_momentum", "integrated_angular_momentum", "object_integrated_momentum"}
     assert not physics & set(report.failed_checks), report.failures  # only the cone catches it
+
+
+def test_a_solved_lift_integrates_its_momentum_exactly(valid):
+    """Problem (10)'s lift delivers between knots exactly the momentum of its motion:
+    the integrated balances of robot and box are below 1e-6 of their weights (the
+    validator allows 1 %)."""
+    from locoman.common.robot import load_robot
+
+    sc, traj = valid
+    res = validate(traj, sc).residuals
+    robot, box = load_robot().mass * 9.81, sc.box.mass * 9.81
+    assert res["integrated_momentum"] < 1e-6 * robot
+    assert res["integrated_angular_momentum"] < 1e-6 * robot * 0.3
+    assert res["object_integrated_momentum"] < 1e-6 * box
+    assert res["object_integrated_angular_momentum"] < 1e-6 * box * 0.3

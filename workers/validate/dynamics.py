@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from locoman.common.inverse_dynamics import balance_base, mass_matrix
+from locoman.common.momentum import box_integrated_residual, integrated_residual
 from locoman.workers.validate.kinematics import Scene, pose_matrix
 from locoman.workers.validate.report import Recorder
 
@@ -71,7 +72,7 @@ def check_momentum(s: Scene, rec: Recorder) -> None:
         dh = pin.computeCentroidalMomentumTimeVariation(model, data, traj.q[i], traj.v[i], a)
         rate = np.concatenate([dh.linear, dh.angular])
         rec.add("momentum_rate", np.max(np.abs(rate - total)), f"interval {i}")
-        drift = (traj.h[i + 1] - traj.h[i]) / dt - total
+        drift = integrated_residual(traj.h[i], traj.h[i + 1], dt, total)
         rec.add("integrated_momentum", np.max(np.abs(drift[:3])), f"interval {i}")
         rec.add("integrated_angular_momentum", np.max(np.abs(drift[3:])), f"interval {i}")
 
@@ -173,8 +174,7 @@ def check_object(s: Scene, rec: Recorder) -> None:
         r_t = inertia @ acc[3:] + np.cross(om, inertia @ om) - R.T @ moment
         rec.add("object_newton_euler", np.max(np.abs(np.concatenate([r_f, r_t]))), f"interval {i}")
         # integrated balance, world frame: the box's momentum change against the impulse
-        R1, nu1 = pose_matrix(traj.object_pose[i + 1]), traj.object_twist[i + 1]
-        dp = m * (R1 @ nu1[:3] - R @ v) / dt - force
-        dl = (R1 @ inertia @ nu1[3:] - R @ inertia @ om) / dt - moment
+        after = (pose_matrix(traj.object_pose[i + 1]), traj.object_twist[i + 1])
+        dp, dl = box_integrated_residual(m, inertia, (R, nu), after, dt, force, moment)
         rec.add("object_integrated_momentum", np.max(np.abs(dp)), f"interval {i}")
         rec.add("object_integrated_angular_momentum", np.max(np.abs(dl)), f"interval {i}")

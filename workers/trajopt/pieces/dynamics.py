@@ -22,6 +22,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from locoman.common.momentum import box_integrated_residual, integrated_residual
 from locoman.common.robot import lie
 from locoman.common.robot.body import GRAVITY
 from locoman.workers.trajopt.pieces.base import Piece, Pieces, SequenceBounds
@@ -55,7 +56,7 @@ def dynamics(pcs: Pieces) -> Piece:
         ("int_v", vb - xa[pcs.xs("v")] - dt * u[pcs.us("a")]),
         ("int_obj", ca.vertcat(pose_b[:3] - p_pred, rot_residual(quat_pred, pose_b[3:7]))),
         ("int_twist", tb - ta - dt * u[pcs.us("acc")]),
-        ("centroidal", (xb[pcs.xs("h")] - xa[pcs.xs("h")]) / dt - ca.vertcat(F, T)),
+        ("centroidal", integrated_residual(xa[pcs.xs("h")], xb[pcs.xs("h")], dt, ca.vertcat(F, T))),
         ("newton_euler", _newton_euler(pose_a, ta, u[pcs.us("acc")], obj, P)),
         ("box_balance", _box_balance(pose_a, pose_b, ta, tb, dt, obj, P)),
     ]
@@ -101,14 +102,14 @@ def _box_wrench(pose, wrenches, P):
 
 
 def _box_balance(pose_a, pose_b, ta, tb, dt, wrenches, P):
-    """Integrated momentum balance of the box over an interval, world frame [N, N·m]:
-    (m(R_b v_b − R_a v_a); R_b I ω_b − R_a I ω_a)/dt − (Σf + mg; Σ τ + (p − x_a) × f)."""
-    m, I = P["box_mass"], ca.diag(P["box_inertia"])  # noqa: E741
+    """Integrated momentum balance of the box over an interval, world frame [N, N·m]
+    (``common.momentum.box_integrated_residual``)."""
     Ra, Rb = lie.quat_to_rot(pose_a[3:7]), lie.quat_to_rot(pose_b[3:7])
     F, T = _box_wrench(pose_a, wrenches, P)
-    dp = m * (Rb @ tb[:3] - Ra @ ta[:3]) / dt
-    dl = (Rb @ (I @ tb[3:]) - Ra @ (I @ ta[3:])) / dt
-    return ca.vertcat(dp - F, dl - T)
+    lin, ang = box_integrated_residual(
+        P["box_mass"], ca.diag(P["box_inertia"]), (Ra, ta), (Rb, tb), dt, F, T
+    )
+    return ca.vertcat(lin, ang)
 
 
 def rnea(pcs: Pieces) -> Piece:
