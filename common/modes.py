@@ -208,6 +208,41 @@ def is_goal_mode(mode: Mode, scenario: Scenario) -> bool:
     )
 
 
+#: Largest J_kin (goal distance at q_d over the one at q_0) of a box that problem (8)
+#: brought to X_goal at q_d: its goal pull is a cost (w_goal), so a pushed box stops a
+#: few per cent of the way short (measured 2-5 % on ``table_push``); problem (10)'s
+#: X_goal constraint closes the rest or the TO fails.
+GOAL_REACHED = 0.1
+
+
+def goal_may_slide(scenario: Scenario) -> bool:
+    """Whether the goal interface may slide on the goal partner (``slide`` in its Θ)."""
+    goal = scenario.goal
+    return (goal.partner, "slide") in scenario.allowed.get(goal.interface, ())
+
+
+def reaches_goal(prefix: Prefix, j_kin: float, scenario: Scenario) -> bool:
+    """Whether a feasible ``prefix`` is a goal node (terminal, its TO queued): its last
+    mode is a goal mode, the goal interface does not slide in its last stage c_{d−1},
+    and, where the box may slide on the goal surface, problem (8) brought it to X_goal
+    at q_d (J_kin ≤ ``GOAL_REACHED``).
+
+    A box that slides in the last stage cannot be set down at rest at the last knot:
+    Coulomb friction vanishes as its slip does (``common.sliding``), so a push ends with
+    a stage in which the box sticks. And a box that may slide on the tabletop can be on
+    it without being placed: a push starts with the box on the near edge. Such prefixes
+    stay open so that their children can slide the box on and stop it. Where the goal
+    contact only sticks, the goal mode alone decides (the box placed is where problem
+    (10) puts it).
+    """
+    last, goal = prefix.last, scenario.goal
+    if not is_goal_mode(last, scenario):
+        return False
+    if prefix.depth >= 1 and prefix.modes[-2][goal.interface].type == "slide":
+        return False
+    return not goal_may_slide(scenario) or j_kin <= GOAL_REACHED
+
+
 def consistent_interfaces(a: Mode, b: Mode) -> tuple[str, ...]:
     """Interfaces k whose relative pose must be kept from c_i=a to c_{i+1}=b.
 

@@ -30,7 +30,8 @@ the rows, so a restarted coordinator continues the same tree.
   computed by the worker) is added to ``cost_sum`` along the path, no visit counted.
 - A node is *terminal* at the depth limit or at the goal mode (``is_goal_mode``; the
   region X_goal is then problem (8)'s attraction and problem (10)'s constraint, a box
-  flying over X_goal is not placed); goal-reaching feasible children get a TO job
+  flying over X_goal is not placed; where the box may slide on the goal surface, only
+  once problem (8) put it in X_goal: ``reaches_goal``); goal-reaching feasible children get a TO job
   (``Recorded.queue_to``). A node whose successors are all tried and whose children
   are all resolved and exhausted is *exhausted*; an exhausted root ends the run early.
 - One iteration = one completed expansion. Root visits = completed iterations.
@@ -43,7 +44,7 @@ import math
 
 import numpy as np
 
-from locoman.common.modes import Mode, Prefix, initial_mode, is_goal_mode, successors
+from locoman.common.modes import Mode, Prefix, initial_mode, reaches_goal, successors
 from locoman.common.results import INFEASIBLE_COST, KinematicResult
 from locoman.common.scenario import Scenario, auto_in_flight
 from locoman.common.statuses import NodeStatus, RunStatus
@@ -224,7 +225,7 @@ class Search:
         feasible = result.feasible and math.isfinite(j_kin)
         # the goal is the goal *mode* (box bottom on the tabletop); a box passing through
         # X_goal in flight (J_kin = 0) is not placed: its TO could never validate
-        goal = feasible and is_goal_mode(prefix.last, self.scenario)
+        goal = feasible and reaches_goal(prefix, j_kin, self.scenario)
         terminal = (not feasible) or goal or prefix.depth >= self.depth_limit
         status = NodeStatus.FEASIBLE if feasible else NodeStatus.INFEASIBLE
         child = self._node(parent, prefix, status, terminal, goal)

@@ -207,3 +207,43 @@ def test_max_in_flight_is_read_and_checked_at_the_door():
             parse_scenario(text.replace("[search]", f"[search]\nmax_in_flight = {bad}"), "bad")
         line = str(err.value)
         assert "search.max_in_flight" in line and message in line and "\n" not in line
+
+
+def test_a_box_that_may_slide_is_placed_only_in_x_goal():
+    """In a scene whose box may slide on the tabletop (table_push), a goal-mode child
+    whose box problem (8) left outside X_goal stays open (no TO, expandable); in X_goal
+    it is a goal node. Scenario 1 (stick only) queues the TO either way."""
+    from locoman.common.scenario_files import load_scenario
+
+    push = load_scenario("table_push")
+    for scenario, j_kin, goal in ((push, 0.5, False), (push, 0.0, True), (S1, 0.5, True)):
+        search = Search(scenario, budget=10, depth_limit=3, beta=1.4, seed=0)
+        search.index(search.start(), 1)
+        expand = search.choose()
+        mode = next(
+            m for m in successors(initial_mode(scenario), scenario) if is_goal_mode(m, scenario)
+        )
+        rec = search.record_kin(
+            expand.parent, search.root.prefix.extend(mode), KinematicResult(True, j_kin, ())
+        )
+        assert rec.queue_to is goal and rec.node.goal is goal and rec.node.terminal is goal
+        assert (search.to_pending == 1) is goal
+
+
+def test_a_box_sliding_in_the_last_stage_is_not_yet_placed():
+    """A prefix whose last stage slides the box is no goal node even in X_goal (its
+    friction vanishes as it stops); the push that then sticks the box is one."""
+    from locoman.common.modes import reaches_goal
+    from locoman.common.scenario_files import load_scenario
+
+    push = load_scenario("table_push")
+    start = initial_mode(push).format()
+    slide = start.replace("left_hand=free", "left_hand=box_back:stick").replace(
+        "right_hand=free", "right_hand=box_back:stick"
+    )
+    slide = slide.replace("box_bottom=tabletop:stick", "box_bottom=tabletop:slide")
+    stick = slide.replace("box_bottom=tabletop:slide", "box_bottom=tabletop:stick")
+    released = stick.replace("left_hand=box_back:stick", "left_hand=free")
+    assert not reaches_goal(Prefix.parse(f"{start};{slide};{stick}", push), 0.0, push)
+    assert reaches_goal(Prefix.parse(f"{start};{slide};{stick};{released}", push), 0.0, push)
+    assert not reaches_goal(Prefix.parse(f"{start};{slide};{stick};{released}", push), 0.5, push)
