@@ -145,6 +145,8 @@ def page_data(playbacks: list[Playback]) -> dict:
                 "end": float(traj.t[-1]),
                 "bands": [b.to_dict() for b in timeline.bands(traj)],
                 "arrows": arrow_legend(traj),
+                # interfaces that slide at some stage: the legend explains their disc
+                "sliding": sorted({n for b in timeline.bands(traj) for n in b.sliding}),
                 "bounds": scene.scene_bounds([traj, *others], robot),
                 "overlays": [
                     {

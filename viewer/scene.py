@@ -9,6 +9,8 @@ them), so the page only replays commands into meshcat's viewer. Paths:
 - ``/locoman/contacts/<interface>/{point,shaft,head}``: the contact point and its force
   arrow (force exerted on the interface's own body, length ∝ |f| with one scale per
   interface kind, ``arrow_scales``: a palm's 20 N is as legible as a foot's 350 N);
+  ``/locoman/contacts/<interface>/slide``: a flat white disc around the point while the
+  contact slides (θ = ``slide``);
 - ``/locoman/overlay/robot/<geometry>``, ``/locoman/overlay/box`` (then ``overlay1``,
   ``overlay2``, …): translucent robots and boxes playing overlaid trajectories (a
   simulation of the plan, or other solutions as ghosts). The page's script makes them
@@ -44,7 +46,10 @@ from locoman.viewer.meshes import VisualRobot, trajectory_joint_names
 #: Length [m] that the largest force of an interface kind may reach (at most).
 ARROW_LENGTH = 0.4
 HEAD_LENGTH = 0.05
+UP = np.array([0.0, 0.0, 1.0])
 HIDDEN = 1e-4  # scale of a marker that is not shown (free interface)
+SLIDE_COLOR = 0xFFFFFF  # the disc of a sliding contact
+SLIDE_RADIUS = 0.035  # [m]
 DISCRETE = 2300  # THREE.InterpolateDiscrete
 COLORS = (0xE6194B, 0x3CB44B, 0x4363D8, 0xF58231, 0x911EB4, 0x42D4F4, 0xF032E6, 0x9A6324)
 BOX_COLOR, TABLE_COLOR, FLOOR_COLOR = 0xD08C3C, 0x8B6B4A, 0xD8D8D8
@@ -116,6 +121,9 @@ def scene_commands(traj: Trajectory, robot: VisualRobot) -> list[bytes]:
         cmds.append(SetObject(g.Cylinder(1.0, 0.008), mat, _path("contacts", name, "shaft")))
         head = g.Cylinder(HEAD_LENGTH, radiusTop=0.0, radiusBottom=0.022)
         cmds.append(SetObject(head, mat, _path("contacts", name, "head")))
+        white = g.MeshLambertMaterial(color=SLIDE_COLOR, opacity=0.9, depthTest=False)
+        disc = g.Cylinder(0.004, SLIDE_RADIUS)
+        cmds.append(SetObject(disc, white, _path("contacts", name, "slide")))
     cmds.append(SetProperty("visible", False, Path(("Axes",))))
     cmds.append(SetTransform(_translation((0.0, 0.0, 0.001)), Path(("Grid",))))  # above the floor
     x, y, z = CAMERA
@@ -285,15 +293,18 @@ class _DiscreteTrack(AnimationTrack):
 
 
 def _contact_clips(traj: Trajectory, k: int, scale: float) -> dict[str, AnimationClip]:
-    """Point, shaft and head of interface k: one key per interval, plus the last knot."""
+    """Point, shaft, head and slide disc of interface k: one key per interval, plus the
+    last knot. The disc lies in the horizontal plane (the tabletop, the floor)."""
     n = traj.n_intervals
     keys = [float(x) for x in traj.t[:n]] + [float(traj.t[-1])]
     rows = list(range(n)) + [n - 1]
     name = traj.interfaces[k]
     modes = modes_of(traj)
     tracks: dict[str, dict[str, list]] = {
-        p: {"position": [], "quaternion": [], "scale": []} for p in ("point", "shaft", "head")
+        p: {"position": [], "quaternion": [], "scale": []}
+        for p in ("point", "shaft", "head", "slide")
     }
+    flat = [float(v) for v in pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), UP).coeffs()]
     for i in rows:
         p = np.asarray(traj.contact_points[i, k], dtype=float)
         f = np.asarray(traj.wrenches[i, k, :3], dtype=float)
@@ -302,7 +313,9 @@ def _contact_clips(traj: Trajectory, k: int, scale: float) -> dict[str, Animatio
         d = f / np.linalg.norm(f) if shown else np.array([0.0, 0.0, 1.0])
         quat = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), d).coeffs()
         on = 1.0 if shown else HIDDEN
-        touching = 1.0 if not modes[int(traj.mode_index[i])][name].free else HIDDEN
+        st = modes[int(traj.mode_index[i])][name]
+        touching = 1.0 if not st.free else HIDDEN
+        sliding = 1.0 if not st.free and st.type == "slide" else HIDDEN
         parts = {
             "point": (p, [touching] * 3),
             "shaft": (p + d * length / 2, [on, max(length, HIDDEN), on]),
@@ -312,6 +325,9 @@ def _contact_clips(traj: Trajectory, k: int, scale: float) -> dict[str, Animatio
             tracks[part]["position"].append([float(v) for v in pos])
             tracks[part]["quaternion"].append([float(v) for v in quat])
             tracks[part]["scale"].append([float(v) for v in sc])
+        tracks["slide"]["position"].append([float(v) for v in p])
+        tracks["slide"]["quaternion"].append(flat)
+        tracks["slide"]["scale"].append([sliding] * 3)
     types = {"position": "vector3", "quaternion": "quaternion", "scale": "vector3"}
     return {
         part: AnimationClip(

@@ -28,3 +28,30 @@ def test_labels_without_slide_are_unchanged():
     b = bands(resting(sc, (0.75, 0.0, sc.table.top + 0.125)))
     assert all(x.sliding == () for x in b)
     assert b[0].label == "c0 start" and b[1].label == "c1 unchanged"
+
+
+def test_sliding_contacts_wear_a_disc_in_the_3d_view():
+    """The box_bottom disc is shown (scale 1) on every interval of a slide stage (the
+    last key repeats the last interval), the feet's discs stay hidden, and in a scene
+    without slide every disc is hidden; the legend lists the sliding interface."""
+    import numpy as np
+
+    from locoman.viewer import scene
+    from locoman.viewer.page import Playback, page_data
+
+    traj = sliding(load_scenario("table_push"))
+    k = traj.interfaces.index("box_bottom")
+    scale = np.array(scene._contact_clips(traj, k, 1.0)["slide"].tracks["scale"].values)
+    rows = [*range(traj.n_intervals), traj.n_intervals - 1]
+    slides = np.array([traj.mode_index[i] < 2 for i in rows])
+    assert slides.any() and np.all(scale[slides] == 1.0)
+    assert np.all(scale[~slides] == scene.HIDDEN)
+    foot = traj.interfaces.index("left_foot")
+    feet = np.array(scene._contact_clips(traj, foot, 1.0)["slide"].tracks["scale"].values)
+    assert np.all(feet == scene.HIDDEN)
+    sc = load_scenario("scenario1")
+    still = resting(sc, (0.75, 0.0, sc.table.top + 0.125))
+    for j in range(len(still.interfaces)):
+        ring = scene._contact_clips(still, j, 1.0)["slide"].tracks["scale"].values
+        assert np.all(np.array(ring) == scene.HIDDEN)
+    assert page_data([Playback("1", "push", traj)])["solutions"][0]["sliding"] == ["box_bottom"]

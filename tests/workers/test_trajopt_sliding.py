@@ -29,6 +29,17 @@ PUSH = [
     f"{PALMS},box_bottom=tabletop:stick",
     f"{FREE},box_bottom=tabletop:stick",
 ]
+LEFT = f"left_hand=box_back:stick,right_hand=free,{FEET}"
+RIGHT = f"left_hand=free,right_hand=box_back:stick,{FEET}"
+#: the push the search finds on table_push: the left palm slides the box, the right joins
+#: as it stops (slide → stick), then the left lets go. (``PUSH`` itself, both palms from
+#: the start, stalls in phase 1 since the box's momentum balance is exact.)
+FOUND_PUSH = [
+    PUSH[0],
+    f"{LEFT},box_bottom=tabletop:slide",
+    f"{PALMS},box_bottom=tabletop:stick",
+    f"{RIGHT},box_bottom=tabletop:stick",
+]
 
 
 @pytest.fixture(scope="module")
@@ -138,14 +149,15 @@ def test_a_resting_slide_contact_of_c_K_carries_no_friction(push):
 
 @pytest.fixture(scope="module")
 def pushed(push):
-    """The push solved by problem (10) with real IPOPT (the monotone ``ipopt`` solver)."""
+    """The push the search finds, solved by problem (10) with real IPOPT (the monotone
+    ``ipopt`` solver)."""
     from dataclasses import replace
 
     from locoman.common.modes import Prefix
     from locoman.workers.trajopt import solve_sequence
 
     sc = replace(push, trajopt=replace(push.trajopt, nlp_solver="ipopt"))
-    return sc, solve_sequence(sc, Prefix.parse(";".join(PUSH), sc))
+    return sc, solve_sequence(sc, Prefix.parse(";".join(FOUND_PUSH), sc))
 
 
 @pytest.mark.slow

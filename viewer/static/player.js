@@ -254,6 +254,12 @@
       span.textContent = `${n(a.newton_per_cm)} at the ${a.kind}`;
       arrows.appendChild(span);
     }
+    if (s.sliding && s.sliding.length) {
+      const ring = document.createElement("span");
+      ring.id = "lm-slide";
+      ring.textContent = `white disc: sliding contact (${s.sliding.join(", ")})`;
+      arrows.appendChild(ring);
+    }
   }
 
   // --------------------------------------------------------------- selection
