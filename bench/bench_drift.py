@@ -21,27 +21,21 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from bench_simulate import _commit, _plans
-from figures import DRIFTS, drift_profile
-
-from locoman.common.modes import Mode
-from locoman.common.robot import load_robot
-from locoman.workers.validate import validate
-from locoman.workers.validate.kinematics import Scene
+from figures import DRIFTS, physical_figures
 
 OUT = Path(__file__).resolve().parent / "results" / "drift.json"
+#: the keys of ``figures.physical_figures`` this bench reports
+KEYS = (
+    *(f"drift_{n}_{w}_of_bound" for n in DRIFTS.values() for w in ("max", "median")),
+    "knot_rate_gap_N",
+    "knot_box_gap_N",
+)
 
 
 def plan_drift(traj) -> dict:
     """Drift figures of one trajectory (fractions of the bound; knot-wise readings [N])."""
-    sc = traj.scenario_obj()
-    robot = load_robot(sc.robot.locked_joints)
-    s = Scene(traj, sc, robot, tuple(Mode.parse(m, sc) for m in traj.modes))
-    res = validate(traj, sc, robot=robot).residuals
-    return {
-        **drift_profile(s),
-        "knot_rate_gap_N": res["momentum_rate"],
-        "knot_box_gap_N": res["object_newton_euler"],
-    }
+    figures = physical_figures(traj)
+    return {k: figures[k] for k in KEYS}
 
 
 def measure(args) -> dict:
