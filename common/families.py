@@ -17,8 +17,17 @@ interfaces and allowed contacts, not from names).
 * ``<manoeuvre>``, the first that holds:
   ``throw``: in some mode the box touches nothing (no hand, no surface): it flies;
   ``lift``: in some mode the box has no support contact (hands alone hold it);
-  ``push``: the box keeps a support contact in every mode and a hand touches it;
+  ``push`` / ``drag``: the box keeps a support contact in every mode, a hand touches
+  it, and in some mode it slides on its support (every support contact ``slide``):
+  ``drag`` when the slide brings it nearer the robot, ``push`` when it takes it away
+  or never slides (a push its stick contact resists);
   ``rest``: nothing but its supports ever touches the box.
+
+  Nearer or away: the box's horizontal displacement D over the modes that slide it,
+  along u, the direction from the robot's start (``robot.base_xy``) to the box's start.
+  D is what the trajectory does in the intervals of those modes when one is given;
+  without one it is from the box's start to the goal region's centre. ``drag`` when
+  D·u < 0.
 * ``, foot lifted``: some foot leaves the floor. With a trajectory: during an interval
   whose mode leaves the foot free, its contact point rises more than ``FOOT_CLEARANCE``
   above where it stood at t = 0 (a foot released only in the goal mode c_K, which holds
@@ -34,13 +43,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from locoman.common.errors import ModeError, TrajectoryError
 from locoman.common.modes import Mode, Prefix
 from locoman.common.roles import object_contacts, roles
 from locoman.common.scenario import Scenario
 from locoman.common.trajectory import Trajectory
 
-MANOEUVRES = ("throw", "lift", "push", "rest")
+MANOEUVRES = ("throw", "lift", "push", "drag", "rest")
 FOOT_LIFTED = ", foot lifted"
 #: a free foot whose contact point rises more than this above its start has left the floor [m]
 FOOT_CLEARANCE = 0.01
@@ -67,7 +78,8 @@ def family(
     elif any(not c.supports for c in touched):
         manoeuvre = "lift"
     elif used:
-        manoeuvre = "push"
+        slides = [c.supports > 0 and not c.stuck for c in touched]
+        manoeuvre = "drag" if _nearer(slides, scenario, trajectory) else "push"
     else:
         manoeuvre = "rest"
     if trajectory is None:
@@ -75,6 +87,26 @@ def family(
     else:
         lifted = any(_leaves_floor(trajectory, modes, f) for f in r.feet)
     return f"{_hands(used)} {manoeuvre}" + (FOOT_LIFTED if lifted else "")
+
+
+def _nearer(slides: list[bool], scenario: Scenario, trajectory: Trajectory | None) -> bool:
+    """Whether the modes flagged in ``slides`` bring the box nearer the robot (D·u < 0,
+    module docstring)."""
+    if not any(slides):
+        return False
+    start = np.asarray(scenario.box.initial_position[:2], dtype=float)
+    u = start - np.asarray(scenario.robot.base_xy, dtype=float)
+    if trajectory is None:
+        g = scenario.goal
+        if g is None:
+            return False
+        d = np.array([np.mean(g.region_x), np.mean(g.region_y)]) - start
+    else:
+        xy = trajectory.object_pose[:, :2]
+        stage = trajectory.mode_index.astype(int)  # interval i lies in stage c_k, k = stage[i]
+        sliding = np.array([slides[k] for k in stage], dtype=bool)
+        d = (np.diff(xy, axis=0) * sliding[:, None]).sum(axis=0)
+    return bool(float(d @ u) < 0.0)
 
 
 def _leaves_floor(traj: Trajectory, modes: tuple[Mode, ...], foot: str) -> bool:

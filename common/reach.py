@@ -35,6 +35,11 @@ def goal_face(scenario) -> tuple[float, float, float]:
     return hx, hy, float(np.linalg.norm(origin))
 
 
+def goal_centre_z(scenario) -> float:
+    """Height [m] of the box centre resting on the goal surface by its goal face."""
+    return scenario.goal_height + goal_face(scenario)[2]
+
+
 def fit_region(scenario) -> list[tuple[tuple[float, float], tuple[float, float]]]:
     """The parts [m] of the goal region where the box's goal face lies wholly on the goal
     surface, at its initial yaw and turned by 90° (empty: it fits nowhere)."""

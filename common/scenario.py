@@ -262,6 +262,13 @@ class Scenario:
     def passive(self) -> tuple[str, ...]:
         return tuple(i.name for i in self.interfaces if not i.active)
 
+    @cached_property
+    def goal_height(self) -> float:
+        """Height [m] of the goal surface: the tabletop, or the floor (z = 0)."""
+        if self.goal is None or self.interface(self.goal.partner).body != "table":
+            return 0.0
+        return self.table.top
+
     def interface(self, name: str) -> Interface:
         for i in self.interfaces:
             if i.name == name:

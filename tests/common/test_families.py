@@ -166,3 +166,32 @@ def test_a_box_pushed_across_the_table_is_a_push():
     from tests.workers.test_trajopt_sliding import PUSH
 
     assert family(";".join(PUSH), load_scenario("table_push")) == "two-hand push"
+
+
+def test_a_box_slid_nearer_the_robot_is_a_drag():
+    """floor_drag: palms on its sides while the box slides on the floor, then stops: a
+    drag, since its goal is nearer the robot; a push is not turned into one."""
+    drag = load_scenario("floor_drag")
+    slide = [INIT, _mode(LEFT, RIGHT, "floor:slide"), _mode(LEFT, RIGHT), INIT]
+    assert family(slide, drag) == "two-hand drag"
+    assert family([INIT, _mode(LEFT, RIGHT), INIT], drag) == "two-hand push"  # never slides
+    assert family(slide[:2] + [_mode(LEFT, RIGHT, "free"), INIT], drag) == "two-hand lift"
+
+
+def test_the_trajectory_decides_push_or_drag():
+    """With a trajectory, the box's displacement in the sliding stages decides: 10 cm
+    toward the robot is a drag, 10 cm away a push, a move in a stick stage counts not."""
+    import dataclasses
+
+    drag = load_scenario("floor_drag")
+    slide = [INIT, _mode(LEFT, RIGHT, "floor:slide"), _mode(LEFT, RIGHT), INIT]
+    base = _trajectory(slide, drag)  # intervals 0, 1, 2 in stages c_0, c_1, c_2
+
+    def moved(interval: int, dx: float) -> Trajectory:
+        P = np.array(base.object_pose)
+        P[interval + 1 :, 0] += dx
+        return dataclasses.replace(base, object_pose=P)
+
+    assert family(slide, drag, moved(1, -0.10)) == "two-hand drag"
+    assert family(slide, drag, moved(1, +0.10)) == "two-hand push"
+    assert family(slide, drag, moved(2, -0.10)) == "two-hand push"  # c_2 sticks

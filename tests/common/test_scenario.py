@@ -39,6 +39,17 @@ def test_scenarios_differ_only_in_table_and_budget():
     assert (a.search.iterations, b.search.iterations) == (250, 2000)
 
 
+def test_the_goal_height_is_the_goal_surfaces():
+    """The goal surface's height: the tabletop's where the goal is on the table, 0 for
+    a floor goal; the box rests there with its goal face down (centre half a box up)."""
+    from locoman.common.reach import goal_centre_z
+
+    s1, drag = load_scenario("scenario1"), load_scenario("floor_drag")
+    assert s1.goal_height == pytest.approx(0.8) and drag.goal_height == 0.0
+    assert goal_centre_z(s1) == pytest.approx(0.8 + 0.125)
+    assert goal_centre_z(drag) == pytest.approx(0.125)
+
+
 def test_scenario_is_immutable():
     """A Scenario cannot be modified after validation."""
     s = load_scenario("scenario1")

@@ -97,3 +97,36 @@ def test_a_box_nothing_pushes_does_not_start_to_slide():
     still = recheck(P, robot, Prefix.parse(";".join(alone), P), [(q, pose)] * 3, 0.0)
     assert "unpushed_slide" in still.residuals
     assert not [f for f in still.failures if f.startswith("unpushed_slide")]
+
+
+def test_a_floor_goal_is_measured_on_the_floor():
+    """floor_drag's goal lies on the floor: J_kin is 1 at the start (7 cm out of X_goal,
+    not 0.8 m under a tabletop) and 0 for the box resting in X_goal on the floor."""
+    from locoman.workers.kinematic.solve import goal_distance, j_kin
+
+    d = load_scenario("floor_drag")
+    o0 = initial_configuration(d)[1]
+    assert goal_distance(d, o0) == pytest.approx(0.44 - 0.37, abs=1e-12)
+    assert j_kin(d, o0) == pytest.approx(1.0)
+    assert j_kin(d, [0.30, 0.0, 0.125, 0, 0, 0, 1]) == 0.0
+
+
+def test_the_drag_reaches_its_floor_goal():
+    """Palms on the sides, the box slides on the floor, then sticks: problem (8) pulls it
+    within 1 cm of X_goal (J_kin ≤ 0.1, a goal node), its height and uprightness kept."""
+    d = load_scenario("floor_drag")
+    init = "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick"
+    held = "left_hand=box_left:stick,right_hand=box_right:stick,"
+    held += "left_foot=floor:stick,right_foot=floor:stick"
+    seq = [
+        f"{init},box_bottom=floor:stick",
+        f"{held},box_bottom=floor:slide",
+        f"{held},box_bottom=floor:stick",
+        f"{init},box_bottom=floor:stick",
+    ]
+    r = solve_prefix(d, Prefix.parse(";".join(seq), d))
+    assert r.feasible, r.reason
+    assert r.j_kin <= 0.1
+    o = np.asarray(r.configurations[-1][1])
+    assert o[0] < 0.38 and o[2] == pytest.approx(0.125, abs=1e-6)
+    assert abs(o[3]) < 1e-6 and abs(o[4]) < 1e-6  # upright: roll and pitch zero

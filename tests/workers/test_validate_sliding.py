@@ -105,3 +105,27 @@ def test_shared_rule_numbers():
     slow = np.array([SLIP_EPS, 0.0])
     half = np.array([-mu * fn / np.sqrt(2.0), 0.0, fn])
     assert np.allclose(sliding_residual(half, Rp, mu, slow), 0.0)
+
+
+def test_a_recorded_drag_is_valid_and_its_friction_opposes_the_slip():
+    """floor_drag's two-hand drag from the search validates, its family is a drag, the
+    floor's friction on the box points against its slip (+x while it slides in), and the
+    same plan with that friction turned along the slip is refused by sliding_friction."""
+    from pathlib import Path
+
+    from locoman.common.families import family
+    from locoman.common.trajectory import Trajectory
+
+    plan = Trajectory.load(
+        Path(__file__).resolve().parents[1] / "data" / "floor_drag_validated.npz"
+    )
+    assert validate(plan).valid
+    assert family(list(plan.modes), load_scenario("floor_drag"), plan) == "two-hand drag"
+    k, slide = plan.interfaces.index("box_bottom"), plan.mode_index == 1
+    dx = np.diff(plan.object_pose[:, 0])[slide]
+    fx = plan.wrenches[slide, k, 0]
+    moving = dx < -1e-3  # [m] per interval: the box slides in, toward the robot
+    assert moving.sum() >= 4 and np.all(fx[moving] > 0)
+    w = np.array(plan.wrenches)
+    w[slide, k, :2] *= -1.0
+    assert "sliding_friction" in validate(plan.replace(wrenches=w)).failed_checks

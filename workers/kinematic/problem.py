@@ -24,6 +24,7 @@ from locoman.common.errors import SolverError
 from locoman.common.geometry import table_box
 from locoman.common.initial_state import Config, initial_configuration
 from locoman.common.modes import Prefix, check_sequence
+from locoman.common.reach import goal_centre_z
 from locoman.common.robot import RobotModel, load_robot
 from locoman.common.scenario import Scenario
 from locoman.workers.kinematic.background import BackgroundSolver
@@ -158,7 +159,7 @@ def assemble(
     qnom = initial_configuration(scenario)[0]
     weights = [k.w_posture, k.w_base, 0.1, k.w_goal]
     g = scenario.goal
-    goal = [*g.region_x, *g.region_y, scenario.table.top + scenario.box.size[2] / 2]
+    goal = [*g.region_x, *g.region_y, goal_centre_z(scenario)]
     touch = touch or [touching(modes[i - 1], modes[i]) for i in range(1, depth + 1)]
     pair_on = [(~exempt_pairs(scenario, robot, nlp.pairs, t)).astype(float) for t in touch]
     p = np.concatenate(

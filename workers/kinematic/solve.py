@@ -14,6 +14,7 @@ import numpy as np
 
 from locoman.common.contact_rules import impossible_switches
 from locoman.common.modes import Prefix
+from locoman.common.reach import goal_centre_z
 from locoman.common.results import KinematicResult
 from locoman.common.robot import load_robot
 from locoman.common.scenario import Scenario
@@ -37,7 +38,7 @@ def goal_distance(scenario: Scenario, obj) -> float:
     x, y, z = np.asarray(obj[:3], dtype=float)
     dx = max(g.region_x[0] - x, 0.0, x - g.region_x[1])
     dy = max(g.region_y[0] - y, 0.0, y - g.region_y[1])
-    dz = z - (scenario.table.top + scenario.box.size[2] / 2)
+    dz = z - goal_centre_z(scenario)
     return float(np.sqrt(dx * dx + dy * dy + dz * dz))
 
 

@@ -4,8 +4,9 @@
 
 | criterion | holds when |
 | --- | --- |
-| ``box_on_table`` | at the end, the box rests on the tabletop: centre height within |
-| | ``SURFACE_TOL`` of top + half height, centre over the top |
+| ``box_on_table`` | at the end, the box rests on the goal surface: centre height within |
+| | ``SURFACE_TOL`` of its top + half height, centre over the top (a floor goal: the |
+| | floor, anywhere) |
 | ``box_in_goal`` | at the end, the box centre lies in X_goal (``goal.region_x``, ``region_y``) |
 | ``box_upright`` | at the end, the box's z axis within ``UPRIGHT_TOL`` of the world's |
 | ``box_at_rest`` | at the end, the box's speed ≤ ``REST_SPEED`` |
@@ -36,6 +37,7 @@ import pinocchio as pin
 
 from locoman.common.geometry import table_box
 from locoman.common.modes import Mode
+from locoman.common.reach import goal_centre_z
 from locoman.common.trajectory import Trajectory
 from locoman.workers.simulate.model import SceneModel
 from locoman.workers.simulate.rollout import SITES, Steps
@@ -162,9 +164,8 @@ def judge(sm: SceneModel, plan: Trajectory, steps: Steps) -> Verdict:
     q_end, _, box_pose, box_twist = smap.read(steps.qpos[-1], steps.qvel[-1])
     R_box = steps.box_frame[-1]
     centre, half = table_box(sc)
-    box_half = 0.5 * np.asarray(sc.box.size)
-    height_err = float(box_pose[2] - (sc.table.top + box_half[2]))
-    over_top = bool(np.all(np.abs(box_pose[:2] - centre[:2]) <= half[:2]))
+    height_err = float(box_pose[2] - goal_centre_z(sc))
+    over_top = sc.goal_height == 0.0 or bool(np.all(np.abs(box_pose[:2] - centre[:2]) <= half[:2]))
     g = sc.goal
     in_goal = bool(
         g.region_x[0] <= box_pose[0] <= g.region_x[1]
