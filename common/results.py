@@ -99,6 +99,21 @@ PHASE_KEYS = (
 #: ``timings`` keys of a result produced by a fallback solver: the first attempt's
 #: solver, status, iterations and solver time [s] (``phases()["fallback"]``).
 FALLBACK_KEYS = ("solver", "status", "iterations", "s")
+#: ``timings`` keys of the per-iterate constraint violation |g − [lbg, ubg]|∞ of each
+#: phase (``fallback_phase1_violation``: the first attempt's phase 1), as
+#: ``encode_history`` strings (``timings`` holds scalars only: it travels as one map)
+HISTORY_KEYS = ("phase1_violation", "phase2_violation", "fallback_phase1_violation")
+
+
+def encode_history(values: Iterable[float]) -> str:
+    """Floats -> one string of 3-significant-digit numbers separated by spaces
+    (~6 characters an iterate: a 400-iteration phase is ~2.5 kB)."""
+    return " ".join(f"{float(v):.3g}" for v in values)
+
+
+def decode_history(text: str) -> list[float]:
+    """Inverse of ``encode_history`` (``inf``/``nan`` included)."""
+    return [float(v) for v in text.split()]
 
 
 @wire.wire_equality
@@ -150,6 +165,11 @@ class TrajectoryResult:
         fb = {k: self.timings.get(f"fallback_{k}") for k in FALLBACK_KEYS}
         out["fallback"] = fb if fb["solver"] is not None else None
         return out
+
+    def histories(self) -> dict[str, list[float]]:
+        """The per-iterate violation [m, rad, N, N·m] of each phase that recorded one
+        (``HISTORY_KEYS`` present in ``timings``), decoded."""
+        return {k: decode_history(self.timings[k]) for k in HISTORY_KEYS if k in self.timings}
 
     def with_j_to(self, w_jerk: float) -> TrajectoryResult:
         """Set ``j_to`` by eq. (15) (the penalty unless validated with finite costs)."""

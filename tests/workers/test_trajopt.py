@@ -12,6 +12,7 @@ from locoman.common.modes import Prefix
 from locoman.common.scenario_files import load_scenario
 from locoman.common.trajectory import Trajectory
 from locoman.workers.trajopt import solve_sequence
+from locoman.workers.trajopt.ipopt_options import CONSTR_VIOL_TOL
 from locoman.workers.validate import validate
 from tests.common.test_modes import LIFT
 
@@ -35,6 +36,20 @@ def test_lift_and_place_converges_and_validates(lift):
     assert r.converged, (r.status, r.failures)
     assert r.valid and r.j_res < 1e-6
     assert len(r.durations) == 3 and r.iterations > 0 and np.isfinite(r.j_jerk)
+
+
+@pytest.mark.slow
+def test_each_phase_records_its_violation_history(lift):
+    """The lift's result carries each phase's per-iterate violation (IPOPT's iterate 0
+    and one per iteration), compact, ending within the tolerance of the converged solve."""
+    _, r = lift
+    h, t = r.histories(), r.timings
+    assert set(h) == {"phase1_violation", "phase2_violation"}
+    assert len(h["phase1_violation"]) == t["phase1_iterations"] + 1
+    assert len(h["phase2_violation"]) == t["phase2_iterations"] + 1
+    assert h["phase2_violation"][-1] <= CONSTR_VIOL_TOL
+    assert h["phase1_violation"][0] > h["phase1_violation"][-1]
+    assert len(t["phase1_violation"]) + len(t["phase2_violation"]) < 8 * (r.iterations + 2)
 
 
 @pytest.mark.slow

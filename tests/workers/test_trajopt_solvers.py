@@ -14,7 +14,7 @@ from locoman.common.modes import Prefix
 from locoman.common.scenario import TRAJOPT_NLP_SOLVERS
 from locoman.common.scenario_files import load_scenario
 from locoman.workers.trajopt import nlp_solvers
-from locoman.workers.trajopt.stall import SLOW_OPENING
+from locoman.workers.trajopt.stall import SLOW_OPENING, STALLED_EARLY
 from locoman.workers.trajopt.stall import STATUS as STALLED
 from tests.common.test_modes import LIFT
 
@@ -41,12 +41,13 @@ def test_cli_refuses_an_unknown_nlp_solver_in_one_line():
 
 
 def test_only_solves_without_a_verdict_fall_back():
-    """Converged, locally infeasible and stalled solves are verdicts; the iteration cap, a
-    failed restoration and a slow opening are not."""
+    """Converged, locally infeasible and stalled (late or early) solves are verdicts; the
+    iteration cap, a failed restoration and a slow opening are not."""
     for status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         assert not nlp_solvers.needs_fallback(status)
     assert not nlp_solvers.needs_fallback("Infeasible_Problem_Detected")
     assert not nlp_solvers.needs_fallback(STALLED)
+    assert not nlp_solvers.needs_fallback(STALLED_EARLY)
     for status in ("Maximum_Iterations_Exceeded", "Restoration_Failed", SLOW_OPENING):
         assert nlp_solvers.needs_fallback(status)
     assert nlp_solvers.NLP_SOLVERS["ipopt"].fallback is None
@@ -72,6 +73,12 @@ def test_capped_adaptive_solve_is_solved_again_by_ipopt():
     # the result travels to the coordinator as it is (timings are flat scalars on the wire)
     back = decode(ToResult(job_id=1, attempt=1, worker="w", result=r).encode()).result
     assert back.solver == "ipopt" and back.phases()["fallback"] == fb
+    # both attempts' violation histories: iterate 0 and three iterations each
+    assert {k: len(v) for k, v in back.histories().items()} == {
+        "phase1_violation": 4,
+        "fallback_phase1_violation": 4,
+    }
+    assert back.histories() == r.histories()
     assert r.status == "Maximum_Iterations_Exceeded"
     tr = problem.transcription
     sizes = {len(np.frombuffer(key[0], dtype=np.int64)) for key in tr._solvers.keys()}

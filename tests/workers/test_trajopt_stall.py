@@ -9,15 +9,21 @@ import pytest
 from locoman.common.modes import Prefix
 from locoman.common.scenario_files import load_scenario
 from locoman.workers.trajopt.stall import (
+    EARLY_FACTOR,
+    EARLY_START,
+    EARLY_VIOLATION,
+    EARLY_WINDOW,
     OPENING_VIOLATION,
     OPENING_WINDOW,
     SLOW_FLOOR,
     SLOW_ITERATIONS,
     SLOW_OPENING,
     SLOWDOWN,
+    STALLED_EARLY,
     STATUS,
     VIOLATION,
     StallStop,
+    early_stop_at,
 )
 
 ONE_PALM = [
@@ -78,6 +84,47 @@ def test_opening_must_halve_its_violation_every_window():
     assert ret.index(1) == OPENING_WINDOW and cb.stop_status == SLOW_OPENING
     cb.reset(np.zeros(3), np.zeros(3), opening=150)
     assert set(_feed(cb, [100.0 * 0.9**k for k in range(80)])) == {0}
+
+
+def _falls_to(floor: float, at: int, n: int) -> list[float]:
+    """A violation that halves from 400 every few iterates, reaches ``floor`` at iterate
+    ``at`` and stays there, bumping up to 2 × floor every seventh iterate."""
+    head = [max(floor, 400.0 * (floor / 400.0) ** (k / at)) for k in range(at)]
+    tail = [2 * floor if k % 7 == 3 else floor for k in range(n - at)]
+    return head + tail
+
+
+def test_early_stop_fires_on_a_violation_that_stops_falling_far_from_feasibility():
+    """A violation that creeps down to a floor of 0.5 by iterate 45 (the failed lifts'
+    shape) stops with ``Stalled_Early`` once a whole window has not bettered it, at the
+    iterate ``early_stop_at`` predicts; unarmed, the callback lets it run."""
+    h = _falls_to(0.5, 45, 120)
+    expected = max(EARLY_START, 45 + EARLY_WINDOW)
+    assert early_stop_at(h) == expected
+    cb = StallStop("t_early", 2, 3, 0)
+    cb.reset(np.zeros(3), np.zeros(3), early=True)
+    ret = _feed(cb, h)
+    assert ret.index(1) == expected and cb.stalled_at == expected
+    assert cb.stop_status == STALLED_EARLY
+    cb.reset(np.zeros(3), np.zeros(3))
+    assert set(_feed(cb, h)) == {0} and cb.stop_status is None
+
+
+def test_early_stop_spares_violations_that_keep_falling_or_are_near_feasibility():
+    """A violation that falls by 20 % an iterate with a plateau one iterate shorter than
+    the window, one whose floor is the rule's threshold, and one that improves by just
+    over the factor per window all run on."""
+    plateau = [100.0 * 0.8**k for k in range(30)]
+    plateau += [plateau[-1]] * (EARLY_WINDOW - 1) + [
+        plateau[-1] * 0.5 ** (k + 1) for k in range(60)
+    ]
+    assert early_stop_at(plateau) is None
+    assert early_stop_at(_falls_to(EARLY_VIOLATION, 20, 150)) is None
+    creep = [EARLY_FACTOR ** (1.01 * k / EARLY_WINDOW) for k in range(200)]
+    assert early_stop_at(creep) is None and early_stop_at([1.0] * 200) == EARLY_START
+    cb = StallStop("t_falls", 2, 3, 0)
+    cb.reset(np.zeros(3), np.zeros(3), early=True)
+    assert set(_feed(cb, plateau)) == {0} and cb.stop_status is None
 
 
 class _Clock:

@@ -19,10 +19,11 @@ grasp-then-throw climbed to μ = 10^4.3), so ``"adaptive"`` has an *opening* bud
 phase 1 that does not halve its constraint violation every 25 iterates until it is
 within 1, or is not within 1 by iteration ``OPENING``, stops as ``stall.SLOW_OPENING``.
 An ``"adaptive"`` solve that ends without a verdict (``VERDICTS``: converged, IPOPT's
-local infeasibility, or ``stall.STATUS``) — a slow opening, the iteration cap, a
-failed restoration, an error in the step computation, a NaN — is solved again by
-``fallback``; its result then says ``solver = "ipopt"`` and ``timings["fallback_*"]``
-keeps the first attempt.
+local infeasibility, ``stall.STATUS`` or ``stall.STALLED_EARLY``: a sequence whose
+violation stopped falling far from feasibility is not solved again) — a slow
+opening, the iteration cap, a failed restoration, an error in the step computation, a
+NaN — is solved again by ``fallback``; its result then says ``solver = "ipopt"`` and
+``timings["fallback_*"]`` keeps the first attempt.
 """
 
 from __future__ import annotations
@@ -32,11 +33,12 @@ from dataclasses import dataclass, field
 
 from locoman.common.errors import ScenarioError
 from locoman.common.scenario import TRAJOPT_NLP_SOLVERS
+from locoman.workers.trajopt.stall import STALLED_EARLY
 from locoman.workers.trajopt.stall import STATUS as STALLED
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: statuses that are a verdict on the sequence (no fallback after them)
-VERDICTS = (*SUCCESS, "Infeasible_Problem_Detected", STALLED)
+VERDICTS = (*SUCCESS, "Infeasible_Problem_Detected", STALLED, STALLED_EARLY)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from locoman.common.modes import Prefix
-from locoman.common.results import TrajectoryResult
+from locoman.common.results import TrajectoryResult, encode_history
 from locoman.common.scenario import Scenario
 from locoman.common.trajectory import Trajectory
 from locoman.workers.runtime import configure_solver_process
@@ -139,6 +139,7 @@ def solve(
     second = _two_phase(problem, nlp_solvers.nlp_solver(spec.fallback), free_durations)
     second.timings = dict(  # flat scalars: timings travel in the ToResult message
         second.timings,
+        fallback_phase1_violation=first.timings["phase1_violation"],
         fallback_solver=spec.name,
         fallback_status=first.status,
         fallback_iterations=first.iterations,
@@ -165,9 +166,11 @@ def _two_phase(
     # phase 1 that only feeds phase 2 stops early (``NlpSolver.phase1_options``)
     early = free_durations and bool(spec.phase1_options)
     fixed = _run(problem, spec, x0, free=False, early=early)
+    fixed.timings["phase1_violation"] = fixed.timings.pop("violation")
     if not free_durations or not fixed.converged:
         return fixed
     free = _run(problem, spec, fixed.x, free=True, lam=fixed.lam, early=early)
+    free.timings["phase2_violation"] = free.timings.pop("violation")
     phases = dict(
         phase1_iterations=fixed.iterations,
         phase1_s=fixed.solve_time_s,
@@ -179,7 +182,8 @@ def _two_phase(
     best = free if free.converged else fixed
     best.iterations = phases["phase1_iterations"] + phases["phase2_iterations"]
     best.solve_time_s = phases["phase1_s"] + phases["phase2_s"]
-    best.timings = dict(best.timings, phase=2 if best is free else 1, **phases)
+    histories = {k: r.timings[k] for r in (fixed, free) for k in r.timings if "violation" in k}
+    best.timings = dict(best.timings, phase=2 if best is free else 1, **phases, **histories)
     return best
 
 
@@ -212,7 +216,8 @@ def _run(
         warm_options = {**{k: options[k] for k in spec.phase1_options}, **warm_options}
         options = {**options, **spec.phase1_options}
     cold, warm_solver, stall = tr.solvers(rows, options, warm_options)
-    stall.reset(lbg, ubg, spec.opening if lam is None else None)
+    # every solve has the early stop (stall.early_fires); only phase 1 an opening budget
+    stall.reset(lbg, ubg, spec.opening if lam is None else None, early=True)
     t0 = time.perf_counter()
     solver, warm = (
         (cold, {}) if lam is None else (warm_solver, {"lam_g0": lam[0][rows], "lam_x0": lam[1]})
@@ -243,6 +248,8 @@ def _run(
     ok = bool(stats.get("success", False)) or status in nlp_solvers.SUCCESS
     T = x[tr.tcol()]
     timings = dict(tr.timings, problem_build_s=problem.build_s, warm_start=problem.warm_source)
+    # |g − [lbg, ubg]|∞ of every iterate (iterate 0 included), ``results.HISTORY_KEYS``
+    timings["violation"] = encode_history(stall.history)
     return TrajectoryResult(
         validated=ok and valid,
         valid=valid,

@@ -65,6 +65,62 @@ SLOW_WINDOW = 5  # iterates whose median duration is compared
 SLOW_BASE = (1, 11)  # iterates (durations) whose median is the solve's normal pace
 SLOW_FLOOR = 0.5  # [s] never stop a solve whose iterates take less than this
 SLOW_ITERATIONS = "Slow_Iterations"
+#: the early stop (``early_stop_at``): from iterate ``EARLY_START`` on, a solve whose
+#: best violation is above ``EARLY_VIOLATION`` [m, rad, N, N·m] and has not fallen
+#: below ``EARLY_FACTOR`` × the best before its last ``EARLY_WINDOW`` iterates
+EARLY_START = 40
+EARLY_WINDOW = 15
+EARLY_FACTOR = 0.9
+EARLY_VIOLATION = 0.1
+STALLED_EARLY = "Stalled_Early"
+
+
+def early_fires(
+    history,
+    start: int | None = None,
+    window: int | None = None,
+    factor: float | None = None,
+    violation: float | None = None,
+) -> bool:
+    """True when the early stop fires at the last iterate of this violation history.
+
+    With n the last iterate's index (IPOPT's iterate 0 first): n ≥ ``start``, the best
+    violation so far is above ``violation``, and the best of the last ``window``
+    iterates is above ``factor`` × the best before them (an argument left out is the
+    module's ``EARLY_*`` constant, read at the call).
+    """
+    start = EARLY_START if start is None else start
+    window = EARLY_WINDOW if window is None else window
+    factor = EARLY_FACTOR if factor is None else factor
+    violation = EARLY_VIOLATION if violation is None else violation
+    h = np.asarray(history, dtype=float)
+    n = len(h) - 1
+    if n < max(start, window) or h.min() <= violation:
+        return False
+    return bool(h[-window:].min() > factor * h[:-window].min())
+
+
+def early_stop_at(
+    history,
+    start: int | None = None,
+    window: int | None = None,
+    factor: float | None = None,
+    violation: float | None = None,
+) -> int | None:
+    """The first iterate at which ``early_fires`` on ``history``, or None (vectorised:
+    the bench judges many rules on recorded histories)."""
+    start = EARLY_START if start is None else start
+    w = EARLY_WINDOW if window is None else window
+    factor = EARLY_FACTOR if factor is None else factor
+    violation = EARLY_VIOLATION if violation is None else violation
+    h = np.asarray(history, dtype=float)
+    if len(h) <= max(start, w):
+        return None
+    best = np.minimum.accumulate(h)
+    recent = np.lib.stride_tricks.sliding_window_view(h, w).min(axis=1)  # ends at w-1..
+    n = np.arange(w, len(h))
+    hit = (n >= start) & (best[n] > violation) & (recent[n - w + 1] > factor * best[n - w])
+    return int(n[hit][0]) if hit.any() else None
 
 
 def row_violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
@@ -102,15 +158,19 @@ class StallStop(ca.Callback):
         self.stalled_at: int | None = None
         self.stop_status: str | None = None
         self.opening: int | None = None
+        self.early = False
         self.construct(name, {})
 
-    def reset(self, lbg: np.ndarray, ubg: np.ndarray, opening: int | None = None) -> None:
-        """Arm the callback for a solve with these row bounds (and opening budget)."""
+    def reset(
+        self, lbg: np.ndarray, ubg: np.ndarray, opening: int | None = None, early: bool = False
+    ) -> None:
+        """Arm the callback for a solve with these row bounds (and opening budget, and
+        the early stop when ``early``)."""
         if opening is not None and opening < 1:
             raise ValueError(f"need an opening budget >= 1 iteration, got {opening}")
         self.lbg, self.ubg = np.asarray(lbg, dtype=float), np.asarray(ubg, dtype=float)
         self.history, self.stalled_at, self.stop_status = [], None, None
-        self.opening, self.stamps = opening, []
+        self.opening, self.stamps, self.early = opening, [], early
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -140,6 +200,8 @@ class StallStop(ca.Callback):
                 self.stalled_at, self.stop_status = n - 1, SLOW_OPENING
             if self.stalled_at is None and self._slow_iterations():
                 self.stalled_at, self.stop_status = n - 1, SLOW_ITERATIONS
+            if self.stalled_at is None and self.early and early_fires(self.history):
+                self.stalled_at, self.stop_status = n - 1, STALLED_EARLY
             if self.stalled_at is None and n > self.start:
                 if min(self.history[-self.window :]) > self.violation:
                     self.stalled_at, self.stop_status = n - 1, STATUS
