@@ -10,13 +10,16 @@ solve it writes the recorded and the new status, validated, iterations and solve
 [s], and the per-iterate violation histories of every phase (``timings``
 ``*_violation``, ``common.results.HISTORY_KEYS``). The failed recorded solves go first;
 the file is rewritten after each solve, so an interrupted run keeps what it did.
-``--limit N`` stops after N solves.
+``--limit N`` stops after N solves. The early stop (``stall.early_fires``) is off
+while collecting: the rule is judged on the histories the other rules leave.
 
-``rule OUT.json [...]`` evaluates ``stall.early_stop_at`` offline on the collected phase-1
-histories (every first attempt and every fallback: a stop there is a verdict) and
+``rule OUT.json [...]`` evaluates ``stall.early_stop_at`` offline on the collected
+phase-1 histories (the phase it watches: every first attempt and every fallback; a stop
+there is a verdict) and
 writes ``bench/results/early_stop_rule.json``: false stops (validated re-solves the rule
-would stop: must be 0), the margin (the validated phase-1 iterates' best violation at
-the rule's checkpoint against its threshold), the failed re-solves it stops, where
+would stop: must be 0), the margin (the validated histories' worst ratio of the last
+window's best to the best before it, where the rule looks, against its factor), the
+failed re-solves it stops, where
 (iteration, estimated time: solver time per iterate of that phase × iterates), and the
 median failed-solve time before and after.
 
@@ -60,8 +63,11 @@ def _records(db: str) -> list[sqlite3.Row]:
 
 def collect(db: str, out: Path, limit: int | None) -> None:
     """Re-solve the recorded solves of ``db`` and write their histories to ``out``."""
-    from locoman.workers.trajopt import solve_sequence
+    from locoman.workers.trajopt import solve_sequence, stall
 
+    # the histories must run as far as the other rules let them: the early stop is
+    # judged on them (``rule``), so it is off here (early_fires reads this at each call)
+    stall.EARLY_START = 10**9
     rows = _records(db)[:limit]
     scenarios: dict[str, object] = {}
     solves = []
@@ -165,6 +171,8 @@ def judge(solves: list[dict], rule: dict) -> dict:
         # the first attempt runs first: a stop there is the verdict
         for key, h, per in sorted(runs, key=lambda r: r[0] != "fallback_phase1_violation"):
             k = stall.early_stop_at(h, **rule)
+            if key == "fallback_phase1_violation" and k == len(h) - 1:
+                k = None  # the slow opening that ended this attempt comes first (StallStop)
             if k is not None:
                 spent = s["timings"].get("fallback_s", 0.0) if key == "phase1_violation" else 0.0
                 stop = {"attempt": key, "iteration": k, "est_s": round(spent + (k + 1) * per, 2)}
@@ -195,10 +203,10 @@ def judge(solves: list[dict], rule: dict) -> dict:
 
 #: the constants a sweep tries (``--sweep``), around the chosen ones
 SWEEP = {
-    "start": (20, 30, 40, 60),
-    "window": (5, 10, 15, 20, 25),
-    "factor": (0.5, 0.8, 0.9, 0.99),
-    "violation": (0.01, 0.1, 0.3),
+    "start": (20, 40, 60),
+    "window": (5, 10, 15, 20, 25, 30),
+    "factor": (0.5, 0.9, 0.95, 0.99, 0.999),
+    "violation": (0.1, 0.3),
 }
 
 

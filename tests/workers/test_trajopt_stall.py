@@ -33,6 +33,15 @@ ONE_PALM = [
 ]
 
 
+#: a throw (two palms lift, release, the box flies) whose box lands under one palm
+ONE_PALM_THROW = [
+    ONE_PALM[0],
+    "left_hand=box_left:stick,right_hand=box_right:stick,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free",
+    "left_hand=free,right_hand=free,left_foot=floor:stick,right_foot=floor:stick,box_bottom=free",
+    "left_hand=free,right_hand=box_right:stick,left_foot=floor:stick,right_foot=floor:stick,box_bottom=tabletop:stick",
+]
+
+
 def _feed(cb: StallStop, violations) -> list[int]:
     """Call the callback as IPOPT would, with g off its bounds [0, 0] by each violation."""
     names = ca.nlpsol_out()
@@ -111,20 +120,22 @@ def test_early_stop_fires_on_a_violation_that_stops_falling_far_from_feasibility
 
 
 def test_early_stop_spares_violations_that_keep_falling_or_are_near_feasibility():
-    """A violation that falls by 20 % an iterate with a plateau one iterate shorter than
-    the window, one whose floor is the rule's threshold, and one that improves by just
-    over the factor per window all run on."""
-    plateau = [100.0 * 0.8**k for k in range(30)]
-    plateau += [plateau[-1]] * (EARLY_WINDOW - 1) + [
-        plateau[-1] * 0.5 ** (k + 1) for k in range(60)
-    ]
-    assert early_stop_at(plateau) is None
+    """A violation that falls by 2 % an iterate from 600 (the slowest validated phase 1,
+    an ``ipopt`` fallback) with plateaus one iterate shorter than the window, one whose
+    floor is the rule's threshold, and one that gains just over 1 − factor per window
+    all run on; a flat one stops at ``EARLY_START``."""
+    slow, v = [], 600.0
+    for k in range(300):
+        flat = 70 <= k < 70 + EARLY_WINDOW - 1 or 150 <= k < 150 + EARLY_WINDOW - 1
+        v = v if flat else 0.98 * v
+        slow.append(v)
+    assert early_stop_at(slow) is None
     assert early_stop_at(_falls_to(EARLY_VIOLATION, 20, 150)) is None
     creep = [EARLY_FACTOR ** (1.01 * k / EARLY_WINDOW) for k in range(200)]
     assert early_stop_at(creep) is None and early_stop_at([1.0] * 200) == EARLY_START
-    cb = StallStop("t_falls", 2, 3, 0)
+    cb = StallStop("t_falls", 2, 3, 0, start=1000, window=500)  # the late rule off
     cb.reset(np.zeros(3), np.zeros(3), early=True)
-    assert set(_feed(cb, plateau)) == {0} and cb.stop_status is None
+    assert set(_feed(cb, slow)) == {0} and cb.stop_status is None
 
 
 class _Clock:
@@ -170,13 +181,45 @@ def test_slowdown_counts_the_solving_threads_cpu_time_not_wall_time():
     assert time.perf_counter() - t0 > 6 * SLOW_FLOOR and cb.stop_status is None
 
 
+def test_the_callback_stops_where_the_offline_rule_says():
+    """On random walks of the violation the callback stops at ``early_stop_at``'s
+    iterate (the bench judges the rule offline with the latter), or not at all."""
+    rng = np.random.default_rng(7)
+    fired = 0
+    for i in range(40):
+        h = list(np.exp(np.cumsum(rng.normal(-0.02, 0.3, size=150))))
+        cb = StallStop(f"t_walk{i}", 2, 3, 0, start=1000, window=500)
+        cb.reset(np.zeros(3), np.zeros(3), early=True)
+        ret = _feed(cb, h)
+        k = early_stop_at(h)
+        assert (ret.index(1) if 1 in ret else None) == k
+        fired += k is not None
+    assert 0 < fired < 40
+
+
 @pytest.mark.slow
-def test_one_palm_lift_stops_as_stalled_before_the_cap():
-    """A palm that would have to pull the box up: the solve stops as stalled infeasible
-    well before the 400-iteration cap and is not validated."""
-    from locoman.workers.trajopt import solve_sequence
+def test_a_recorded_failing_throw_stops_early_and_the_late_stall_rule_still_stops_it(
+    monkeypatch,
+):
+    """A scenario-1 throw whose box lands on the table under one palm (recorded failing
+    in a search: 191 iterations, the late stall rule) stops as ``Stalled_Early`` in phase
+    1 of the ``adaptive`` solver, with no fallback, in under a third of the iterations
+    the late rule needs (which, with the early stop off, still stops it before the cap);
+    neither is validated. The one-palm lift stops before the cap too."""
+    from locoman.workers.trajopt import solve_sequence, stall
 
     sc = load_scenario("scenario1")
-    r = solve_sequence(sc, Prefix.parse(";".join(ONE_PALM), sc))
-    assert r.status == STATUS and not r.validated
-    assert r.iterations < sc.trajopt.max_iterations
+    prefix = Prefix.parse(";".join(ONE_PALM_THROW), sc)
+    early = solve_sequence(sc, prefix)
+    assert early.status == STALLED_EARLY and not early.validated
+    assert early.solver == "adaptive" and "fallback_solver" not in early.timings
+    assert set(early.histories()) == {"phase1_violation"}
+    lift = solve_sequence(sc, Prefix.parse(";".join(ONE_PALM), sc))
+    assert lift.status in (STALLED_EARLY, STATUS) and not lift.validated
+    assert lift.iterations < sc.trajopt.max_iterations
+    monkeypatch.setattr(stall, "EARLY_START", 10**6)
+    late = solve_sequence(sc, prefix)
+    assert late.status == STATUS and not late.validated
+    assert late.iterations < sc.trajopt.max_iterations
+    assert len(late.histories()["phase1_violation"]) > stall.START
+    assert 3 * early.iterations < late.iterations

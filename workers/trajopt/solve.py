@@ -216,8 +216,10 @@ def _run(
         warm_options = {**{k: options[k] for k in spec.phase1_options}, **warm_options}
         options = {**options, **spec.phase1_options}
     cold, warm_solver, stall = tr.solvers(rows, options, warm_options)
-    # every solve has the early stop (stall.early_fires); only phase 1 an opening budget
-    stall.reset(lbg, ubg, spec.opening if lam is None else None, early=True)
+    # phase 1 (cold) has the opening budget and the early stop (stall.early_fires); phase
+    # 2 starts from phase 1's converged point, and its violation may plateau at 0.1–0.3
+    cold_start = lam is None
+    stall.reset(lbg, ubg, spec.opening if cold_start else None, early=cold_start)
     t0 = time.perf_counter()
     solver, warm = (
         (cold, {}) if lam is None else (warm_solver, {"lam_g0": lam[0][rows], "lam_x0": lam[1]})

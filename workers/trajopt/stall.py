@@ -33,6 +33,14 @@ compile, a second solve, a CI host's other jobs) stretches wall time and once st
 converging lift as slow; the diverging solve's factorisations cost CPU. Measured on the bench's four
 sequences and a validated depth-3 lift (2026-12-20): the converging solves' worst
 ratio is 2.3, the wandering opening of the grasp-then-throw 6.4.
+
+Armed with ``reset(..., early=True)`` (phase 1 of every solve, ``solve.py``), it also
+stops a solve whose violation has stopped falling far from feasibility, long before
+iteration ``START``: ``early_fires``, status ``STALLED_EARLY``, a verdict like
+``STATUS`` (not validated, no fallback). In a re-solved scenario-1 search the failing
+phase 1s sat on a floor of exactly 0.5 from iterates 35–67 on (or crept down from ~300
+in an ``ipopt`` fallback), where the validated ones that were still above 0.3 kept
+gaining; constants and margins: ``EARLY_*`` below, docs/trajopt.md "Early stop".
 """
 
 from __future__ import annotations
@@ -65,13 +73,18 @@ SLOW_WINDOW = 5  # iterates whose median duration is compared
 SLOW_BASE = (1, 11)  # iterates (durations) whose median is the solve's normal pace
 SLOW_FLOOR = 0.5  # [s] never stop a solve whose iterates take less than this
 SLOW_ITERATIONS = "Slow_Iterations"
-#: the early stop (``early_stop_at``): from iterate ``EARLY_START`` on, a solve whose
-#: best violation is above ``EARLY_VIOLATION`` [m, rad, N, N·m] and has not fallen
-#: below ``EARLY_FACTOR`` × the best before its last ``EARLY_WINDOW`` iterates
-EARLY_START = 40
-EARLY_WINDOW = 15
-EARLY_FACTOR = 0.9
-EARLY_VIOLATION = 0.1
+#: the early stop (``early_fires``): from iterate ``EARLY_START`` on, a solve whose best
+#: violation is above ``EARLY_VIOLATION`` [m, rad, N, N·m] and whose last
+#: ``EARLY_WINDOW`` iterates did not better ``EARLY_FACTOR`` × the best before them
+#: (a gain under 1 %). From 113 re-solved TO solves of a scenario-1 and a scenario-2
+#: search (bench/bench_early_stop.py, docs/trajopt.md "Early stop"): every validated
+#: phase 1 (82) still above 0.3 after iterate 60 gained ≥ 13.6 % per 20 iterates; the
+#: 31 failing ones sit on a floor (0.5 exactly, or ~200 creeping in an ``ipopt``
+#: fallback) and stop at iterates 60–155 instead of 200
+EARLY_START = 60
+EARLY_WINDOW = 20
+EARLY_FACTOR = 0.99
+EARLY_VIOLATION = 0.3
 STALLED_EARLY = "Stalled_Early"
 
 
