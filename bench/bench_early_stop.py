@@ -11,7 +11,8 @@ solve it writes the recorded and the new status, validated, iterations and solve
 ``*_violation``, ``common.results.HISTORY_KEYS``). The failed recorded solves go first;
 the file is rewritten after each solve, so an interrupted run keeps what it did.
 ``--limit N`` stops after N solves. The early stop (``stall.early_fires``) is off
-while collecting: the rule is judged on the histories the other rules leave.
+while collecting: the rule is judged on the histories the other rules leave;
+``--early`` keeps it on, to measure the solves it stops.
 
 ``rule OUT.json [...]`` evaluates ``stall.early_stop_at`` offline on the collected
 phase-1 histories (the phase it watches: every first attempt and every fallback; a stop
@@ -61,13 +62,15 @@ def _records(db: str) -> list[sqlite3.Row]:
         con.close()
 
 
-def collect(db: str, out: Path, limit: int | None) -> None:
-    """Re-solve the recorded solves of ``db`` and write their histories to ``out``."""
+def collect(db: str, out: Path, limit: int | None, early: bool = False) -> None:
+    """Re-solve the recorded solves of ``db`` and write their histories to ``out``
+    (``early``: with the early stop on, to measure it, not to judge it)."""
     from locoman.workers.trajopt import solve_sequence, stall
 
     # the histories must run as far as the other rules let them: the early stop is
     # judged on them (``rule``), so it is off here (early_fires reads this at each call)
-    stall.EARLY_START = 10**9
+    if not early:
+        stall.EARLY_START = 10**9
     rows = _records(db)[:limit]
     scenarios: dict[str, object] = {}
     solves = []
@@ -115,6 +118,7 @@ def collect(db: str, out: Path, limit: int | None) -> None:
                     "scenario": row["scenario"],
                     "command": " ".join(sys.argv),
                     "recorded_solves": len(_records(db)),
+                    "early_stop": early,
                     "solves": solves,
                 },
                 indent=1,
@@ -269,6 +273,7 @@ def main() -> None:
     c.add_argument("db")
     c.add_argument("out", type=Path)
     c.add_argument("--limit", type=int, default=None)
+    c.add_argument("--early", action="store_true", help="keep the early stop on (measure it)")
     r = sub.add_parser("rule", help="evaluate stall.early_stop_at on collected histories")
     r.add_argument("files", nargs="+")
     r.add_argument("--out", type=Path, default=Path("bench/results/early_stop_rule.json"))
@@ -277,7 +282,7 @@ def main() -> None:
     if a.cmd == "collect":
         if not Path(a.db).is_file():
             sys.exit(f"no database at {a.db}")
-        collect(a.db, a.out, a.limit)
+        collect(a.db, a.out, a.limit, a.early)
     else:
         s = evaluate(a.files, a.out, a.sweep)
         chosen = {k: v for k, v in s["chosen"].items() if k != "failed_rows"}
