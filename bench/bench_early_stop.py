@@ -10,7 +10,8 @@ solve it writes the recorded and the new status, validated, iterations and solve
 [s], and the per-iterate violation histories of every phase (``timings``
 ``*_violation``, ``common.results.HISTORY_KEYS``). The failed recorded solves go first;
 the file is rewritten after each solve, so an interrupted run keeps what it did.
-``--limit N`` stops after N solves. The early stop (``stall.early_fires``) is off
+``--limit N`` stops after N solves; ``--validated`` re-solves only the validated ones
+(a scene's false-stop check). The early stop (``stall.early_fires``) is off
 while collecting: the rule is judged on the histories the other rules leave;
 ``--early`` keeps it on, to measure the solves it stops.
 
@@ -62,16 +63,19 @@ def _records(db: str) -> list[sqlite3.Row]:
         con.close()
 
 
-def collect(db: str, out: Path, limit: int | None, early: bool = False) -> None:
+def collect(
+    db: str, out: Path, limit: int | None, early: bool = False, validated: bool = False
+) -> None:
     """Re-solve the recorded solves of ``db`` and write their histories to ``out``
-    (``early``: with the early stop on, to measure it, not to judge it)."""
+    (``early``: with the early stop on, to measure it, not to judge it; ``validated``:
+    only the recorded validated ones, the solves a rule must never stop)."""
     from locoman.workers.trajopt import solve_sequence, stall
 
     # the histories must run as far as the other rules let them: the early stop is
     # judged on them (``rule``), so it is off here (early_fires reads this at each call)
     if not early:
         stall.EARLY_START = 10**9
-    rows = _records(db)[:limit]
+    rows = [r for r in _records(db) if r["validated"] or not validated][:limit]
     scenarios: dict[str, object] = {}
     solves = []
     for i, row in enumerate(rows):
@@ -274,6 +278,7 @@ def main() -> None:
     c.add_argument("out", type=Path)
     c.add_argument("--limit", type=int, default=None)
     c.add_argument("--early", action="store_true", help="keep the early stop on (measure it)")
+    c.add_argument("--validated", action="store_true", help="only the validated solves")
     r = sub.add_parser("rule", help="evaluate stall.early_stop_at on collected histories")
     r.add_argument("files", nargs="+")
     r.add_argument("--out", type=Path, default=Path("bench/results/early_stop_rule.json"))
@@ -282,7 +287,7 @@ def main() -> None:
     if a.cmd == "collect":
         if not Path(a.db).is_file():
             sys.exit(f"no database at {a.db}")
-        collect(a.db, a.out, a.limit, a.early)
+        collect(a.db, a.out, a.limit, a.early, a.validated)
     else:
         s = evaluate(a.files, a.out, a.sweep)
         chosen = {k: v for k, v in s["chosen"].items() if k != "failed_rows"}
