@@ -88,6 +88,17 @@ EARLY_VIOLATION = 0.3
 STALLED_EARLY = "Stalled_Early"
 
 
+def _early_rule(start, window, factor, violation) -> tuple[int, int, float, float]:
+    """The rule's constants: each argument, or the module's ``EARLY_*`` one when None
+    (read at the call, so a bench can switch the rule off)."""
+    return (
+        EARLY_START if start is None else start,
+        EARLY_WINDOW if window is None else window,
+        EARLY_FACTOR if factor is None else factor,
+        EARLY_VIOLATION if violation is None else violation,
+    )
+
+
 def early_fires(
     history,
     start: int | None = None,
@@ -102,10 +113,7 @@ def early_fires(
     iterates is above ``factor`` × the best before them (an argument left out is the
     module's ``EARLY_*`` constant, read at the call).
     """
-    start = EARLY_START if start is None else start
-    window = EARLY_WINDOW if window is None else window
-    factor = EARLY_FACTOR if factor is None else factor
-    violation = EARLY_VIOLATION if violation is None else violation
+    start, window, factor, violation = _early_rule(start, window, factor, violation)
     h = np.asarray(history, dtype=float)
     n = len(h) - 1
     if n < max(start, window) or h.min() <= violation:
@@ -122,10 +130,7 @@ def early_stop_at(
 ) -> int | None:
     """The first iterate at which ``early_fires`` on ``history``, or None (vectorised:
     the bench judges many rules on recorded histories)."""
-    start = EARLY_START if start is None else start
-    w = EARLY_WINDOW if window is None else window
-    factor = EARLY_FACTOR if factor is None else factor
-    violation = EARLY_VIOLATION if violation is None else violation
+    start, w, factor, violation = _early_rule(start, window, factor, violation)
     h = np.asarray(history, dtype=float)
     if len(h) <= max(start, w):
         return None
