@@ -263,11 +263,14 @@ class Scenario:
         return tuple(i.name for i in self.interfaces if not i.active)
 
     @cached_property
+    def goal_on_table(self) -> bool:
+        """Whether the goal surface is the tabletop (else the floor)."""
+        return self.goal is not None and self.interface(self.goal.partner).body == "table"
+
+    @cached_property
     def goal_height(self) -> float:
         """Height [m] of the goal surface: the tabletop, or the floor (z = 0)."""
-        if self.goal is None or self.interface(self.goal.partner).body != "table":
-            return 0.0
-        return self.table.top
+        return self.table.top if self.goal_on_table else 0.0
 
     def interface(self, name: str) -> Interface:
         for i in self.interfaces:

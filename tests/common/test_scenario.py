@@ -46,6 +46,7 @@ def test_the_goal_height_is_the_goal_surfaces():
 
     s1, drag = load_scenario("scenario1"), load_scenario("floor_drag")
     assert s1.goal_height == pytest.approx(0.8) and drag.goal_height == 0.0
+    assert s1.goal_on_table and not drag.goal_on_table
     assert goal_centre_z(s1) == pytest.approx(0.8 + 0.125)
     assert goal_centre_z(drag) == pytest.approx(0.125)
 

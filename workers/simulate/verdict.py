@@ -165,7 +165,7 @@ def judge(sm: SceneModel, plan: Trajectory, steps: Steps) -> Verdict:
     R_box = steps.box_frame[-1]
     centre, half = table_box(sc)
     height_err = float(box_pose[2] - goal_centre_z(sc))
-    over_top = sc.goal_height == 0.0 or bool(np.all(np.abs(box_pose[:2] - centre[:2]) <= half[:2]))
+    over_top = not sc.goal_on_table or bool(np.all(np.abs(box_pose[:2] - centre[:2]) <= half[:2]))
     g = sc.goal
     in_goal = bool(
         g.region_x[0] <= box_pose[0] <= g.region_x[1]
